@@ -1,0 +1,50 @@
+"""The exception tree of ppp-pin.
+
+Every error is also a builtin exception, so ``except ValueError`` keeps working for callers
+who do not know this package, and every message names what was given and what is valid.
+"""
+
+from __future__ import annotations
+
+
+class PppPinError(Exception):
+    """Base class of every error raised by ppp-pin."""
+
+
+class DimensionError(PppPinError, ValueError):
+    """An array has the wrong shape."""
+
+
+class NonFiniteError(PppPinError, ValueError):
+    """An input holds NaN or infinity."""
+
+
+class FrameNotFoundError(PppPinError, KeyError):
+    """A frame name that the model does not have."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class URDFError(PppPinError, ValueError):
+    """A URDF file that is missing or cannot be parsed."""
+
+
+class ReachabilityError(PppPinError, ValueError):
+    """An inverse-kinematics target outside the workspace or the joint limits."""
+
+
+class GainError(PppPinError, ValueError):
+    """A controller gain that is not a valid (symmetric, non-negative) matrix."""
+
+
+class SimulationError(PppPinError, RuntimeError):
+    """A simulation that cannot go on (divergence, a joint limit under the 'error' policy)."""
+
+
+class ExperimentError(PppPinError, ValueError):
+    """An unknown experiment name or an invalid override."""
+
+
+class ResultFileError(PppPinError, OSError):
+    """A result that cannot be written where asked."""

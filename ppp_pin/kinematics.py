@@ -1,0 +1,429 @@
+"""Kinematics of report section 1: DH table, direct, inverse and differential kinematics.
+
+Conventions: every transform is a 4x4 homogeneous matrix in the base frame Σ_B; every
+Jacobian is (6, nv) with the linear rows first, expressed in axes aligned with Σ_B
+(Pinocchio's ``LOCAL_WORLD_ALIGNED``); Euler angles are ZYZ, φ = (φ, θ, ψ) with
+R = Rz(φ) Ry(θ) Rz(ψ) (Siciliano et al., *Robotics*, eq. 2.18).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin import _validate
+from ppp_pin.errors import DimensionError, FrameNotFoundError, ReachabilityError
+from ppp_pin.robot import Robot
+
+__all__ = [
+    "PPP_DH_FRAMES",
+    "DHRow",
+    "T_zyz",
+    "T_zyz_dot",
+    "analytical_jacobian",
+    "analytical_jacobian_dot_times_dq",
+    "dh_chain",
+    "dh_table",
+    "dh_transform",
+    "euler_zyz",
+    "forward",
+    "frame_transforms",
+    "geometric_jacobian",
+    "inverse",
+    "inverse_numeric",
+    "jacobian_dot",
+    "jacobian_dot_times_dq",
+    "rotation_zyz",
+]
+
+LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: DH frame of the report (key) and the URDF frame that carries it (value).
+PPP_DH_FRAMES = {"B_T_0": "link0", "B_T_1": "link1", "B_T_2": "link2", "B_T_E": "ee"}
+
+
+@dataclass(frozen=True)
+class DHRow:
+    """One row of a standard Denavit-Hartenberg table, A = Rz(θ) Tz(d) Tx(a) Rx(α).
+
+    Attributes:
+        name: the pair of frames, e.g. ``"0-1"``.
+        theta: joint angle θ [rad] (constant here: every joint of the PPP is prismatic).
+        alpha: twist α [rad].
+        a: link length [m].
+        d: offset of d [m]; the row's d is ``d + q[joint]`` when ``joint`` is not None.
+        joint: index of the prismatic joint variable in this row, or None for a fixed row.
+    """
+
+    name: str
+    theta: float
+    alpha: float
+    a: float
+    d: float
+    joint: int | None = None
+
+    @property
+    def d_text(self) -> str:
+        """The d column as the report prints it, e.g. ``"d1 + 0.2"``."""
+        if self.joint is None:
+            return f"{self.d:g}"
+        sign = "+" if self.d >= 0 else "-"
+        return f"d{self.joint + 1} {sign} {abs(self.d):g}"
+
+
+def dh_table() -> tuple[DHRow, ...]:
+    """The report's Table 1 (c0 = 0.4, c1 = 0.2, c2 = 0.1498, c3 = 0.2502 m)."""
+    half_pi = np.pi / 2
+    return (
+        DHRow("B-0", -half_pi, -half_pi, 0.0, 0.4),
+        DHRow("0-1", 0.0, half_pi, 0.0, 0.2, joint=0),
+        DHRow("1-2", -half_pi, half_pi, 0.0, -0.1498, joint=1),
+        DHRow("2-E", 0.0, 0.0, 0.0, 0.2, joint=2),
+    )
+
+
+def dh_transform(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
+    """A = Rz(θ) Tz(d) Tx(a) Rx(α) (standard DH), written without Pinocchio."""
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def dh_chain(q: Any, table: Sequence[DHRow] | None = None) -> dict[str, np.ndarray]:
+    """Cumulative DH transforms B_T_i for the joint values q [m].
+
+    Returns ``{"B_T_0", "B_T_1", "B_T_2", "B_T_E"}`` for the report's table: the frame after
+    each row, named by the row's second frame.
+    """
+    rows = tuple(dh_table() if table is None else table)
+    n_joints = sum(row.joint is not None for row in rows)
+    q = _validate.vector("q", q, n_joints)
+    transforms: dict[str, np.ndarray] = {}
+    current = np.eye(4)
+    for row in rows:
+        d = row.d + (q[row.joint] if row.joint is not None else 0.0)
+        current = current @ dh_transform(row.theta, row.alpha, row.a, d)
+        transforms[f"B_T_{row.name.split('-')[1]}"] = current
+    return transforms
+
+
+def _configuration(robot: Robot, q: Any) -> np.ndarray:
+    return _validate.vector("q", q, robot.nq)
+
+
+def _velocity(robot: Robot, name: str, v: Any) -> np.ndarray:
+    return _validate.vector(name, v, robot.nv)
+
+
+def _frame(robot: Robot, frame: str | None) -> int:
+    return robot.ee_frame_id if frame is None else robot.frame_id(frame)
+
+
+def frame_transforms(robot: Robot, q: Any) -> dict[str, np.ndarray]:
+    """B_T_0, B_T_1, B_T_2, B_T_E of the report, read from Pinocchio's frame placements.
+
+    Only for a robot that carries the report's DH frames (the packaged PPP).
+    """
+    q = _configuration(robot, q)
+    missing = [frame for frame in PPP_DH_FRAMES.values() if not robot.model.existFrame(frame)]
+    if missing:
+        raise FrameNotFoundError(
+            f"{robot.name!r} lacks the DH frames {missing}: frame_transforms needs the PPP's "
+            f"frames {list(PPP_DH_FRAMES.values())}"
+        )
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    return {
+        key: robot.data.oMf[robot.model.getFrameId(frame)].homogeneous.copy()
+        for key, frame in PPP_DH_FRAMES.items()
+    }
+
+
+def forward(robot: Robot, q: Any, frame: str | None = None) -> np.ndarray:
+    """4x4 transform of the end effector (or ``frame``) in the base frame."""
+    q = _configuration(robot, q)
+    frame_id = _frame(robot, frame)
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    return robot.data.oMf[frame_id].homogeneous.copy()
+
+
+def geometric_jacobian(robot: Robot, q: Any, frame: str | None = None) -> np.ndarray:
+    """Geometric Jacobian J(q), (6, nv): [ṗ; ω] = J q̇, base-aligned axes, linear rows first."""
+    q = _configuration(robot, q)
+    frame_id = _frame(robot, frame)
+    jacobian = pin.computeFrameJacobian(
+        robot.model, robot.data, q, frame_id, LOCAL_WORLD_ALIGNED
+    )
+    return np.array(jacobian, dtype=float).reshape(6, robot.nv)
+
+
+def jacobian_dot(robot: Robot, q: Any, dq: Any, frame: str | None = None) -> np.ndarray:
+    """Time derivative J̇(q, q̇) of :func:`geometric_jacobian`, (6, nv)."""
+    q = _configuration(robot, q)
+    dq = _velocity(robot, "dq", dq)
+    frame_id = _frame(robot, frame)
+    pin.computeJointJacobiansTimeVariation(robot.model, robot.data, q, dq)
+    pin.updateFramePlacements(robot.model, robot.data)
+    dJ = pin.getFrameJacobianTimeVariation(robot.model, robot.data, frame_id, LOCAL_WORLD_ALIGNED)
+    return np.array(dJ, dtype=float).reshape(6, robot.nv)
+
+
+def jacobian_dot_times_dq(robot: Robot, q: Any, dq: Any, frame: str | None = None) -> np.ndarray:
+    """J̇ q̇, (6,): the classical acceleration [p̈; ω̇] of the frame at q̈ = 0."""
+    q = _configuration(robot, q)
+    dq = _velocity(robot, "dq", dq)
+    frame_id = _frame(robot, frame)
+    pin.forwardKinematics(robot.model, robot.data, q, dq, np.zeros(robot.nv))
+    acc = pin.getFrameClassicalAcceleration(robot.model, robot.data, frame_id, LOCAL_WORLD_ALIGNED)
+    return np.array(acc.vector, dtype=float)
+
+
+# --- ZYZ Euler angles ---------------------------------------------------------------------
+
+
+def rotation_zyz(angles: Any) -> np.ndarray:
+    """R = Rz(φ) Ry(θ) Rz(ψ) for ZYZ angles (φ, θ, ψ) [rad] (Siciliano eq. 2.18)."""
+    phi, theta, psi = _validate.vector("angles", angles, 3)
+    cf, sf, ct, st, cp, sp = (
+        np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    )
+    return np.array(
+        [
+            [cf * ct * cp - sf * sp, -cf * ct * sp - sf * cp, cf * st],
+            [sf * ct * cp + cf * sp, -sf * ct * sp + cf * cp, sf * st],
+            [-st * cp, st * sp, ct],
+        ]
+    )
+
+
+def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray:
+    """ZYZ Euler angles (φ, θ, ψ) [rad] of a rotation matrix.
+
+    Args:
+        R: 3x3 rotation matrix.
+        branch: ``+1`` (default) returns θ ∈ [0, π] (Siciliano eq. 2.19); ``-1`` returns the
+            other solution, θ ∈ [-π, 0] (eq. 2.20). Both rebuild R. For the PPP's end effector
+            the default gives (π/2, π/2, π/2); the report prints the other branch,
+            (-π/2, -π/2, -π/2).
+        singular_tol: |sin θ| below which the rotation is treated as singular.
+
+    Singular case (θ = 0 or π, r33 = ±1): only φ ± ψ is defined. Then φ = 0 is chosen and ψ
+    carries the whole rotation about z: ψ = atan2(r21, r11) for θ = 0,
+    ψ = atan2(r21, r22) for θ = π.
+    """
+    R = _validate.matrix("R", R, (3, 3))
+    if branch not in (1, -1):
+        raise ValueError(f"branch must be +1 or -1, got {branch!r}")
+    sin_theta = np.hypot(R[0, 2], R[1, 2])
+    if sin_theta < singular_tol:
+        if R[2, 2] > 0:
+            return np.array([0.0, 0.0, np.arctan2(R[1, 0], R[0, 0])])
+        return np.array([0.0, np.pi, np.arctan2(R[1, 0], R[1, 1])])
+    if branch == 1:
+        return np.array(
+            [
+                np.arctan2(R[1, 2], R[0, 2]),
+                np.arctan2(sin_theta, R[2, 2]),
+                np.arctan2(R[2, 1], -R[2, 0]),
+            ]
+        )
+    return np.array(
+        [
+            np.arctan2(-R[1, 2], -R[0, 2]),
+            np.arctan2(-sin_theta, R[2, 2]),
+            np.arctan2(-R[2, 1], R[2, 0]),
+        ]
+    )
+
+
+def T_zyz(angles: Any) -> np.ndarray:
+    """T(φ), 3x3, with ω = T(φ) φ̇ for ZYZ angles (Siciliano eq. 3.64); singular at sin θ = 0."""
+    phi, theta, _ = _validate.vector("angles", angles, 3)
+    return np.array(
+        [
+            [0.0, -np.sin(phi), np.cos(phi) * np.sin(theta)],
+            [0.0, np.cos(phi), np.sin(phi) * np.sin(theta)],
+            [1.0, 0.0, np.cos(theta)],
+        ]
+    )
+
+
+def analytical_jacobian(
+    robot: Robot,
+    q: Any,
+    frame: str | None = None,
+    branch: int = 1,
+    damping: float = 1e-6,
+) -> np.ndarray:
+    """Analytical Jacobian J_A = T_A(φ)⁻¹ J, (6, nv), with ZYZ Euler-angle rates as angular rows.
+
+    T_A = diag(I, T(φ)) (Siciliano eq. 3.66). Near a representation singularity
+    (|sin θ| small) T(φ) is inverted by damped least squares, T⁺ = Tᵀ (T Tᵀ + λ² I)⁻¹ with
+    λ = ``damping``; away from it the damping changes J_A by O(λ²).
+    """
+    J = geometric_jacobian(robot, q, frame)
+    angles = euler_zyz(forward(robot, q, frame)[:3, :3], branch=branch)
+    T = T_zyz(angles)
+    T_inv = T.T @ np.linalg.inv(T @ T.T + damping**2 * np.eye(3))
+    J_A = J.copy()
+    J_A[3:] = T_inv @ J[3:]
+    return J_A
+
+
+# --- inverse kinematics -------------------------------------------------------------------
+
+
+def _target(target: Any) -> tuple[np.ndarray, np.ndarray | None]:
+    array = np.asarray(target, dtype=float)
+    if array.shape == (3,):
+        return _validate.vector("target", array, 3), None
+    if array.shape == (4, 4):
+        array = _validate.matrix("target", array, (4, 4))
+        return array[:3, 3].copy(), array[:3, :3].copy()
+    raise DimensionError(
+        f"target must be a 3-vector position [m] or a 4x4 pose, got shape {array.shape}"
+    )
+
+
+def _check_limits(robot: Robot, q: np.ndarray, tol: float) -> None:
+    outside = [
+        f"{name} = {value:.6g} not in [{low:.6g}, {high:.6g}]"
+        for name, value, low, high in zip(robot.joint_names, q, robot.q_lower, robot.q_upper)
+        if value < low - tol or value > high + tol
+    ]
+    if outside:
+        raise ReachabilityError("target outside the joint limits: " + "; ".join(outside))
+
+
+def _is_cartesian(robot: Robot) -> bool:
+    return all(joint.shortname().startswith("JointModelP") for joint in robot.model.joints[1:])
+
+
+def inverse(
+    robot: Robot,
+    target: Any,
+    q0: Any | None = None,
+    tol: float = 1e-9,
+    orientation_tol: float = 1e-6,
+) -> np.ndarray:
+    """Joint values q reaching ``target`` (a position [m] or a 4x4 pose) with the end effector.
+
+    For an all-prismatic robot such as the PPP the solution is in closed form: the
+    orientation is constant and the position is affine in q, p(q) = p(0) + J_P q, so
+    q = J_P⁻¹ (p − p(0)); for the report's PPP this is d1 = x − 0.2, d2 = z − 0.2502,
+    d3 = y − 0.2. Other robots use :func:`inverse_numeric`.
+
+    Raises:
+        ReachabilityError: the target needs joints outside their limits, or asks for an
+            orientation the robot cannot take.
+    """
+    position, rotation = _target(target)
+    if not _is_cartesian(robot):
+        return inverse_numeric(robot, target, q0=q0)
+    q_zero = robot.neutral()
+    T_zero = forward(robot, q_zero)
+    J_P = geometric_jacobian(robot, q_zero)[:3]
+    if rotation is not None:
+        angle = np.linalg.norm(pin.log3(T_zero[:3, :3].T @ rotation))
+        if angle > orientation_tol:
+            raise ReachabilityError(
+                f"unreachable orientation: {robot.name!r} keeps its end-effector rotation "
+                f"fixed at {np.round(T_zero[:3, :3], 6).tolist()}; the target differs by "
+                f"{angle:.3g} rad"
+            )
+    q, residual, rank, _ = np.linalg.lstsq(J_P, position - T_zero[:3, 3], rcond=None)
+    if rank < 3 or np.linalg.norm(J_P @ q - (position - T_zero[:3, 3])) > 1e-9:
+        raise ReachabilityError(f"position {position.tolist()} is outside the robot's reach")
+    _check_limits(robot, q, tol)
+    return q
+
+
+def inverse_numeric(
+    robot: Robot,
+    target: Any,
+    q0: Any | None = None,
+    damping: float = 1e-3,
+    tol: float = 1e-10,
+    max_iterations: int = 1000,
+    frame: str | None = None,
+) -> np.ndarray:
+    """Damped-least-squares IK for any robot: Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e, clamped to the limits.
+
+    A 3-vector target is a position task (error in base axes); a 4x4 target is a full pose
+    task (error log6 of the frame's pose error, in the frame's axes).
+
+    Raises:
+        ReachabilityError: no configuration within the joint limits reaches the target
+            (the message gives the remaining error).
+    """
+    position, rotation = _target(target)
+    frame_id = _frame(robot, frame)
+    q = robot.neutral() if q0 is None else _configuration(robot, q0)
+    lower, upper = robot.q_lower, robot.q_upper
+    model, data = robot.model, robot.data
+    error_norm = np.inf
+    for _ in range(max_iterations):
+        pin.framesForwardKinematics(model, data, q)
+        oMf = data.oMf[frame_id]
+        if rotation is None:
+            error = position - oMf.translation
+            J = pin.computeFrameJacobian(model, data, q, frame_id, LOCAL_WORLD_ALIGNED)
+            J = np.asarray(J).reshape(6, robot.nv)[:3]
+        else:
+            oMd = pin.SE3(rotation, position)
+            error = pin.log6(oMf.actInv(oMd)).vector
+            J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL)
+            J = pin.Jlog6(oMf.actInv(oMd)) @ np.asarray(J).reshape(6, robot.nv)
+        error_norm = float(np.linalg.norm(error))
+        if error_norm < tol:
+            return q
+        step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(J.shape[0]), error)
+        q = np.clip(pin.integrate(model, q, step), lower, upper)
+    raise ReachabilityError(
+        f"inverse kinematics did not reach the target within the joint limits after "
+        f"{max_iterations} iterations (remaining error {error_norm:.3g})"
+    )
+
+
+def T_zyz_dot(angles: Any, rates: Any) -> np.ndarray:
+    """Ṫ(φ, φ̇), the time derivative of :func:`T_zyz` for Euler rates φ̇ [rad/s]."""
+    phi, theta, _ = _validate.vector("angles", angles, 3)
+    dphi, dtheta, _ = _validate.vector("rates", rates, 3)
+    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    return np.array(
+        [
+            [0.0, -cf * dphi, -sf * st * dphi + cf * ct * dtheta],
+            [0.0, -sf * dphi, cf * st * dphi + sf * ct * dtheta],
+            [0.0, 0.0, -st * dtheta],
+        ]
+    )
+
+
+def analytical_jacobian_dot_times_dq(
+    robot: Robot,
+    q: Any,
+    dq: Any,
+    frame: str | None = None,
+    branch: int = 1,
+    damping: float = 1e-6,
+) -> np.ndarray:
+    """J̇_A q̇, (6,): linear part p̈ at q̈ = 0; angular part T⁻¹ (J̇_O q̇ − Ṫ φ̇)."""
+    q = _configuration(robot, q)
+    dq = _velocity(robot, "dq", dq)
+    angles = euler_zyz(forward(robot, q, frame)[:3, :3], branch=branch)
+    T = T_zyz(angles)
+    T_inv = T.T @ np.linalg.inv(T @ T.T + damping**2 * np.eye(3))
+    J = geometric_jacobian(robot, q, frame)
+    rates = T_inv @ (J[3:] @ dq)
+    acc = jacobian_dot_times_dq(robot, q, dq, frame)
+    acc[3:] = T_inv @ (acc[3:] - T_zyz_dot(angles, rates) @ rates)
+    return acc

@@ -1,0 +1,196 @@
+"""Loading a URDF robot: a thin holder of Pinocchio's model, data and geometry.
+
+The robot object carries no kinematics, dynamics, plotting or viewing of its own: those are
+free functions in :mod:`ppp_pin.kinematics`, :mod:`ppp_pin.dynamics`, :mod:`ppp_pin.plotting`
+and :mod:`ppp_pin.viewer` that take a robot.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin.errors import FrameNotFoundError, URDFError
+
+__all__ = ["Robot", "data_dir", "example_robot_data_dir", "load_robot", "urdf_path"]
+
+
+def data_dir() -> Path:
+    """The folder of the packaged URDF files (inside the wheel, or the repository's ``urdf/``)."""
+    packaged = Path(str(resources.files("ppp_pin"))) / "urdf"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "urdf"
+
+
+def urdf_path(name: str = "ppp") -> Path:
+    """Path of a packaged URDF: ``"ppp"`` (the report's robot) or ``"link1dof"`` (section 8)."""
+    path = data_dir() / f"{name}.urdf"
+    if not path.is_file():
+        valid = sorted(p.stem for p in data_dir().glob("*.urdf"))
+        raise URDFError(f"no packaged URDF named {name!r}; packaged: {valid}")
+    return path
+
+
+def example_robot_data_dir() -> Path:
+    """``share`` folder of the example-robot-data wheel (pass it as ``package_dirs``).
+
+    example-robot-data 6 ships robot files only, under ``cmeel.prefix/share/example-robot-data``.
+    """
+    import importlib.util
+
+    spec = importlib.util.find_spec("cmeel")
+    candidates = []
+    if spec is not None and spec.submodule_search_locations:
+        for location in spec.submodule_search_locations:
+            candidates.append(Path(location).parent / "cmeel.prefix" / "share")
+    import site
+
+    for base in [*site.getsitepackages(), site.getusersitepackages()]:
+        candidates.append(Path(base) / "cmeel.prefix" / "share")
+    for candidate in candidates:
+        if (candidate / "example-robot-data" / "robots").is_dir():
+            return candidate
+    raise URDFError("example-robot-data is not installed (pip install example-robot-data)")
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A URDF robot: Pinocchio model, data, geometry models and the end-effector frame.
+
+    Attributes:
+        model: Pinocchio's kinematic tree with inertias and limits.
+        data: Pinocchio's work space for ``model`` (mutated by every algorithm call).
+        visual_model, collision_model: Pinocchio geometry models (may be empty).
+        ee_frame: name of the end-effector frame.
+        ee_frame_id: its index in ``model.frames``.
+        urdf: path of the URDF file the robot was built from.
+        package_dirs: folders searched for ``package://`` meshes.
+    """
+
+    model: pin.Model
+    data: pin.Data
+    visual_model: pin.GeometryModel
+    collision_model: pin.GeometryModel
+    ee_frame: str
+    ee_frame_id: int
+    urdf: Path
+    package_dirs: tuple[str, ...] = field(default=())
+
+    @property
+    def name(self) -> str:
+        """The URDF's robot name (``"ppp"`` for the report's robot)."""
+        return self.model.name
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of degrees of freedom (size of the velocity vector)."""
+        return self.model.nv
+
+    @property
+    def q_lower(self) -> np.ndarray:
+        """Lower joint position limits [m or rad], (nq,)."""
+        return np.array(self.model.lowerPositionLimit, dtype=float)
+
+    @property
+    def q_upper(self) -> np.ndarray:
+        """Upper joint position limits [m or rad], (nq,)."""
+        return np.array(self.model.upperPositionLimit, dtype=float)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Joint effort limits [N or N m], (nv,)."""
+        return np.array(self.model.effortLimit, dtype=float)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the moving joints, in configuration order."""
+        return [name for name, joint in zip(self.model.names, self.model.joints) if joint.nv > 0]
+
+    def frame_id(self, name: str) -> int:
+        """Index of frame ``name``; raises :class:`FrameNotFoundError` listing valid names."""
+        if not self.model.existFrame(name):
+            valid = [frame.name for frame in self.model.frames]
+            raise FrameNotFoundError(f"no frame {name!r} in {self.name!r}; frames are {valid}")
+        return self.model.getFrameId(name)
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (q = 0 for the PPP)."""
+        return np.array(pin.neutral(self.model), dtype=float)
+
+
+def _check_urdf_file(path: Path) -> None:
+    if not path.is_file():
+        raise URDFError(f"URDF file not found: {path}")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise URDFError(f"URDF file {path} is not well-formed XML: {exc}") from exc
+    if root.tag != "robot":
+        raise URDFError(f"URDF file {path} has root <{root.tag}>, expected <robot>")
+    if root.find("link") is None:
+        raise URDFError(f"URDF file {path} has no <link>")
+
+
+def load_robot(
+    urdf: str | Path | None = None,
+    ee_frame: str = "ee",
+    package_dirs: Sequence[str | Path] | None = None,
+) -> Robot:
+    """Load a URDF robot with a fixed base.
+
+    Args:
+        urdf: path of a URDF file; ``None`` loads the packaged ``urdf/ppp.urdf``.
+        ee_frame: name of the end-effector frame (``"ee"`` for the PPP, ``"tool0"`` for a UR5).
+        package_dirs: folders searched for ``package://`` meshes; for example-robot-data robots
+            :func:`example_robot_data_dir` is added automatically.
+
+    Raises:
+        URDFError: the file is missing or malformed.
+        FrameNotFoundError: ``ee_frame`` is not a frame of the model (the message lists them).
+    """
+    path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
+    _check_urdf_file(path)
+    dirs = [str(Path(p)) for p in (package_dirs or [])]
+    if "example-robot-data" in str(path):
+        try:
+            extra = str(example_robot_data_dir())
+        except URDFError:
+            extra = None
+        if extra is not None and extra not in dirs:
+            dirs.append(extra)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise URDFError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
+    try:
+        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
+        collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
+    except (RuntimeError, ValueError) as exc:
+        raise URDFError(
+            f"cannot load the geometry of {path} (package_dirs={dirs}): {exc}"
+        ) from exc
+    if not model.existFrame(ee_frame):
+        valid = [frame.name for frame in model.frames]
+        raise FrameNotFoundError(f"no frame {ee_frame!r} in {path.name}; frames are {valid}")
+    return Robot(
+        model=model,
+        data=model.createData(),
+        visual_model=visual,
+        collision_model=collision,
+        ee_frame=ee_frame,
+        ee_frame_id=model.getFrameId(ee_frame),
+        urdf=path,
+        package_dirs=tuple(dirs),
+    )
