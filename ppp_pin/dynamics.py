@@ -105,7 +105,10 @@ class RNEModel:
 
 
 def rne_model(robot: Robot, q: Any, dq: Any) -> RNEModel:
-    """B, C q̇, g from RNEA: g = τ(q, 0, 0); C q̇ = τ(q, q̇, 0) − g; column i of B = τ(q, 0, eᵢ) − g."""
+    """B, C q̇, g from RNEA alone.
+
+    g = τ(q, 0, 0); C q̇ = τ(q, q̇, 0) − g; column i of B = τ(q, 0, eᵢ) − g.
+    """
     q, dq = _q(robot, q), _v(robot, "dq", dq)
     zero = np.zeros(robot.nv)
     g = inverse_dynamics(robot, q, zero, zero)

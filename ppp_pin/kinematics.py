@@ -340,7 +340,7 @@ def inverse(
                 f"fixed at {np.round(T_zero[:3, :3], 6).tolist()}; the target differs by "
                 f"{angle:.3g} rad"
             )
-    q, residual, rank, _ = np.linalg.lstsq(J_P, position - T_zero[:3, 3], rcond=None)
+    q, _, rank, _ = np.linalg.lstsq(J_P, position - T_zero[:3, 3], rcond=None)
     if rank < 3 or np.linalg.norm(J_P @ q - (position - T_zero[:3, 3])) > 1e-9:
         raise ReachabilityError(f"position {position.tolist()} is outside the robot's reach")
     _check_limits(robot, q, tol)

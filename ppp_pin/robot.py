@@ -175,8 +175,10 @@ def load_robot(
     except (RuntimeError, ValueError) as exc:
         raise URDFError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
     try:
-        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
-        collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
+        visual, collision = (
+            pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=dirs)
+            for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
+        )
     except (RuntimeError, ValueError) as exc:
         raise URDFError(
             f"cannot load the geometry of {path} (package_dirs={dirs}): {exc}"
