@@ -113,9 +113,7 @@ def rne_model(robot: Robot, q: Any, dq: Any) -> RNEModel:
     zero = np.zeros(robot.nv)
     g = inverse_dynamics(robot, q, zero, zero)
     C_dq = inverse_dynamics(robot, q, dq, zero) - g
-    B = np.column_stack(
-        [inverse_dynamics(robot, q, zero, unit) - g for unit in np.eye(robot.nv)]
-    )
+    B = np.column_stack([inverse_dynamics(robot, q, zero, unit) - g for unit in np.eye(robot.nv)])
     return RNEModel(B=B, C_dq=C_dq, g=g)
 
 

@@ -160,9 +160,7 @@ def geometric_jacobian(robot: Robot, q: Any, frame: str | None = None) -> np.nda
     """Geometric Jacobian J(q), (6, nv): [ṗ; ω] = J q̇, base-aligned axes, linear rows first."""
     q = _configuration(robot, q)
     frame_id = _frame(robot, frame)
-    jacobian = pin.computeFrameJacobian(
-        robot.model, robot.data, q, frame_id, LOCAL_WORLD_ALIGNED
-    )
+    jacobian = pin.computeFrameJacobian(robot.model, robot.data, q, frame_id, LOCAL_WORLD_ALIGNED)
     return np.array(jacobian, dtype=float).reshape(6, robot.nv)
 
 
@@ -194,7 +192,12 @@ def rotation_zyz(angles: Any) -> np.ndarray:
     """R = Rz(φ) Ry(θ) Rz(ψ) for ZYZ angles (φ, θ, ψ) [rad] (Siciliano eq. 2.18)."""
     phi, theta, psi = _validate.vector("angles", angles, 3)
     cf, sf, ct, st, cp, sp = (
-        np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+        np.cos(phi),
+        np.sin(phi),
+        np.cos(theta),
+        np.sin(theta),
+        np.cos(psi),
+        np.sin(psi),
     )
     return np.array(
         [

@@ -180,9 +180,7 @@ def load_robot(
             for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
         )
     except (RuntimeError, ValueError) as exc:
-        raise URDFError(
-            f"cannot load the geometry of {path} (package_dirs={dirs}): {exc}"
-        ) from exc
+        raise URDFError(f"cannot load the geometry of {path} (package_dirs={dirs}): {exc}") from exc
     if not model.existFrame(ee_frame):
         valid = [frame.name for frame in model.frames]
         raise FrameNotFoundError(f"no frame {ee_frame!r} in {path.name}; frames are {valid}")
