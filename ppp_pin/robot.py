@@ -116,7 +116,17 @@ class Robot:
     @property
     def joint_names(self) -> list[str]:
         """Names of the moving joints, in configuration order."""
-        return [name for name, joint in zip(self.model.names, self.model.joints) if joint.nv > 0]
+        pairs = zip(self.model.names[1:], self.model.joints[1:])
+        return [name for name, joint in pairs if joint.nv > 0]
+
+    @property
+    def joint_units(self) -> list[str]:
+        """Unit of each velocity coordinate: ``"m"`` for prismatic, ``"rad"`` otherwise."""
+        units: list[str] = []
+        for joint in self.model.joints[1:]:
+            unit = "m" if joint.shortname().startswith("JointModelP") else "rad"
+            units.extend([unit] * joint.nv)
+        return units
 
     def frame_id(self, name: str) -> int:
         """Index of frame ``name``; raises :class:`FrameNotFoundError` listing valid names."""

@@ -1,0 +1,7 @@
+"""``python -m ppp_pin``: the ``ppp-pin`` command."""
+
+import sys
+
+from ppp_pin.cli import main
+
+sys.exit(main())

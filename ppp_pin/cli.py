@@ -1,0 +1,173 @@
+"""The ``ppp-pin`` command (also ``python -m ppp_pin``).
+
+Exit status: 0 on success, 2 on bad usage (an unknown experiment lists the valid ones),
+1 on a failure reported in one readable line (a traceback only with ``--debug``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+
+from ppp_pin.errors import ExperimentError, PppPinError
+
+DEFAULT_OUT = "ppp-pin-out"
+
+
+class UsageError(Exception):
+    """Bad usage: exit status 2."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ppp-pin",
+        description="Kinematics, dynamics and control of the report's PPP robot on Pinocchio.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    commands.add_parser("list", help="names, report section and figure of every experiment")
+    model = commands.add_parser(
+        "model", help="report sections 1-5: kinematics, energies, B, C, g, tau, B_A, g_A"
+    )
+    model.add_argument("--json", action="store_true", help="print the same as JSON data")
+    run = commands.add_parser("run", help="run experiments and write their result files")
+    run.add_argument("names", nargs="+", metavar="NAME", help="experiment names (see 'list')")
+    run.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration field, e.g. --set duration=2.0 (repeatable)",
+    )
+    run.add_argument("--no-plot", action="store_true", help="skip the PNG scopes")
+    report = commands.add_parser(
+        "report", help="everything: all experiments, figures, verification table, one HTML page"
+    )
+    report.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    report.add_argument("--no-progress", action="store_true", help="no progress bar")
+    view = commands.add_parser("view", help="play an experiment in the meshcat viewer")
+    view.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    view.add_argument("--html", metavar="FILE", help="write a standalone animated page instead")
+    view.add_argument("--fps", type=float, default=30.0, help="frame rate [1/s] (default 30)")
+    view.add_argument("--port", type=int, default=7000, help="first port to try (default 7000)")
+    view.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    return parser
+
+
+def _parse_overrides(items: Sequence[str]) -> dict[str, object]:
+    overrides: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise UsageError(f"--set takes KEY=VALUE, got {item!r}")
+        overrides[key.strip()] = value.strip()
+    return overrides
+
+
+def _check_names(names: Sequence[str]) -> None:
+    from ppp_pin import experiments
+
+    unknown = [name for name in names if name not in experiments.names()]
+    if unknown:
+        raise UsageError(
+            f"unknown experiment(s) {', '.join(unknown)}; valid names: "
+            f"{', '.join(experiments.names())}"
+        )
+
+
+def _cmd_list() -> int:
+    from ppp_pin import experiments
+
+    for spec in experiments.specs():
+        figures = ", ".join(str(f) for f in spec.figures) or "-"
+        print(f"{spec.name:34s} §{spec.section:<3d} fig. {figures:8s} {spec.title}")
+    return 0
+
+
+def _cmd_model(as_json: bool) -> int:
+    from ppp_pin import modelinfo
+
+    sections = modelinfo.model_sections()
+    print(json.dumps(sections, indent=2) if as_json else modelinfo.render_text(sections))
+    return 0
+
+
+def _cmd_run(names: Sequence[str], out: str, overrides: dict[str, object], plot: bool) -> int:
+    from ppp_pin import experiments
+
+    _check_names(names)
+    for name in names:
+        experiments.config(name, **overrides)  # validate every override before running
+    for name in names:
+        result = experiments.run(name, **overrides)
+        paths = result.save(out, plot=plot)
+        print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def _cmd_report(out: str, progress: bool) -> int:
+    from ppp_pin import report
+
+    outcome = report.build_report(Path(out), progress=progress)
+    print(f"report: {outcome.index}")
+    if not outcome.ok:
+        print(f"ppp-pin: {outcome.failures} verification(s) failed", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from ppp_pin import viewer
+
+    _check_names([args.name])
+    if args.html:
+        path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps)
+        print(f"wrote {path}")
+        return 0
+    viewer.play_experiment(args.name, fps=args.fps, port=args.port, loop=args.loop)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``ppp-pin`` command; returns the exit status."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "list":
+            return _cmd_list()
+        if args.command == "model":
+            return _cmd_model(args.json)
+        if args.command == "run":
+            return _cmd_run(args.names, args.out, _parse_overrides(args.set), not args.no_plot)
+        if args.command == "report":
+            return _cmd_report(args.out, not args.no_progress)
+        if args.command == "view":
+            return _cmd_view(args)
+    except UsageError as exc:
+        parser.print_usage(sys.stderr)
+        print(f"ppp-pin: error: {exc}", file=sys.stderr)
+        return 2
+    except ExperimentError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"ppp-pin: error: {exc}", file=sys.stderr)
+        return 2
+    except (PppPinError, OSError, ValueError) as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"ppp-pin: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("ppp-pin: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command!r}")
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

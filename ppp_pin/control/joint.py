@@ -1,0 +1,84 @@
+"""Joint-space control laws: PD with gravity compensation (§6) and inverse dynamics (§7)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin.control.gains import gain_matrix
+from ppp_pin.robot import Robot
+from ppp_pin.trajectory import Trajectory
+
+__all__ = ["JointPD", "JointTracking"]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class JointPD:
+    """Joint-space PD control with gravity compensation (report §6).
+
+    .. math:: \\tau = g(q) + K_p (q_d - q) - K_d \\dot q
+
+    Attributes:
+        model: the robot model the law uses for g(q) (may differ from the plant).
+        Kp: proportional gain [N/m or N m/rad], (nv, nv), symmetric positive semi-definite.
+        Kd: derivative gain [N s/m or N m s/rad], (nv, nv).
+        gravity_compensation: include g(q) (``False`` reproduces report figure 5).
+    """
+
+    model: Robot
+    Kp: Any
+    Kd: Any
+    gravity_compensation: bool = True
+
+    def __post_init__(self) -> None:
+        nv = self.model.nv
+        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, nv))
+        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, nv))
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+        """τ for the state (q, q̇) and the set point q_d."""
+        tau = self.Kp @ (q_d - q) - self.Kd @ dq
+        if self.gravity_compensation:
+            tau = tau + pin.computeGeneralizedGravity(self.model.model, self.model.data, q)
+        return tau
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        return {
+            "law": "tau = g(q) + Kp (q_d - q) - Kd dq"
+            if self.gravity_compensation
+            else "tau = Kp (q_d - q) - Kd dq",
+            "Kp": self.Kp,
+            "Kd": self.Kd,
+            "gravity_compensation": self.gravity_compensation,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class JointTracking:
+    """Binds a joint-space law to a reference q_d(t); logs ``q_d``, ``dq_d``, ``ddq_d``.
+
+    The law must have ``torque(q, dq, q_d)`` or, with ``feedforward=True``,
+    ``torque(q, dq, q_d, dq_d, ddq_d)``.
+    """
+
+    law: Any
+    reference: Trajectory
+    feedforward: bool = False
+
+    def reset(self) -> None:
+        """No internal state."""
+
+    def __call__(
+        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
+    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
+        q_d, dq_d, ddq_d = self.reference(t)
+        if self.feedforward:
+            tau = self.law.torque(q, dq, q_d, dq_d, ddq_d)
+        else:
+            tau = self.law.torque(q, dq, q_d)
+        return tau, {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}

@@ -1,0 +1,74 @@
+"""An elastic, one-sided environment: the contact plane of report sections 11-15.
+
+The plane passes through the rest position x_r with outward normal n pointing into the
+environment. While the end effector penetrates it, n·(x_e − x_r) > 0, the force the end
+effector exerts on the environment is
+
+.. math:: h_e = K \\, \\big(n^T (x_e - x_r)\\big) \\, n
+
+and zero otherwise (report §11: h_e = K x_{r,e}). The environment pushes back with −h_e.
+For the PPP the contact direction is y: n = (0, 1, 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin import _validate
+
+__all__ = ["ElasticPlane"]
+
+
+@dataclass(frozen=True)
+class ElasticPlane:
+    """A linear spring of stiffness K [N/m] along the unit normal n, acting only in contact.
+
+    Attributes:
+        stiffness: K [N/m], > 0.
+        normal: unit normal n pointing into the environment, (3,).
+        rest_position: a point x_r [m] of the undeformed plane, (3,).
+    """
+
+    stiffness: float
+    normal: tuple[float, float, float]
+    rest_position: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        _validate.positive_scalar("stiffness", self.stiffness)
+        normal = _validate.vector("normal", self.normal, 3)
+        norm = float(np.linalg.norm(normal))
+        if norm < 1e-12:
+            raise ValueError("normal must be a non-zero 3-vector")
+        object.__setattr__(self, "normal", tuple(float(v) for v in normal / norm))
+        rest = _validate.vector("rest_position", self.rest_position, 3)
+        object.__setattr__(self, "rest_position", tuple(float(v) for v in rest))
+        object.__setattr__(self, "stiffness", float(self.stiffness))
+        object.__setattr__(self, "_n", normal / norm)
+        object.__setattr__(self, "_xr", rest)
+
+    @property
+    def n(self) -> np.ndarray:
+        """The unit normal as an array, (3,)."""
+        return np.array(self.normal)
+
+    def penetration(self, x: Any) -> float:
+        """n·(x − x_r) [m]: positive while the end effector is inside the environment."""
+        return float(self._n @ (np.asarray(x, dtype=float) - self._xr))  # type: ignore[attr-defined]
+
+    def force(self, x: Any) -> np.ndarray:
+        """h_e [N], (3,): the force the end effector at x exerts on the environment."""
+        depth = self.penetration(x)
+        if depth <= 0.0:
+            return np.zeros(3)
+        return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form: ``stiffness`` [N/m], ``normal``, ``rest_position`` [m]."""
+        return {
+            "stiffness": self.stiffness,
+            "normal": list(self.normal),
+            "rest_position": list(self.rest_position),
+        }

@@ -1,0 +1,113 @@
+"""The report's scopes as matplotlib figures (no pyplot, no global state).
+
+One figure per experiment: positions against their references on the left (joint values, or
+end-effector coordinates for operational-space experiments, with the environment's rest
+position), joint torques with the saturation on the right, and where they apply the contact
+force against the desired force and the parameter estimates against the true parameters.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ppp_pin.experiments import ExperimentResult
+
+__all__ = ["save_scope", "scope"]
+
+_AXES = ("x", "y", "z")
+
+
+def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[str, np.ndarray]]:
+    signals = result.sim.signals
+    if "x_d" in signals or result.spec.section >= 9:
+        references = {"x_d": signals["x_d"]} if "x_d" in signals else {}
+        if "x_t" in signals:
+            references["x_t"] = signals["x_t"]
+        return "x", result.sim.x, references
+    references = {"q_d": signals["q_d"]} if "q_d" in signals else {}
+    return "q", result.sim.q, references
+
+
+def scope(result: ExperimentResult) -> Figure:
+    """The experiment's scope figure."""
+    from matplotlib.figure import Figure
+
+    sim = result.sim
+    kind, actual, references = _position_panels(result)
+    coords = actual.shape[1]
+    nv = sim.tau.shape[1]
+    show_force = sim.environment is not None or "f_d" in sim.signals
+    show_theta = "theta_hat" in sim.signals
+    rows = max(coords, nv)
+    extra = int(show_force) + int(show_theta)
+    figure = Figure(figsize=(11, 2.0 * (rows + extra) + 0.8), layout="constrained")
+    grid = figure.add_gridspec(rows + extra, 2)
+    figure.suptitle(f"§{result.spec.section} {result.spec.title} ({result.name})")
+    t = sim.t
+    for i in range(coords):
+        axis = figure.add_subplot(grid[i, 0])
+        if kind == "x":
+            label, unit = f"{_AXES[i]}_e", "m"
+        else:
+            label = sim.joint_names[i] if i < len(sim.joint_names) else f"q{i + 1}"
+            unit = sim.joint_units[i] if i < len(sim.joint_units) else "m or rad"
+        axis.plot(t, actual[:, i], label=label, color="C0")
+        for j, (ref_name, ref) in enumerate(references.items()):
+            axis.plot(t, ref[:, i], "--", label=ref_name, color=f"C{j + 1}")
+        env = sim.environment
+        if kind == "x" and env is not None and abs(env.normal[i]) > 0.5:
+            axis.axhline(env.rest_position[i], color="k", ls=":", lw=1, label="x_r (rest)")
+        axis.set_ylabel(f"{label} [{unit}]")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize=7)
+    for i in range(nv):
+        axis = figure.add_subplot(grid[i, 1])
+        axis.plot(t, sim.tau[:, i], color="C3", label=f"τ{i + 1} applied")
+        if sim.saturated:
+            axis.plot(t, sim.tau_command[:, i], color="C7", lw=0.8, alpha=0.6, label="commanded")
+        limit = sim.torque_limit[i]
+        if np.isfinite(limit):
+            for sign in (1, -1):
+                axis.axhline(sign * limit, color="k", ls=":", lw=0.8)
+        unit = sim.joint_units[i] if i < len(sim.joint_units) else ""
+        axis.set_ylabel(f"τ{i + 1} [{ {'m': 'N', 'rad': 'N m'}.get(unit, 'N or N m') }]")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize=7)
+    row = rows
+    if show_force:
+        axis = figure.add_subplot(grid[row, :])
+        normal = sim.environment.n if sim.environment is not None else np.array([0.0, 1.0, 0.0])
+        axis.plot(t, sim.h_e @ normal, label="f_e (along n)", color="C0")
+        if "f_d" in sim.signals:
+            axis.plot(t, sim.signals["f_d"] @ normal, "--", label="f_d", color="C1")
+        axis.set_ylabel("force [N]")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize=7)
+        row += 1
+    if show_theta:
+        axis = figure.add_subplot(grid[row, :])
+        estimates = sim.signals["theta_hat"]
+        truth = result.arrays.get("theta")
+        for i in range(estimates.shape[1]):
+            axis.plot(t, estimates[:, i], color=f"C{i}", label=f"θ̂{i + 1}")
+            if truth is not None:
+                axis.axhline(float(truth[i]), color=f"C{i}", ls="--", lw=0.8)
+        axis.set_ylabel("parameters")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize=7, ncol=4)
+    for axis in figure.axes:
+        if axis.get_subplotspec().is_last_row():
+            axis.set_xlabel("t [s]")
+    return figure
+
+
+def save_scope(result: ExperimentResult, path: str | os.PathLike[str], dpi: int = 90) -> None:
+    """Render :func:`scope` to a PNG file at ``path``."""
+    figure = scope(result)
+    figure.savefig(path, format="png", dpi=dpi)
