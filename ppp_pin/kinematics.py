@@ -358,11 +358,18 @@ def inverse_numeric(
     tol: float = 1e-10,
     max_iterations: int = 1000,
     frame: str | None = None,
+    max_step: float = 0.5,
 ) -> np.ndarray:
-    """Damped-least-squares IK for any robot: Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e, clamped to the limits.
+    """Damped-least-squares IK for any robot, clamped to the joint limits.
 
-    A 3-vector target is a position task (error in base axes); a 4x4 target is a full pose
-    task (error log6 of the frame's pose error, in the frame's axes).
+    .. math::
+        \\Delta q = -J_e^T (J_e J_e^T + \\lambda^2 I)^{-1} e
+
+    A 3-vector target is a position task: e = p(q) − p_d in base axes, J_e the linear rows of
+    the base-aligned Jacobian. A 4x4 target is a pose task: e = log6(T_d⁻¹ T(q)) in the
+    frame's axes and J_e = Jlog6(T_d⁻¹ T(q)) J_local, the exact Jacobian of that error.
+    Each step is scaled down to at most ``max_step`` (norm, rad or m) so that far targets do
+    not overshoot.
 
     Raises:
         ReachabilityError: no configuration within the joint limits reaches the target
@@ -371,25 +378,30 @@ def inverse_numeric(
     position, rotation = _target(target)
     frame_id = _frame(robot, frame)
     q = robot.neutral() if q0 is None else _configuration(robot, q0)
+    max_step = _validate.positive_scalar("max_step", max_step)
     lower, upper = robot.q_lower, robot.q_upper
     model, data = robot.model, robot.data
+    oMd = None if rotation is None else pin.SE3(rotation, position)
     error_norm = np.inf
     for _ in range(max_iterations):
         pin.framesForwardKinematics(model, data, q)
         oMf = data.oMf[frame_id]
-        if rotation is None:
-            error = position - oMf.translation
+        if oMd is None:
+            error = oMf.translation - position
             J = pin.computeFrameJacobian(model, data, q, frame_id, LOCAL_WORLD_ALIGNED)
             J = np.asarray(J).reshape(6, robot.nv)[:3]
         else:
-            oMd = pin.SE3(rotation, position)
-            error = pin.log6(oMf.actInv(oMd)).vector
+            dMf = oMd.actInv(oMf)  # T_d⁻¹ T(q): identity at the target
+            error = pin.log6(dMf).vector
             J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL)
-            J = pin.Jlog6(oMf.actInv(oMd)) @ np.asarray(J).reshape(6, robot.nv)
+            J = pin.Jlog6(dMf) @ np.asarray(J).reshape(6, robot.nv)
         error_norm = float(np.linalg.norm(error))
         if error_norm < tol:
             return q
-        step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(J.shape[0]), error)
+        step = -J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(J.shape[0]), error)
+        step_norm = float(np.linalg.norm(step))
+        if step_norm > max_step:
+            step *= max_step / step_norm
         q = np.clip(pin.integrate(model, q, step), lower, upper)
     raise ReachabilityError(
         f"inverse kinematics did not reach the target within the joint limits after "

@@ -140,7 +140,21 @@ class Robot:
         return np.array(pin.neutral(self.model), dtype=float)
 
 
+_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+
+def _numbers(text: str | None, count: int, what: str, path: Path) -> None:
+    """Raise URDFError unless ``text`` holds ``count`` finite numbers."""
+    try:
+        values = [float(token) for token in (text or "").split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(np.isfinite(values)):
+        raise URDFError(f"URDF file {path}: {what} must be {count} finite number(s), got {text!r}")
+
+
 def _check_urdf_file(path: Path) -> None:
+    """Check the structure urdfdom needs, so that a bad file gets a message naming the fault."""
     if not path.is_file():
         raise URDFError(f"URDF file not found: {path}")
     try:
@@ -151,6 +165,38 @@ def _check_urdf_file(path: Path) -> None:
         raise URDFError(f"URDF file {path} has root <{root.tag}>, expected <robot>")
     if root.find("link") is None:
         raise URDFError(f"URDF file {path} has no <link>")
+    links = {link.get("name") for link in root.findall("link")}
+    for link in root.findall("link"):
+        name = link.get("name")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        _numbers(None if mass is None else mass.get("value"), 1, f"link {name!r} mass", path)
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                _numbers(inertia.get(key, "0"), 1, f"link {name!r} inertia {key}", path)
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name"), joint.get("type")
+        if kind not in _JOINT_TYPES:
+            raise URDFError(
+                f"URDF file {path}: joint {name!r} has type {kind!r}; valid: {list(_JOINT_TYPES)}"
+            )
+        for tag in ("parent", "child"):
+            element = joint.find(tag)
+            link = None if element is None else element.get("link")
+            if link not in links:
+                raise URDFError(
+                    f"URDF file {path}: joint {name!r} {tag} link {link!r} is not a <link> "
+                    f"of the file; links are {sorted(links)}"
+                )
+        if kind in ("revolute", "prismatic") and joint.find("limit") is None:
+            raise URDFError(f"URDF file {path}: {kind} joint {name!r} has no <limit>")
+        origin = joint.find("origin")
+        if origin is not None:
+            for key in ("xyz", "rpy"):
+                _numbers(origin.get(key, "0 0 0"), 3, f"joint {name!r} origin {key}", path)
 
 
 def load_robot(

@@ -139,11 +139,10 @@ def read_link_inertias(urdf: str | Path | None = None) -> tuple[LinkInertia, ...
     """
     import yourdfpy
 
-    from ppp_pin.robot import urdf_path
+    from ppp_pin.robot import _check_urdf_file, urdf_path
 
     path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
-    if not path.is_file():
-        raise URDFError(f"URDF file not found: {path}")
+    _check_urdf_file(path)
     try:
         model = yourdfpy.URDF.load(
             str(path),
