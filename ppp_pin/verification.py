@@ -676,3 +676,55 @@ def summarize(checks: Iterable[Check]) -> Mapping[str, int]:
     for check in checks:
         counts[check.status] += 1
     return counts
+
+
+def experiment_checks(results: Mapping[str, Any]) -> list[Check]:
+    """Closed-form steady states and the report's identities, from the experiments' results."""
+    checks: list[Check] = []
+    for name, result in results.items():
+        checks.extend(_EXPERIMENT_CHECKS.get(name, _no_checks)(result))
+    return checks
+
+
+def _no_checks(result: Any) -> list[Check]:
+    return []
+
+
+def _joint_pd(result: Any) -> list[Check]:
+    config = result.config
+    q_d = np.asarray(config.q_d, dtype=float)
+    final = result.sim.q[-1]
+    if config.gravity_compensation:
+        return [
+            make_check(
+                f"6.1/{result.name}",
+                "6.1",
+                "joint PD + gravity compensation: final error [m]",
+                "the desired pose is reached",
+                final,
+                float(np.max(np.abs(q_d - final))),
+                1e-4,
+                "steady state of tau = g + Kp (q_d - q) - Kd dq: q = q_d",
+            )
+        ]
+    robot = load_robot()
+    Kp = np.asarray(result.controller["Kp"], dtype=float)
+    expected = q_d - np.linalg.solve(Kp, dynamics.gravity(robot, q_d))
+    return [
+        make_check(
+            f"6.1/{result.name}",
+            "6.1",
+            "joint PD without compensation: d2 settles short by g2/Kp2",
+            "the end effector 'falls' (joint 2 only)",
+            final,
+            float(np.max(np.abs(expected - final))),
+            1e-4,
+            "steady state Kp (q_d - q) = g(q): q = q_d - Kp^-1 g, with the recorded Kp",
+        )
+    ]
+
+
+_EXPERIMENT_CHECKS: dict[str, Callable[[Any], list[Check]]] = {
+    "joint_pd_gravity": _joint_pd,
+    "joint_pd_no_gravity": _joint_pd,
+}

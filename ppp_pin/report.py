@@ -1,0 +1,464 @@
+"""``ppp-pin report``: the whole report reproduced and verified, as one page.
+
+:func:`build_report` runs every experiment, writes their result files (INTERFACE.md) and
+scopes, bakes each experiment's meshcat animation into a standalone page, checks every number
+the report prints (:mod:`ppp_pin.verification`), and writes ``index.html`` — following the
+report's order: sections 1-5 (the model), 6-15 (the experiments), the verification table and
+the errata — plus ``verification.json``. The page needs no network, no display and no server.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import tempfile
+import time
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ppp_pin.errors import ResultFileError
+
+__all__ = ["ReportOutcome", "build_report"]
+
+ANIMATIONS_DIR = "animations"
+
+
+@dataclass(frozen=True)
+class ReportOutcome:
+    """What :func:`build_report` wrote and how the verification went."""
+
+    index: Path
+    verification: Path
+    counts: dict[str, int]
+    seconds: float
+
+    @property
+    def failures(self) -> int:
+        return self.counts.get("fail", 0)
+
+    @property
+    def ok(self) -> bool:
+        return self.failures == 0
+
+
+# --- running ---------------------------------------------------------------------------------
+
+
+def _run_one(name: str, out_dir: str, animate: bool) -> Any:
+    """Run one experiment, write its files and its animation page (in a worker process)."""
+    from ppp_pin import experiments
+
+    result = experiments.run(name)
+    result.save(out_dir)
+    if animate:
+        from ppp_pin import viewer
+
+        page = viewer.experiment_animation_html(result)
+        _write_text(Path(out_dir) / ANIMATIONS_DIR / f"{name}.html", page)
+    return result
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file, so no half-written file remains."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _run_all(
+    names: Sequence[str], out_dir: Path, animate: bool, progress: bool, workers: int
+) -> dict[str, Any]:
+    from tqdm import tqdm
+
+    results: dict[str, Any] = {}
+    bar = tqdm(total=len(names), desc="experiments", unit="exp", disable=not progress)
+    try:
+        if workers <= 1:
+            for name in names:
+                bar.set_postfix_str(name)
+                results[name] = _run_one(name, str(out_dir), animate)
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(_run_one, n, str(out_dir), animate): n for n in names}
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    bar.set_postfix_str(futures[future])
+                    bar.update()
+    finally:
+        bar.close()
+    return {name: results[name] for name in names}
+
+
+# --- HTML pieces ---------------------------------------------------------------------------
+
+
+def _e(value: Any) -> str:
+    return html.escape(str(value))
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, str) and ("*" in value or "_dot" in value):
+        from ppp_pin import symbolic
+
+        return symbolic.to_text(value)  # 3.88*d1_dot**2 -> 3.88 ḋ1²
+    return str(value)
+
+
+def _math_matrix(name: str, rows: Any) -> str:
+    """A matrix (nested lists of numbers or expression strings) as MathML."""
+    array = rows if isinstance(rows, list) else np.asarray(rows).tolist()
+    if not isinstance(array, list) or not array:
+        return f"<math><mi>{_e(name)}</mi><mo>=</mo><mtext>{_e(_format(rows))}</mtext></math>"
+    if not isinstance(array[0], list):
+        array = [[entry] for entry in array]
+    body = "".join(
+        "<mtr>"
+        + "".join(f"<mtd><mtext>{_e(_format(entry))}</mtext></mtd>" for entry in row)
+        + "</mtr>"
+        for row in array
+    )
+    return (
+        f'<math display="block"><mrow><mi>{_e(name)}</mi><mo>=</mo><mrow><mo>[</mo>'
+        f"<mtable>{body}</mtable><mo>]</mo></mrow></mrow></math>"
+    )
+
+
+def _math_line(name: str, expression: str) -> str:
+    return (
+        f'<math display="block"><mrow><mi>{_e(name)}</mi><mo>=</mo>'
+        f"<mtext>{_e(_format(expression))}</mtext></mrow></math>"
+    )
+
+
+def _table(header: Sequence[str], rows: Iterable[Sequence[Any]], cls: str = "") -> str:
+    head = "".join(f"<th>{_e(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{cell}</td>" for cell in row) + "</tr>" for row in rows)
+    return f'<table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _model_html(sections: dict[str, Any]) -> str:
+    dh = sections["dh_table"]
+    parts = ['<section id="model"><h2>Sections 1-5: the model</h2>']
+    parts.append("<h3>1.2 DH table</h3>")
+    parts.append(
+        _table(
+            ["frames", "θ", "α", "a [m]", "d [m]"],
+            (
+                [
+                    _e(r["frames"]),
+                    _e(r["theta_text"]),
+                    _e(r["alpha_text"]),
+                    _e(_format(r["a"])),
+                    _e(r["d_text"]),
+                ]
+                for r in dh["rows"]
+            ),
+        )
+    )
+    limits = ", ".join(f"{k} ∈ [{v[0]}, {v[1]}]" for k, v in dh["joint_limits"].items())
+    parts.append(f"<p>Joint limits [m]: {_e(limits)}</p>")
+    parts.append("<h3>1.3 Direct kinematics</h3>")
+    for key, matrix in sections["direct_kinematics"]["symbolic"].items():
+        parts.append(_math_matrix(key, matrix))
+    ik = sections["inverse_kinematics"]
+    parts.append("<h3>1.4 Inverse kinematics</h3>")
+    for key, expression in ik["closed_form"].items():
+        parts.append(_math_line(key, expression))
+    parts.append(_math_matrix("R_E", ik["ee_rotation"]))
+    for label, branch in ik["ee_zyz"].items():
+        angles = ", ".join(f"{a:.6g}π" for a in branch["angles_over_pi"])
+        parts.append(
+            f"<p>ZYZ angles ({_e(label)}): ({_e(angles)}), rebuild error "
+            f"{branch['rebuild_error']:.1e}</p>"
+        )
+    parts.append(f"<p>{_e(ik['note'])}</p>")
+    dk = sections["differential_kinematics"]
+    parts.append("<h3>1.5 Differential kinematics</h3>")
+    parts.append(_math_matrix("J (q = 0)", dk["geometric_jacobian_at_q0"]))
+    parts.append(_math_matrix("J_A (q = 0)", dk["analytical_jacobian_at_q0"]))
+    ke = sections["kinetic_energy"]
+    parts.append("<h3>2.1 Kinetic energy</h3>")
+    parts.append(f"<p>Link masses [kg]: {_e(', '.join(_format(m) for m in ke['masses']))}</p>")
+    for i, (p, J) in enumerate(zip(ke["com_positions"], ke["partial_jacobians"]), start=1):
+        parts.append(_math_matrix(f"p_l{i}", p) + _math_matrix(f"J_P{i}", J))
+    parts.append(_math_matrix("B", ke["B"]))
+    parts.append(_math_line("T", ke["T"]))
+    parts.append("<h3>2.2 Potential energy</h3>")
+    parts.append(_math_line("U", sections["potential_energy"]["U"]))
+    lag = sections["lagrangian"]
+    parts.append("<h3>3.2 Lagrangian formulation</h3>")
+    for key in ("B", "C", "g", "tau"):
+        parts.append(_math_matrix("τ" if key == "tau" else key, lag[key]))
+    rne = sections["rne"]
+    parts.append("<h3>4.2 RNE formulation</h3>")
+    parts.append(f"<p>{_e(rne['source'])}</p>")
+    parts.append(
+        _math_matrix("B", rne["B"])
+        + _math_matrix("C q̇", rne["C_dq"])
+        + _math_matrix("g", rne["g"])
+        + _math_matrix("τ", rne["tau"])
+    )
+    op = sections["operational_space"]
+    parts.append("<h3>5.2 Operational-space model</h3>")
+    parts.append(f"<p>{_e(op['task'])}</p>")
+    for key in ("J_A", "B_A", "C_A_xdot", "g_A", "u"):
+        parts.append(_math_matrix({"C_A_xdot": "C_A ẋ"}.get(key, key), op[key]))
+    parts.append(f"<p>{_e(op['note'])}</p></section>")
+    return "\n".join(parts)
+
+
+def _experiment_html(result: Any, animate: bool) -> str:
+    summary = result.summary()
+    name = result.name
+    figures = ", ".join(str(f) for f in result.spec.figures) or "—"
+    parts = [
+        f'<section class="experiment" id="{_e(name)}">',
+        f"<h3>§{result.spec.section} {_e(result.spec.title)} <code>{_e(name)}</code></h3>",
+        f"<p>Report figure(s): {_e(figures)}. Integrator {_e(summary['integrator'])}, "
+        f"dt = {summary['dt']} s, duration {summary['duration']} s, torque limit "
+        f"±{_e(_format(summary['torque_limit'][0]))}, joint limits policy "
+        f"<code>{_e(summary['joint_limits'])}</code>.</p>",
+    ]
+    controller = summary["controller"]
+    parts.append(f"<p>Law: <code>{_e(controller.get('law', ''))}</code></p>")
+    gains = [
+        _math_matrix(key, value)
+        for key, value in controller.items()
+        if key != "law" and isinstance(value, list)
+    ]
+    scalars = [
+        (key, value)
+        for key, value in controller.items()
+        if key != "law" and not isinstance(value, list)
+    ]
+    parts.append('<div class="gains">' + "".join(gains) + "</div>")
+    if scalars:
+        parts.append(_table(["controller", "value"], ([_e(k), _e(_format(v))] for k, v in scalars)))
+    config_rows = [[_e(k), _e(json.dumps(v))] for k, v in summary["config"].items()]
+    parts.append(
+        "<details><summary>configuration</summary>"
+        + _table(["field", "value"], config_rows)
+        + "</details>"
+    )
+    if summary["environment"]:
+        env = summary["environment"]
+        parts.append(
+            f"<p>Environment: stiffness {env['stiffness']} N/m, normal "
+            f"{env['normal']}, rest position {env['rest_position']} m.</p>"
+        )
+    if summary["model_mismatch"]:
+        parts.append(
+            f"<p>Model mismatch: <code>{_e(json.dumps(summary['model_mismatch']))}</code></p>"
+        )
+    parts.append(
+        f'<figure><img src="{_e(name)}.png" alt="scope of {_e(name)}" loading="lazy">'
+        f"<figcaption>Scope of <code>{_e(name)}</code> (files: "
+        f'<a href="{_e(name)}.npz">npz</a>, <a href="{_e(name)}.json">json</a>)'
+        "</figcaption></figure>"
+    )
+    metric_rows = [[_e(k), _e(json.dumps(v))] for k, v in summary["metrics"].items()]
+    parts.append(_table(["metric", "value"], metric_rows, "metrics"))
+    for note in summary["notes"]:
+        parts.append(f'<p class="note">{_e(note)}</p>')
+    if summary["limit_events"]:
+        parts.append(
+            _table(
+                ["joint", "first time [s]", "worst value", "limit", "side"],
+                (
+                    [
+                        _e(ev["joint"]),
+                        _e(_format(ev["first_time"])),
+                        _e(_format(ev["worst_value"])),
+                        _e(_format(ev["limit"])),
+                        _e(ev["side"]),
+                    ]
+                    for ev in summary["limit_events"]
+                ),
+                "limits",
+            )
+        )
+    if animate:
+        parts.append(
+            f'<iframe class="animation" src="{ANIMATIONS_DIR}/{_e(name)}.html" '
+            f'title="meshcat animation of {_e(name)}" loading="lazy"></iframe>'
+        )
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+def _verification_html(checks: Sequence[Any]) -> str:
+    rows = (
+        [
+            _e(c.section),
+            f"<code>{_e(c.id)}</code>",
+            _e(c.quantity),
+            _e(c.printed),
+            _e(c.computed),
+            f"{c.deviation:.2e}",
+            f"{c.tolerance:.0e}",
+            f'<span class="{c.status}">{_e(c.status)}</span>',
+            _e(c.evidence),
+        ]
+        for c in checks
+    )
+    return (
+        '<section id="verification"><h2>Verification: every printed number</h2>'
+        "<p><b>pass</b>: the report is right; <b>erratum</b>: the report is wrong, as "
+        "documented below, and our value is confirmed by the independent reference named; "
+        "<b>fail</b>: not as expected.</p>"
+        + _table(
+            [
+                "§",
+                "check",
+                "quantity",
+                "printed",
+                "computed",
+                "deviation",
+                "tolerance",
+                "status",
+                "evidence",
+            ],
+            rows,
+            "verification",
+        )
+        + "</section>"
+    )
+
+
+def _errata_html() -> str:
+    import markdown
+
+    from ppp_pin.robot import data_dir
+
+    candidates = [
+        data_dir().parent / "docs" / "errata.md",  # the wheel: ppp_pin/docs/errata.md
+        Path(__file__).resolve().parent.parent / "docs" / "errata.md",  # the repository
+    ]
+    for path in candidates:
+        if path.is_file():
+            body = markdown.markdown(
+                path.read_text(encoding="utf-8"), extensions=["tables", "fenced_code"]
+            )
+            return f'<section id="errata"><h2>Errata</h2>{body}</section>'
+    raise ResultFileError("docs/errata.md is missing from the installation")
+
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em;
+       color: #1d1d1f; line-height: 1.45; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.88em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; vertical-align: top; }
+th { background: #f2f2f2; }
+code { background: #f5f5f5; padding: 0 0.2em; }
+math[display=block] { margin: 0.4em 0 0.4em 1em; text-align: left; }
+.gains math { display: inline-block; margin-right: 2em; }
+figure img { max-width: 100%; border: 1px solid #ddd; }
+iframe.animation { width: 100%; height: 480px; border: 1px solid #ccc; }
+.pass { color: #137333; font-weight: bold; } .erratum { color: #b06000; font-weight: bold; }
+.fail { color: #c5221f; font-weight: bold; } .note { background: #fff8e1; padding: 0.3em; }
+nav a { margin-right: 0.8em; }
+"""
+
+
+def _page(
+    model: str, experiments: str, verification: str, errata: str, summary: str, toc: str
+) -> str:
+    return (
+        "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        "<title>ppp-pin: the PPP report reproduced and verified</title>"
+        f"<style>{_STYLE}</style></head><body>"
+        "<h1>The PPP manipulator: report reproduced and verified by ppp-pin</h1>"
+        f"{summary}<nav>{toc}</nav>{model}"
+        f'<section id="experiments"><h2>Sections 6-15: control experiments</h2>{experiments}'
+        f"</section>{verification}{errata}</body></html>\n"
+    )
+
+
+def build_report(
+    out_dir: Path | str,
+    progress: bool = True,
+    names: Sequence[str] | None = None,
+    animate: bool = True,
+    workers: int | None = None,
+) -> ReportOutcome:
+    """Reproduce and verify the whole report into ``out_dir``.
+
+    Args:
+        out_dir: folder for ``index.html``, ``verification.json``, the result files and
+            ``animations/``.
+        progress: show a progress bar on stderr.
+        names: experiments to run (default: all, in report order).
+        animate: bake a meshcat animation per experiment.
+        workers: processes running experiments (default: the machine's cores, at most 2).
+
+    Raises:
+        ResultFileError: the folder cannot be written.
+    """
+    from ppp_pin import experiments, modelinfo, verification
+
+    start = time.perf_counter()
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ResultFileError(f"cannot create output directory {out}: {exc}") from exc
+    if not os.access(out, os.W_OK):
+        raise ResultFileError(f"output directory {out} is not writable")
+    selected = list(experiments.names() if names is None else names)
+    for name in selected:
+        experiments.get(name)
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    results = _run_all(selected, out, animate, progress, workers)
+    sections = modelinfo.model_sections()
+    checks = [*verification.model_checks(), *verification.experiment_checks(results)]
+    counts = dict(verification.summarize(checks))
+    seconds = time.perf_counter() - start
+    verification_path = out / "verification.json"
+    _write_text(
+        verification_path,
+        json.dumps({"counts": counts, "checks": [c.to_dict() for c in checks]}, indent=2) + "\n",
+    )
+    summary = (
+        f'<p id="summary">{len(checks)} checks: <span class="pass">{counts["pass"]} pass</span>, '
+        f'<span class="erratum">{counts["erratum"]} errata</span>, '
+        f'<span class="fail">{counts["fail"]} fail</span>. {len(results)} experiments, '
+        f"built in {seconds:.1f} s.</p>"
+    )
+    toc = "".join(
+        f'<a href="#{anchor}">{label}</a>'
+        for anchor, label in (
+            ("model", "§1-5 model"),
+            ("experiments", "§6-15 experiments"),
+            ("verification", "verification"),
+            ("errata", "errata"),
+        )
+    )
+    page = _page(
+        _model_html(sections),
+        "\n".join(_experiment_html(result, animate) for result in results.values()),
+        _verification_html(checks),
+        _errata_html(),
+        summary,
+        toc,
+    )
+    index = out / "index.html"
+    _write_text(index, page)
+    return ReportOutcome(
+        index=index, verification=verification_path, counts=counts, seconds=seconds
+    )
