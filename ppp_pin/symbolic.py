@@ -409,6 +409,7 @@ def to_text(expr: Any, unicode: bool = True) -> str:
     JSON output uses.
     """
     import re
+    import unicodedata
 
     text = sp.sstr(sp.N(sp.sympify(expr), 15), full_prec=False)
     text = re.sub(r"(?<![\d.])(\d+)\.0(?![\d])", r"\1", text)  # 2.0*d3_ddot -> 2*d3_ddot
@@ -422,4 +423,4 @@ def to_text(expr: Any, unicode: bool = True) -> str:
 
     text = re.sub(r"\b([a-z])(\d)_(ddot|dot)\b", rate, text)
     text = text.replace("**2", "²").replace("*", " ")
-    return text
+    return unicodedata.normalize("NFC", text)  # d + combining dot -> ḋ (U+1E0B)
