@@ -13,7 +13,7 @@ from ppp_pin.control.gains import gain_matrix
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
 
-__all__ = ["JointPD", "JointTracking"]
+__all__ = ["JointInverseDynamics", "JointPD", "JointTracking"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -55,6 +55,56 @@ class JointPD:
             "Kp": self.Kp,
             "Kd": self.Kd,
             "gravity_compensation": self.gravity_compensation,
+        }
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class JointInverseDynamics:
+    """Joint-space inverse dynamics control (report §7).
+
+    .. math:: \\tau = B(q)\\,[\\ddot q_d + K_d(\\dot q_d - \\dot q) + K_p(q_d - q)] + n(q, \\dot q),
+              \\qquad n = C(q, \\dot q)\\dot q + F \\dot q + g(q)
+
+    B, C and g are those of ``model`` (the law's model, which may differ from the plant: report
+    figure 10), F its URDF joint damping; B y + C q̇ + g is evaluated in one RNEA pass with the
+    acceleration y = q̈_d + K_d(q̇_d − q̇) + K_p(q_d − q). With the true model the closed loop is
+    the linear ë + K_d ė + K_p e = 0, e = q_d − q, for every joint.
+
+    Attributes:
+        model: the robot model the law uses for B, C, g and F (may differ from the plant).
+        Kp: proportional gain [1/s²], (nv, nv), symmetric positive semi-definite.
+        Kd: derivative gain [1/s], (nv, nv).
+    """
+
+    model: Robot
+    Kp: Any
+    Kd: Any
+
+    def __post_init__(self) -> None:
+        nv = self.model.nv
+        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, nv))
+        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, nv))
+
+    def torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_d: np.ndarray,
+        dq_d: np.ndarray,
+        ddq_d: np.ndarray,
+    ) -> np.ndarray:
+        """τ for the state (q, q̇) and the reference (q_d, q̇_d, q̈_d)."""
+        model = self.model.model
+        y = ddq_d + self.Kd @ (dq_d - dq) + self.Kp @ (q_d - q)
+        tau = pin.rnea(model, self.model.data, q, dq, y)
+        return np.asarray(tau) + np.asarray(model.damping) * dq
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        return {
+            "law": "tau = B(q) [ddq_d + Kd (dq_d - dq) + Kp (q_d - q)] + n(q, dq)",
+            "Kp": self.Kp,
+            "Kd": self.Kd,
         }
 
 

@@ -2,17 +2,28 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
-from ppp_pin.control.joint import JointPD, JointTracking
+from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
+from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
-from ppp_pin.robot import load_robot
-from ppp_pin.sim import simulate
-from ppp_pin.trajectory import Constant
+from ppp_pin.robot import Robot, load_robot
+from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.trajectory import Constant, CubicSpline, Sinusoid, Trajectory
 
-__all__ = ["JointPDConfig", "default_config", "run"]
+__all__ = [
+    "JointInverseDynamicsConfig",
+    "JointPDConfig",
+    "JointPDSineConfig",
+    "default_config",
+    "run",
+    "scaled_masses",
+]
 
 
 @dataclass(frozen=True)
@@ -33,31 +44,219 @@ class JointPDConfig(RunConfig):
     gravity_compensation: bool = True
 
 
+@dataclass(frozen=True)
+class JointPDSineConfig(RunConfig):
+    """§6, figure 6: the PD law with gravity compensation tracking q_d = A sin(ω t).
+
+    The report's q_d = sin(ωt) would be an amplitude of 1 m, five times the joints' ranges
+    (d1, d3 ∈ [−0.2, 0.2] m, d2 ∈ [−0.2502, 0.1498] m); we run A = 0.1 m on every joint, inside
+    every range (d2's upper limit is 0.1498 m), overridable. ω = 1 rad/s (the report gives
+    none), chosen for the torque: gravity takes 47.87 N of d2's 50 N, which leaves d2 at most
+    2.1 N / 4.88 kg = 0.44 m/s² upwards, and the start from rest against q̇_d(0) = A ω needs
+    more than the steady A ω²; at ω = 1 rad/s the peak is 49.6 N (ω = 1.5 already saturates).
+
+    Gains: those of :class:`JointPDConfig` (Kp = 400 N/m, Kd = 80 N s/m). With gravity
+    compensated the PPP's closed loop is exactly linear, b_i q̈ + Kd q̇ + Kp q = Kp q_d, so the
+    steady response is q_d filtered by H_i(jω) = Kp / (Kp − b_i ω² + j Kd ω): at ω = 1 rad/s a
+    lag of 0.20 rad and an amplitude ratio 0.986-0.999, a tracking error of about 0.02 m (a PD
+    law without feedforward cannot track a moving reference exactly). The transient (slowest
+    pole −5.2 s⁻¹) dies within 1 s; the default 8 s hold more than one steady period.
+    """
+
+    duration: float = 8.0
+    amplitude: tuple[float, ...] = (0.1, 0.1, 0.1)
+    omega: float = 1.0
+    Kp: float = 400.0
+    Kd: float = 80.0
+    gravity_compensation: bool = True
+
+
+@dataclass(frozen=True)
+class JointInverseDynamicsConfig(RunConfig):
+    """§7, figures 9-10: inverse dynamics on cubic splines through the report's waypoints.
+
+    Reference: per joint a cubic spline through qk1 = [0, 0.1, 0.2], qk2 = [0, 0.1, 0.2],
+    qk3 = [0, −0.1, −0.2] m at ``times`` = 0, 1, 2 s (the report gives no times), zero initial
+    and final velocities, intermediate velocities for continuous accelerations
+    (:mod:`ppp_pin.trajectory`); the peak desired acceleration is 0.3 m/s².
+
+    Joint limits: the report's waypoints take d2 to 0.2 m, beyond its upper limit 0.1498 m,
+    and d3 to −0.2 m, exactly its lower limit. The report's Simulink model had no end stops,
+    so by default the report's set-up is reproduced with ``joint_limits="record"``: the robot
+    goes where the report's did and the excursion is recorded in ``limit_events`` and in the
+    notes. ``joint_limits="stop"`` runs the same against rigid end stops (d2 then halts at
+    0.1498 m), ``"error"`` refuses; override ``qk2`` (e.g. ``[0, 0.05, 0.1]``) for a
+    reference inside the limits.
+
+    Gains: Kp = 100 s⁻², Kd = 20 s⁻¹ on every joint. With the true model the error obeys
+    ë + Kd ė + Kp e = 0: ω_n = 10 rad/s, ζ = 1 (critically damped, settles in about 0.6 s).
+    Peak torque ≈ 49.3 N on d2 (gravity 47.87 N + 4.88 kg × 0.3 m/s²), under the 50 N limit.
+
+    Model mismatch (figure 10): ``mass_scale`` multiplies every link's mass and rotational
+    inertia in the law's model (default 1, the true model; 0.8 for the mismatch experiment: a
+    scale above 1 would ask d2 for more than 50 N of gravity compensation and saturate). At
+    rest the under-compensated gravity leaves d2 short by
+    e₂ = (g₂ − ĝ₂) / (b̂₂₂ Kp₂) = 0.2 × 47.87 / (0.8 × 4.88 × 100) ≈ 0.0245 m; d1 and d3, which
+    gravity does not load, only err while accelerating. While d2 first sags (0.15-0.5 s) the
+    law asks for up to 51.7 N and is saturated at 50 N (recorded in the result).
+    """
+
+    duration: float = 3.0
+    joint_limits: str = "record"
+    times: tuple[float, ...] = (0.0, 1.0, 2.0)
+    qk1: tuple[float, ...] = (0.0, 0.1, 0.2)
+    qk2: tuple[float, ...] = (0.0, 0.1, 0.2)
+    qk3: tuple[float, ...] = (0.0, -0.1, -0.2)
+    velocities: str = "continuous"
+    Kp: float = 100.0
+    Kd: float = 20.0
+    mass_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (np.isfinite(self.mass_scale) and self.mass_scale > 0):
+            raise ValueError(f"mass_scale must be a finite number > 0, got {self.mass_scale!r}")
+        for key in ("qk1", "qk2", "qk3"):
+            if len(getattr(self, key)) != len(self.times):
+                raise ValueError(
+                    f"{key} has {len(getattr(self, key))} waypoints, times has {len(self.times)}"
+                )
+
+
 def default_config(name: str) -> RunConfig:
     if name == "joint_pd_gravity":
         return JointPDConfig()
     if name == "joint_pd_no_gravity":
         return JointPDConfig(gravity_compensation=False)
+    if name == "joint_pd_sine":
+        return JointPDSineConfig()
+    if name == "joint_inverse_dynamics":
+        return JointInverseDynamicsConfig()
+    if name == "joint_inverse_dynamics_mismatch":
+        return JointInverseDynamicsConfig(mass_scale=0.8)
     raise KeyError(name)
 
 
-def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+def scaled_masses(robot: Robot, scale: float) -> Robot:
+    """A copy of ``robot`` whose link masses and rotational inertias are ``scale`` times its own.
+
+    Centres of mass are kept. The copy has its own ``pin.Model`` and ``pin.Data``; ``robot``
+    is not modified.
+    """
+    model = pin.Model(robot.model)
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(
+            scale * inertia.mass, inertia.lever.copy(), scale * inertia.inertia
+        )
+    return dataclasses.replace(robot, model=model, data=model.createData())
+
+
+def _tracking_metrics(sim: SimulationResult) -> dict[str, Any]:
+    error = sim.signals["q_d"] - sim.q
+    return {
+        "final_error": error[-1],
+        "final_error_norm": float(np.linalg.norm(error[-1])),
+        "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0)),
+        "max_abs_tracking_error": np.max(np.abs(error), axis=0),
+        "peak_abs_tau": np.max(np.abs(sim.tau), axis=0),
+    }
+
+
+def _limit_notes(sim: SimulationResult) -> tuple[str, ...]:
+    return tuple(
+        f"joint {event.joint} went beyond its {event.side} limit {event.limit:.4g} m from "
+        f"t = {event.first_time:.3f} s (worst {event.worst_value:.4g} m) under "
+        f"joint_limits={sim.settings.joint_limits!r}"
+        for event in sim.limit_events
+    )
+
+
+def _saturation_notes(sim: SimulationResult) -> tuple[str, ...]:
+    if not sim.saturated:
+        return ()
+    return (
+        f"the law asked for more than the torque limit on {100 * sim.saturation_fraction:.1f} % "
+        "of the samples; tau is the saturated torque, tau_command the request",
+    )
+
+
+def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> ExperimentResult:
     robot = load_robot()
-    assert isinstance(config, JointPDConfig)
     law = JointPD(
         model=robot,
         Kp=config.Kp,
         Kd=config.Kd,
         gravity_compensation=config.gravity_compensation,
     )
-    controller = JointTracking(law=law, reference=Constant(config.q_d))
+    notes: tuple[str, ...] = ()
+    reference: Trajectory
+    if isinstance(config, JointPDSineConfig):
+        reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
+        notes = (
+            "report §6 writes q_d = sin(wt), an amplitude of 1 m beyond every joint's range; "
+            f"run with amplitude {list(config.amplitude)} m and omega = {config.omega:.4g} rad/s "
+            "(within the limits)",
+        )
+    else:
+        reference = Constant(config.q_d)
+    controller = JointTracking(law=law, reference=reference)
     sim = simulate(robot, controller, np.zeros(robot.nq), **config.sim_kwargs())
-    error = np.asarray(config.q_d) - sim.q[-1]
     return ExperimentResult(
         spec=spec,
         robot=robot.name,
         sim=sim,
         controller=law.gains(),
         config=config,
-        metrics={"final_error": error, "final_error_norm": float(np.linalg.norm(error))},
+        metrics=_tracking_metrics(sim),
+        notes=notes + _saturation_notes(sim) + _limit_notes(sim),
+    )
+
+
+def _run_inverse_dynamics(
+    spec: ExperimentSpec, config: JointInverseDynamicsConfig
+) -> ExperimentResult:
+    robot = load_robot()
+    model = robot if config.mass_scale == 1.0 else scaled_masses(robot, config.mass_scale)
+    law = JointInverseDynamics(model=model, Kp=config.Kp, Kd=config.Kd)
+    reference = CubicSpline.per_axis(
+        config.times, config.qk1, config.qk2, config.qk3, velocities=config.velocities
+    )
+    controller = JointTracking(law=law, reference=reference, feedforward=True)
+    sim = simulate(robot, controller, reference(config.times[0])[0], **config.sim_kwargs())
+    metrics = _tracking_metrics(sim)
+    mismatch = None
+    if config.mass_scale != 1.0:
+        masses = [robot.model.inertias[i].mass for i in range(1, robot.model.njoints)]
+        mismatch = {
+            "mass_scale": config.mass_scale,
+            "what": "link masses and rotational inertias of the law's model times mass_scale",
+            "plant_masses": masses,
+            "model_masses": [config.mass_scale * m for m in masses],
+        }
+    notes = (
+        f"waypoints qk1 = {list(config.qk1)}, qk2 = {list(config.qk2)}, qk3 = {list(config.qk3)} "
+        f"m at t = {list(config.times)} s (the report's: [0, 0.1, 0.2], [0, 0.1, 0.2], "
+        "[0, -0.1, -0.2]); d2's range is [-0.2502, 0.1498] m, d3's [-0.2, 0.2] m",
+    )
+    return ExperimentResult(
+        spec=spec,
+        robot=robot.name,
+        sim=sim,
+        controller=law.gains(),
+        config=config,
+        model_mismatch=mismatch,
+        metrics=metrics,
+        notes=notes + _saturation_notes(sim) + _limit_notes(sim),
+    )
+
+
+def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+    if isinstance(config, (JointPDConfig, JointPDSineConfig)):
+        return _run_pd(spec, config)
+    if isinstance(config, JointInverseDynamicsConfig):
+        return _run_inverse_dynamics(spec, config)
+    raise ExperimentError(
+        f"experiment {spec.name!r} got a {type(config).__name__}; expected JointPDConfig, "
+        "JointPDSineConfig or JointInverseDynamicsConfig"
     )
