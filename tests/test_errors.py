@@ -1,0 +1,188 @@
+"""Bad input gets the package's own exceptions, with messages that say what was wrong."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+import ppp_pin
+from ppp_pin import dynamics, kinematics, symbolic
+from ppp_pin.errors import (
+    DimensionError,
+    FrameNotFoundError,
+    NonFiniteError,
+    PppPinError,
+    URDFError,
+)
+
+
+@pytest.fixture(scope="module")
+def ppp() -> ppp_pin.Robot:
+    return ppp_pin.load_robot()
+
+
+ZERO = np.zeros(3)
+
+CALLS = {
+    "forward": lambda robot, q: kinematics.forward(robot, q),
+    "geometric_jacobian": lambda robot, q: kinematics.geometric_jacobian(robot, q),
+    "analytical_jacobian": lambda robot, q: kinematics.analytical_jacobian(robot, q),
+    "frame_transforms": lambda robot, q: kinematics.frame_transforms(robot, q),
+    "jacobian_dot": lambda robot, q: kinematics.jacobian_dot(robot, q, ZERO),
+    "mass_matrix": lambda robot, q: dynamics.mass_matrix(robot, q),
+    "coriolis_matrix": lambda robot, q: dynamics.coriolis_matrix(robot, q, ZERO),
+    "gravity": lambda robot, q: dynamics.gravity(robot, q),
+    "inverse_dynamics": lambda robot, q: dynamics.inverse_dynamics(robot, q, ZERO, ZERO),
+    "potential_energy": lambda robot, q: dynamics.potential_energy(robot, q),
+    "operational_space": lambda robot, q: dynamics.operational_space(robot, q, ZERO),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CALLS))
+def test_wrong_shape_is_a_dimension_error_naming_the_shapes(ppp, name):
+    with pytest.raises(DimensionError, match=r"q must have shape \(3,\), got shape \(2,\)"):
+        CALLS[name](ppp, [0.0, 0.0])
+    with pytest.raises(DimensionError, match=r"got shape \(3, 3\)"):
+        CALLS[name](ppp, np.zeros((3, 3)))
+    with pytest.raises(DimensionError, match="vector of 3 numbers"):
+        CALLS[name](ppp, "abc")
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("name", sorted(CALLS))
+def test_non_finite_input_is_a_non_finite_error(ppp, name, bad):
+    with pytest.raises(NonFiniteError, match="q must be finite"):
+        CALLS[name](ppp, [0.0, bad, 0.0])
+
+
+def test_non_finite_velocity_and_acceleration_name_the_argument(ppp):
+    with pytest.raises(NonFiniteError, match="dq must be finite"):
+        dynamics.coriolis_matrix(ppp, ZERO, [np.nan, 0, 0])
+    with pytest.raises(NonFiniteError, match="ddq must be finite"):
+        dynamics.inverse_dynamics(ppp, ZERO, ZERO, [0, 0, np.inf])
+    with pytest.raises(DimensionError, match="ddx must have shape"):
+        dynamics.operational_space(ppp, ZERO, ZERO).u([1.0, 2.0])
+    with pytest.raises(DimensionError, match=r"target must be a 3-vector position"):
+        kinematics.inverse(ppp, [0.2, 0.2])
+    with pytest.raises(DimensionError, match=r"R must have shape \(3, 3\)"):
+        kinematics.euler_zyz(np.eye(4))
+    with pytest.raises(NonFiniteError, match="target must be finite"):
+        kinematics.inverse(ppp, [0.2, np.nan, 0.25])
+
+
+def test_errors_are_also_builtins(ppp):
+    with pytest.raises(ValueError):
+        kinematics.forward(ppp, [0.0])
+    with pytest.raises(KeyError):
+        kinematics.forward(ppp, ZERO, frame="tool0")
+
+
+def test_unknown_frame_lists_the_frames_that_exist(ppp):
+    with pytest.raises(FrameNotFoundError, match=r"no frame 'tool0'.*'ee'") as info:
+        kinematics.forward(ppp, ZERO, frame="tool0")
+    assert "link2" in str(info.value)
+    with pytest.raises(FrameNotFoundError, match="'ee'"):
+        kinematics.geometric_jacobian(ppp, ZERO, frame="gripper")
+    with pytest.raises(FrameNotFoundError, match=r"no frame 'tool0' in ppp\.urdf.*'ee'"):
+        ppp_pin.load_robot(ee_frame="tool0")
+
+
+def test_frame_transforms_of_a_robot_without_the_dh_frames(tmp_path):
+    path = tmp_path / "one.urdf"
+    path.write_text(
+        '<robot name="one"><link name="base"/><link name="tip"><inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j" type="prismatic"><parent link="base"/><child link="tip"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        "</robot>"
+    )
+    robot = ppp_pin.load_robot(path, ee_frame="tip")
+    with pytest.raises(FrameNotFoundError, match="lacks the DH frames"):
+        kinematics.frame_transforms(robot, [0.0])
+
+
+BAD_URDFS = {
+    "not_xml": ("this is not <xml", "not well-formed XML"),
+    "wrong_root": ("<model><link name='a'/></model>", "root <model>, expected <robot>"),
+    "no_link": ("<robot name='x'/>", "has no <link>"),
+    "bad_joint_type": (
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='banana'>"
+        "<parent link='a'/><child link='b'/></joint></robot>",
+        "joint 'j' has type 'banana'",
+    ),
+    "missing_child_link": (
+        "<robot name='x'><link name='a'/><joint name='j' type='fixed'>"
+        "<parent link='a'/><child link='b'/></joint></robot>",
+        "child link 'b' is not a <link>",
+    ),
+    "prismatic_without_limit": (
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='prismatic'>"
+        "<parent link='a'/><child link='b'/></joint></robot>",
+        "prismatic joint 'j' has no <limit>",
+    ),
+    "bad_mass": (
+        "<robot name='x'><link name='a'><inertial><mass value='heavy'/></inertial></link></robot>",
+        "link 'a' mass must be 1 finite number",
+    ),
+    "nan_origin": (
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='fixed'>"
+        "<origin xyz='0 nan 0'/><parent link='a'/><child link='b'/></joint></robot>",
+        "joint 'j' origin xyz must be 3 finite",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_URDFS))
+def test_malformed_urdf_is_a_urdf_error_naming_the_fault(tmp_path, case):
+    text, message = BAD_URDFS[case]
+    path = tmp_path / f"{case}.urdf"
+    path.write_text(text)
+    with pytest.raises(URDFError, match=re.escape(message)) as info:
+        ppp_pin.load_robot(path, ee_frame="a")
+    assert str(path) in str(info.value)
+    with pytest.raises(URDFError):
+        symbolic.read_link_inertias(path)
+
+
+def test_missing_urdf_file(tmp_path):
+    missing = tmp_path / "nowhere.urdf"
+    with pytest.raises(URDFError, match=r"URDF file not found: .*nowhere\.urdf"):
+        ppp_pin.load_robot(missing)
+    with pytest.raises(URDFError, match="URDF file not found"):
+        symbolic.derive(missing)
+
+
+def test_missing_mesh_is_a_urdf_error(tmp_path):
+    path = tmp_path / "mesh.urdf"
+    path.write_text(
+        "<robot name='x'><link name='a'><visual><geometry>"
+        "<mesh filename='package://nowhere/part.stl'/></geometry></visual></link></robot>"
+    )
+    with pytest.raises(URDFError, match=r"nowhere/part\.stl"):
+        ppp_pin.load_robot(path, ee_frame="a")
+
+
+def test_symbolic_derivation_needs_the_ppp_joints(tmp_path):
+    path = tmp_path / "two.urdf"
+    path.write_text(
+        "<robot name='two'><link name='a'/><link name='b'/><link name='c'/>"
+        "<joint name='j1' type='prismatic'><parent link='a'/><child link='b'/>"
+        "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint>"
+        "<joint name='j2' type='prismatic'><parent link='b'/><child link='c'/>"
+        "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>"
+    )
+    with pytest.raises(URDFError, match=r"has 2 moving joints \['j1', 'j2'\], the DH table has 3"):
+        symbolic.derive(path)
+
+
+def test_every_error_is_a_ppp_pin_error(ppp):
+    for call in (
+        lambda: kinematics.forward(ppp, [np.nan] * 3),
+        lambda: kinematics.forward(ppp, ZERO, frame="x"),
+        lambda: ppp_pin.load_robot("/nonexistent/robot.urdf"),
+        lambda: kinematics.inverse(ppp, [1.0, 1.0, 1.0]),
+    ):
+        with pytest.raises(PppPinError):
+            call()
