@@ -1,0 +1,208 @@
+"""Report section 8: Slotine–Li adaptive control of the 1-DoF link, and of the PPP (extra)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin.control.adaptive import (
+    AdaptiveTracking,
+    LinkRegressor,
+    PinocchioRegressor,
+    SlotineLi,
+)
+from ppp_pin.errors import ExperimentError
+from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.robot import Robot, load_robot, urdf_path
+from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.trajectory import Sinusoid
+
+__all__ = [
+    "Adaptive1DoFConfig",
+    "AdaptivePPPConfig",
+    "default_config",
+    "excitation",
+    "run",
+]
+
+_THETA_NOTE = (
+    "initial estimates theta_hat(0) = {fraction} theta: the report's '0.8%' is read as 80% "
+    "(0.8 times the truth); 0.8% would start the estimates near zero"
+)
+
+
+@dataclass(frozen=True)
+class Adaptive1DoFConfig(RunConfig):
+    """§8: the link I q̈ + F q̇ + G sin q = τ of ``urdf/link1dof.urdf`` tracking q_d = sin(ωt).
+
+    Plant (our numbers; the report gives none): I = 0.2403 kg m², F = 0.5 N m s/rad,
+    G = 5.886 N m. Reference: amplitude 1 rad as in the report, ω = 2 rad/s (not given),
+    ``offset`` 0; the link starts at rest at q_d(0). Initial estimates θ̂(0) = 0.8 θ.
+
+    Gains. Λ = 5 s⁻¹: the sliding surface σ = 0 is ė + Λ e = 0, a 0.2 s time constant.
+    K_D = 10 N m s/rad: σ's own pole (F + K_D)/I = 44 s⁻¹ is far above ω and the adaptation.
+    Γ = diag(2, 7.5, 35) in the units of θ² per N m rad/s s: roughly γ/E[Y_i²] for the three
+    columns (E[q̈_r²] ≈ 8, E[q̇_r²] ≈ 2, E[sin² q] ≈ 0.39 at ω = 2), so the three columns adapt
+    at similar rates, slow enough against σ's pole for the averaged picture to hold. Peak
+    torque about 23 N m, under the 50 N m limit.
+
+    Excitation: for a single zero-mean sinusoid q̈_r ≈ −ω² q and sin q ≈ 0.88 q are almost
+    collinear (what tells them apart is sin q's third harmonic, about 4 % of its first): the
+    normalised excitation matrix has a smallest eigenvalue near 1e-3, so F and the combination
+    of I and G the motion excites converge within seconds but I and G separately converge
+    slowly (a few per cent after 15 s). ``offset`` = 0.5 rad (q_d = 0.5 + sin ωt, still
+    amplitude 1) lifts that eigenvalue to 0.18 and every estimate converges (see
+    :func:`excitation` and the result's metrics).
+    """
+
+    duration: float = 15.0
+    amplitude: float = 1.0
+    omega: float = 2.0
+    offset: float = 0.0
+    Lambda: float = 5.0
+    KD: float = 10.0
+    Gamma: tuple[float, ...] = (2.0, 7.5, 35.0)
+    theta0_fraction: float = 0.8
+
+
+@dataclass(frozen=True)
+class AdaptivePPPConfig(RunConfig):
+    """Beyond the report: the same law on the PPP, Y from Pinocchio's joint torque regressor.
+
+    Parameters: a PPP's joint torques, τ1 = (m1+m2+m3) q̈1, τ2 = (m2+m3)(q̈2 + g0),
+    τ3 = m3 q̈3, depend on the three link masses only (no link rotates, so first moments and
+    rotational inertias never enter: their 27 regressor columns vanish identically), so θ =
+    (m1, m2, m3) [kg], columns 0, 10, 20 of Pinocchio's 30. Reference: q_d,i = A_i sin(ω_i t)
+    with A = 0.1 m (inside every joint range) and ω = (4, 1, 5) rad/s: fast on d1 and d3 to
+    excite their masses, slow on d2, whose 50 N are almost all spent on gravity. θ̂(0) = 0.8 θ.
+
+    Gains. Λ = 10 s⁻¹; K_D = 40 N s/m (σ's pole K_D/b_i = 5-20 s⁻¹); Γ = diag(20, 0.5, 5)
+    kg² per N s, roughly inverse to each column's excitation (a1² ≈ 1.3, (q̈2 + g0)² ≈ 96).
+
+    Torque limit: 100 N, not the report's 50. With θ̂(0) = 0.8 θ the law first supplies only
+    38.3 of d2's 47.87 N of gravity; d2 sags and the correction asks for up to 54 N, which a
+    50 N limit clips, and the clipped adaptation then winds up and diverges. Override
+    ``torque_limit=50`` to see it.
+
+    What converges (honestly): the tracking error, m1 and the gravity-loaded sum m2 + m3
+    (under 1 % after 8 s); m2 and m3 separately are told apart only by d3's acceleration
+    against the gravity term and converge slowly (10-20 % after 8 s; smallest normalised
+    excitation eigenvalue ≈ 0.015).
+    """
+
+    duration: float = 8.0
+    amplitude: tuple[float, ...] = (0.1, 0.1, 0.1)
+    omega: tuple[float, ...] = (4.0, 1.0, 5.0)
+    Lambda: float = 10.0
+    KD: float = 40.0
+    Gamma: tuple[float, ...] = (20.0, 0.5, 5.0)
+    torque_limit: float = 100.0
+    theta0_fraction: float = 0.8
+    columns: tuple[int, ...] = (0, 10, 20)
+
+
+def default_config(name: str) -> RunConfig:
+    if name == "adaptive_1dof":
+        return Adaptive1DoFConfig()
+    if name == "adaptive_ppp":
+        return AdaptivePPPConfig()
+    raise KeyError(name)
+
+
+def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
+    """Eigenvalues of the normalised excitation matrix D M D along a run, ascending.
+
+    M = mean over the log of Yᵀ Y at (q, q̇, q̇_r, q̈_r), D = diag(M)^(-1/2): 1 for
+    orthogonal, equally strong columns, 0 for a direction the motion never excites.
+    """
+    rows = []
+    for q, dq, q_d, dq_d, ddq_d in zip(
+        sim.q, sim.dq, sim.signals["q_d"], sim.signals["dq_d"], sim.signals["ddq_d"]
+    ):
+        dq_r = dq_d + law.Lambda @ (q_d - q)
+        ddq_r = ddq_d + law.Lambda @ (dq_d - dq)
+        rows.append(law.regressor(q, dq, dq_r, ddq_r))
+    Y = np.concatenate(rows)
+    M = Y.T @ Y / len(rows)
+    scale = 1.0 / np.sqrt(np.maximum(np.diag(M), 1e-300))
+    return np.linalg.eigvalsh(scale[:, None] * M * scale[None, :])
+
+
+def _metrics(law: SlotineLi, sim: SimulationResult, theta: np.ndarray) -> dict[str, Any]:
+    error = sim.signals["q_d"] - sim.q
+    theta_hat = sim.signals["theta_hat"]
+    tail = sim.t >= sim.t[-1] - 2.0
+    return {
+        "final_error": error[-1],
+        "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0)),
+        "max_abs_error_last_2s": np.max(np.abs(error[tail]), axis=0),
+        "theta": theta,
+        "theta_hat_final": theta_hat[-1],
+        "parameter_error_relative": (theta_hat[-1] - theta) / theta,
+        "excitation_eigenvalues": excitation(law, sim),
+    }
+
+
+def _run(
+    spec: ExperimentSpec,
+    robot: Robot,
+    law: SlotineLi,
+    reference: Sinusoid,
+    theta: np.ndarray,
+    config: Adaptive1DoFConfig | AdaptivePPPConfig,
+    notes: tuple[str, ...],
+) -> ExperimentResult:
+    controller = AdaptiveTracking(
+        law=law, reference=reference, theta0=config.theta0_fraction * theta
+    )
+    sim = simulate(robot, controller, reference(0.0)[0], **config.sim_kwargs())
+    notes = (*notes, _THETA_NOTE.format(fraction=config.theta0_fraction))
+    if sim.saturated:
+        notes = (*notes, f"saturated on {100 * sim.saturation_fraction:.1f} % of the samples")
+    return ExperimentResult(
+        spec=spec,
+        robot=robot.name,
+        sim=sim,
+        controller=law.gains(),
+        config=config,
+        metrics=_metrics(law, sim, theta),
+        notes=notes,
+        arrays={"theta": theta},
+    )
+
+
+def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+    if isinstance(config, Adaptive1DoFConfig):
+        robot = load_robot(urdf_path("link1dof"))
+        regressor = LinkRegressor()
+        law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
+        reference = Sinusoid(
+            amplitude=(config.amplitude,), omega=config.omega, offset=config.offset
+        )
+        notes = (
+            "plant I ddq + F dq + G sin q = tau; regressor Y = [ddq_r, dq_r, sin q] with "
+            "theta = [I, F, G]: the report's theta = [F, I, G] pairs ddq_r with F and dq_r "
+            "with I, which contradicts its plant equation",
+            "update law d(theta_hat)/dt = Gamma Y^T sigma (the report's diag(gamma) form), "
+            "sigma = dq_r - dq, integrated by forward Euler once per sample",
+        )
+        return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+    if isinstance(config, AdaptivePPPConfig):
+        robot = load_robot()
+        regressor = PinocchioRegressor(robot=robot, columns=config.columns)
+        law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
+        reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
+        notes = (
+            "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
+            f"{list(config.columns)} ({', '.join(regressor.parameter_names)}); exact for the "
+            "PPP since C = 0; the other inertial parameters do not enter a PPP's dynamics",
+            f"torque limit {config.torque_limit:g} N (the report's 50 N leaves d2 2.1 N above "
+            "gravity, too little for the transient of the 0.8 theta start)",
+        )
+        return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+    raise ExperimentError(
+        f"experiment {spec.name!r} got a {type(config).__name__}; expected Adaptive1DoFConfig "
+        "or AdaptivePPPConfig"
+    )
