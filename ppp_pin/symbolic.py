@@ -405,9 +405,19 @@ def derive(urdf: str | Path | None = None, gravity: Sequence[float] = GRAVITY) -
 def to_text(expr: Any, unicode: bool = True) -> str:
     """An expression as the report prints it: decimals, no ``*``, ḋ1 and d̈1 for rates.
 
-    ``unicode=False`` keeps sympy's plain names (``3.88*d1_dot**2 + ...``), which is what the
-    JSON output uses.
+    A matrix becomes one bracketed, column-aligned line per row. ``unicode=False`` keeps
+    sympy's plain names (``3.88*d1_dot**2 + ...``), which is what the JSON output uses.
     """
+    if isinstance(expr, (sp.MatrixBase, sp.NDimArray)):
+        matrix = sp.Matrix(expr)
+        cells = [
+            [to_text(matrix[i, j], unicode) for j in range(matrix.cols)] for i in range(matrix.rows)
+        ]
+        widths = [max(len(row[j]) for row in cells) for j in range(matrix.cols)]
+        return "\n".join(
+            "[ " + "  ".join(text.rjust(width) for text, width in zip(row, widths)) + " ]"
+            for row in cells
+        )
     import re
     import unicodedata
 
