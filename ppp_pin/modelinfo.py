@@ -319,11 +319,9 @@ def render_text(sections: dict[str, Any]) -> str:
         + f"  (links {', '.join(kin['links'])} of the URDF)"
     )
     for index, position in enumerate(kin["com_positions"]):
-        lines += _matrix_lines(f"p_l{index + 1}", position)
-    lines.append("")
+        lines += [*_matrix_lines(f"p_l{index + 1}", position), ""]
     for index, jacobian in enumerate(kin["partial_jacobians"]):
-        lines += _matrix_lines(f"J_P{index + 1}", jacobian)
-    lines.append("")
+        lines += [*_matrix_lines(f"J_P{index + 1}", jacobian), ""]
     lines.append("  J_O1 = J_O2 = J_O3 = 0, so the rotational inertias add nothing to B:")
     lines += _matrix_lines("B_rot", kin["B_rotational"])
     lines.append("")
