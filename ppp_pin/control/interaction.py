@@ -1,0 +1,407 @@
+"""Interaction control against an elastic environment: report sections 11-15.
+
+Compliance (§11), impedance (§12), admittance (§13), force control with an inner position
+loop (§14) and parallel force/position control (§15), after Siciliano et al., *Robotics*,
+ch. 9. Every law works on an end-effector task of any dimension (``task="position"`` for the
+PPP, ``task="pose"`` with ZYZ angles for a 6-DoF arm; see :mod:`ppp_pin.control.operational`).
+
+h_e [N] is the force the end effector exerts on the environment, measured by the sensor
+(:mod:`ppp_pin.environment`: h_e = K (x_e − x_r) along the normal while in contact); h_A is
+its task-space form (:func:`~ppp_pin.control.operational.task_force`). The desired frame Σ_d
+is taken aligned with the base frame (R_d = I), so the report's J_{A_d} is J_A and its
+x̃ = −(o^d_{d,e}, φ_{d,e}) is x_d − x_e in base axes.
+
+The laws are frozen; the two schemes with internal states — the compliant frame Σ_t of the
+admittance (:class:`AdmittanceController`) and the integral of C_F (:class:`ForceController`)
+— keep them in their controller object, which :func:`ppp_pin.sim.simulate` resets before a run
+and advances once per sample.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin import _validate, dynamics
+from ppp_pin.control.gains import gain_matrix
+from ppp_pin.control.operational import (
+    OperationalPD,
+    _check_square,
+    resolved_acceleration_torque,
+    task_dimension,
+    task_error,
+    task_force,
+    task_pose,
+)
+from ppp_pin.robot import Robot
+from ppp_pin.trajectory import Trajectory
+
+__all__ = [
+    "Admittance",
+    "AdmittanceController",
+    "Compliance",
+    "ForceControl",
+    "ForceController",
+    "Impedance",
+]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Compliance(OperationalPD):
+    """Compliance control (report §11): the §9 PD with gravity compensation, in contact.
+
+    .. math:: \\tau = g(q) + J_{A_d}^T(q, \\tilde x) \\big(K_P \\tilde x
+              - K_D J_{A_d}(q, \\tilde x) \\dot q\\big)
+
+    At equilibrium J_A^T K_P x̃ = J^T h_e, i.e. K_P x̃ = h_A (Siciliano eq. 9.8): along the
+    contact normal the robot's stiffness K_P and the environment's K are springs in series,
+    K_P (x_d − x_e) = K (x_e − x_r), so x_e = (K_P x_d + K x_r) / (K_P + K) for diagonal K_P;
+    along the free directions x_e = x_d.
+
+    Attributes: as :class:`~ppp_pin.control.operational.OperationalPD` (K_P [N/m] is the
+    robot's active stiffness, K_D [N s/m]).
+    """
+
+    def _law(self) -> str:
+        compensation = "g(q) + " if self.gravity_compensation else ""
+        return f"tau = {compensation}J_Ad^T (Kp (x_d - x_e) - Kd J_Ad dq)  [compliance]"
+
+
+def _mass(name: str, value: Any, m: int) -> tuple[np.ndarray, np.ndarray]:
+    matrix = gain_matrix(name, value, m, positive=True)
+    inverse = np.linalg.inv(matrix)
+    inverse.setflags(write=False)
+    return matrix, inverse
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Impedance:
+    """Impedance control with the measured force (report §12, Siciliano eq. 9.28-9.30).
+
+    .. math:: \\tau = B(q) y + n(q, \\dot q) + J^T(q) h_e, \\qquad
+              y = J_A^{-1} M_d^{-1} \\big(M_d \\ddot x_d + K_D \\dot{\\tilde x}
+              + K_P \\tilde x - M_d \\dot J_A \\dot q - h_A\\big)
+
+    (the report's form with Σ_d aligned with the base: its M_d ḃ term is −M_d ẍ_d). The
+    closed loop is the impedance M_d ẍ̃ + K_D ẋ̃ + K_P x̃ = h_A; at rest K_P (x_d − x_e) =
+    K (x_e − x_r) along the contact normal, x_e = (K_P x_d + K x_r) / (K_P + K).
+
+    Attributes:
+        model: the robot model of B, n, J_A, J̇_A q̇; nv equal to the task dimension.
+        Md: desired inertia M_d [kg], (m, m), symmetric positive definite.
+        Kd: desired damping K_D [N s/m], (m, m).
+        Kp: desired stiffness K_P [N/m], (m, m).
+        task: ``"position"`` or ``"pose"``.
+    """
+
+    model: Robot
+    Md: Any
+    Kd: Any
+    Kp: Any
+    task: str = "position"
+
+    def __post_init__(self) -> None:
+        m = task_dimension(self.task)
+        _check_square(self.model, self.task, type(self).__name__)
+        Md, Md_inv = _mass("Md", self.Md, m)
+        object.__setattr__(self, "Md", Md)
+        object.__setattr__(self, "_Md_inv", Md_inv)
+        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
+        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
+
+    def torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_d: np.ndarray,
+        dx_d: np.ndarray,
+        ddx_d: np.ndarray,
+        h_e: np.ndarray,
+    ) -> np.ndarray:
+        """τ (nv,) for the state, the reference x_d, ẋ_d, ẍ_d (m,) and the measured h_e (3,)."""
+        J_A = dynamics.task_jacobian(self.model, q, self.task)
+        error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
+        impedance = self.Kd @ (dx_d - J_A @ dq) + self.Kp @ error - task_force(h_e, self.task)
+        acceleration = ddx_d + self._Md_inv @ impedance  # type: ignore[attr-defined]
+        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task, h_e)
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        return {
+            "law": "tau = B y + n + J^T h_e, y = J_A^-1 Md^-1 (Md ddx_d + Kd (dx_d - dx_e)"
+            " + Kp (x_d - x_e) - Md dJ_A dq - h_A)",
+            "task": self.task,
+            "Md": self.Md,
+            "Kd": self.Kd,
+            "Kp": self.Kp,
+        }
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Admittance:
+    """Admittance control (report §13, Siciliano §9.4): a compliant frame Σ_t and a motion loop.
+
+    .. math:: M_t \\ddot{\\tilde z} + K_{Dt} \\dot{\\tilde z} + K_{Pt} \\tilde z = h_A,
+              \\qquad \\tilde z = x_d - x_t
+
+    .. math:: \\tau = B(q) y + C(q, \\dot q) \\dot q + g(q) + J^T(q) h_e, \\qquad
+              y = J_A^{-1} \\big(\\ddot x_t + K_D \\dot{\\tilde x}_t + K_P \\tilde x_t
+              - \\dot J_A \\dot q\\big), \\quad \\tilde x_t = x_t - x_e
+
+    The inner loop makes x_e follow x_t (ẍ̃_t + K_D ẋ̃_t + K_P x̃_t = 0 with an exact model), so
+    the interaction is set by the compliant frame alone: at rest x_t = x_e and
+    K_Pt (x_d − x_e) = K (x_e − x_r) along the normal, x_e = (K_Pt x_d + K x_r)/(K_Pt + K).
+
+    Attributes:
+        model: the robot model; nv equal to the task dimension.
+        Mt: inertia of the compliant frame M_t [kg], (m, m), positive definite.
+        Kdt: its damping K_Dt [N s/m]; Kpt: its stiffness K_Pt [N/m], (m, m).
+        Kp: motion-loop gain K_P [1/s²]; Kd: K_D [1/s], (m, m).
+        task: ``"position"`` or ``"pose"``.
+    """
+
+    model: Robot
+    Mt: Any
+    Kdt: Any
+    Kpt: Any
+    Kp: Any
+    Kd: Any
+    task: str = "position"
+
+    def __post_init__(self) -> None:
+        m = task_dimension(self.task)
+        _check_square(self.model, self.task, type(self).__name__)
+        Mt, Mt_inv = _mass("Mt", self.Mt, m)
+        object.__setattr__(self, "Mt", Mt)
+        object.__setattr__(self, "_Mt_inv", Mt_inv)
+        for name in ("Kdt", "Kpt", "Kp", "Kd"):
+            object.__setattr__(self, name, gain_matrix(name, getattr(self, name), m))
+
+    def compliant_frame_acceleration(
+        self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
+    ) -> np.ndarray:
+        """z̈̃ = M_t⁻¹ (h_A − K_Dt ż̃ − K_Pt z̃), (m,), for z̃ = x_d − x_t [m] and h_A [N]."""
+        return self._Mt_inv @ (h_A - self.Kdt @ dz - self.Kpt @ z)  # type: ignore[attr-defined]
+
+    def torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_t: np.ndarray,
+        dx_t: np.ndarray,
+        ddx_t: np.ndarray,
+        h_e: np.ndarray,
+    ) -> np.ndarray:
+        """τ (nv,) tracking the compliant frame x_t, ẋ_t, ẍ_t (m,), with the measured h_e (3,)."""
+        J_A = dynamics.task_jacobian(self.model, q, self.task)
+        error = task_error(x_t, task_pose(self.model, q, self.task), self.task)
+        acceleration = ddx_t + self.Kd @ (dx_t - J_A @ dq) + self.Kp @ error
+        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task, h_e)
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        return {
+            "law": "Mt ddz + Kdt dz + Kpt z = h_A (z = x_d - x_t); tau = B y + C dq + g + J^T h_e,"
+            " y = J_A^-1 (ddx_t + Kd (dx_t - dx_e) + Kp (x_t - x_e) - dJ_A dq)",
+            "task": self.task,
+            "Mt": self.Mt,
+            "Kdt": self.Kdt,
+            "Kpt": self.Kpt,
+            "Kp": self.Kp,
+            "Kd": self.Kd,
+        }
+
+
+class AdmittanceController:
+    """Binds :class:`Admittance` to x_d(t) and integrates the compliant frame Σ_t per sample.
+
+    State: z̃ = x_d − x_t and ż̃, zero at the start (Σ_t starts on Σ_d), advanced between
+    samples by semi-implicit Euler with the force measured at the previous sample. Logs
+    ``x_d``, ``dx_d``, ``ddx_d`` and ``x_t``.
+    """
+
+    def __init__(self, law: Admittance, reference: Trajectory) -> None:
+        self.law = law
+        self.reference = reference
+        self.reset()
+
+    def reset(self) -> None:
+        """Σ_t back on Σ_d, at rest."""
+        m = task_dimension(self.law.task)
+        self._z = np.zeros(m)
+        self._dz = np.zeros(m)
+        self._ddz = np.zeros(m)
+        self._t: float | None = None
+
+    def __call__(
+        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
+    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
+        if self._t is not None:
+            step = t - self._t
+            self._dz = self._dz + step * self._ddz
+            self._z = self._z + step * self._dz
+        x_d, dx_d, ddx_d = self.reference(t)
+        self._ddz = self.law.compliant_frame_acceleration(
+            self._z, self._dz, task_force(h_e, self.law.task)
+        )
+        self._t = t
+        x_t, dx_t, ddx_t = x_d - self._z, dx_d - self._dz, ddx_d - self._ddz
+        tau = self.law.torque(q, dq, x_t, dx_t, ddx_t, h_e)
+        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ForceControl:
+    """Force control with an inner position loop (report §14) and parallel force/position (§15).
+
+    .. math:: \\tau = B(q) y + C(q, \\dot q) \\dot q + g(q) + J^T(q) h_e, \\qquad
+              y = J_A^{-1} M_d^{-1} \\big(-K_D \\dot x_e + K_P (x_F [+ x_d] - x_e)
+              - M_d \\dot J_A \\dot q\\big)
+
+    .. math:: x_F = C_F (f_d - f_e), \\qquad C_F(s) = K_F + K_I / s, \\qquad f_e = h_A
+
+    ``parallel=False`` is §14 (no x_d); ``parallel=True`` adds x_d in the position loop (§15).
+    The integral action makes f_e = f_d at steady state, hence with f_e = K (x_e − x_r):
+    K x_e = K x_r + f_d (figure 31) and x_e = x_d + C_F (K (x_r − x_e) + f_d) (figure 35);
+    along the directions where the environment gives no force, x_F holds the integrator's
+    state and x_e goes to x_F (§14) or x_d + x_F (§15).
+
+    In contact (one axis, inner loop exact, M_d = m) the characteristic polynomial is
+    m s³ + K_D s² + K_P (1 + K_F K) s + K_P K_I K: stable iff K_I < K_D (1 + K_F K)/(m K).
+
+    Attributes:
+        model: the robot model; nv equal to the task dimension.
+        Md: M_d [kg], (m, m), positive definite. Kd: K_D [N s/m]. Kp: K_P [N/m].
+        Kf: proportional force gain K_F [m/N]; Ki: integral force gain K_I [m/(N s)], (m, m).
+        parallel: add x_d to the position loop (§15).
+        task: ``"position"`` or ``"pose"``.
+    """
+
+    model: Robot
+    Md: Any
+    Kd: Any
+    Kp: Any
+    Kf: Any
+    Ki: Any
+    parallel: bool = False
+    task: str = "position"
+
+    def __post_init__(self) -> None:
+        m = task_dimension(self.task)
+        _check_square(self.model, self.task, type(self).__name__)
+        Md, Md_inv = _mass("Md", self.Md, m)
+        object.__setattr__(self, "Md", Md)
+        object.__setattr__(self, "_Md_inv", Md_inv)
+        for name in ("Kd", "Kp", "Kf", "Ki"):
+            object.__setattr__(self, name, gain_matrix(name, getattr(self, name), m))
+
+    def force_error(self, f_d: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+        """f_d − f_e [N], (m,), f_e the task-space form of the measured h_e (3,)."""
+        m = task_dimension(self.task)
+        return _validate.vector("f_d", f_d, m) - task_force(h_e, self.task)
+
+    def position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
+        """x_F = K_F (f_d − f_e) + x_I [m], (m,), with x_I the state of K_I / s."""
+        return self.Kf @ force_error + x_I
+
+    def integral_rate(self, force_error: np.ndarray) -> np.ndarray:
+        """ẋ_I = K_I (f_d − f_e) [m/s], (m,)."""
+        return self.Ki @ force_error
+
+    def torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        x_F: np.ndarray,
+        x_d: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """τ (nv,) for the state, the measured h_e (3,), x_F and (parallel) x_d (m,)."""
+        if self.parallel == (x_d is None):
+            need = "needs x_d" if self.parallel else "takes no x_d (set parallel=True)"
+            raise ValueError(f"{type(self).__name__}(parallel={self.parallel}) {need}")
+        J_A = dynamics.task_jacobian(self.model, q, self.task)
+        target = x_F if x_d is None else x_d + x_F
+        error = task_error(target, task_pose(self.model, q, self.task), self.task)
+        acceleration = self._Md_inv @ (self.Kp @ error - self.Kd @ (J_A @ dq))  # type: ignore[attr-defined]
+        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task, h_e)
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        reference = "x_F + x_d" if self.parallel else "x_F"
+        return {
+            "law": f"tau = B y + C dq + g + J^T h_e, y = J_A^-1 Md^-1 (-Kd dx_e + Kp ({reference}"
+            " - x_e) - Md dJ_A dq), x_F = (Kf + Ki/s)(f_d - f_e)",
+            "task": self.task,
+            "parallel": self.parallel,
+            "Md": self.Md,
+            "Kd": self.Kd,
+            "Kp": self.Kp,
+            "Kf": self.Kf,
+            "Ki": self.Ki,
+        }
+
+
+class ForceController:
+    """Binds :class:`ForceControl` to f_d(t) (and, parallel, x_d(t)); integrates C_F's state.
+
+    The integrator's output x_I [m] starts at ``x_I0``; None chooses the bumpless start
+    x_I(0) = x_e(0) − x_d(0) − K_F (f_d(0) − f_e(0)), so that the position loop's reference
+    equals the end-effector pose at t = 0: no initial torque jump, and along directions where
+    f_d − f_e stays zero the end effector holds its initial pose. x_I is advanced between
+    samples by forward Euler. Logs ``f_d``, ``x_F`` and, parallel, ``x_d``, ``dx_d``, ``ddx_d``.
+    """
+
+    def __init__(
+        self,
+        law: ForceControl,
+        f_d: Trajectory,
+        x_d: Trajectory | None = None,
+        x_I0: Any | None = None,
+    ) -> None:
+        if law.parallel == (x_d is None):
+            raise ValueError(
+                f"ForceControl(parallel={law.parallel}) "
+                + ("needs an x_d reference" if law.parallel else "takes no x_d reference")
+            )
+        m = task_dimension(law.task)
+        self.law = law
+        self.f_d = f_d
+        self.x_d = x_d
+        self.x_I0 = None if x_I0 is None else _validate.vector("x_I0", x_I0, m)
+        self.reset()
+
+    def reset(self) -> None:
+        """The integrator back to its initial state (set at the first sample)."""
+        self._x_I: np.ndarray | None = None
+        self._rate: np.ndarray | None = None
+        self._t: float | None = None
+
+    def __call__(
+        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
+    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
+        law = self.law
+        f_d = self.f_d(t)[0]
+        force_error = law.force_error(f_d, h_e)
+        signals: dict[str, np.ndarray] = {"f_d": f_d}
+        x_d = None
+        if self.x_d is not None:
+            x_d, dx_d, ddx_d = self.x_d(t)
+            signals.update({"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d})
+        if self._x_I is None:
+            if self.x_I0 is not None:
+                self._x_I = self.x_I0.copy()
+            else:
+                x_e = task_pose(law.model, q, law.task)
+                offset = x_e if x_d is None else -task_error(x_d, x_e, law.task)
+                self._x_I = offset - law.Kf @ force_error
+        else:
+            self._x_I = self._x_I + (t - self._t) * self._rate  # type: ignore[operator]
+        x_F = law.position_reference(force_error, self._x_I)
+        self._rate = law.integral_rate(force_error)
+        self._t = t
+        signals["x_F"] = x_F
+        return law.torque(q, dq, h_e, x_F, x_d), signals

@@ -1,0 +1,255 @@
+"""Operational-space motion control: PD with gravity compensation (§9), inverse dynamics (§10).
+
+The task x is the end effector's position, ``task="position"`` (m = 3, the PPP's task: its
+orientation is constant), or its pose with ZYZ Euler angles, ``task="pose"``
+(m = 6, x = (p, φ), for a 6-DoF arm). J_A and J̇_A q̇ are :func:`ppp_pin.dynamics.task_jacobian`
+and :func:`ppp_pin.dynamics.task_jacobian_dot_times_dq` of that task, so the laws never assume
+the PPP's constant J_A, J̇_A q̇ = 0 or C = 0.
+
+The task error is x̃ = x_d − x_e; for the pose task its orientation part is the ZYZ angle
+difference φ_d − φ_e wrapped into (−π, π] (Siciliano §3.7.3, the analytical orientation
+error), which is valid away from the representation singularity sin θ = 0.
+
+The helpers here (:func:`task_pose`, :func:`task_error`, :func:`task_force`,
+:func:`contact_torque`, :func:`resolved_acceleration_torque`) are shared with the interaction
+laws of :mod:`ppp_pin.control.interaction`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin import _validate, dynamics, kinematics
+from ppp_pin.control.gains import gain_matrix
+from ppp_pin.errors import DimensionError
+from ppp_pin.robot import Robot
+from ppp_pin.trajectory import Trajectory
+
+__all__ = [
+    "TASK_DIMENSIONS",
+    "OperationalInverseDynamics",
+    "OperationalPD",
+    "TaskTracking",
+    "contact_torque",
+    "resolved_acceleration_torque",
+    "task_dimension",
+    "task_error",
+    "task_force",
+    "task_pose",
+]
+
+#: Dimension m of each end-effector task.
+TASK_DIMENSIONS = {"position": 3, "pose": 6}
+
+
+def task_dimension(task: str) -> int:
+    """m of ``task``: 3 for ``"position"``, 6 for ``"pose"``."""
+    if task not in TASK_DIMENSIONS:
+        raise ValueError(f"task must be one of {tuple(TASK_DIMENSIONS)}, got {task!r}")
+    return TASK_DIMENSIONS[task]
+
+
+def task_pose(robot: Robot, q: Any, task: str = "position") -> np.ndarray:
+    """x_e of the task, (m,): the end-effector position [m], then (pose) its ZYZ angles [rad]."""
+    m = task_dimension(task)
+    T_base_ee = kinematics.forward(robot, q)
+    if m == 3:
+        return T_base_ee[:3, 3].copy()
+    return np.concatenate([T_base_ee[:3, 3], kinematics.euler_zyz(T_base_ee[:3, :3])])
+
+
+def task_error(x_d: Any, x: Any, task: str = "position") -> np.ndarray:
+    """x̃ = x_d − x, (m,); for the pose task the angle differences are wrapped into (−π, π]."""
+    m = task_dimension(task)
+    error = _validate.vector("x_d", x_d, m) - _validate.vector("x", x, m)
+    if m == 6:
+        error[3:] = -np.remainder(-error[3:] + np.pi, 2.0 * np.pi) + np.pi
+    return error
+
+
+def task_force(h_e: Any, task: str = "position") -> np.ndarray:
+    """The task-space force h_A = T_Aᵀ [f; μ] of the measured end-effector force f = h_e, (m,).
+
+    The environment pushes on the end-effector point only (μ = 0), so h_A = f for the
+    position task and (f, 0, 0, 0) for the pose task.
+    """
+    m = task_dimension(task)
+    force = _validate.vector("h_e", h_e, 3)
+    return force if m == 3 else np.concatenate([force, np.zeros(3)])
+
+
+def contact_torque(robot: Robot, q: Any, h_e: Any) -> np.ndarray:
+    """J_Pᵀ(q) h_e, (nv,): the joint torques that balance the force h_e [N] at the end effector."""
+    J_P = kinematics.geometric_jacobian(robot, q)[:3]
+    return J_P.T @ _validate.vector("h_e", h_e, 3)
+
+
+def _check_square(robot: Robot, task: str, law: str) -> None:
+    m = task_dimension(task)
+    if m != robot.nv:
+        raise DimensionError(
+            f"{law} inverts J_A, so the task dimension must equal the robot's nv: "
+            f"task {task!r} has m = {m}, {robot.name!r} has nv = {robot.nv} "
+            f"(use task='position' for a 3-DoF robot, 'pose' for a 6-DoF one)"
+        )
+
+
+def resolved_acceleration_torque(
+    robot: Robot,
+    q: np.ndarray,
+    dq: np.ndarray,
+    acceleration: np.ndarray,
+    task: str = "position",
+    h_e: np.ndarray | None = None,
+) -> np.ndarray:
+    """τ = B(q) J_A⁻¹(q) (a − J̇_A q̇) + n(q, q̇) [+ J_Pᵀ h_e] for a task acceleration a.
+
+    The inverse-dynamics core of report §10, 12, 13, 14 and 15 (y = J_A⁻¹ (a − J̇_A q̇),
+    τ = B y + n + Jᵀ h_e), with n = C q̇ + F_v q̇ + g. J_A must be square (m = nv).
+    """
+    J_A = dynamics.task_jacobian(robot, q, task)
+    dJ_dq = dynamics.task_jacobian_dot_times_dq(robot, q, dq, task)
+    y = np.linalg.solve(J_A, acceleration - dJ_dq)
+    tau = dynamics.mass_matrix(robot, q) @ y + dynamics.nonlinear_effects(robot, q, dq)
+    if h_e is not None:
+        tau = tau + contact_torque(robot, q, h_e)
+    return tau
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class OperationalPD:
+    """Operational-space PD control with gravity compensation (report §9).
+
+    .. math:: \\tau = g(q) + J_A^T(q) K_P \\tilde x - J_A^T(q) K_D J_A(q) \\dot q,
+              \\qquad \\tilde x = x_d - x_e
+
+    For a constant x_d the equilibrium is x_e = x_d (Siciliano §8.6.1). Without g(q)
+    (``gravity_compensation=False``) it is K_P x̃ = g_A, i.e. x_e = x_d − K_P⁻¹ g_A: for the
+    PPP the end effector settles g_A,z / K_P,z below x_d,z (report §9, third position plot).
+
+    Attributes:
+        model: the robot model the law uses for g(q) and J_A (may differ from the plant).
+        Kp: stiffness K_P [N/m] (N m/rad on angles), (m, m), symmetric positive semi-definite.
+        Kd: damping K_D [N s/m], (m, m).
+        gravity_compensation: include g(q).
+        task: ``"position"`` or ``"pose"`` (module docstring).
+    """
+
+    model: Robot
+    Kp: Any
+    Kd: Any
+    gravity_compensation: bool = True
+    task: str = "position"
+
+    def __post_init__(self) -> None:
+        m = task_dimension(self.task)
+        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
+        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """τ (nv,) for the state (q, q̇) and the set point x_d (m,)."""
+        J_A = dynamics.task_jacobian(self.model, q, self.task)
+        error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
+        tau = J_A.T @ (self.Kp @ error - self.Kd @ (J_A @ dq))
+        if self.gravity_compensation:
+            tau = tau + dynamics.gravity(self.model, q)
+        return tau
+
+    def _law(self) -> str:
+        compensation = "g(q) + " if self.gravity_compensation else ""
+        return f"tau = {compensation}J_A^T Kp (x_d - x_e) - J_A^T Kd J_A dq"
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        return {
+            "law": self._law(),
+            "task": self.task,
+            "Kp": self.Kp,
+            "Kd": self.Kd,
+            "gravity_compensation": self.gravity_compensation,
+        }
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class OperationalInverseDynamics:
+    """Operational-space inverse dynamics control (report §10).
+
+    .. math:: \\tau = B(q) J_A^{-1}(q) \\big(\\ddot x_d + K_D \\dot{\\tilde x}
+              + K_P \\tilde x - \\dot J_A(q, \\dot q) \\dot q\\big) + n(q, \\dot q),
+              \\qquad n = C \\dot q + F \\dot q + g
+
+    With an exact model the error obeys  ẍ̃ + K_D ẋ̃ + K_P x̃ = 0: started on the reference,
+    the end effector tracks it exactly up to the sampling of the digital controller.
+
+    Attributes:
+        model: the robot model of B, n, J_A and J̇_A q̇; its nv must equal the task dimension.
+        Kp: K_P [1/s²], (m, m), symmetric positive semi-definite.
+        Kd: K_D [1/s], (m, m).
+        task: ``"position"`` or ``"pose"``.
+    """
+
+    model: Robot
+    Kp: Any
+    Kd: Any
+    task: str = "position"
+
+    def __post_init__(self) -> None:
+        m = task_dimension(self.task)
+        _check_square(self.model, self.task, type(self).__name__)
+        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
+        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
+
+    def torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_d: np.ndarray,
+        dx_d: np.ndarray,
+        ddx_d: np.ndarray,
+    ) -> np.ndarray:
+        """τ (nv,) for the state (q, q̇) and the reference x_d, ẋ_d, ẍ_d (m,) each."""
+        J_A = dynamics.task_jacobian(self.model, q, self.task)
+        error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
+        acceleration = ddx_d + self.Kd @ (dx_d - J_A @ dq) + self.Kp @ error
+        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task)
+
+    def gains(self) -> dict[str, Any]:
+        """The law's name and gains for the result's JSON."""
+        return {
+            "law": "tau = B J_A^-1 (ddx_d + Kd (dx_d - dx_e) + Kp (x_d - x_e) - dJ_A dq) + n",
+            "task": self.task,
+            "Kp": self.Kp,
+            "Kd": self.Kd,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class TaskTracking:
+    """Binds a task-space law to a reference x_d(t); logs ``x_d``, ``dx_d``, ``ddx_d``.
+
+    The law is called as ``torque(q, dq, x_d)``; with ``feedforward=True`` as
+    ``torque(q, dq, x_d, dx_d, ddx_d)``; ``force_feedback=True`` appends the measured
+    force h_e [N] (3,) as the last argument.
+    """
+
+    law: Any
+    reference: Trajectory
+    feedforward: bool = False
+    force_feedback: bool = False
+
+    def reset(self) -> None:
+        """No internal state."""
+
+    def __call__(
+        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
+    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
+        x_d, dx_d, ddx_d = self.reference(t)
+        arguments: tuple[np.ndarray, ...] = (x_d, dx_d, ddx_d) if self.feedforward else (x_d,)
+        if self.force_feedback:
+            arguments = (*arguments, h_e)
+        tau = self.law.torque(q, dq, *arguments)
+        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d}

@@ -1,0 +1,432 @@
+"""Report sections 11-15: compliance, impedance, admittance, force and parallel control.
+
+Every run starts, as the report's, at x_0 = (0.2, 0.2, 0.2502) m (q = 0), saturates the
+torques at ±50 N, and meets an elastic plane whose normal is the y axis (the PPP's contact
+direction, joint d3): h_e = K (y_e − y_r) e_y while y_e > y_r (:mod:`ppp_pin.environment`).
+
+Environment stiffness K = 1000 N/m in every experiment (the report gives none). Reasons:
+it is of the order of the robot's own stiffnesses (K_P = 500 N/m here), so the contact
+equilibria x_e = (K_P x_d + K x_r)/(K_P + K) fall visibly between x_r and x_d instead of
+collapsing on either; the contact mode of the lightest axis, √(K / m3) = √(1000 / 2) =
+22 rad/s, is resolved by a 1 ms step many times over; and f_d = 1 N gives a 1 mm
+penetration (§14, §15). Override ``stiffness`` to try other surfaces.
+
+Joint limits (the workspace is the box [0, 0.4]³ m, x = d1 + 0.2, y = d3 + 0.2, z = d2 + 0.2502):
+each run checks its set points, waypoints and the theoretical contact equilibrium against
+them and writes what lies outside into the result's notes. Only §11 is affected: the
+report's x_d,y = 0.5 m needs d3 = 0.3 m > 0.2 m, and the contact equilibrium
+y_e = (500·0.5 + 1000·0.4)/1500 = 0.433 m needs d3 = 0.233 m. The §11 experiments therefore
+run with ``joint_limits="record"`` by default — the report's Simulink model had no end
+stops, so this reproduces its figures 18-19 — and the excursion is recorded in
+``limit_events`` and the notes. Two limits-respecting variants, by overrides:
+``joint_limits="stop"`` (the end stop at y = 0.4 m then carries the load: the end effector
+rests on the undeformed plane of ``compliance_contact``, no force), or the set-up moved
+inside the box, e.g. ``x_d=(0.3, 0.35, 0.3)`` with ``rest_position=(0.3, 0.3, 0.3)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin.control.interaction import (
+    Admittance,
+    AdmittanceController,
+    Compliance,
+    ForceControl,
+    ForceController,
+    Impedance,
+)
+from ppp_pin.control.operational import TaskTracking
+from ppp_pin.environment import ElasticPlane
+from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.experiments.operational import (
+    REPORT_START,
+    limit_notes,
+    saturation_notes,
+    start_configuration,
+    tracking_metrics,
+)
+from ppp_pin.robot import Robot, load_robot
+from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.trajectory import Constant, CubicSpline, Trajectory
+
+__all__ = [
+    "AdmittanceConfig",
+    "ComplianceConfig",
+    "ContactConfig",
+    "ForceControlConfig",
+    "ImpedanceConfig",
+    "ParallelForcePositionConfig",
+    "default_config",
+    "run",
+]
+
+ENVIRONMENT_STIFFNESS = 1000.0
+CONTACT_NORMAL = (0.0, 1.0, 0.0)
+#: Times of the six waypoints of §12 and §13 (the report gives none), see ImpedanceConfig.
+WAYPOINT_TIMES = (0.0, 1.0, 2.5, 3.0, 3.5, 4.0)
+
+
+@dataclass(frozen=True)
+class ContactConfig(RunConfig):
+    """The environment and the start shared by sections 11-15.
+
+    Attributes:
+        x_0: initial end-effector position [m].
+        stiffness: environment stiffness K [N/m] (module docstring for the choice).
+        normal: contact normal n, pointing into the environment.
+        rest_position: a point x_r of the undeformed plane [m] (only n·x_r matters).
+    """
+
+    x_0: tuple[float, ...] = REPORT_START
+    stiffness: float = ENVIRONMENT_STIFFNESS
+    normal: tuple[float, ...] = CONTACT_NORMAL
+    rest_position: tuple[float, ...] = (0.3, 0.4, 0.3)
+
+    def environment(self) -> ElasticPlane:
+        return ElasticPlane(
+            stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
+        )
+
+
+@dataclass(frozen=True)
+class ComplianceConfig(ContactConfig):
+    """§11: from x_0 to x_d = (0.3, 0.5, 0.3) m; plane at y_r = 0.51 m (free) or 0.4 m (contact).
+
+    Gains: K_P = 500 N/m, K_D = 100 N s/m per axis. In free motion (B_A = diag(7.76, 2.0,
+    4.88) kg) ζ = K_D / (2 √(K_P b_i)) = 0.80, 1.58, 1.01; in contact along y the stiffness is
+    K_P + K = 1500 N/m and ζ = 100 / (2 √(1500 · 2)) = 0.91, so the end effector settles on the
+    plane without bouncing off it. The balance is y_e = (K_P x_d + K x_r)/(K_P + K) = 0.433 m,
+    f_e = 33.3 N (below the 50 N of d3). At t = 0 the law asks K_P · 0.3 = 150 N on d3 and
+    67 N on d2: both saturate (recorded).
+
+    ``joint_limits="record"``: the report's x_d,y needs d3 = 0.3 m, beyond its 0.2 m limit
+    (module docstring for this choice and the limits-respecting variants).
+    """
+
+    duration: float = 3.0
+    joint_limits: str = "record"
+    x_d: tuple[float, ...] = (0.3, 0.5, 0.3)
+    rest_position: tuple[float, ...] = (0.3, 0.4, 0.3)
+    Kp: float = 500.0
+    Kd: float = 100.0
+
+
+@dataclass(frozen=True)
+class _SplineReference:
+    """Per-axis cubic-spline waypoints of §12-13 (rest-to-rest where the slope changes sign)."""
+
+    times: tuple[float, ...] = WAYPOINT_TIMES
+    x_waypoints: tuple[float, ...] = (0.2, 0.25, 0.3, 0.3, 0.3, 0.3)
+    y_waypoints: tuple[float, ...] = (0.2, 0.22, 0.25, 0.25, 0.25, 0.25)
+    z_waypoints: tuple[float, ...] = (0.2502, 0.22, 0.3, 0.3, 0.3, 0.3)
+    velocities: str = "heuristic"
+
+    def reference(self) -> Trajectory:
+        return CubicSpline.per_axis(
+            self.times,
+            self.x_waypoints,
+            self.y_waypoints,
+            self.z_waypoints,
+            velocities=self.velocities,
+        )
+
+
+@dataclass(frozen=True)
+class ImpedanceConfig(_SplineReference, ContactConfig):
+    """§12: splines through the report's waypoints; plane y_r = 0.26 m (free) or 0.23 m (contact).
+
+    Reference: times (0, 1, 2.5, 3, 3.5, 4) s (the report gives none) with the "heuristic"
+    velocities (zero where the slope changes sign or vanishes): the reference never overshoots
+    the held waypoints (continuous accelerations would overshoot y = 0.25 m by 0.4 mm and
+    z = 0.3 m by 1.9 mm), and the rise of z from 0.22 to 0.3 m in 1.5 s needs 0.21 m/s², half
+    of the 0.44 m/s² the saturated d2 leaves over gravity.
+
+    Gains: M_d = 1 kg, K_D = 60 N s/m, K_P = 500 N/m per axis: the impedance
+    M_d ẍ̃ + K_D ẋ̃ + K_P x̃ = h_A has ω_n = 22 rad/s, ζ = 1.34 in free motion and, with the
+    environment in series (K_P + K = 1500 N/m), ζ = 0.77 in contact. Contact balance
+    y_e = (500 · 0.25 + 1000 · 0.23)/1500 = 0.2367 m, f_e = 6.7 N.
+    """
+
+    duration: float = 5.0
+    rest_position: tuple[float, ...] = (0.2, 0.23, 0.2502)
+    Md: float = 1.0
+    Kd: float = 60.0
+    Kp: float = 500.0
+
+
+@dataclass(frozen=True)
+class AdmittanceConfig(_SplineReference, ContactConfig):
+    """§13: y waypoints (0.2, 0.22, 0.3, …); rest (0.3, 0.31, 0.3) m free, y_r = 0.26 m contact.
+
+    Same times and velocity rule as :class:`ImpedanceConfig`. The compliant frame has the
+    impedance's parameters, M_t = 1 kg, K_Dt = 60 N s/m, K_Pt = 500 N/m, so §12 and §13 can
+    be compared: contact balance y_e = (500 · 0.3 + 1000 · 0.26)/1500 = 0.2733 m, f_e = 13.3 N.
+    The inner motion loop must be faster than Σ_t: K_P = 2500 1/s², K_D = 100 1/s, critically
+    damped at 50 rad/s; the four closed-loop poles in contact are then −30 ± 24.5j (Σ_t with
+    the environment) and −50 (double, the motion loop).
+    """
+
+    duration: float = 5.0
+    y_waypoints: tuple[float, ...] = (0.2, 0.22, 0.3, 0.3, 0.3, 0.3)
+    rest_position: tuple[float, ...] = (0.3, 0.26, 0.3)
+    Mt: float = 1.0
+    Kdt: float = 60.0
+    Kpt: float = 500.0
+    Kp: float = 2500.0
+    Kd: float = 100.0
+
+
+@dataclass(frozen=True)
+class ForceControlConfig(ContactConfig):
+    """§14: f_d = 1 N along y against the plane y_r = 0.3 m; at rest K x_e = K x_r + f_d.
+
+    Gains: M_d = 1 kg, K_D = 120 N s/m, K_P = 900 N/m (inner loop ω_n = 30 rad/s, ζ = 2),
+    K_F = 0.005 m/N, K_I = 0.1 m/(N s). In contact the loop's poles, roots of
+    M_d s³ + K_D s² + K_P (1 + K_F K) s + K_P K_I K, are −43.3 and −38.4 ± 24.7j (ζ = 0.84);
+    K_I is a third of the stability bound K_D (1 + K_F K)/(M_d K) = 0.72 m/(N s). Before
+    contact f_e = 0, so x_F rises at K_I f_d = 0.1 m/s: the 0.1 m gap closes in about 1 s.
+
+    Integrator: bumpless start, x_I(0) = x_e(0) − K_F f_d, so x_F(0) = x_e(0). Along x and z
+    the environment gives no force and f_d has none, so f_d − f_e = 0 there, x_F keeps its
+    initial value and the end effector holds x_0 along those axes.
+    """
+
+    duration: float = 3.0
+    rest_position: tuple[float, ...] = (0.2, 0.3, 0.2502)
+    f_d: tuple[float, ...] = (0.0, 1.0, 0.0)
+    Md: float = 1.0
+    Kd: float = 120.0
+    Kp: float = 900.0
+    Kf: float = 0.005
+    Ki: float = 0.1
+    x_I0: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class ParallelForcePositionConfig(ForceControlConfig):
+    """§15: f_d = 1 N along y, x_d = 0.3 m along x and 0.1 m along z (the report's "0.1 along x"
+    is a typo for z), plane y_r = 0.3 m. Gains as :class:`ForceControlConfig`.
+
+    x_d,y = 0.2 m, the start, so the position loop does not push along the constrained axis
+    at t = 0; whatever its value, the integral of C_F absorbs it there (x_d is a disturbance
+    along Image(K)). The integrator starts at x_I(0) = 0: along x and z f_d − f_e = 0, so
+    x_F = 0 and x_e → x_d there.
+
+    x_d is reached along a rest-to-rest cubic lasting ``x_d_ramp`` = 2 s (0 gives the bare
+    set point): z must descend 0.15 m, and stopping a descent needs an upward acceleration;
+    d2 has only 0.44 m/s² of it over gravity within ±50 N. Under a set-point step the inner
+    loop would drive z down at 20 m/s² and could not stop it before z = 0 (d2's lower limit);
+    along the cubic the deceleration is 6 · 0.15 / 2² = 0.23 m/s².
+    """
+
+    duration: float = 4.0
+    x_d: tuple[float, ...] = (0.3, 0.2, 0.1)
+    x_d_ramp: float = 2.0
+    x_I0: tuple[float, ...] | None = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (np.isfinite(self.x_d_ramp) and self.x_d_ramp >= 0):
+            raise ValueError(f"x_d_ramp must be a finite number >= 0 [s], got {self.x_d_ramp!r}")
+
+    def x_d_reference(self) -> Trajectory:
+        """x_d(t): a rest-to-rest cubic from x_0 to x_d over ``x_d_ramp``, or the set point."""
+        if self.x_d_ramp == 0:
+            return Constant(self.x_d)
+        return CubicSpline(times=(0.0, self.x_d_ramp), waypoints=(self.x_0, self.x_d))
+
+
+def default_config(name: str) -> RunConfig:
+    configs: dict[str, RunConfig] = {
+        "compliance_free": ComplianceConfig(rest_position=(0.3, 0.51, 0.3)),
+        "compliance_contact": ComplianceConfig(),
+        "impedance_free": ImpedanceConfig(rest_position=(0.2, 0.26, 0.2502)),
+        "impedance_contact": ImpedanceConfig(),
+        "admittance_free": AdmittanceConfig(rest_position=(0.3, 0.31, 0.3)),
+        "admittance_contact": AdmittanceConfig(),
+        "force_control": ForceControlConfig(),
+        "parallel_force_position": ParallelForcePositionConfig(),
+    }
+    return configs[name]
+
+
+# --- steady states and metrics ---------------------------------------------------------------
+
+
+def _steady_window(sim: SimulationResult) -> slice:
+    """The last 10 % of the run (at least 0.1 s): where steady-state values are averaged."""
+    rows = max(round(0.1 / sim.settings.dt), len(sim.t) // 10)
+    return slice(len(sim.t) - rows, None)
+
+
+def _spring_balance(stiffness_robot: float, x_d: Any, environment: ElasticPlane) -> np.ndarray:
+    """x_e with a robot spring K_P to x_d in series with the environment (if it is reached)."""
+    x_d = np.asarray(x_d, dtype=float)
+    n = environment.n
+    if environment.penetration(x_d) <= 0.0:
+        return x_d
+    K = environment.stiffness
+    along = stiffness_robot * (n @ x_d) + K * (n @ np.asarray(environment.rest_position))
+    along /= stiffness_robot + K
+    return x_d + (along - n @ x_d) * n
+
+
+def _contact_metrics(sim: SimulationResult, predicted: np.ndarray) -> dict[str, Any]:
+    window = _steady_window(sim)
+    env = sim.environment
+    normal = env.n if env is not None else np.array(CONTACT_NORMAL)
+    force = sim.h_e @ normal
+    return {
+        "steady_x_e": sim.x[window].mean(axis=0),
+        "predicted_steady_x_e": predicted,
+        "steady_force": float(force[window].mean()),
+        "predicted_steady_force": 0.0
+        if env is None
+        else float(np.linalg.norm(env.force(predicted))),
+        "max_force": float(force.max()),
+        "contact_fraction": float(np.mean(force > 0.0)),
+    }
+
+
+def _result(
+    robot: Robot,
+    spec: ExperimentSpec,
+    config: ContactConfig,
+    sim: SimulationResult,
+    controller: dict[str, Any],
+    metrics: dict[str, Any],
+    checked: dict[str, Any],
+    notes: tuple[str, ...] = (),
+    arrays: dict[str, np.ndarray] | None = None,
+) -> ExperimentResult:
+    limit = limit_notes(robot, checked)
+    if limit and config.joint_limits == "record":
+        limit.append(
+            "joint_limits='record': the report's model had no end stops, so the run goes on "
+            "beyond the limit and the excursion is in limit_events"
+        )
+    return ExperimentResult(
+        spec=spec,
+        robot=robot.name,
+        sim=sim,
+        controller=controller,
+        config=config,
+        environment=sim.environment.to_dict() if sim.environment is not None else None,
+        metrics=metrics,
+        notes=(*limit, *notes, *saturation_notes(sim)),
+        arrays=arrays or {},
+    )
+
+
+# --- the five schemes --------------------------------------------------------------------
+
+
+def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) -> ExperimentResult:
+    environment = config.environment()
+    law = Compliance(model=robot, Kp=config.Kp, Kd=config.Kd)
+    controller = TaskTracking(law=law, reference=Constant(config.x_d))
+    q0 = start_configuration(robot, config.x_0)
+    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    predicted = _spring_balance(config.Kp, config.x_d, environment)
+    metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
+    checked = {"set point x_d": config.x_d, "predicted equilibrium": predicted}
+    return _result(robot, spec, config, sim, law.gains(), metrics, checked)
+
+
+def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> ExperimentResult:
+    environment = config.environment()
+    law = Impedance(model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp)
+    reference = config.reference()
+    controller = TaskTracking(law=law, reference=reference, feedforward=True, force_feedback=True)
+    q0 = start_configuration(robot, config.x_0)
+    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    x_final = reference(config.times[-1])[0]
+    predicted = _spring_balance(config.Kp, x_final, environment)
+    metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
+    checked = {"final x_d": x_final, "predicted equilibrium": predicted}
+    return _result(robot, spec, config, sim, law.gains(), metrics, checked)
+
+
+def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) -> ExperimentResult:
+    environment = config.environment()
+    law = Admittance(
+        model=robot, Mt=config.Mt, Kdt=config.Kdt, Kpt=config.Kpt, Kp=config.Kp, Kd=config.Kd
+    )
+    reference = config.reference()
+    controller = AdmittanceController(law=law, reference=reference)
+    q0 = start_configuration(robot, config.x_0)
+    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    x_final = reference(config.times[-1])[0]
+    predicted = _spring_balance(config.Kpt, x_final, environment)
+    window = _steady_window(sim)
+    metrics = {
+        **tracking_metrics(sim),
+        **_contact_metrics(sim, predicted),
+        "steady_x_t": sim.signals["x_t"][window].mean(axis=0),
+        "max_abs_x_t_minus_x_e": np.max(np.abs(sim.signals["x_t"] - sim.x), axis=0),
+    }
+    checked = {"final x_d": x_final, "predicted equilibrium": predicted}
+    return _result(robot, spec, config, sim, law.gains(), metrics, checked)
+
+
+def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> ExperimentResult:
+    environment = config.environment()
+    parallel = isinstance(config, ParallelForcePositionConfig)
+    law = ForceControl(
+        model=robot,
+        Md=config.Md,
+        Kd=config.Kd,
+        Kp=config.Kp,
+        Kf=config.Kf,
+        Ki=config.Ki,
+        parallel=parallel,
+    )
+    x_d = config.x_d_reference() if parallel else None  # type: ignore[attr-defined]
+    controller = ForceController(law=law, f_d=Constant(config.f_d), x_d=x_d, x_I0=config.x_I0)
+    q0 = start_configuration(robot, config.x_0)
+    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    window = _steady_window(sim)
+    K_matrix = environment.stiffness * np.outer(environment.n, environment.n)
+    f_d = np.asarray(config.f_d, dtype=float)
+    x_r = np.asarray(environment.rest_position)
+    if parallel:
+        identity = "x_e = x_d + C_F (K (x_r - x_e) + f_d)"
+        lhs, rhs = sim.x, sim.signals["x_d"] + sim.signals["x_F"]
+    else:
+        identity = "K x_e = K x_r + f_d"
+        lhs, rhs = sim.x @ K_matrix.T, np.broadcast_to(K_matrix @ x_r + f_d, sim.x.shape)
+    n = environment.n
+    held = np.asarray(config.x_d if parallel else config.x_0, dtype=float)  # type: ignore[attr-defined]
+    predicted = held + (n @ (x_r - held) + (n @ f_d) / environment.stiffness) * n
+    metrics = {
+        **_contact_metrics(sim, predicted),
+        "steady_force_error": float(n @ f_d - (sim.h_e[window] @ n).mean()),
+        "identity": identity,
+        "identity_lhs_steady": lhs[window].mean(axis=0),
+        "identity_rhs_steady": rhs[window].mean(axis=0),
+        "identity_residual_steady": (lhs[window] - rhs[window]).mean(axis=0),
+    }
+    if parallel:
+        metrics.update(tracking_metrics(sim))
+    checked = {"predicted equilibrium": predicted}
+    x_I0 = sim.signals["x_F"][0] - law.Kf @ law.force_error(sim.signals["f_d"][0], sim.h_e[0])
+    notes = (f"integrator initial state x_I(0) = {np.round(x_I0, 6).tolist()} m",)
+    arrays = {"identity_lhs": np.asarray(lhs), "identity_rhs": np.asarray(rhs)}
+    return _result(robot, spec, config, sim, law.gains(), metrics, checked, notes, arrays)
+
+
+def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+    robot = load_robot()
+    if isinstance(config, ComplianceConfig):
+        return _compliance(robot, spec, config)
+    if isinstance(config, ImpedanceConfig):
+        return _impedance(robot, spec, config)
+    if isinstance(config, AdmittanceConfig):
+        return _admittance(robot, spec, config)
+    if isinstance(config, ForceControlConfig):
+        return _force(robot, spec, config)
+    raise TypeError(f"no interaction experiment takes a {type(config).__name__}")

@@ -1,0 +1,206 @@
+"""Report sections 9-10: operational-space PD with gravity compensation and inverse dynamics.
+
+Both start, as the report does, from the end-effector position x_0 = (0.2, 0.2, 0.2502) m
+(q = 0) and saturate the torques at ±50 N. The PPP maps x = d1 + 0.2, y = d3 + 0.2,
+z = d2 + 0.2502, so its joint limits make the workspace the box [0, 0.4]³ m: every set point
+and waypoint of these two sections lies inside it (checked at run time, see
+:func:`limit_notes`).
+
+Gravity acts on z only (g_A = (0, 0, 47.8728) N): of the ±50 N of joint d2, only 2.13 N are
+left to accelerate the end effector upwards, (50 − 47.87) / 4.88 = 0.44 m/s². The references
+are chosen so that no motion needs more.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin import kinematics
+from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD, TaskTracking
+from ppp_pin.errors import ReachabilityError
+from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.robot import Robot, load_robot
+from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.trajectory import Constant, CubicSpline
+
+__all__ = [
+    "OperationalInverseDynamicsConfig",
+    "OperationalPDConfig",
+    "default_config",
+    "limit_notes",
+    "run",
+    "saturation_notes",
+    "start_configuration",
+    "tracking_metrics",
+]
+
+REPORT_START = (0.2, 0.2, 0.2502)
+
+
+@dataclass(frozen=True)
+class OperationalPDConfig(RunConfig):
+    """§9: from x_0 = (0.2, 0.2, 0.2502) m to the set point x_d = (0.3, 0.3, 0.3) m.
+
+    Gains: K_P = 400 N/m and K_D = 100 N s/m on every axis. With gravity compensated each
+    axis is b_i ẍ + K_D ẋ + K_P x = K_P x_d with B_A = diag(7.76, 2.0, 4.88) kg: ω_n =
+    √(K_P/b_i) = 7.2, 14.1, 9.1 rad/s and ζ = K_D / (2 √(K_P b_i)) = 0.90, 1.77, 1.13, so
+    x and y settle within about 1 s. At t = 0 the law asks K_P x̃ = 40 N on x and y, and on z
+    19.9 N + g = 67.8 N: joint d2 saturates at 50 N and z rises at first at 0.44 m/s² only
+    (recorded in the result); still settled within 3 s.
+
+    Without compensation the equilibrium is K_P x̃ = g_A: z settles g_A,z / K_P,z =
+    47.8728 / 400 = 0.120 m below x_d,z, at 0.180 m (inside the box; report §9's "fall").
+    """
+
+    duration: float = 3.0
+    x_0: tuple[float, ...] = REPORT_START
+    x_d: tuple[float, ...] = (0.3, 0.3, 0.3)
+    Kp: float = 400.0
+    Kd: float = 100.0
+    gravity_compensation: bool = True
+
+
+@dataclass(frozen=True)
+class OperationalInverseDynamicsConfig(RunConfig):
+    """§10: cubic splines per axis through the report's waypoints at ``times``.
+
+    Waypoints x = (0.2, 0.25, 0.3), y = (0.2, 0.1, 0.2), z = (0.2502, 0.2, 0.1) m, zero
+    velocity at both ends, accelerations continuous at the via point; the times (0, 1.5, 3) s
+    (the report gives none) keep the deceleration of the descending z, an upward acceleration,
+    at 0.17 m/s², well inside the 0.44 m/s² the saturated d2 allows over gravity.
+
+    Gains: K_P = 400 1/s², K_D = 40 1/s: the error ẍ̃ + K_D ẋ̃ + K_P x̃ = 0 is critically
+    damped with ω_n = 20 rad/s. The run starts on the reference, so only the sampling of the
+    digital controller leaves an error.
+    """
+
+    duration: float = 4.0
+    times: tuple[float, ...] = (0.0, 1.5, 3.0)
+    x_waypoints: tuple[float, ...] = (0.2, 0.25, 0.3)
+    y_waypoints: tuple[float, ...] = (0.2, 0.1, 0.2)
+    z_waypoints: tuple[float, ...] = (0.2502, 0.2, 0.1)
+    velocities: str = "continuous"
+    Kp: float = 400.0
+    Kd: float = 40.0
+
+
+def default_config(name: str) -> RunConfig:
+    if name == "operational_pd_gravity":
+        return OperationalPDConfig()
+    if name == "operational_pd_no_gravity":
+        return OperationalPDConfig(gravity_compensation=False)
+    if name == "operational_inverse_dynamics":
+        return OperationalInverseDynamicsConfig()
+    raise KeyError(name)
+
+
+# --- shared by the operational and interaction experiments ---------------------------------
+
+
+def start_configuration(robot: Robot, x_0: Any) -> np.ndarray:
+    """q at which the end effector is at x_0 [m] (raises if outside the joint limits)."""
+    return kinematics.inverse(robot, np.asarray(x_0, dtype=float))
+
+
+def limit_notes(robot: Robot, points: Mapping[str, Any]) -> list[str]:
+    """A note for each labelled end-effector position [m] that lies beyond the joint limits."""
+    notes = []
+    for label, point in points.items():
+        try:
+            kinematics.inverse(robot, np.asarray(point, dtype=float))
+        except ReachabilityError as exc:
+            notes.append(f"{label} {np.round(np.asarray(point), 6).tolist()} m: {exc}")
+    return notes
+
+
+def saturation_notes(sim: SimulationResult) -> list[str]:
+    """What the saturation did, joint by joint, or nothing when the law never asked too much."""
+    if not sim.saturated:
+        return []
+    over = np.abs(sim.tau_command) > sim.torque_limit + 1e-12
+    notes = []
+    for j, name in enumerate(sim.joint_names):
+        if over[:, j].any():
+            peak = float(np.max(np.abs(sim.tau_command[:, j])))
+            notes.append(
+                f"saturation: the law asked for up to {peak:.3g} on joint {name}; the applied "
+                f"torque was clipped at ±{sim.torque_limit[j]:g} over "
+                f"{100.0 * over[:, j].mean():.1f}% of the samples"
+            )
+    return notes
+
+
+def tracking_metrics(sim: SimulationResult) -> dict[str, Any]:
+    """Final error, RMS and max tracking error of x_e against the logged x_d, per axis [m]."""
+    error = sim.signals["x_d"] - sim.x
+    return {
+        "final_error": error[-1],
+        "final_error_norm": float(np.linalg.norm(error[-1])),
+        "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0)),
+        "max_abs_tracking_error": np.max(np.abs(error), axis=0),
+    }
+
+
+def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> ExperimentResult:
+    law = OperationalPD(
+        model=robot, Kp=config.Kp, Kd=config.Kd, gravity_compensation=config.gravity_compensation
+    )
+    controller = TaskTracking(law=law, reference=Constant(config.x_d))
+    q0 = start_configuration(robot, config.x_0)
+    sim = simulate(robot, controller, q0, **config.sim_kwargs())
+    metrics = tracking_metrics(sim)
+    notes = limit_notes(robot, {"set point x_d": config.x_d})
+    if not config.gravity_compensation:
+        notes.append(
+            "no gravity compensation: the equilibrium is Kp (x_d - x_e) = g_A, so z settles "
+            "g_A,z / Kp,z below x_d,z"
+        )
+    return ExperimentResult(
+        spec=spec,
+        robot=robot.name,
+        sim=sim,
+        controller=law.gains(),
+        config=config,
+        metrics=metrics,
+        notes=(*notes, *saturation_notes(sim)),
+    )
+
+
+def _inverse_dynamics(
+    robot: Robot, spec: ExperimentSpec, config: OperationalInverseDynamicsConfig
+) -> ExperimentResult:
+    law = OperationalInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+    reference = CubicSpline.per_axis(
+        config.times,
+        config.x_waypoints,
+        config.y_waypoints,
+        config.z_waypoints,
+        velocities=config.velocities,
+    )
+    controller = TaskTracking(law=law, reference=reference, feedforward=True)
+    q0 = start_configuration(robot, reference(0.0)[0])
+    sim = simulate(robot, controller, q0, **config.sim_kwargs())
+    waypoints = np.column_stack([config.x_waypoints, config.y_waypoints, config.z_waypoints])
+    notes = limit_notes(robot, {f"waypoint {k}": point for k, point in enumerate(waypoints)})
+    return ExperimentResult(
+        spec=spec,
+        robot=robot.name,
+        sim=sim,
+        controller=law.gains(),
+        config=config,
+        metrics=tracking_metrics(sim),
+        notes=(*notes, *saturation_notes(sim)),
+    )
+
+
+def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+    robot = load_robot()
+    if isinstance(config, OperationalPDConfig):
+        return _pd(robot, spec, config)
+    if isinstance(config, OperationalInverseDynamicsConfig):
+        return _inverse_dynamics(robot, spec, config)
+    raise TypeError(f"no operational-space experiment takes a {type(config).__name__}")
