@@ -29,6 +29,8 @@ def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[st
         references = {"x_d": signals["x_d"]} if "x_d" in signals else {}
         if "x_t" in signals:
             references["x_t"] = signals["x_t"]
+        if "x_F" in signals and "x_d" not in signals:
+            references["x_F"] = signals["x_F"]
         return "x", result.sim.x, references
     references = {"q_d": signals["q_d"]} if "q_d" in signals else {}
     return "q", result.sim.q, references
@@ -44,8 +46,9 @@ def scope(result: ExperimentResult) -> Figure:
     nv = sim.tau.shape[1]
     show_force = sim.environment is not None or "f_d" in sim.signals
     show_theta = "theta_hat" in sim.signals
+    show_identity = "identity_lhs" in result.arrays and "identity_rhs" in result.arrays
     rows = max(coords, nv)
-    extra = int(show_force) + int(show_theta)
+    extra = int(show_force) + int(show_theta) + int(show_identity)
     figure = Figure(figsize=(11, 2.0 * (rows + extra) + 0.8), layout="constrained")
     grid = figure.add_gridspec(rows + extra, 2)
     figure.suptitle(f"§{result.spec.section} {result.spec.title} ({result.name})")
@@ -101,10 +104,32 @@ def scope(result: ExperimentResult) -> Figure:
         axis.set_ylabel("parameters")
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize=7, ncol=4)
+        row += 1
+    if show_identity:
+        _identity_panels(result, figure, grid[row, :])
     for axis in figure.axes:
         if axis.get_subplotspec().is_last_row():
             axis.set_xlabel("t [s]")
     return figure
+
+
+def _identity_panels(result: ExperimentResult, figure: Figure, cell: object) -> None:
+    """A steady-state identity ``lhs = rhs`` (report figures 31, 35), one panel per component.
+
+    Drawn from ``result.arrays["identity_lhs"]``, ``["identity_rhs"]`` (N, 3), labelled by the
+    two sides of ``result.metrics["identity"]``.
+    """
+    lhs, rhs = result.arrays["identity_lhs"], result.arrays["identity_rhs"]
+    text = str(result.metrics.get("identity", "lhs = rhs"))
+    left, _, right = text.partition(" = ")
+    cells = cell.subgridspec(1, lhs.shape[1])  # type: ignore[attr-defined]
+    for i in range(lhs.shape[1]):
+        axis = figure.add_subplot(cells[0, i])
+        axis.plot(result.sim.t, lhs[:, i], color="C0", label=left or "lhs")
+        axis.plot(result.sim.t, rhs[:, i], "--", color="C1", label=right or "rhs")
+        axis.set_title(f"{_AXES[i] if i < len(_AXES) else i} component", fontsize=8)
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize=7)
 
 
 def save_scope(result: ExperimentResult, path: str | os.PathLike[str], dpi: int = 90) -> None:
