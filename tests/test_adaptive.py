@@ -1,0 +1,161 @@
+"""Adaptive control (report §8): regressors against the equations of motion, tracking error
+to zero, and parameter convergence where the reference excites the regressor."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ppp_pin import experiments, load_robot
+from ppp_pin.control.adaptive import AdaptiveTracking, LinkRegressor, PinocchioRegressor, SlotineLi
+from ppp_pin.errors import DimensionError, GainError
+from ppp_pin.experiments.adaptive import excitation
+from ppp_pin.robot import urdf_path
+from ppp_pin.trajectory import Sinusoid
+
+
+@pytest.fixture(scope="module")
+def link():
+    return load_robot(urdf_path("link1dof"))
+
+
+@pytest.fixture(scope="module")
+def ppp():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def report_run():
+    return experiments.run("adaptive_1dof")
+
+
+def _plant_torque(robot, q, dq, ddq):
+    return pin.rnea(robot.model, robot.data, q, dq, ddq) + robot.model.damping * dq
+
+
+def test_link_regressor_is_the_plant(link):
+    theta = LinkRegressor.true_parameters(link)
+    # the URDF's numbers: I = m/12 (L^2 + a^2) + m l_c^2, F = damping, G = m g l_c
+    np.testing.assert_allclose(theta, [2 / 12 * (0.36 + 0.0016) + 2 * 0.09, 0.5, 2 * 9.81 * 0.3])
+    rng = np.random.default_rng(11)
+    for q, dq, ddq in rng.normal(size=(5, 3, 1)):
+        Y = LinkRegressor()(q, dq, dq, ddq)
+        np.testing.assert_allclose(Y @ theta, _plant_torque(link, q, dq, ddq), atol=1e-12)
+        # the report's pairing theta = [F, I, G] against the same Y is not the plant
+        assert not np.allclose(Y @ theta[[1, 0, 2]], _plant_torque(link, q, dq, ddq))
+
+
+def test_pinocchio_regressor_for_the_ppp(ppp):
+    rng = np.random.default_rng(5)
+    full = PinocchioRegressor(robot=ppp, columns=tuple(range(30)))
+    masses = PinocchioRegressor(robot=ppp, columns=(0, 10, 20))
+    np.testing.assert_allclose(masses.true_parameters(ppp), [2.88, 2.88, 2.0])
+    for q, dq, ddq in rng.normal(size=(5, 3, 3)) * 0.1:
+        Y = full(q, dq, dq, ddq)
+        np.testing.assert_allclose(
+            Y @ full.all_parameters(ppp), _plant_torque(ppp, q, dq, ddq), atol=1e-10
+        )
+        others = np.delete(Y, [0, 10, 20], axis=1)
+        np.testing.assert_allclose(others, 0.0, atol=1e-12)  # only the masses matter
+        np.testing.assert_allclose(
+            masses(q, dq, dq, ddq) @ [2.88, 2.88, 2.0], _plant_torque(ppp, q, dq, ddq), atol=1e-10
+        )
+
+
+def test_tracking_error_tends_to_zero(report_run):
+    error = report_run.sim.signals["q_d"][:, 0] - report_run.sim.q[:, 0]
+    t = report_run.sim.t
+    early, late = np.abs(error[t < 1.0]).max(), np.abs(error[t > t[-1] - 2.0]).max()
+    assert late < 1e-3 and late < early / 20
+    assert not report_run.sim.saturated
+
+
+def test_excited_parameters_converge_under_the_report_sinusoid(report_run):
+    # A single zero-mean sinusoid leaves one direction of theta almost unexcited (ddq_r and
+    # sin q nearly collinear). What the theory promises: F and the excited combination
+    # converge; the leftover error lies along the least-excited direction.
+    sim, theta = report_run.sim, report_run.arrays["theta"]
+    theta_err = sim.signals["theta_hat"][-1] - theta
+    assert abs(theta_err[1] / theta[1]) < 0.01  # F
+    law = SlotineLi(
+        regressor=LinkRegressor(),
+        Lambda=report_run.controller["Lambda"],
+        KD=report_run.controller["KD"],
+        Gamma=report_run.controller["Gamma"],
+    )
+    rows = [
+        LinkRegressor()(q, dq, dq_d, ddq_d)
+        for q, dq, dq_d, ddq_d in zip(sim.q, sim.dq, sim.signals["dq_d"], sim.signals["ddq_d"])
+    ]
+    Y = np.concatenate(rows)
+    # prediction error of the estimated model along the motion: small against Y theta
+    assert np.sqrt(np.mean((Y @ theta_err) ** 2)) < 0.02 * np.sqrt(np.mean((Y @ theta) ** 2))
+    M = Y.T @ Y / len(Y)
+    eigenvalues, vectors = np.linalg.eigh(M)
+    assert eigenvalues[0] < 1e-2 * eigenvalues[1]
+    alignment = abs(vectors[:, 0] @ theta_err) / np.linalg.norm(theta_err)
+    assert alignment > 0.9
+    assert excitation(law, sim)[0] < 0.01
+
+
+def test_estimates_converge_with_a_persistently_exciting_sinusoid():
+    result = experiments.run("adaptive_1dof", offset=0.5)  # q_d = 0.5 + sin(2 t)
+    theta = result.arrays["theta"]
+    theta_hat = result.sim.signals["theta_hat"]
+    start_error = np.abs(theta_hat[0] - theta) / theta
+    np.testing.assert_allclose(start_error, 0.2)  # 80 % of the truth
+    assert np.all(np.abs(theta_hat[-1] - theta) / theta < 0.02)
+    assert result.metrics["excitation_eigenvalues"][0] > 0.1
+
+
+def test_adaptive_result_arrays_and_notes(report_run):
+    arrays = report_run.npz_arrays()
+    assert arrays["theta"].shape == (3,)
+    assert arrays["theta_hat"].shape == (len(arrays["t"]), 3)
+    summary = report_run.summary()
+    assert summary["controller"]["parameters"] == ["I", "F", "G"]
+    np.testing.assert_array_equal(summary["controller"]["Gamma"], np.diag([2.0, 7.5, 35.0]))
+    notes = " ".join(summary["notes"])
+    assert "80%" in notes and "contradicts" in notes
+
+
+def test_adaptive_ppp_tracks_and_identifies_the_excited_masses():
+    result = experiments.run("adaptive_ppp")
+    sim, theta = result.sim, result.arrays["theta"]
+    error = sim.signals["q_d"] - sim.q
+    assert np.abs(error[sim.t > sim.t[-1] - 2.0]).max() < 5e-3
+    theta_hat = sim.signals["theta_hat"][-1]
+    assert theta_hat[0] == pytest.approx(theta[0], rel=0.03)  # m1
+    assert theta_hat[1] + theta_hat[2] == pytest.approx(theta[1] + theta[2], rel=0.01)  # m2 + m3
+    assert not sim.saturated
+
+
+def test_update_law_integrates_gamma_y_sigma(link):
+    law = SlotineLi(regressor=LinkRegressor(), Lambda=5.0, KD=10.0, Gamma=[2.0, 7.5, 35.0])
+    controller = AdaptiveTracking(
+        law=law, reference=Sinusoid(amplitude=(1.0,), omega=2.0), theta0=[0.2, 0.4, 5.0]
+    )
+    q, dq = np.array([0.1]), np.array([-0.3])
+    _, first = controller(0.0, q, dq, np.zeros(3))
+    _, second = controller(0.01, q, dq, np.zeros(3))
+    q_d, dq_d, ddq_d = Sinusoid(amplitude=(1.0,), omega=2.0)(0.0)
+    dq_r, ddq_r = dq_d + 5 * (q_d - q), ddq_d + 5 * (dq_d - dq)
+    sigma = dq_r - dq
+    Y = np.array([[ddq_r[0], dq_r[0], np.sin(q[0])]])
+    np.testing.assert_allclose(first["theta_hat"], [0.2, 0.4, 5.0])
+    np.testing.assert_allclose(
+        second["theta_hat"] - first["theta_hat"], 0.01 * np.diag([2.0, 7.5, 35.0]) @ Y.T @ sigma
+    )
+    controller.reset()
+    np.testing.assert_allclose(controller(0.0, q, dq, np.zeros(3))[1]["theta_hat"], [0.2, 0.4, 5])
+
+
+def test_bad_adaptive_input():
+    with pytest.raises(GainError, match="Lambda must be positive definite"):
+        SlotineLi(regressor=LinkRegressor(), Lambda=0.0, KD=1.0, Gamma=1.0)
+    with pytest.raises(GainError, match="Gamma"):
+        SlotineLi(regressor=LinkRegressor(), Lambda=1.0, KD=1.0, Gamma=[1.0, -1.0, 1.0])
+    law = SlotineLi(regressor=LinkRegressor(), Lambda=1.0, KD=1.0, Gamma=1.0)
+    with pytest.raises(DimensionError, match="theta0"):
+        AdaptiveTracking(law=law, reference=Sinusoid(amplitude=(1.0,)), theta0=[1.0, 2.0])
