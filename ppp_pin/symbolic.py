@@ -8,7 +8,7 @@ rotational inertia) read from the URDF with yourdfpy. Nothing of the result is t
   kinematics of the end-effector position (§1.4);
 - centres of mass p_li and partial Jacobians J_Pi = ∂p_li/∂q, angular Jacobians J_Oi from
   S(ω_i) = Ṙ_i R_iᵀ (§2.1);
-- the inertia matrix, translational and rotational parts (Siciliano eq. 7.32),
+- the inertia matrix, translational and rotational parts (Siciliano et al., *Robotics*, ch. 7),
 
   .. math::
       B(q) = \\sum_i m_i J_{P_i}^T J_{P_i} + J_{O_i}^T R_i I_i R_i^T J_{O_i}
@@ -203,7 +203,7 @@ def christoffel_symbols(B: sp.Matrix, q: Sequence[sp.Symbol]) -> sp.Array:
         c_{ijk} = \\tfrac12 \\left(\\frac{\\partial b_{ij}}{\\partial q_k}
         + \\frac{\\partial b_{ik}}{\\partial q_j} - \\frac{\\partial b_{jk}}{\\partial q_i}\\right)
 
-    (Siciliano eq. 7.45; report §3.1 prints the last sign as "+", which is wrong.)
+    (report §3.1 prints the last sign as "+", which is wrong.)
     """
     n = len(q)
     return sp.Array(

@@ -454,7 +454,7 @@ def well_conditioned_ur5_states(robot, rng, count):
 
 def test_operational_space_identities_on_ur5(ur5):
     """Pose task, square J_A: B_A = J_A⁻ᵀ B J_A⁻¹ and u = J_A⁻ᵀ (B q̈ + C q̇ + g) with
-    ẍ = J_A q̈ + J̇_A q̇ (Siciliano eq. 7.126); the report's C_A ẋ without its minus sign fails."""
+    ẍ = J_A q̈ + J̇_A q̇; the report's C_A ẋ without its minus sign fails."""
     rng = np.random.default_rng(31)
     for q, dq, ddq in well_conditioned_ur5_states(ur5, rng, 8):
         ops = dynamics.operational_space(ur5, q, dq, task="pose")
