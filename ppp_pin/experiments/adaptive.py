@@ -15,6 +15,7 @@ from ppp_pin.control.adaptive import (
 )
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.experiments.joint import check_gains
 from ppp_pin.robot import Robot, load_robot, urdf_path
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Sinusoid
@@ -66,6 +67,10 @@ class Adaptive1DoFConfig(RunConfig):
     Gamma: tuple[float, ...] = (2.0, 7.5, 35.0)
     theta0_fraction: float = 0.8
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_gains(self, "Lambda", "KD", "Gamma")
+
 
 @dataclass(frozen=True)
 class AdaptivePPPConfig(RunConfig):
@@ -101,6 +106,10 @@ class AdaptivePPPConfig(RunConfig):
     torque_limit: float = 100.0
     theta0_fraction: float = 0.8
     columns: tuple[int, ...] = (0, 10, 20)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_gains(self, "Lambda", "KD", "Gamma")
 
 
 def default_config(name: str) -> RunConfig:

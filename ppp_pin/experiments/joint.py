@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
@@ -20,10 +21,23 @@ __all__ = [
     "JointInverseDynamicsConfig",
     "JointPDConfig",
     "JointPDSineConfig",
+    "check_gains",
     "default_config",
     "run",
     "scaled_masses",
 ]
+
+
+def check_gains(config: RunConfig, *names: str) -> None:
+    """Validate the configuration's gains (scalars or diagonals) as the laws will.
+
+    Raises:
+        GainError: (a ValueError) a negative or non-finite gain, so that a bad override is
+            refused before anything runs.
+    """
+    for name in names:
+        value = getattr(config, name)
+        gain_matrix(name, value, int(np.size(value)) if np.ndim(value) == 1 else 1)
 
 
 @dataclass(frozen=True)
@@ -42,6 +56,10 @@ class JointPDConfig(RunConfig):
     Kp: float = 400.0
     Kd: float = 80.0
     gravity_compensation: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_gains(self, "Kp", "Kd")
 
 
 @dataclass(frozen=True)
@@ -69,6 +87,10 @@ class JointPDSineConfig(RunConfig):
     Kp: float = 400.0
     Kd: float = 80.0
     gravity_compensation: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_gains(self, "Kp", "Kd")
 
 
 @dataclass(frozen=True)
@@ -114,6 +136,7 @@ class JointInverseDynamicsConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        check_gains(self, "Kp", "Kd")
         if not (np.isfinite(self.mass_scale) and self.mass_scale > 0):
             raise ValueError(f"mass_scale must be a finite number > 0, got {self.mass_scale!r}")
         for key in ("qk1", "qk2", "qk3"):
