@@ -1,0 +1,513 @@
+"""Simulation speed of ppp-pin against MuJoCo and the cost floors (issue 7).
+
+    /work/venv/bin/python benchmarks/run.py            # full run (about 2-3 minutes)
+    /work/venv/bin/python benchmarks/run.py --quick    # 3 rounds, no `ppp-pin report`
+
+In one process, interleaved (round-robin rounds, median per case), it times:
+
+- every registered experiment's ``experiments.run(name)`` (no saving), per step;
+- a MuJoCo reference of the same plant (benchmarks/ppp.xml) and law for the joint-space
+  experiments (mj_step1 -> Python law -> mj_step2), and two operational laws;
+- the Pinocchio-calls-only floor of each experiment (its recorded Pinocchio calls replayed);
+- the pure-Python closed form of the PPP under joint PD (constant B and g);
+- issue 7's own set-up: joint PD + gravity compensation for 10 s at 1 ms.
+
+Then ``ppp-pin report`` end to end and ``import ppp_pin`` in subprocesses, the correctness
+checks (MuJoCo and ppp-pin reach the same state), the targets of issue 7 (PASS/FAIL, printed,
+never asserted) and the result digests against benchmarks/digests.json (``--write-digests``
+records them: the "no change of results" check for optimisations).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import gc
+import hashlib
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import floors
+import mujoco_reference
+
+from ppp_pin import experiments, load_robot
+
+HERE = Path(__file__).resolve().parent
+DIGESTS = HERE / "digests.json"
+JOINT_SECTIONS = (6, 7, 8)
+OPERATIONAL_SECTIONS = tuple(range(9, 16))
+ISSUE_DURATION = 10.0
+TARGET_JOINT_RATIO = 0.8
+TARGET_OPERATIONAL_RATIO = 2.0
+TARGET_REPORT_S = 20.0
+TARGET_IMPORT_S = 0.5
+
+
+@dataclass
+class Case:
+    """One timed thing: ``run()`` is called once per round."""
+
+    label: str
+    run: Callable[[], Any]
+    steps: int
+    times: list[float] = field(default_factory=list)
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.times)
+
+    @property
+    def us_per_step(self) -> float:
+        return 1e6 * self.median / self.steps
+
+
+@dataclass
+class ExperimentCase:
+    name: str
+    section: int
+    case: Case
+    floor: Case
+    reference: Case | None
+    result: Any
+    calls_per_step: dict[str, float]
+
+
+def machine() -> dict[str, str]:
+    cpu = "unknown"
+    with open("/proc/cpuinfo") as stream:
+        for line in stream:
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    return {
+        "date": datetime.date.today().isoformat(),
+        "nproc": str(os.cpu_count()),
+        "cpu": cpu,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
+        "mujoco": mujoco.__version__,
+        "loadavg": " ".join(f"{v:.2f}" for v in os.getloadavg()),
+    }
+
+
+def digest(result: Any) -> str:
+    """SHA-256 of every array of the result's npz (names, dtypes, shapes, bytes)."""
+    sha = hashlib.sha256()
+    for key, value in sorted(result.npz_arrays().items()):
+        array = np.ascontiguousarray(value)
+        sha.update(f"{key}:{array.dtype.str}:{array.shape}".encode())
+        sha.update(array.tobytes())
+    return sha.hexdigest()
+
+
+def discover(notes: list[str]) -> list[ExperimentCase]:
+    """Every experiment that runs now, with its recorded Pinocchio calls and its reference."""
+    found = []
+    for spec in experiments.specs():
+        name = spec.name
+        try:
+            config = experiments.config(name)
+        except ModuleNotFoundError as exc:
+            notes.append(f"{name}: skipped, module not written yet ({exc.name})")
+            continue
+        except Exception as exc:  # an experiment under construction
+            notes.append(f"{name}: skipped, its configuration fails: {type(exc).__name__}: {exc}")
+            continue
+        try:
+            with floors.PinocchioCalls() as calls:
+                result = experiments.run(name)
+        except Exception as exc:  # an experiment under construction
+            notes.append(f"{name}: skipped, it fails: {type(exc).__name__}: {exc}")
+            continue
+        steps = result.sim.settings.steps
+        counts = {key: value / steps for key, value in calls.counts().most_common()}
+        reference = mujoco_reference.for_experiment(name, config)
+        found.append(
+            ExperimentCase(
+                name=name,
+                section=spec.section,
+                case=Case(name, lambda name=name: experiments.run(name), steps),
+                floor=Case(f"pinocchio-floor[{name}]", calls.replay, steps),
+                reference=None
+                if reference is None
+                else Case(reference.label, reference.run, reference.steps),
+                result=result,
+                calls_per_step=counts,
+            )
+        )
+    return found
+
+
+def issue_cases(robot: Any) -> tuple[list[Case], Any]:
+    """Issue 7's set-up: joint PD + gravity compensation, 10 s at 1 ms (10,000 steps)."""
+    config = experiments.config("joint_pd_gravity", duration=ISSUE_DURATION)
+    steps = round(config.duration / config.dt)
+    with floors.PinocchioCalls() as calls:
+        result = experiments.run("joint_pd_gravity", duration=ISSUE_DURATION)
+    reference = mujoco_reference.for_experiment("joint_pd_gravity", config)
+    zero = np.zeros(robot.nq)
+    B = pin.crba(robot.model, robot.data, zero)
+    b = tuple(float(B[i, i]) for i in range(3))
+    g = tuple(float(v) for v in pin.computeGeneralizedGravity(robot.model, robot.data, zero))
+
+    def closed_form() -> np.ndarray:
+        return floors.closed_form_pd(
+            config.q_d,
+            config.Kp,
+            config.Kd,
+            b,
+            g,
+            duration=config.duration,
+            dt=config.dt,
+            torque_limit=config.torque_limit,
+        )
+
+    cases = [
+        Case(
+            "joint_pd_gravity@10s",
+            lambda: experiments.run("joint_pd_gravity", duration=10.0),
+            steps,
+        ),
+        Case("mujoco[joint_pd_gravity]@10s", reference.run, steps),
+        Case("pinocchio-floor[joint_pd_gravity]@10s", calls.replay, steps),
+        Case("closed-form-python[joint_pd_gravity]@10s", closed_form, steps),
+    ]
+    return cases, (result, reference, closed_form)
+
+
+def time_rounds(cases: list[Case], rounds: int) -> None:
+    """Round-robin: every case once per round, in the same order; gc collected before each."""
+    for index in range(rounds):
+        for case in cases:
+            gc.collect()
+            start = time.perf_counter()
+            case.run()
+            case.times.append(time.perf_counter() - start)
+        print(f"  round {index + 1}/{rounds} done", file=sys.stderr, flush=True)
+
+
+def subprocess_seconds(command: list[str], repeats: int, cwd: Path | None = None) -> list[float]:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True, cwd=cwd)
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def import_time(repeats: int) -> dict[str, Any]:
+    """``python -c "import ppp_pin"`` minus bare ``python -c pass``, interleaved medians."""
+    bare, full = [], []
+    for _ in range(repeats):
+        bare += subprocess_seconds([sys.executable, "-c", "pass"], 1)
+        full += subprocess_seconds([sys.executable, "-c", "import ppp_pin"], 1)
+    heavy = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, ppp_pin; print(' '.join(m for m in ('matplotlib', 'meshcat', 'sympy',"
+            " 'mujoco', 'tqdm', 'markdown', 'yourdfpy') if m in sys.modules))",
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    profile = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "import ppp_pin"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stderr
+    bare_profile = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "pass"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stderr
+    already = {line.split("|")[-1].strip() for line in bare_profile.splitlines()}
+    top = []
+    for line in profile.splitlines()[1:]:
+        parts = line.split("|")
+        name = parts[-1].strip() if len(parts) == 3 else ""
+        if name and "." not in name and name not in already and name != "ppp_pin":
+            top.append((int(parts[1]), name))
+    top.sort(reverse=True)
+    return {
+        "seconds": statistics.median(full) - statistics.median(bare),
+        "python_seconds": statistics.median(bare),
+        "heavy_modules_loaded": heavy or "none",
+        "top_level_imports_us": top[:8],
+    }
+
+
+def report_time(repeats: int) -> dict[str, Any]:
+    """``python -m ppp_pin report --out TMP --no-progress`` end to end."""
+    times, failure = [], None
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            done = subprocess.run(
+                [sys.executable, "-m", "ppp_pin", "report", "--out", out, "--no-progress"],
+                capture_output=True,
+                text=True,
+            )
+            elapsed = time.perf_counter() - start
+        if done.returncode != 0:
+            lines = (done.stderr or done.stdout).strip().splitlines()
+            failure = f"exit {done.returncode}: {lines[-1] if lines else ''}"
+            break
+        times.append(elapsed)
+    return {"times": times, "failure": failure}
+
+
+def compare(label: str, a: np.ndarray, b: np.ndarray) -> str:
+    return f"{label}: max |diff| {np.abs(a - b).max():.3g}"
+
+
+def correctness(found: list[ExperimentCase], issue: Any, robot: Any) -> list[str]:
+    """MuJoCo and ppp-pin (and the closed form) on the same plant reach the same states."""
+    lines = []
+    worst = mujoco_reference.model_check(robot)
+    lines.append(
+        "model: MuJoCo vs Pinocchio at 5 random states: "
+        + ", ".join(f"{key} {value:.2g}" for key, value in worst.items())
+    )
+    result, reference, closed_form = issue
+    log = reference.run()
+    sim = result.sim
+    lines.append(
+        f"joint_pd_gravity@10s final q: ppp-pin {np.array2string(sim.q[-1], precision=9)}, "
+        f"MuJoCo {np.array2string(log.q[-1], precision=9)}; "
+        + compare("final q", sim.q[-1], log.q[-1])
+        + ", "
+        + compare("final dq", sim.dq[-1], log.dq[-1])
+        + ", "
+        + compare("all q", sim.q, log.q)
+        + ", "
+        + compare("all tau", sim.tau, log.tau)
+    )
+    form = closed_form()
+    lines.append(
+        "joint_pd_gravity@10s vs closed form: "
+        + compare("all q", sim.q, form[:, 0:3])
+        + ", "
+        + compare("all tau", sim.tau, form[:, 6:9])
+    )
+    for item in found:
+        if item.reference is None:
+            continue
+        log = item.reference.run()
+        sim = item.result.sim
+        events = len(sim.limit_events)
+        lines.append(
+            f"{item.name}: "
+            + compare("final q", sim.q[-1], log.q[-1])
+            + ", "
+            + compare("all q", sim.q, log.q)
+            + ", "
+            + compare("all tau", sim.tau, log.tau)
+            + f" (limit events in ppp-pin: {events}, joint_limits={sim.settings.joint_limits!r})"
+        )
+    return lines
+
+
+def table(found: list[ExperimentCase], extra: list[Case], pd_reference: Case | None) -> str:
+    rows = [
+        "| experiment | steps | ms | µs/step | ratio to MuJoCo | ratio to Pinocchio floor |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    pd_us = pd_reference.us_per_step if pd_reference is not None else None
+    for item in found:
+        case = item.case
+        if item.reference is not None:
+            ratio = f"{case.us_per_step / item.reference.us_per_step:.2f}"
+        elif pd_us is not None:
+            ratio = f"{case.us_per_step / pd_us:.2f} (vs joint PD ref)"
+        else:
+            ratio = "n/a"
+        rows.append(
+            f"| {item.name} | {case.steps} | {1e3 * case.median:.1f} | {case.us_per_step:.2f} "
+            f"| {ratio} | {case.us_per_step / item.floor.us_per_step:.1f} |"
+        )
+    for item in found:
+        for case in (item.reference, item.floor):
+            if case is not None:
+                rows.append(
+                    f"| {case.label} | {case.steps} | {1e3 * case.median:.1f} "
+                    f"| {case.us_per_step:.2f} | | |"
+                )
+    for case in extra:
+        rows.append(
+            f"| {case.label} | {case.steps} | {1e3 * case.median:.1f} | {case.us_per_step:.2f} "
+            "| | |"
+        )
+    return "\n".join(rows)
+
+
+def targets(
+    found: list[ExperimentCase],
+    pd_reference: Case | None,
+    issue: list[Case],
+    report: dict[str, Any] | None,
+    imports: dict[str, Any],
+    digests: tuple[list[str], list[str], list[str]],
+) -> list[str]:
+    lines = []
+    for item in found:
+        if item.section in JOINT_SECTIONS:
+            if item.reference is None:
+                lines.append(f"n/a   {item.name}: no MuJoCo reference of this law")
+                continue
+            ratio = item.case.us_per_step / item.reference.us_per_step
+            verdict = "PASS" if ratio <= TARGET_JOINT_RATIO else "FAIL"
+            lines.append(
+                f"{verdict}  {item.name}: {ratio:.2f}x MuJoCo (target <= {TARGET_JOINT_RATIO})"
+            )
+        elif pd_reference is not None:
+            ratio = item.case.us_per_step / pd_reference.us_per_step
+            verdict = "PASS" if ratio <= TARGET_OPERATIONAL_RATIO else "FAIL"
+            lines.append(
+                f"{verdict}  {item.name}: {ratio:.2f}x the MuJoCo joint PD reference "
+                f"(target <= {TARGET_OPERATIONAL_RATIO})"
+            )
+    ours, theirs = issue[0], issue[1]
+    ratio = ours.us_per_step / theirs.us_per_step
+    verdict = "PASS" if ratio <= TARGET_JOINT_RATIO else "FAIL"
+    lines.append(f"{verdict}  joint_pd_gravity@10s: {ratio:.2f}x MuJoCo (issue 7's set-up)")
+    missing = [s.name for s in experiments.specs() if s.name not in {i.name for i in found}]
+    if missing:
+        lines.append(f"n/a   not yet measurable (not written or failing): {', '.join(missing)}")
+    if report is None:
+        lines.append("n/a   ppp-pin report: not run (--quick)")
+    elif report["failure"]:
+        lines.append(f"FAIL  ppp-pin report: failed ({report['failure']})")
+    else:
+        seconds = statistics.median(report["times"])
+        verdict = "PASS" if seconds <= TARGET_REPORT_S else "FAIL"
+        lines.append(f"{verdict}  ppp-pin report: {seconds:.1f} s (target <= {TARGET_REPORT_S})")
+    verdict = "PASS" if imports["seconds"] <= TARGET_IMPORT_S else "FAIL"
+    lines.append(
+        f"{verdict}  import ppp_pin: {imports['seconds']:.3f} s (target <= {TARGET_IMPORT_S}); "
+        f"heavy modules loaded: {imports['heavy_modules_loaded']}"
+    )
+    same, changed, new = digests
+    if changed:
+        lines.append(f"FAIL  no change of results: changed {', '.join(changed)}")
+    elif same:
+        lines.append(f"PASS  no change of results: {len(same)} digests identical")
+    if new:
+        lines.append(f"n/a   no baseline digest: {', '.join(new)} (--write-digests)")
+    return lines
+
+
+def check_digests(
+    found: list[ExperimentCase], write: bool
+) -> tuple[list[str], list[str], list[str]]:
+    current = {item.name: digest(item.result) for item in found}
+    if write:
+        DIGESTS.write_text(json.dumps(current, indent=2, sort_keys=True) + "\n")
+        print(f"wrote {len(current)} digests to {DIGESTS}")
+    baseline = json.loads(DIGESTS.read_text()) if DIGESTS.is_file() else {}
+    same = [name for name, value in current.items() if baseline.get(name) == value]
+    changed = [name for name in current if name in baseline and baseline[name] != current[name]]
+    new = [name for name in current if name not in baseline]
+    return same, changed, new
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 rounds, no ppp-pin report")
+    parser.add_argument("--rounds", type=int, help="rounds (default 7, --quick 3)")
+    parser.add_argument("--report-runs", type=int, default=2, help="ppp-pin report runs")
+    parser.add_argument("--write-digests", action="store_true", help="record result digests")
+    parser.add_argument("--json", metavar="FILE", help="also write the measurements as JSON")
+    args = parser.parse_args(argv)
+    rounds = args.rounds or (3 if args.quick else 7)
+
+    info = machine()
+    print("## Machine\n")
+    for key, value in info.items():
+        print(f"- {key}: {value}")
+    robot = load_robot()
+    notes: list[str] = []
+    found = discover(notes)
+    issue, issue_objects = issue_cases(robot)
+    os_refs = [Case(r.label, r.run, r.steps) for r in mujoco_reference.operational_references()]
+    cases = [item.case for item in found]
+    cases += [c for item in found for c in (item.reference, item.floor) if c is not None]
+    cases += issue + os_refs
+    print(f"\ntiming {len(cases)} cases, {rounds} rounds, interleaved ...", file=sys.stderr)
+    time_rounds(cases, rounds)
+    pd_reference = next((i.reference for i in found if i.name == "joint_pd_gravity"), None)
+
+    print(f"\n## Simulation ({rounds} rounds, median)\n")
+    print(table(found, issue + os_refs, pd_reference))
+    print("\nPinocchio calls per step (recorded):")
+    for item in found:
+        calls = ", ".join(f"{name} {count:.2f}" for name, count in item.calls_per_step.items())
+        print(f"- {item.name}: {calls}")
+    if notes:
+        print("\nSkipped:")
+        for note in notes:
+            print(f"- {note}")
+
+    print("\n## Correctness (same plant, same law)\n")
+    for line in correctness(found, issue_objects, robot):
+        print(f"- {line}")
+
+    imports = import_time(5 if not args.quick else 3)
+    report = None if args.quick else report_time(args.report_runs)
+    print("\n## End to end\n")
+    print(
+        f"- import ppp_pin: {1e3 * imports['seconds']:.0f} ms over bare python "
+        f"({1e3 * imports['python_seconds']:.0f} ms); heavy modules loaded: "
+        f"{imports['heavy_modules_loaded']}"
+    )
+    print(
+        "- heaviest packages under import ppp_pin (-X importtime, cumulative ms): "
+        + ", ".join(f"{name} {us / 1e3:.0f}" for us, name in imports["top_level_imports_us"])
+    )
+    if report is not None:
+        shown = ", ".join(f"{t:.1f} s" for t in report["times"])
+        print(
+            f"- ppp-pin report: {shown or 'no complete run'}"
+            + (f"; {report['failure']}" if report["failure"] else "")
+        )
+
+    digests = check_digests(found, args.write_digests)
+    print("\n## Targets of issue 7\n")
+    for line in targets(found, pd_reference, issue, report, imports, digests):
+        print(f"    {line}")
+    print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+
+    if args.json:
+        payload = {
+            "machine": info,
+            "rounds": rounds,
+            "cases": {c.label: {"steps": c.steps, "times": c.times} for c in cases},
+            "imports": imports,
+            "report": report,
+        }
+        Path(args.json).write_text(json.dumps(payload, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
