@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate, kinematics
+from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.robot import Robot
 
 __all__ = [
@@ -124,7 +125,7 @@ TASKS = ("position", "pose")
 
 def _task(task: str) -> str:
     if task not in TASKS:
-        raise ValueError(f"task must be one of {TASKS}, got {task!r}")
+        raise InvalidArgumentError(f"task must be one of {TASKS}, got {task!r}")
     return task
 
 

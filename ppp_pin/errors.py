@@ -11,6 +11,10 @@ class PppPinError(Exception):
     """Base class of every error raised by ppp-pin."""
 
 
+class InvalidArgumentError(PppPinError, ValueError):
+    """An argument outside its set of valid values (an unknown task name, a bad branch)."""
+
+
 class DimensionError(PppPinError, ValueError):
     """An array has the wrong shape."""
 
@@ -48,3 +52,7 @@ class ExperimentError(PppPinError, ValueError):
 
 class ResultFileError(PppPinError, OSError):
     """A result that cannot be written where asked."""
+
+
+class ViewerError(PppPinError, RuntimeError):
+    """The meshcat viewer cannot start (no free loopback port) or cannot draw what it was given."""

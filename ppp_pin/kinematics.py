@@ -16,7 +16,12 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate
-from ppp_pin.errors import DimensionError, FrameNotFoundError, ReachabilityError
+from ppp_pin.errors import (
+    DimensionError,
+    FrameNotFoundError,
+    InvalidArgumentError,
+    ReachabilityError,
+)
 from ppp_pin.robot import Robot
 
 __all__ = [
@@ -225,7 +230,7 @@ def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray
     """
     R = _validate.matrix("R", R, (3, 3))
     if branch not in (1, -1):
-        raise ValueError(f"branch must be +1 or -1, got {branch!r}")
+        raise InvalidArgumentError(f"branch must be +1 or -1, got {branch!r}")
     sin_theta = np.hypot(R[0, 2], R[1, 2])
     if sin_theta < singular_tol:
         if R[2, 2] > 0:

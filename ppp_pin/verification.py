@@ -44,7 +44,7 @@ class Check:
         tolerance: the largest deviation that counts as agreement.
         status: ``"pass"``, ``"erratum"`` or ``"fail"``.
         evidence: how the computed value was obtained and what confirms it.
-        erratum: the erratum's identifier in docs/errata.md, when one is expected.
+        erratum: the erratum's number in docs/errata.md (``"E2"``), when one is expected.
     """
 
     id: str
@@ -153,7 +153,7 @@ def _printed_B_T_E(q: np.ndarray) -> np.ndarray:
 
 
 _PRINTED_TRANSFORMS = {
-    "B_T_0": ("[[0,1,0,d1+0.2],[-1,0,0,0],[0,0,1,0.4]]", _printed_B_T_0, "B_T_0-copy"),
+    "B_T_0": ("[[0,1,0,d1+0.2],[-1,0,0,0],[0,0,1,0.4]]", _printed_B_T_0, "E2"),
     "B_T_1": ("[[0,1,0,d1+0.2],[-1,0,0,0],[0,0,1,0.4]]", _printed_B_T_1, None),
     "B_T_2": ("[[-1,0,0,d1+0.2],[0,0,1,0],[0,1,0,d2+0.2502]]", _printed_B_T_2, None),
     "B_T_E": ("[[-1,0,0,d1+0.2],[0,0,1,d3+0.2],[0,1,0,d2+0.2502]]", _printed_B_T_E, None),
@@ -216,7 +216,7 @@ def _kinematics_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
             ),
             1e-12,
             "kinematics.inverse, confirmed by forward(inverse(x)) = x",
-            "ik-swap",
+            "E3",
         )
     )
     roundtrip = _worst(
@@ -318,7 +318,7 @@ def _dynamics_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
                 float(np.max(np.abs(printed_J[label] - true_J))),
                 1e-12,
                 "symbolic.derive: d p_li / dq with p_li the report's own centres of mass",
-                "partial-jacobian-labels",
+                "E6",
             )
         )
     printed_B = np.diag([7.76, 4.88, 2.0])
@@ -403,7 +403,7 @@ def _dynamics_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
             5e-4,
             "-sum m_i g0^T p_li with the printed 4-vector g0 adds -sum m_i = -7.76 J; the printed "
             "constant matches only with a direction (last entry 0)",
-            "g0-homogeneous",
+            "E7",
         )
     )
     zero = np.zeros(3)
@@ -596,7 +596,7 @@ def _formula_checks(rng: np.random.Generator) -> list[Check]:
             1e-5,
             "the printed sign gives a C that differs from Pinocchio's (and B' - 2C is not "
             "skew-symmetric)",
-            "christoffel-sign",
+            "E8",
         ),
     ]
     # §5.1: C_A dx printed without the minus sign: B_A J_A B^-1 C dq + B_A dJ_A dq
@@ -632,7 +632,7 @@ def _formula_checks(rng: np.random.Generator) -> list[Check]:
             float(np.max(np.abs(model.B_A @ ddx + printed + model.g_A - u_true))),
             1e-6,
             "the same identity fails with '+'",
-            "operational-coriolis-sign",
+            "E11",
         )
     )
     # §8: the printed regressor [ddq_r, dq_r, sin q] [F, I, G] vs the plant I ddq + F dq + G sin q
@@ -652,7 +652,7 @@ def _formula_checks(rng: np.random.Generator) -> list[Check]:
             ),
             1e-12,
             "the plant equation I ddq + F dq + G sin q = tau (report §8.2)",
-            "adaptive-regressor",
+            "E14",
         )
     )
     return checks

@@ -67,3 +67,12 @@ def test_checks_serialise(checks):
 
     text = json.dumps([c.to_dict() for c in checks])
     assert '"status": "erratum"' in text
+
+
+def test_every_expected_erratum_is_documented(checks):
+    from pathlib import Path
+
+    errata = (Path(__file__).resolve().parent.parent / "docs" / "errata.md").read_text()
+    for check in checks:
+        if check.erratum is not None:
+            assert f"### {check.erratum}. §{check.section.split('.')[0]}" in errata, check.id
