@@ -97,11 +97,13 @@ def scope(result: ExperimentResult) -> Figure:
         axis = figure.add_subplot(grid[row, :])
         estimates = sim.signals["theta_hat"]
         truth = result.arrays.get("theta")
+        names = list(result.controller.get("parameters", []))
         for i in range(estimates.shape[1]):
-            axis.plot(t, estimates[:, i], color=f"C{i}", label=f"θ̂{i + 1}")
+            name = names[i] if i < len(names) else str(i + 1)
+            axis.plot(t, estimates[:, i], color=f"C{i}", label=f"θ̂ {name}")
             if truth is not None:
                 axis.axhline(float(truth[i]), color=f"C{i}", ls="--", lw=0.8)
-        axis.set_ylabel("parameters")
+        axis.set_ylabel("θ̂ (dashed: true θ)")
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize=7, ncol=4)
         row += 1
