@@ -1,0 +1,310 @@
+"""What the viewer draws: the robot, its end-effector frame and the experiment's markers.
+
+The robot's visual geometry and the end-effector triad are loaded by Pinocchio's
+:class:`~pinocchio.visualize.MeshcatVisualizer`; ppp-pin adds the desired point (and the
+desired path where it moves), the contact plane at its rest position and the contact force
+as an arrow whose length is proportional to |h_e|. Every moving node's pose at a sample of
+the motion is computed in one place, :meth:`Scene.poses`, and either sent to a live viewer
+(:meth:`Scene.show`) or baked into a meshcat animation (:meth:`Scene.animation`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin.environment import ElasticPlane
+from ppp_pin.errors import DimensionError, NonFiniteError, ViewerError
+from ppp_pin.robot import Robot
+
+__all__ = ["Motion", "Pose", "Scene", "frame_indices", "node_path"]
+
+ROBOT_ROOT = "pinocchio"
+MARKERS_ROOT = "ppp_pin"
+DESIRED_POINT = f"{MARKERS_ROOT}/desired_point"
+DESIRED_PATH = f"{MARKERS_ROOT}/desired_path"
+CONTACT_PLANE = f"{MARKERS_ROOT}/contact_plane"
+FORCE_ARROW = f"{MARKERS_ROOT}/contact_force"
+
+DESIRED_COLOR = 0xE6194B
+PLANE_COLOR = 0x4363D8
+FORCE_COLOR = 0xF58231
+MIN_ARROW_LENGTH = 1e-6  # [m]: a zero scale would make the arrow's matrix singular
+
+
+def node_path(name: str) -> list[str]:
+    """A scene node's path in the browser's ``viewer.scene_tree``, e.g. ``["meshcat", ...]``."""
+    return ["meshcat", *name.split("/")]
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """The arrays a scene is animated with, validated against the robot.
+
+    Attributes:
+        t: sample times [s], (N,), increasing.
+        q: configurations [m or rad], (N, nq).
+        x_d: desired end-effector position [m], (N, 3), base frame, or None.
+        environment: the contact plane, or None.
+        h_e: force the end effector exerts on the environment [N], (N, 3), or None.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    x_d: np.ndarray | None = None
+    environment: ElasticPlane | None = None
+    h_e: np.ndarray | None = None
+
+    @classmethod
+    def checked(
+        cls,
+        robot: Robot,
+        t: Any,
+        q: Any,
+        x_d: Any = None,
+        environment: ElasticPlane | None = None,
+        h_e: Any = None,
+    ) -> Motion:
+        """The motion of ``robot`` with every array checked; raises DimensionError."""
+        times = _finite("t", t)
+        if times.ndim != 1 or times.size == 0:
+            raise DimensionError(f"t must be a non-empty (N,) array, got shape {times.shape}")
+        if times.size > 1 and np.any(np.diff(times) <= 0):
+            raise ValueError("t must be strictly increasing")
+        n = times.size
+        configurations = _rows("q", q, n, robot.nq)
+        desired = None if x_d is None else _rows("x_d", x_d, n, 3)
+        force = None if h_e is None else _rows("h_e", h_e, n, 3)
+        if environment is not None and not isinstance(environment, ElasticPlane):
+            raise TypeError(f"environment must be an ElasticPlane or None, got {environment!r}")
+        return cls(times, configurations, desired, environment, force)
+
+
+def _finite(name: str, value: Any) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteError(f"{name} holds NaN or infinity")
+    return array
+
+
+def _rows(name: str, value: Any, n: int, width: int) -> np.ndarray:
+    array = _finite(name, value)
+    if array.ndim == 1 and array.shape == (width,):
+        array = np.tile(array, (n, 1))
+    if array.shape != (n, width):
+        raise DimensionError(
+            f"{name} must have shape ({n}, {width}) or ({width},), got {array.shape}"
+        )
+    return array
+
+
+def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+    """Index of the sample shown at each frame k, at time t_0 + k/fps (zero-order hold).
+
+    The last frame is the first one at or after the final sample, so the final state is shown.
+    """
+    if isinstance(fps, bool) or not np.isfinite(fps) or fps <= 0:
+        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+    span = float(t[-1] - t[0])
+    count = int(np.ceil(span * fps - 1e-9)) + 1
+    times = t[0] + np.arange(count) / fps
+    indices = np.searchsorted(t, times + 1e-9 * max(1.0, span), side="right") - 1
+    return np.clip(indices, 0, t.size - 1)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A node's rigid placement in the base frame (4x4) and its scale along its own axes."""
+
+    transform: np.ndarray
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    def matrix(self) -> np.ndarray:
+        """The homogeneous matrix meshcat's ``set_transform`` takes: placement · diag(scale)."""
+        return self.transform @ np.diag([*self.scale, 1.0])
+
+
+def _rotation_from(axis: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    quaternion = pin.Quaternion.FromTwoVectors(axis, direction)
+    return quaternion.toRotationMatrix()
+
+
+def _placement(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    transform = np.eye(4)
+    transform[:3, :3] = rotation
+    transform[:3, 3] = translation
+    return transform
+
+
+class Scene:
+    """The robot and the experiment's markers, drawn in one meshcat visualizer.
+
+    Args:
+        robot: the robot whose visual geometry is drawn.
+        motion: the arrays to show.
+        visualizer: a ``meshcat.Visualizer`` (live, or recording a page).
+        force_scale: arrow length per newton [m/N]; None scales the largest |h_e| of the
+            motion to 30 % of the robot's size.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        motion: Motion,
+        visualizer: Any,
+        *,
+        force_scale: float | None = None,
+    ) -> None:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.robot = robot
+        self.motion = motion
+        self.visualizer = visualizer
+        self._pin_viz = MeshcatVisualizer(robot.model, None, robot.visual_model)
+        self._pin_viz.initViewer(viewer=visualizer)
+        self._pin_viz.loadViewerModel(rootNodeName=ROBOT_ROOT)
+        self.size = self._robot_size()
+        self._pin_viz.displayFrames(
+            True, frame_ids=[robot.ee_frame_id], axis_length=0.25 * self.size, axis_width=3
+        )
+        self.force_scale = self._force_scale(force_scale)
+        self._draw_markers()
+        self._set_camera()
+
+    @property
+    def visual_nodes(self) -> dict[str, str]:
+        """Scene node of each visual geometry object, by the object's name."""
+        return {
+            obj.name: self._pin_viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+            for obj in self.robot.visual_model.geometryObjects
+        }
+
+    @property
+    def ee_node(self) -> str:
+        """Scene node of the end-effector triad."""
+        frame = self.robot.model.frames[self.robot.ee_frame_id].name
+        return f"{self._pin_viz.viewerFramesGroupName}/{frame}"
+
+    def _robot_size(self) -> float:
+        """Distance [m] from the base to the farthest frame over the motion, at least 0.2 m."""
+        model, data = self.robot.model, self._pin_viz.data
+        farthest = 0.0
+        for q in self.motion.q[[0, len(self.motion.q) // 2, -1]]:
+            pin.framesForwardKinematics(model, data, q)
+            farthest = max(farthest, *(np.linalg.norm(m.translation) for m in data.oMf))
+        return max(0.2, float(farthest))
+
+    def _force_scale(self, force_scale: float | None) -> float:
+        if force_scale is not None:
+            if not np.isfinite(force_scale) or force_scale <= 0:
+                raise ViewerError(
+                    f"force_scale must be a finite number > 0 [m/N], got {force_scale}"
+                )
+            return float(force_scale)
+        h_e = self.motion.h_e
+        peak = 0.0 if h_e is None else float(np.max(np.linalg.norm(h_e, axis=1)))
+        return 0.3 * self.size / peak if peak > 0 else 0.0
+
+    def _draw_markers(self) -> None:
+        import meshcat.geometry as mg
+
+        vis = self.visualizer
+        x_d = self.motion.x_d
+        if x_d is not None:
+            vis[DESIRED_POINT].set_object(
+                mg.Sphere(0.02 * self.size), mg.MeshLambertMaterial(color=DESIRED_COLOR)
+            )
+            if np.ptp(x_d, axis=0).max() > 1e-9:
+                vis[DESIRED_PATH].set_object(
+                    mg.Line(
+                        mg.PointsGeometry(np.ascontiguousarray(x_d.T, dtype=np.float32)),
+                        mg.LineBasicMaterial(color=DESIRED_COLOR, linewidth=2),
+                    )
+                )
+        environment = self.motion.environment
+        if environment is not None:
+            thickness = 0.005 * self.size
+            width = 1.5 * self.size
+            vis[CONTACT_PLANE].set_object(
+                mg.Box([width, width, thickness]),
+                mg.MeshLambertMaterial(color=PLANE_COLOR, opacity=0.35, transparent=True),
+            )
+            n = environment.n
+            center = np.asarray(environment.rest_position) + 0.5 * thickness * n
+            vis[CONTACT_PLANE].set_transform(
+                _placement(_rotation_from(np.array([0.0, 0.0, 1.0]), n), center)
+            )
+        if self.motion.h_e is not None:
+            # A unit arrow along its own y axis (three.js cylinders are along y); its node is
+            # scaled along y by the force's length.
+            radius = 0.01 * self.size
+            arrow = mg.MeshLambertMaterial(color=FORCE_COLOR)
+            vis[f"{FORCE_ARROW}/shaft"].set_object(mg.Cylinder(0.8, radius), arrow)
+            vis[f"{FORCE_ARROW}/shaft"].set_transform(_placement(np.eye(3), [0.0, 0.4, 0.0]))
+            head = mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=2.5 * radius)
+            vis[f"{FORCE_ARROW}/head"].set_object(head, arrow)
+            vis[f"{FORCE_ARROW}/head"].set_transform(_placement(np.eye(3), [0.0, 0.9, 0.0]))
+
+    def _set_camera(self) -> None:
+        """Look at the base from the front right, above.
+
+        meshcat's camera node ``rotated`` turns three.js's y-up frame to the z-up base frame:
+        a base-frame point (x, y, z) is (x, -z, y) in the camera's coordinates.
+        """
+        x, y, z = self.size * np.array([1.6, 1.2, 0.9])
+        self.visualizer["/Cameras/default/rotated/<object>"].set_property("position", [x, -z, y])
+
+    def poses(self, index: int) -> dict[str, Pose]:
+        """Pose of every moving node at sample ``index`` of the motion, by node name."""
+        model, data = self.robot.model, self._pin_viz.data
+        visual_model, visual_data = self.robot.visual_model, self._pin_viz.visual_data
+        pin.forwardKinematics(model, data, self.motion.q[index])
+        pin.updateFramePlacements(model, data)
+        pin.updateGeometryPlacements(model, data, visual_model, visual_data)
+        poses = {}
+        for geometry_id, obj in enumerate(visual_model.geometryObjects):
+            scale = tuple(float(s) for s in obj.meshScale)
+            node = self._pin_viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+            poses[node] = Pose(np.array(visual_data.oMg[geometry_id].homogeneous), scale)
+        oMee = data.oMf[self.robot.ee_frame_id]
+        poses[self.ee_node] = Pose(np.array(oMee.homogeneous))
+        if self.motion.x_d is not None:
+            poses[DESIRED_POINT] = Pose(_placement(np.eye(3), self.motion.x_d[index]))
+        if self.motion.h_e is not None:
+            force = self.motion.h_e[index]
+            magnitude = float(np.linalg.norm(force))
+            direction = force / magnitude if magnitude > 0 else np.array([0.0, 0.0, 1.0])
+            rotation = _rotation_from(np.array([0.0, 1.0, 0.0]), direction)
+            length = max(MIN_ARROW_LENGTH, self.force_scale * magnitude)
+            poses[FORCE_ARROW] = Pose(_placement(rotation, oMee.translation), (1.0, length, 1.0))
+        return poses
+
+    def show(self, index: int) -> None:
+        """Send the poses at sample ``index`` to the visualizer."""
+        for node, pose in self.poses(index).items():
+            self.visualizer[node].set_transform(pose.matrix())
+
+    def animation(self, indices: np.ndarray, fps: float) -> Any:
+        """A ``meshcat.animation.Animation`` showing the samples ``indices`` at ``fps``.
+
+        Each node gets position and quaternion tracks; nodes whose scale changes (the force
+        arrow) get a scale track too. The first frame is also set as the static scene.
+        """
+        from meshcat.animation import Animation
+
+        frames = [self.poses(int(index)) for index in indices]
+        varying_scale = {
+            node for node in frames[0] if len({frame[node].scale for frame in frames}) > 1
+        }
+        self.show(int(indices[0]))
+        animation = Animation(default_framerate=fps)
+        for number, poses in enumerate(frames):
+            with animation.at_frame(self.visualizer, number) as frame:
+                for node, pose in poses.items():
+                    frame[node].set_transform(pose.transform)
+                    if node in varying_scale:
+                        frame[node].set_property("scale", "vector3", list(pose.scale))
+        return animation
