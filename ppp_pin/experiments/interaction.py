@@ -101,7 +101,7 @@ class ComplianceConfig(ContactConfig):
     K_P + K = 1500 N/m and ζ = 100 / (2 √(1500 · 2)) = 0.91, so the end effector settles on the
     plane without bouncing off it. The balance is y_e = (K_P x_d + K x_r)/(K_P + K) = 0.433 m,
     f_e = 33.3 N (below the 50 N of d3). At t = 0 the law asks K_P · 0.3 = 150 N on d3 and
-    67 N on d2: both saturate (recorded).
+    72.8 N on d2: both saturate (recorded).
 
     ``joint_limits="record"``: the report's x_d,y needs d3 = 0.3 m, beyond its 0.2 m limit
     (module docstring for this choice and the limits-respecting variants).
@@ -187,7 +187,7 @@ class ForceControlConfig(ContactConfig):
     Gains: M_d = 1 kg, K_D = 120 N s/m, K_P = 900 N/m (inner loop ω_n = 30 rad/s, ζ = 2),
     K_F = 0.005 m/N, K_I = 0.1 m/(N s). In contact the loop's poles, roots of
     M_d s³ + K_D s² + K_P (1 + K_F K) s + K_P K_I K, are −43.3 and −38.4 ± 24.7j (ζ = 0.84);
-    K_I is a third of the stability bound K_D (1 + K_F K)/(M_d K) = 0.72 m/(N s). Before
+    K_I is a seventh of the stability bound K_D (1 + K_F K)/(M_d K) = 0.72 m/(N s). Before
     contact f_e = 0, so x_F rises at K_I f_d = 0.1 m/s: the 0.1 m gap closes in about 1 s.
 
     Integrator: bumpless start, x_I(0) = x_e(0) − K_F f_d, so x_F(0) = x_e(0). Along x and z
