@@ -36,6 +36,7 @@ from ppp_pin.control.operational import (
     task_force,
     task_pose,
 )
+from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
 
@@ -322,7 +323,7 @@ class ForceControl:
         """τ (nv,) for the state, the measured h_e (3,), x_F and (parallel) x_d (m,)."""
         if self.parallel == (x_d is None):
             need = "needs x_d" if self.parallel else "takes no x_d (set parallel=True)"
-            raise ValueError(f"{type(self).__name__}(parallel={self.parallel}) {need}")
+            raise InvalidArgumentError(f"{type(self).__name__}(parallel={self.parallel}) {need}")
         J_A = dynamics.task_jacobian(self.model, q, self.task)
         target = x_F if x_d is None else x_d + x_F
         error = task_error(target, task_pose(self.model, q, self.task), self.task)
@@ -363,7 +364,7 @@ class ForceController:
         x_I0: Any | None = None,
     ) -> None:
         if law.parallel == (x_d is None):
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"ForceControl(parallel={law.parallel}) "
                 + ("needs an x_d reference" if law.parallel else "takes no x_d reference")
             )

@@ -25,7 +25,7 @@ import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
 from ppp_pin.control.gains import gain_matrix
-from ppp_pin.errors import DimensionError
+from ppp_pin.errors import DimensionError, InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
 
@@ -49,7 +49,7 @@ TASK_DIMENSIONS = {"position": 3, "pose": 6}
 def task_dimension(task: str) -> int:
     """m of ``task``: 3 for ``"position"``, 6 for ``"pose"``."""
     if task not in TASK_DIMENSIONS:
-        raise ValueError(f"task must be one of {tuple(TASK_DIMENSIONS)}, got {task!r}")
+        raise InvalidArgumentError(f"task must be one of {tuple(TASK_DIMENSIONS)}, got {task!r}")
     return TASK_DIMENSIONS[task]
 
 
