@@ -690,6 +690,10 @@ def _no_checks(result: Any) -> list[Check]:
     return []
 
 
+def _gain(result: Any, key: str) -> np.ndarray:
+    return np.asarray(result.controller[key], dtype=float)
+
+
 def _joint_pd(result: Any) -> list[Check]:
     config = result.config
     q_d = np.asarray(config.q_d, dtype=float)
@@ -699,32 +703,252 @@ def _joint_pd(result: Any) -> list[Check]:
             make_check(
                 f"6.1/{result.name}",
                 "6.1",
-                "joint PD + gravity compensation: final error [m]",
+                "joint PD + gravity compensation: final q [m]",
                 "the desired pose is reached",
                 final,
                 float(np.max(np.abs(q_d - final))),
-                1e-4,
+                1e-6,
                 "steady state of tau = g + Kp (q_d - q) - Kd dq: q = q_d",
             )
         ]
     robot = load_robot()
-    Kp = np.asarray(result.controller["Kp"], dtype=float)
-    expected = q_d - np.linalg.solve(Kp, dynamics.gravity(robot, q_d))
+    expected = q_d - np.linalg.solve(_gain(result, "Kp"), dynamics.gravity(robot, q_d))
     return [
         make_check(
             f"6.1/{result.name}",
             "6.1",
-            "joint PD without compensation: d2 settles short by g2/Kp2",
+            "joint PD without compensation: final q [m]",
             "the end effector 'falls' (joint 2 only)",
             final,
             float(np.max(np.abs(expected - final))),
-            1e-4,
-            "steady state Kp (q_d - q) = g(q): q = q_d - Kp^-1 g, with the recorded Kp",
+            1e-6,
+            "steady state Kp (q_d - q) = g: q = q_d - Kp^-1 g, with the recorded Kp",
         )
     ]
+
+
+def _tracking(section: str, claim: str, tolerance: float) -> Callable[[Any], list[Check]]:
+    def checks(result: Any) -> list[Check]:
+        signals = result.sim.signals
+        actual, desired = (
+            (result.sim.x, signals["x_d"]) if "x_d" in signals else (result.sim.q, signals["q_d"])
+        )
+        error = float(np.max(np.abs(desired - actual)))
+        return [
+            make_check(
+                f"{section}/{result.name}",
+                section,
+                "largest tracking error over the run [m]",
+                claim,
+                error,
+                error,
+                tolerance,
+                "the logged trajectory against its reference; with the true model only the "
+                "sampling of the 1 ms zero-order hold remains",
+            )
+        ]
+
+    return checks
+
+
+def _adaptive(result: Any) -> list[Check]:
+    window = result.sim.t >= result.sim.t[-1] - 2.0
+    error = float(np.max(np.abs(result.sim.signals["q_d"][window] - result.sim.q[window])))
+    return [
+        make_check(
+            f"8.2/{result.name}",
+            "8.2",
+            "largest tracking error over the last 2 s [rad or m]",
+            "the link follows the sinusoid",
+            error,
+            error,
+            2e-3,
+            "Slotine-Li: sigma -> 0 makes the tracking error vanish (Barbalat)",
+        )
+    ]
+
+
+def _mismatch(result: Any) -> list[Check]:
+    """At rest B_hat Kp e = g - g_hat: e = (B_hat Kp)^-1 (g - g_hat) (report figure 10)."""
+    scale = float(result.model_mismatch["mass_scale"])
+    robot = load_robot()
+    q_final = np.asarray(result.sim.signals["q_d"][-1])
+    B_hat = scale * dynamics.mass_matrix(robot, q_final)
+    g = dynamics.gravity(robot, q_final)
+    expected = np.linalg.solve(B_hat @ _gain(result, "Kp"), g - scale * g)
+    error = q_final - result.sim.q[-1]
+    return [
+        make_check(
+            "7.1/mismatch",
+            "7.1",
+            "final error q_d - q with the mismatched model [m]",
+            "joint 2 does not follow perfectly (the others do)",
+            error,
+            float(np.max(np.abs(expected - error))),
+            1e-5,
+            "e = (B_hat Kp)^-1 (g - g_hat) with B_hat, g_hat the law's scaled masses",
+        )
+    ]
+
+
+def _operational_pd(result: Any) -> list[Check]:
+    x_d = np.asarray(result.config.x_d, dtype=float)
+    final = result.sim.x[-1]
+    if result.config.gravity_compensation:
+        expected, claim = x_d, "the desired pose is reached"
+    else:
+        robot = load_robot()
+        q = kinematics.inverse(robot, x_d, tol=1.0)
+        g_A = dynamics.operational_space(robot, q, np.zeros(3)).g_A
+        expected, claim = x_d - np.linalg.solve(_gain(result, "Kp"), g_A), "z falls"
+    return [
+        make_check(
+            f"9.1/{result.name}",
+            "9.1",
+            "final end-effector position [m]",
+            claim,
+            final,
+            float(np.max(np.abs(expected - final))),
+            1e-6,
+            "steady state J_A^T Kp (x_d - x_e) = g - g_hat: x_e = x_d - Kp^-1 g_A without "
+            "compensation",
+        )
+    ]
+
+
+def _balance(section: str, stiffness_key: str) -> Callable[[Any], list[Check]]:
+    """Along n: Kp (x_d - x_e) = K (x_e - x_r) in contact, x_e = x_d in free motion."""
+
+    def checks(result: Any) -> list[Check]:
+        env = result.sim.environment
+        n = env.n
+        Kp = float(n @ _gain(result, stiffness_key) @ n)
+        x_d = np.asarray(result.sim.signals["x_d"][-1])
+        x_r = np.asarray(env.rest_position)
+        free = n @ (x_d - x_r) <= 0
+        y_d, y_r = float(n @ x_d), float(n @ x_r)
+        y_expected = y_d if free else (Kp * y_d + env.stiffness * y_r) / (Kp + env.stiffness)
+        expected = x_d + (y_expected - y_d) * n
+        final = result.sim.x[-1]
+        f_expected = 0.0 if free else env.stiffness * (y_expected - y_r)
+        f_final = float(result.sim.h_e[-1] @ n)
+        out = [
+            make_check(
+                f"{section}/{result.name}",
+                section,
+                "final end-effector position [m]",
+                "x_d" if free else f"between x_r and x_d (balance with {stiffness_key})",
+                final,
+                float(np.max(np.abs(expected - final))),
+                1e-6,
+                f"x_e = ({stiffness_key} x_d + K x_r) / ({stiffness_key} + K) along n "
+                "(recorded gains and environment), x_d elsewhere",
+            ),
+            make_check(
+                f"{section}/{result.name}/force",
+                section,
+                "final contact force [N]",
+                "0" if free else "K (x_e - x_r)",
+                f_final,
+                abs(f_final - f_expected),
+                1e-4,
+                "the balance's force, K (x_e - x_r)",
+            ),
+        ]
+        if "x_t" in result.sim.signals:
+            gap = float(np.max(np.abs(result.sim.signals["x_t"][-1] - final)))
+            out.append(
+                make_check(
+                    f"{section}/{result.name}/x_t",
+                    section,
+                    "compliant frame at rest |x_t - x_e| [m]",
+                    "x_t = x_e",
+                    gap,
+                    gap,
+                    1e-6,
+                    "the inner motion loop at steady state",
+                )
+            )
+        return out
+
+    return checks
+
+
+def _force(section: str, identity: str) -> Callable[[Any], list[Check]]:
+    def checks(result: Any) -> list[Check]:
+        env = result.sim.environment
+        n, K = env.n, env.stiffness
+        K_matrix = K * np.outer(n, n)
+        x_e, x_r = result.sim.x[-1], np.asarray(env.rest_position)
+        f_d = np.asarray(result.sim.signals["f_d"][-1])
+        if section == "14.1":
+            residual = K_matrix @ x_e - (K_matrix @ x_r + f_d)
+            printed = "K x_e = K x_r + f_d (figure 31)"
+        else:
+            x_d = np.asarray(result.sim.signals["x_d"][-1])
+            residual = x_e - (x_d + result.sim.signals["x_F"][-1])
+            printed = "x_e = x_d + C_F(K(x_r - x_e) + f_d) (figure 35)"
+            free_axes = np.abs(n) < 0.5
+            out_axes = float(np.max(np.abs((x_e - x_d)[free_axes])))
+        f_e = float(result.sim.h_e[-1] @ n)
+        out = [
+            make_check(
+                f"{section}/{result.name}/identity",
+                section,
+                "steady-state identity, component by component",
+                printed,
+                residual,
+                float(np.max(np.abs(residual))),
+                1e-6 * max(1.0, K),
+                identity,
+            ),
+            make_check(
+                f"{section}/{result.name}/force",
+                section,
+                "steady contact force f_e [N]",
+                f"f_e = f_d = {float(f_d @ n):g}",
+                f_e,
+                abs(f_e - float(f_d @ n)),
+                1e-6,
+                "PI force loop: the integral makes the force error vanish",
+            ),
+        ]
+        if section == "15.1":
+            out.append(
+                make_check(
+                    f"{section}/{result.name}/position",
+                    section,
+                    "|x_e - x_d| along the free directions x, z [m]",
+                    "x_d reached along x and z",
+                    out_axes,
+                    out_axes,
+                    1e-6,
+                    "outside Image(K) the position loop alone acts",
+                )
+            )
+        return out
+
+    return checks
 
 
 _EXPERIMENT_CHECKS: dict[str, Callable[[Any], list[Check]]] = {
     "joint_pd_gravity": _joint_pd,
     "joint_pd_no_gravity": _joint_pd,
+    "joint_inverse_dynamics": _tracking("7.1", "a perfect match", 1e-4),
+    "joint_inverse_dynamics_mismatch": _mismatch,
+    "adaptive_1dof": _adaptive,
+    "adaptive_ppp": _adaptive,
+    "operational_pd_gravity": _operational_pd,
+    "operational_pd_no_gravity": _operational_pd,
+    "operational_inverse_dynamics": _tracking("10.1", "the trajectory is followed", 1e-4),
+    "compliance_free": _balance("11.1", "Kp"),
+    "compliance_contact": _balance("11.1", "Kp"),
+    "impedance_free": _balance("12.1", "Kp"),
+    "impedance_contact": _balance("12.1", "Kp"),
+    "admittance_free": _balance("13.1", "Kpt"),
+    "admittance_contact": _balance("13.1", "Kpt"),
+    "force_control": _force("14.1", "K x_e at rest against K x_r + f_d with the recorded K"),
+    "parallel_force_position": _force(
+        "15.1", "x_e against x_d + x_F, x_F the logged output of C_F"
+    ),
 }
