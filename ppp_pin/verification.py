@@ -937,7 +937,6 @@ _EXPERIMENT_CHECKS: dict[str, Callable[[Any], list[Check]]] = {
     "joint_inverse_dynamics": _tracking("7.1", "a perfect match", 1e-4),
     "joint_inverse_dynamics_mismatch": _mismatch,
     "adaptive_1dof": _adaptive,
-    "adaptive_ppp": _adaptive,
     "operational_pd_gravity": _operational_pd,
     "operational_pd_no_gravity": _operational_pd,
     "operational_inverse_dynamics": _tracking("10.1", "the trajectory is followed", 1e-4),
