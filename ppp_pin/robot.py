@@ -72,6 +72,8 @@ class Robot:
         ee_frame_id: its index in ``model.frames``.
         urdf: path of the URDF file the robot was built from.
         package_dirs: folders searched for ``package://`` meshes.
+        locked_joints: joints of the URDF fixed at their neutral value (e.g. a gripper's
+            fingers); ``load_robot(urdf, ee_frame, package_dirs, locked_joints)`` rebuilds it.
     """
 
     model: pin.Model
@@ -82,6 +84,7 @@ class Robot:
     ee_frame_id: int
     urdf: Path
     package_dirs: tuple[str, ...] = field(default=())
+    locked_joints: tuple[str, ...] = field(default=())
 
     @property
     def name(self) -> str:
@@ -199,10 +202,32 @@ def _check_urdf_file(path: Path) -> None:
                 _numbers(origin.get(key, "0 0 0"), 3, f"joint {name!r} origin {key}", path)
 
 
+def _lock_joints(
+    model: pin.Model,
+    geometries: list[pin.GeometryModel],
+    locked_joints: Sequence[str],
+    path: Path,
+) -> tuple[pin.Model, list[pin.GeometryModel]]:
+    """The reduced model (and geometry models) with ``locked_joints`` fixed at neutral."""
+    movable = [name for name, joint in zip(model.names[1:], model.joints[1:]) if joint.nv > 0]
+    unknown = [name for name in locked_joints if name not in movable]
+    if unknown:
+        raise URDFError(
+            f"cannot lock joint(s) {unknown}: not moving joints of {path.name}; "
+            f"its joints are {movable}"
+        )
+    joint_ids = [model.getJointId(name) for name in locked_joints]
+    reduced, reduced_geometries = pin.buildReducedModel(
+        model, geometries, joint_ids, pin.neutral(model)
+    )
+    return reduced, list(reduced_geometries)
+
+
 def load_robot(
     urdf: str | Path | None = None,
     ee_frame: str = "ee",
     package_dirs: Sequence[str | Path] | None = None,
+    locked_joints: Sequence[str] | None = None,
 ) -> Robot:
     """Load a URDF robot with a fixed base.
 
@@ -211,9 +236,14 @@ def load_robot(
         ee_frame: name of the end-effector frame (``"ee"`` for the PPP, ``"tool0"`` for a UR5).
         package_dirs: folders searched for ``package://`` meshes; for example-robot-data robots
             :func:`example_robot_data_dir` is added automatically.
+        locked_joints: joints to fix at their neutral value, e.g. a Panda's
+            ``["panda_finger_joint1", "panda_finger_joint2"]``: the robot is Pinocchio's
+            reduced model (``pin.buildReducedModel``, geometry included), whose bodies keep
+            their inertias rigidly attached.
 
     Raises:
-        URDFError: the file is missing or malformed.
+        URDFError: the file is missing or malformed, or a locked joint is not one of its
+            moving joints (the message lists them).
         FrameNotFoundError: ``ee_frame`` is not a frame of the model (the message lists them).
     """
     path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
@@ -237,6 +267,9 @@ def load_robot(
         )
     except (RuntimeError, ValueError) as exc:
         raise URDFError(f"cannot load the geometry of {path} (package_dirs={dirs}): {exc}") from exc
+    locked = tuple(locked_joints or ())
+    if locked:
+        model, (visual, collision) = _lock_joints(model, [visual, collision], locked, path)
     if not model.existFrame(ee_frame):
         valid = [frame.name for frame in model.frames]
         raise FrameNotFoundError(f"no frame {ee_frame!r} in {path.name}; frames are {valid}")
@@ -249,4 +282,5 @@ def load_robot(
         ee_frame_id=model.getFrameId(ee_frame),
         urdf=path,
         package_dirs=tuple(dirs),
+        locked_joints=locked,
     )

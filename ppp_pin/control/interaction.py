@@ -35,7 +35,9 @@ from ppp_pin.control.operational import (
     task_error,
     task_force,
     task_pose,
+    with_redundancy,
 )
+from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
@@ -96,6 +98,9 @@ class Impedance:
         Kd: desired damping K_D [N s/m], (m, m).
         Kp: desired stiffness K_P [N/m], (m, m).
         task: ``"position"`` or ``"pose"``.
+        redundancy: None (J_A⁻¹, the report's law) or a
+            :class:`~ppp_pin.control.redundancy.Redundancy` (J_A^# damped near singularities,
+            null-space posture term); then nv may exceed the task dimension.
     """
 
     model: Robot
@@ -103,10 +108,11 @@ class Impedance:
     Kd: Any
     Kp: Any
     task: str = "position"
+    redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
         m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__)
+        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
         Md, Md_inv = _mass("Md", self.Md, m)
         object.__setattr__(self, "Md", Md)
         object.__setattr__(self, "_Md_inv", Md_inv)
@@ -127,11 +133,13 @@ class Impedance:
         error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
         impedance = self.Kd @ (dx_d - J_A @ dq) + self.Kp @ error - task_force(h_e, self.task)
         acceleration = ddx_d + self._Md_inv @ impedance  # type: ignore[attr-defined]
-        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task, h_e)
+        return resolved_acceleration_torque(
+            self.model, q, dq, acceleration, self.task, h_e, self.redundancy
+        )
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
-        return {
+        out = {
             "law": "tau = B y + n + J^T h_e, y = J_A^-1 Md^-1 (Md ddx_d + Kd (dx_d - dx_e)"
             " + Kp (x_d - x_e) - Md dJ_A dq - h_A)",
             "task": self.task,
@@ -139,6 +147,7 @@ class Impedance:
             "Kd": self.Kd,
             "Kp": self.Kp,
         }
+        return with_redundancy(out, self.redundancy)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -162,6 +171,9 @@ class Admittance:
         Kdt: its damping K_Dt [N s/m]; Kpt: its stiffness K_Pt [N/m], (m, m).
         Kp: motion-loop gain K_P [1/s²]; Kd: K_D [1/s], (m, m).
         task: ``"position"`` or ``"pose"``.
+        redundancy: None (J_A⁻¹, the report's law) or a
+            :class:`~ppp_pin.control.redundancy.Redundancy` (J_A^# damped near singularities,
+            null-space posture term); then nv may exceed the task dimension.
     """
 
     model: Robot
@@ -171,10 +183,11 @@ class Admittance:
     Kp: Any
     Kd: Any
     task: str = "position"
+    redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
         m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__)
+        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
         Mt, Mt_inv = _mass("Mt", self.Mt, m)
         object.__setattr__(self, "Mt", Mt)
         object.__setattr__(self, "_Mt_inv", Mt_inv)
@@ -200,11 +213,13 @@ class Admittance:
         J_A = dynamics.task_jacobian(self.model, q, self.task)
         error = task_error(x_t, task_pose(self.model, q, self.task), self.task)
         acceleration = ddx_t + self.Kd @ (dx_t - J_A @ dq) + self.Kp @ error
-        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task, h_e)
+        return resolved_acceleration_torque(
+            self.model, q, dq, acceleration, self.task, h_e, self.redundancy
+        )
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
-        return {
+        out = {
             "law": "Mt ddz + Kdt dz + Kpt z = h_A (z = x_d - x_t); tau = B y + C dq + g + J^T h_e,"
             " y = J_A^-1 (ddx_t + Kd (dx_t - dx_e) + Kp (x_t - x_e) - dJ_A dq)",
             "task": self.task,
@@ -214,6 +229,7 @@ class Admittance:
             "Kp": self.Kp,
             "Kd": self.Kd,
         }
+        return with_redundancy(out, self.redundancy)
 
 
 class AdmittanceController:
@@ -279,6 +295,9 @@ class ForceControl:
         Kf: proportional force gain K_F [m/N]; Ki: integral force gain K_I [m/(N s)], (m, m).
         parallel: add x_d to the position loop (§15).
         task: ``"position"`` or ``"pose"``.
+        redundancy: None (J_A⁻¹, the report's law) or a
+            :class:`~ppp_pin.control.redundancy.Redundancy` (J_A^# damped near singularities,
+            null-space posture term); then nv may exceed the task dimension.
     """
 
     model: Robot
@@ -289,10 +308,11 @@ class ForceControl:
     Ki: Any
     parallel: bool = False
     task: str = "position"
+    redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
         m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__)
+        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
         Md, Md_inv = _mass("Md", self.Md, m)
         object.__setattr__(self, "Md", Md)
         object.__setattr__(self, "_Md_inv", Md_inv)
@@ -328,7 +348,9 @@ class ForceControl:
         target = x_F if x_d is None else x_d + x_F
         error = task_error(target, task_pose(self.model, q, self.task), self.task)
         acceleration = self._Md_inv @ (self.Kp @ error - self.Kd @ (J_A @ dq))  # type: ignore[attr-defined]
-        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task, h_e)
+        return resolved_acceleration_torque(
+            self.model, q, dq, acceleration, self.task, h_e, self.redundancy
+        )
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""

@@ -25,6 +25,7 @@ import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.errors import DimensionError, InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
@@ -40,6 +41,7 @@ __all__ = [
     "task_error",
     "task_force",
     "task_pose",
+    "with_redundancy",
 ]
 
 #: Dimension m of each end-effector task.
@@ -88,14 +90,35 @@ def contact_torque(robot: Robot, q: Any, h_e: Any) -> np.ndarray:
     return J_P.T @ _validate.vector("h_e", h_e, 3)
 
 
-def _check_square(robot: Robot, task: str, law: str) -> None:
+def _check_square(robot: Robot, task: str, law: str, redundancy: Redundancy | None = None) -> None:
     m = task_dimension(task)
+    if redundancy is not None:
+        redundancy.check(robot.nv, law)
+        if m > robot.nv:
+            raise DimensionError(
+                f"{law}: task {task!r} has m = {m} > nv = {robot.nv} of {robot.name!r}"
+            )
+        return
     if m != robot.nv:
         raise DimensionError(
             f"{law} inverts J_A, so the task dimension must equal the robot's nv: "
             f"task {task!r} has m = {m}, {robot.name!r} has nv = {robot.nv} "
-            f"(use task='position' for a 3-DoF robot, 'pose' for a 6-DoF one)"
+            f"(use task='position' for a 3-DoF robot, 'pose' for a 6-DoF one, or give a "
+            f"Redundancy for a redundant or singular arm)"
         )
+
+
+def with_redundancy(gains: dict[str, Any], redundancy: Redundancy | None) -> dict[str, Any]:
+    """``gains`` with the law's J_A⁻¹ written as J_A^# and the redundancy's terms, if any."""
+    if redundancy is None:
+        return gains
+    out = dict(gains)
+    law = str(out["law"]).replace("J_A^-1", "J_A#")
+    if redundancy.q_posture is not None:
+        law += " + (I - J_A^T J_A#^T) tau_0"
+    out["law"] = law
+    out.update(redundancy.gains())
+    return out
 
 
 def resolved_acceleration_torque(
@@ -105,16 +128,27 @@ def resolved_acceleration_torque(
     acceleration: np.ndarray,
     task: str = "position",
     h_e: np.ndarray | None = None,
+    redundancy: Redundancy | None = None,
 ) -> np.ndarray:
     """τ = B(q) J_A⁻¹(q) (a − J̇_A q̇) + n(q, q̇) [+ J_Pᵀ h_e] for a task acceleration a.
 
     The inverse-dynamics core of report §10, 12, 13, 14 and 15 (y = J_A⁻¹ (a − J̇_A q̇),
-    τ = B y + n + Jᵀ h_e), with n = C q̇ + F_v q̇ + g. J_A must be square (m = nv).
+    τ = B y + n + Jᵀ h_e), with n = C q̇ + F_v q̇ + g. Without ``redundancy`` J_A must be
+    square (m = nv). With it, J_A⁻¹ becomes the dynamically consistent, singularity-damped
+    inverse J_A^# and the null-space posture torque (I − J_Aᵀ J_A^{#T}) τ_0 is added
+    (:mod:`ppp_pin.control.redundancy`): τ = B J_A^# (a − J̇_A q̇) + n + (I − J_Aᵀ J_A^{#T}) τ_0.
     """
     J_A = dynamics.task_jacobian(robot, q, task)
     dJ_dq = dynamics.task_jacobian_dot_times_dq(robot, q, dq, task)
-    y = np.linalg.solve(J_A, acceleration - dJ_dq)
-    tau = dynamics.mass_matrix(robot, q) @ y + dynamics.nonlinear_effects(robot, q, dq)
+    B = dynamics.mass_matrix(robot, q)
+    if redundancy is None:
+        y = np.linalg.solve(J_A, acceleration - dJ_dq)
+        tau = B @ y + dynamics.nonlinear_effects(robot, q, dq)
+    else:
+        inverse = redundancy.inverse(J_A, B)
+        y = inverse.J_sharp @ (acceleration - dJ_dq)
+        tau = B @ y + dynamics.nonlinear_effects(robot, q, dq)
+        tau = tau + redundancy.null_space_torque(J_A, inverse, q, dq)
     if h_e is not None:
         tau = tau + contact_torque(robot, q, h_e)
     return tau
@@ -186,20 +220,25 @@ class OperationalInverseDynamics:
     the end effector tracks it exactly up to the sampling of the digital controller.
 
     Attributes:
-        model: the robot model of B, n, J_A and J̇_A q̇; its nv must equal the task dimension.
+        model: the robot model of B, n, J_A and J̇_A q̇; its nv must equal the task dimension
+            unless ``redundancy`` is given.
         Kp: K_P [1/s²], (m, m), symmetric positive semi-definite.
         Kd: K_D [1/s], (m, m).
         task: ``"position"`` or ``"pose"``.
+        redundancy: None (J_A⁻¹, the report's law) or a
+            :class:`~ppp_pin.control.redundancy.Redundancy`: J_A^# damped near singularities,
+            and a null-space posture term for a redundant arm.
     """
 
     model: Robot
     Kp: Any
     Kd: Any
     task: str = "position"
+    redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
         m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__)
+        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
 
@@ -215,16 +254,19 @@ class OperationalInverseDynamics:
         J_A = dynamics.task_jacobian(self.model, q, self.task)
         error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
         acceleration = ddx_d + self.Kd @ (dx_d - J_A @ dq) + self.Kp @ error
-        return resolved_acceleration_torque(self.model, q, dq, acceleration, self.task)
+        return resolved_acceleration_torque(
+            self.model, q, dq, acceleration, self.task, redundancy=self.redundancy
+        )
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
-        return {
+        out = {
             "law": "tau = B J_A^-1 (ddx_d + Kd (dx_d - dx_e) + Kp (x_d - x_e) - dJ_A dq) + n",
             "task": self.task,
             "Kp": self.Kp,
             "Kd": self.Kd,
         }
+        return with_redundancy(out, self.redundancy)
 
 
 @dataclass(frozen=True, eq=False)

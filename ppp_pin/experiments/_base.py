@@ -38,18 +38,21 @@ class RunConfig:
         dt: fixed step [s].
         integrator: ``"euler"`` or ``"rk4"``.
         joint_limits: ``"stop"``, ``"record"`` or ``"error"`` (see :mod:`ppp_pin.sim`).
-        torque_limit: saturation [N or N m]; the report saturates at ±50.
+        torque_limit: saturation [N or N m]; the report saturates at ±50. None saturates
+            each joint at its URDF effort limit (the arms of :mod:`ppp_pin.experiments.arms`).
     """
 
     duration: float = 5.0
     dt: float = 1e-3
     integrator: str = "euler"
     joint_limits: str = "stop"
-    torque_limit: float = 50.0
+    torque_limit: float | None = 50.0
 
     def __post_init__(self) -> None:
         for key in ("duration", "dt", "torque_limit"):
             value = getattr(self, key)
+            if key == "torque_limit" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{key} must be a number, got {value!r}")
             if not np.isfinite(value) or value <= 0:
@@ -145,6 +148,9 @@ class ExperimentResult:
         metrics: final error, RMS tracking error, peak |τ|, steady force, ...
         notes: what the reader should know (joint-limit decisions, saturation, variants).
         arrays: extra arrays for the npz beyond the simulation's (e.g. ``theta`` (p,)).
+        robot_load: keyword arguments of :func:`ppp_pin.robot.load_robot` that rebuild the
+            simulated robot (``urdf``, ``ee_frame``, ``locked_joints``); None for the
+            packaged PPP, ``load_robot()``.
     """
 
     spec: ExperimentSpec
@@ -157,6 +163,7 @@ class ExperimentResult:
     metrics: Mapping[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
+    robot_load: Mapping[str, Any] | None = None
 
     @property
     def name(self) -> str:
@@ -190,6 +197,7 @@ class ExperimentResult:
                 "section": self.spec.section,
                 "figures": list(self.spec.figures),
                 "robot": self.robot,
+                "robot_load": None if self.robot_load is None else dict(self.robot_load),
                 "dt": sim.settings.dt,
                 "duration": sim.settings.duration,
                 "integrator": sim.settings.integrator,
