@@ -35,6 +35,7 @@ import numpy as np
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ViewerError
 from ppp_pin.robot import Robot
+from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
 from ppp_pin.viewer._page import scene_fragment as _scene_fragment
 from ppp_pin.viewer._scene import Motion, Scene, frame_indices, node_path
@@ -50,6 +51,7 @@ __all__ = [
     "Scene",
     "animation_commands",
     "animation_html",
+    "experiment_commands",
     "experiment_fragment",
     "experiment_html",
     "experiment_motion",
@@ -77,6 +79,8 @@ class _LoopbackWindow:
 
     def __init__(self, server: LoopbackServer) -> None:
         import zmq
+
+        _meshcat.load()
         from meshcat.visualizer import ViewerWindow
 
         self.server_proc = None
@@ -95,6 +99,7 @@ class _LoopbackWindow:
 
 
 def _visualizer(window: Any) -> Any:
+    _meshcat.load()
     import meshcat
 
     return meshcat.Visualizer(window=window)

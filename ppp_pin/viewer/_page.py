@@ -18,6 +18,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+from ppp_pin.viewer import _meshcat
+
 __all__ = ["RecordingWindow", "meshcat_script", "page", "scene_fragment"]
 
 _ELEMENT_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
@@ -71,6 +73,7 @@ class RecordingWindow:
     """
 
     def __init__(self) -> None:
+        _meshcat.load()
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
@@ -125,6 +128,7 @@ class RecordingWindow:
 
 def meshcat_script() -> str:
     """``<script>`` holding meshcat's viewer bundle (three.js included); once per page."""
+    _meshcat.load()
     from meshcat.servers.zmqserver import VIEWER_ROOT
 
     bundle = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")

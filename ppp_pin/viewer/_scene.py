@@ -19,6 +19,7 @@ import pinocchio as pin
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import DimensionError, NonFiniteError, ViewerError
 from ppp_pin.robot import Robot
+from ppp_pin.viewer import _meshcat
 
 __all__ = ["Motion", "Pose", "Scene", "frame_indices", "node_path"]
 
@@ -158,6 +159,7 @@ class Scene:
         *,
         force_scale: float | None = None,
     ) -> None:
+        _meshcat.load()
         from pinocchio.visualize import MeshcatVisualizer
 
         self.robot = robot

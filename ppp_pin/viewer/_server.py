@@ -20,6 +20,7 @@ import threading
 from typing import Any
 
 from ppp_pin.errors import ViewerError
+from ppp_pin.viewer import _meshcat
 
 __all__ = ["LOOPBACK", "LoopbackServer"]
 
@@ -47,6 +48,8 @@ def _bridge_class() -> type:
     """meshcat's ZMQ/websocket bridge, serving on pre-bound loopback sockets."""
     import tornado.httpserver
     import tornado.web
+
+    _meshcat.load()
     from meshcat.servers import zmqserver
 
     class QuietWebSocketHandler(zmqserver.WebSocketHandler):
