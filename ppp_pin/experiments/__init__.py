@@ -39,6 +39,7 @@ _JOINT = "ppp_pin.experiments.joint"
 _ADAPTIVE = "ppp_pin.experiments.adaptive"
 _OPERATIONAL = "ppp_pin.experiments.operational"
 _INTERACTION = "ppp_pin.experiments.interaction"
+_ARMS = "ppp_pin.experiments.arms"
 
 _SPECS: tuple[ExperimentSpec, ...] = (
     ExperimentSpec("joint_pd_gravity", 6, (4,), _JOINT,
@@ -77,6 +78,16 @@ _SPECS: tuple[ExperimentSpec, ...] = (
                    "Force control with inner position loop"),
     ExperimentSpec("parallel_force_position", 15, (34, 35), _INTERACTION,
                    "Parallel force/position control"),
+    ExperimentSpec("ur5_joint_inverse_dynamics", 16, (), _ARMS,
+                   "UR5: joint-space inverse dynamics (beyond the report)"),
+    ExperimentSpec("ur5_operational_inverse_dynamics", 16, (), _ARMS,
+                   "UR5: operational inverse dynamics, ZYZ pose task (beyond the report)"),
+    ExperimentSpec("ur5_impedance_contact", 16, (), _ARMS,
+                   "UR5: impedance control against a wall (beyond the report)"),
+    ExperimentSpec("panda_operational_inverse_dynamics", 16, (), _ARMS,
+                   "Panda: operational inverse dynamics, null-space posture (beyond the report)"),
+    ExperimentSpec("panda_force_control", 16, (), _ARMS,
+                   "Panda: force control with inner position loop on a table (beyond the report)"),
 )
 
 

@@ -1,0 +1,569 @@
+"""Beyond the report: the same laws, simulator and result files on a UR5 and a Panda.
+
+Two arms of example-robot-data, where B, C, g and J_A depend on the configuration and the
+orientation matters (issue 8):
+
+- UR5 (``ur_description/urdf/ur5_robot.urdf``, frame ``tool0``): 6-DoF, non-redundant; the pose
+  task x = (p, φ) with ZYZ Euler angles φ = (φ, θ, ψ) makes J_A square.
+- Panda (``panda_description/urdf/panda.urdf``, frame ``panda_hand_tcp``, the fingers locked
+  at 0 with :func:`ppp_pin.robot.load_robot`'s ``locked_joints``): 7-DoF, redundant for the
+  pose task; the operational laws then use the dynamically consistent inverse and a
+  null-space posture term, stated in :mod:`ppp_pin.control.redundancy`:
+  τ = B J_A^# (a − J̇_A q̇) + n + (I − J_Aᵀ J_A^{#T}) τ_0, J_A^# = B⁻¹J_Aᵀ(J_A B⁻¹ J_Aᵀ)⁻¹,
+  τ_0 = −K_null (q − q_posture) − D_null q̇.
+
+Common decisions (recorded in every result):
+
+- Torques saturate at the URDF effort limits (``torque_limit=None``): UR5 150 N m on the
+  first three joints, 28 N m on the wrist; Panda 87 N m and 12 N m. Gravity is Pinocchio's
+  default, (0, 0, −9.81) m/s²; the plant includes the URDF joint damping (Panda 0.003 N m s).
+- Kinematic singularities: every operational law inverts J_A through
+  :class:`~ppp_pin.control.redundancy.Redundancy` with the threshold ``singular_threshold``
+  μ_0 = 0.02 on μ_min = λ_min(J_A B⁻¹ J_Aᵀ). Away from singularities μ_min ≈ 0.09-0.10 for
+  both arms, so the damping is off and the law is exact; near one (for the UR5's wrist
+  μ_min < μ_0 for |q5| ≲ 0.14 rad) the inverse is damped. Each result logs ``mu_min`` and
+  ``task_damping`` (δ²) per sample (npz), and its metrics and notes say when δ > 0.
+- Representation singularity: the ZYZ angles are singular at θ = 0, π (a tool pointing
+  straight up or down). The analytical orientation error φ_d − φ_e is meaningless there, so
+  the experiments keep away from it: every pose reference is checked before the run,
+  |sin θ_d| ≥ ``min_sin_theta`` = 0.3 along the whole reference, or the run is refused
+  (:class:`~ppp_pin.errors.ExperimentError`); the tools are tilted accordingly (UR5: tool
+  axis horizontal, θ = π/2; Panda: tilted 0.6 rad from vertical, θ = 2.54). Each pose run
+  logs ``phi`` (φ_e) and ``phi_d`` (rad, (N, 3)) and records min |sin θ_e| in its metrics.
+- Every run starts on its reference (the first waypoint is the pose of ``q0``), as §7 and
+  §10 do: with the exact model the tracking error is then only that of the 1 ms sampling.
+- Durations are a few seconds (an arm step costs ~0.5 ms): ``ppp-pin report`` stays fast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppp_pin import dynamics, kinematics
+from ppp_pin.control.interaction import ForceControl, ForceController, Impedance
+from ppp_pin.control.joint import JointInverseDynamics, JointTracking
+from ppp_pin.control.operational import (
+    OperationalInverseDynamics,
+    TaskTracking,
+    task_error,
+    task_pose,
+)
+from ppp_pin.control.redundancy import Redundancy
+from ppp_pin.environment import ElasticPlane
+from ppp_pin.errors import ExperimentError
+from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.robot import Robot, example_robot_data_dir, load_robot
+from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.trajectory import Constant, CubicSpline
+
+__all__ = [
+    "ARMS",
+    "Arm",
+    "ArmForceConfig",
+    "ArmImpedanceConfig",
+    "ArmJointInverseDynamicsConfig",
+    "ArmPoseConfig",
+    "default_config",
+    "load_arm",
+    "run",
+]
+
+
+@dataclass(frozen=True)
+class Arm:
+    """An example-robot-data arm: URDF (relative to the ``share`` folder), frame, locked joints."""
+
+    urdf: str
+    ee_frame: str
+    locked_joints: tuple[str, ...] = ()
+
+    def load_arguments(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`ppp_pin.robot.load_robot` for this arm."""
+        return {
+            "urdf": str(example_robot_data_dir() / self.urdf),
+            "ee_frame": self.ee_frame,
+            "locked_joints": list(self.locked_joints),
+        }
+
+
+_ROBOTS = "example-robot-data/robots"
+ARMS: dict[str, Arm] = {
+    "ur5": Arm(f"{_ROBOTS}/ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "panda": Arm(
+        f"{_ROBOTS}/panda_description/urdf/panda.urdf",
+        "panda_hand_tcp",
+        ("panda_finger_joint1", "panda_finger_joint2"),
+    ),
+}
+
+#: UR5 start: elbow up, tool axis horizontal (θ = π/2), wrist far from q5 = 0.
+UR5_Q0 = (0.3, -1.3, 1.7, -0.4, 1.57, 0.0)
+#: Panda start: tool tilted 0.6 rad from vertical (θ = 2.54), elbow at the side.
+PANDA_Q0 = (0.3, 0.0, 0.0, -2.0, 0.0, 2.6, -0.4)
+#: Panda posture of the null-space term: the start with the elbow swung by 0.5 rad (joints 1, 3).
+PANDA_POSTURE = (-0.2, 0.0, 0.5, -2.0, 0.0, 2.6, -0.4)
+
+
+def load_arm(name: str) -> Robot:
+    """The UR5 (``"ur5"``) or the Panda (``"panda"``, fingers locked) as a :class:`Robot`."""
+    if name not in ARMS:
+        raise ExperimentError(f"unknown arm {name!r}; valid: {sorted(ARMS)}")
+    return load_robot(**ARMS[name].load_arguments())
+
+
+@dataclass(frozen=True)
+class ArmConfig(RunConfig):
+    """Shared by the arm experiments.
+
+    Attributes:
+        arm: ``"ur5"`` or ``"panda"``.
+        q0: start configuration [rad], (nv,).
+        torque_limit: None, the URDF effort limits (module docstring).
+        singular_threshold: μ_0 of the damped inverse of J_A (module docstring).
+        min_sin_theta: smallest |sin θ| a pose reference may reach (module docstring).
+    """
+
+    duration: float = 2.5
+    torque_limit: float | None = None
+    arm: str = "ur5"
+    q0: tuple[float, ...] = UR5_Q0
+    singular_threshold: float = 0.02
+    min_sin_theta: float = 0.3
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.arm not in ARMS:
+            raise ValueError(f"arm must be one of {sorted(ARMS)}, got {self.arm!r}")
+
+
+@dataclass(frozen=True)
+class ArmJointInverseDynamicsConfig(ArmConfig):
+    """§7's law on the UR5: cubic splines in joint space from q0 through ``waypoints``.
+
+    Waypoints (rad) at ``times`` (0, 1, 2) s after q0: ±0.3-0.5 rad on every joint, continuous
+    accelerations, zero end velocities. Gains K_p = 400 1/s², K_d = 40 1/s: each joint's error
+    ë + K_d ė + K_p e = 0 is critically damped at 20 rad/s; the peak torques stay within the
+    effort limits (gravity takes ≈ 26 N m of the shoulder's 150).
+    """
+
+    times: tuple[float, ...] = (0.0, 1.0, 2.0)
+    waypoints: tuple[tuple[float, ...], ...] = (
+        (0.7, -1.0, 1.3, -0.8, 1.2, 0.5),
+        (0.0, -1.5, 2.0, -0.2, 1.9, -0.4),
+    )
+    Kp: float = 400.0
+    Kd: float = 40.0
+
+
+@dataclass(frozen=True)
+class ArmPoseConfig(ArmConfig):
+    """Operational inverse dynamics (§10's law) on a pose task x = (p, φ).
+
+    The reference is a cubic spline per component (3 positions [m], 3 ZYZ angles [rad])
+    from the pose of q0 through ``waypoints`` at ``times``, continuous accelerations, zero end
+    velocities. Gains K_P = 400 1/s², K_D = 40 1/s on all six components (critically damped
+    at 20 rad/s).
+
+    UR5 default: from p = (0.500, 0.269, 0.251) m, φ = (0.30, π/2, π/2) to
+    (0.40, 0.37, 0.40) m, (0.60, 1.20, 1.90) rad at 1 s and (0.55, 0.17, 0.30) m,
+    (0.10, 1.80, 1.30) rad at 2 s: θ stays in [1.2, 1.8], |sin θ| ≥ 0.93.
+
+    Panda (``panda_operational_inverse_dynamics``): the null-space posture term pulls the
+    self-motion toward ``q_posture`` with K_null [N m/rad] and D_null [N m s/rad]; None gives
+    no posture term (``q_posture=None`` with the other two 0).
+    """
+
+    times: tuple[float, ...] = (0.0, 1.0, 2.0)
+    waypoints: tuple[tuple[float, ...], ...] = (
+        (0.40, 0.37, 0.40, 0.60, 1.20, 1.90),
+        (0.55, 0.17, 0.30, 0.10, 1.80, 1.30),
+    )
+    Kp: float = 400.0
+    Kd: float = 40.0
+    q_posture: tuple[float, ...] | None = None
+    K_null: float = 0.0
+    D_null: float = 0.0
+
+
+@dataclass(frozen=True)
+class ArmImpedanceConfig(ArmPoseConfig):
+    """§12's impedance law on the UR5 pose task, pushing into a vertical wall.
+
+    The wall: normal n = (1, 0, 0) (pointing into it, the tool's horizontal axis points at
+    it), rest x_r = 0.55 m, stiffness K = 2000 N/m. The reference moves the tool centre from
+    x = 0.50 m to x_d = 0.60 m (5 cm beyond the wall) and up 5 cm in 1.5 s, orientation held,
+    then holds. Impedance M_d = 1 (kg, kg m² on angles), K_D = 40, K_P = 400 per component:
+    free, ω_n = 20 rad/s, ζ = 1; in contact along n, K_P + K = 2400 N/m, ζ = 0.41 (settles
+    within 0.3 s). Balance along n: K_P (x_d − x_e) = K (x_e − x_r), x_e = (K_P x_d + K x_r) /
+    (K_P + K) = 0.5583 m, f_e = 16.7 N.
+    """
+
+    duration: float = 2.5
+    times: tuple[float, ...] = (0.0, 1.5)
+    waypoints: tuple[tuple[float, ...], ...] = ((0.60, 0.269, 0.30, 0.30, 1.5708, 1.5708),)
+    Md: float = 1.0
+    Kd: float = 40.0
+    Kp: float = 400.0
+    stiffness: float = 2000.0
+    normal: tuple[float, ...] = (1.0, 0.0, 0.0)
+    rest_position: tuple[float, ...] = (0.55, 0.0, 0.0)
+
+    def environment(self) -> ElasticPlane:
+        return ElasticPlane(
+            stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
+        )
+
+
+@dataclass(frozen=True)
+class ArmForceConfig(ArmConfig):
+    """§14's force control with inner position loop on the Panda, pressing on a table.
+
+    Pose task (the orientation held by the position loop), null-space posture term as in
+    :class:`ArmPoseConfig`. The table: n = (0, 0, −1) (the tool pushes down into it), rest
+    z_r = 0.42 m, 2 cm below the tool's start at z = 0.44 m; K = 2000 N/m. f_d = 5 N along n.
+    Gains (scalars on every component): M_d = 1, K_D = 120, K_P = 900 (inner loop
+    ω_n = 30 rad/s, ζ = 2), K_F = 0.002 m/N, K_I = 0.05 m/(N s). In contact the loop's
+    characteristic polynomial is M_d s³ + K_D s² + K_P (1 + K_F K) s + K_P K_I K, stable iff
+    K_I < K_D (1 + K_F K)/(M_d K) = 0.30 m/(N s). Before contact x_F moves at K_I f_d =
+    0.25 m/s: the gap closes within 0.2 s. At rest f_e = f_d and z_e = z_r − f_d/K = 0.4175 m.
+    """
+
+    duration: float = 2.0
+    arm: str = "panda"
+    q0: tuple[float, ...] = PANDA_Q0
+    stiffness: float = 2000.0
+    normal: tuple[float, ...] = (0.0, 0.0, -1.0)
+    rest_position: tuple[float, ...] = (0.0, 0.0, 0.42)
+    f_d: float = 5.0
+    Md: float = 1.0
+    Kd: float = 120.0
+    Kp: float = 900.0
+    Kf: float = 0.002
+    Ki: float = 0.05
+    q_posture: tuple[float, ...] | None = PANDA_POSTURE
+    K_null: float = 20.0
+    D_null: float = 5.0
+
+    def environment(self) -> ElasticPlane:
+        return ElasticPlane(
+            stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
+        )
+
+
+def default_config(name: str) -> RunConfig:
+    configs: dict[str, RunConfig] = {
+        "ur5_joint_inverse_dynamics": ArmJointInverseDynamicsConfig(),
+        "ur5_operational_inverse_dynamics": ArmPoseConfig(),
+        "ur5_impedance_contact": ArmImpedanceConfig(),
+        "panda_operational_inverse_dynamics": ArmPoseConfig(
+            arm="panda",
+            q0=PANDA_Q0,
+            duration=3.0,
+            times=(0.0, 1.0, 2.0),
+            waypoints=(
+                (0.55, 0.30, 0.50, 0.50, 2.30, 1.70),
+                (0.60, 0.10, 0.40, 0.10, 2.60, 2.20),
+            ),
+            q_posture=PANDA_POSTURE,
+            K_null=20.0,
+            D_null=5.0,
+        ),
+        "panda_force_control": ArmForceConfig(),
+    }
+    if name not in configs:
+        raise KeyError(name)
+    return configs[name]
+
+
+# --- helpers ---------------------------------------------------------------------------------
+
+
+def _q0(robot: Robot, config: ArmConfig) -> np.ndarray:
+    q0 = np.asarray(config.q0, dtype=float)
+    if q0.shape != (robot.nv,):
+        raise ExperimentError(
+            f"q0 has {q0.size} entries, the {config.arm} has nv = {robot.nv}: {robot.joint_names}"
+        )
+    outside = (q0 < robot.q_lower) | (q0 > robot.q_upper)
+    if outside.any():
+        names = [name for name, out in zip(robot.joint_names, outside) if out]
+        raise ExperimentError(f"q0 lies outside the joint limits on {names}")
+    return q0
+
+
+def _redundancy(config: ArmConfig) -> Redundancy:
+    posture = getattr(config, "q_posture", None)
+    return Redundancy(
+        singular_threshold=config.singular_threshold,
+        q_posture=posture,
+        K_null=getattr(config, "K_null", 0.0) if posture is not None else 0.0,
+        D_null=getattr(config, "D_null", 0.0) if posture is not None else 0.0,
+    )
+
+
+def _pose_reference(robot: Robot, config: ArmPoseConfig, q0: np.ndarray) -> CubicSpline:
+    """The 6-component spline from the pose of q0; refused near the ZYZ singularity."""
+    start = task_pose(robot, q0, "pose")
+    points = np.asarray(config.waypoints, dtype=float).reshape(-1, 6)
+    if len(config.times) != len(points) + 1:
+        raise ExperimentError(
+            f"{len(config.times)} times for {len(points)} waypoints after the start: "
+            "give one time per waypoint plus t = 0 for the start pose"
+        )
+    reference = CubicSpline(times=config.times, waypoints=(tuple(start), *map(tuple, points)))
+    t = np.linspace(config.times[0], config.times[-1], 201)
+    sin_theta = np.abs(np.sin(reference.sample(t)[0][:, 4]))
+    if sin_theta.min() < config.min_sin_theta:
+        raise ExperimentError(
+            f"the pose reference reaches |sin theta| = {sin_theta.min():.3g} at "
+            f"t = {t[np.argmin(sin_theta)]:.3g} s, below min_sin_theta = {config.min_sin_theta}: "
+            "the ZYZ angles are singular at theta = 0, pi; tilt the tool away from the vertical"
+        )
+    return reference
+
+
+def task_diagnostics(
+    robot: Robot, q: np.ndarray, task: str, redundancy: Redundancy
+) -> dict[str, np.ndarray]:
+    """Per logged row: ``mu_min``, ``task_damping`` δ² (as the law computed them) and ``phi``.
+
+    Both are functions of q alone (:mod:`ppp_pin.control.redundancy`), so evaluating them at
+    the logged states gives what the law used at each sample.
+    """
+    mu = np.empty(len(q))
+    damping = np.empty(len(q))
+    phi = np.empty((len(q), 3))
+    for k, q_k in enumerate(q):
+        inverse = redundancy.inverse(
+            dynamics.task_jacobian(robot, q_k, task), dynamics.mass_matrix(robot, q_k)
+        )
+        mu[k], damping[k] = inverse.mu_min, inverse.damping
+        phi[k] = kinematics.euler_zyz(kinematics.forward(robot, q_k)[:3, :3])
+    return {"mu_min": mu, "task_damping": damping, "phi": phi}
+
+
+def _singularity_report(
+    sim: SimulationResult, diagnostics: dict[str, np.ndarray]
+) -> tuple[dict[str, Any], list[str]]:
+    damped = diagnostics["task_damping"] > 0.0
+    sin_theta = np.abs(np.sin(diagnostics["phi"][:, 1]))
+    metrics: dict[str, Any] = {
+        "min_mu": float(diagnostics["mu_min"].min()),
+        "damped_fraction": float(damped.mean()),
+        "first_damped_time": float(sim.t[np.argmax(damped)]) if damped.any() else None,
+        "min_abs_sin_theta": float(sin_theta.min()),
+    }
+    notes = []
+    if damped.any():
+        notes.append(
+            f"near a kinematic singularity (mu_min down to {metrics['min_mu']:.3g}) the inverse "
+            f"of J_A was damped on {100 * damped.mean():.1f}% of the samples, from "
+            f"t = {metrics['first_damped_time']:.3f} s: tracking there is approximate"
+        )
+    return metrics, notes
+
+
+def _pose_metrics(sim: SimulationResult) -> dict[str, Any]:
+    x_d = sim.signals["x_d"]
+    position = x_d[:, :3] - sim.x
+    return {
+        "final_position_error": position[-1],
+        "max_abs_position_error": np.max(np.abs(position), axis=0),
+        "rms_position_error": np.sqrt(np.mean(position**2, axis=0)),
+    }
+
+
+def _orientation_metrics(x_d: np.ndarray, phi: np.ndarray) -> dict[str, Any]:
+    error = np.array(
+        [task_error(xd, np.concatenate([xd[:3], p]), "pose")[3:] for xd, p in zip(x_d, phi)]
+    )
+    return {
+        "final_orientation_error": error[-1],
+        "max_abs_orientation_error": np.max(np.abs(error), axis=0),
+        "rms_orientation_error": np.sqrt(np.mean(error**2, axis=0)),
+    }
+
+
+def _saturation_notes(sim: SimulationResult) -> list[str]:
+    if not sim.saturated:
+        return []
+    return [
+        f"the law asked for more than the URDF effort limit on {100 * sim.saturation_fraction:.1f}"
+        "% of the samples; tau is the saturated torque, tau_command the request"
+    ]
+
+
+def _result(
+    spec: ExperimentSpec,
+    config: ArmConfig,
+    robot: Robot,
+    sim: SimulationResult,
+    controller: dict[str, Any],
+    metrics: dict[str, Any],
+    notes: list[str],
+    arrays: dict[str, np.ndarray],
+) -> ExperimentResult:
+    environment = sim.environment.to_dict() if sim.environment is not None else None
+    return ExperimentResult(
+        spec=spec,
+        robot=robot.name,
+        sim=sim,
+        controller=controller,
+        config=config,
+        environment=environment,
+        metrics=metrics,
+        notes=tuple(
+            [
+                f"{config.arm}: torques saturated at the URDF effort limits "
+                f"{np.round(sim.torque_limit, 3).tolist()} N m; gravity (0, 0, -9.81) m/s^2",
+                *notes,
+                *_saturation_notes(sim),
+            ]
+        ),
+        arrays=arrays,
+        robot_load=ARMS[config.arm].load_arguments(),
+    )
+
+
+def _pose_run_outputs(
+    robot: Robot, sim: SimulationResult, redundancy: Redundancy
+) -> tuple[dict[str, Any], list[str], dict[str, np.ndarray]]:
+    diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
+    metrics, notes = _singularity_report(sim, diagnostics)
+    metrics.update(_pose_metrics(sim))
+    metrics.update(_orientation_metrics(sim.signals["x_d"], diagnostics["phi"]))
+    arrays = {**diagnostics, "phi_d": sim.signals["x_d"][:, 3:]}
+    return metrics, notes, arrays
+
+
+# --- the experiments -------------------------------------------------------------------------
+
+
+def _joint(spec: ExperimentSpec, config: ArmJointInverseDynamicsConfig) -> ExperimentResult:
+    robot = load_arm(config.arm)
+    q0 = _q0(robot, config)
+    law = JointInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+    points = np.asarray(config.waypoints, dtype=float).reshape(-1, robot.nv)
+    reference = CubicSpline(times=config.times, waypoints=(tuple(q0), *map(tuple, points)))
+    sim = simulate(
+        robot,
+        JointTracking(law=law, reference=reference, feedforward=True),
+        q0,
+        **config.sim_kwargs(),
+    )
+    error = sim.signals["q_d"] - sim.q
+    metrics = {
+        "final_error": error[-1],
+        "max_abs_tracking_error": np.max(np.abs(error), axis=0),
+        "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0)),
+    }
+    return _result(spec, config, robot, sim, law.gains(), metrics, [], {})
+
+
+def _operational(spec: ExperimentSpec, config: ArmPoseConfig) -> ExperimentResult:
+    robot = load_arm(config.arm)
+    q0 = _q0(robot, config)
+    redundancy = _redundancy(config)
+    law = OperationalInverseDynamics(
+        model=robot, Kp=config.Kp, Kd=config.Kd, task="pose", redundancy=redundancy
+    )
+    reference = _pose_reference(robot, config, q0)
+    controller = TaskTracking(law=law, reference=reference, feedforward=True)
+    sim = simulate(robot, controller, q0, **config.sim_kwargs())
+    metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
+    if redundancy.q_posture is not None:
+        distance = np.linalg.norm(sim.q - redundancy.q_posture, axis=1)
+        metrics["posture_distance_start"] = float(distance[0])
+        metrics["posture_distance_final"] = float(distance[-1])
+    return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
+
+
+def _steady(sim: SimulationResult) -> slice:
+    rows = max(round(0.1 / sim.settings.dt), len(sim.t) // 10)
+    return slice(len(sim.t) - rows, None)
+
+
+def _impedance(spec: ExperimentSpec, config: ArmImpedanceConfig) -> ExperimentResult:
+    robot = load_arm(config.arm)
+    q0 = _q0(robot, config)
+    redundancy = _redundancy(config)
+    environment = config.environment()
+    law = Impedance(
+        model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp, task="pose", redundancy=redundancy
+    )
+    reference = _pose_reference(robot, config, q0)
+    controller = TaskTracking(law=law, reference=reference, feedforward=True, force_feedback=True)
+    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
+    n = environment.n
+    x_d = reference(config.times[-1])[0][:3]
+    Kp_n = float(n @ law.Kp[:3, :3] @ n)
+    K = environment.stiffness
+    x_r_n = float(n @ np.asarray(environment.rest_position))
+    along = (Kp_n * (n @ x_d) + K * x_r_n) / (Kp_n + K)
+    window = _steady(sim)
+    metrics.update(
+        {
+            "predicted_steady_x_e_along_n": along,
+            "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
+            "predicted_steady_force": K * (along - x_r_n),
+            "steady_force": float((sim.h_e[window] @ n).mean()),
+        }
+    )
+    return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
+
+
+def _force(spec: ExperimentSpec, config: ArmForceConfig) -> ExperimentResult:
+    robot = load_arm(config.arm)
+    q0 = _q0(robot, config)
+    redundancy = _redundancy(config)
+    environment = config.environment()
+    law = ForceControl(
+        model=robot,
+        Md=config.Md,
+        Kd=config.Kd,
+        Kp=config.Kp,
+        Kf=config.Kf,
+        Ki=config.Ki,
+        task="pose",
+        redundancy=redundancy,
+    )
+    n = environment.n
+    f_d = np.concatenate([config.f_d * n, np.zeros(3)])
+    controller = ForceController(law=law, f_d=Constant(tuple(f_d)))
+    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
+    metrics, notes = _singularity_report(sim, diagnostics)
+    window = _steady(sim)
+    x_r_n = float(n @ np.asarray(environment.rest_position))
+    force = sim.h_e @ n
+    metrics.update(
+        {
+            "steady_force": float(force[window].mean()),
+            "desired_force": config.f_d,
+            "steady_force_error": float(config.f_d - force[window].mean()),
+            "predicted_steady_x_e_along_n": x_r_n + config.f_d / environment.stiffness,
+            "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
+            "contact_fraction": float(np.mean(force > 0.0)),
+        }
+    )
+    arrays = {**diagnostics, "phi_d": sim.signals["x_F"][:, 3:]}
+    notes.append(
+        "force control: phi_d is the orientation part of x_F (the position loop's reference)"
+    )
+    return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
+
+
+def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+    if isinstance(config, ArmJointInverseDynamicsConfig):
+        return _joint(spec, config)
+    if isinstance(config, ArmImpedanceConfig):
+        return _impedance(spec, config)
+    if isinstance(config, ArmPoseConfig):
+        return _operational(spec, config)
+    if isinstance(config, ArmForceConfig):
+        return _force(spec, config)
+    raise ExperimentError(f"no arm experiment takes a {type(config).__name__}")
