@@ -26,6 +26,7 @@ CHROMIUM_ARGS = [
     "--disable-background-networking",
     "--disable-component-update",
     "--disable-sync",
+    "--disable-dev-shm-usage",  # containers with a small /dev/shm
 ]
 LOCAL_PREFIXES = ("file:", "data:", "blob:", "http://127.0.0.1:", "ws://127.0.0.1:")
 VIEWPORT = {"width": 640, "height": 480}

@@ -265,34 +265,20 @@ def play(
 
 
 def robot_of(result: ExperimentResult) -> Robot:
-    """The packaged robot an experiment ran on (by the URDF's robot name)."""
+    """The packaged robot an experiment ran on, found by its URDF's robot name.
+
+    Raises:
+        ViewerError: no packaged URDF has that robot name (the message lists them).
+    """
     from ppp_pin.robot import data_dir, load_robot
 
-    names = {}
-    for path in sorted(data_dir().glob("*.urdf")):
-        names[ET.parse(path).getroot().get("name")] = path
-    if result.robot not in names:
+    packaged = {ET.parse(path).getroot().get("name"): path for path in data_dir().glob("*.urdf")}
+    if result.robot not in packaged:
         raise ViewerError(
             f"experiment {result.name!r} ran on robot {result.robot!r}, which is not a packaged "
-            f"URDF; packaged robots: {sorted(names)}"
+            f"URDF; packaged robots: {sorted(packaged)}"
         )
-    path = names[result.robot]
-    robot = load_robot(path) if path.stem == "ppp" else _load_any_ee(path)
-    return robot
-
-
-def _load_any_ee(path: Path) -> Robot:
-    """Load a packaged URDF whose end-effector frame may not be called ``ee``."""
-    from ppp_pin.errors import FrameNotFoundError
-    from ppp_pin.robot import load_robot
-
-    try:
-        return load_robot(path)
-    except FrameNotFoundError:
-        import pinocchio as pin
-
-        model = pin.buildModelFromUrdf(str(path))
-        return load_robot(path, ee_frame=model.frames[len(model.frames) - 1].name)
+    return load_robot(packaged[result.robot])
 
 
 def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
