@@ -25,7 +25,7 @@ _AXES = ("x", "y", "z")
 
 def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[str, np.ndarray]]:
     signals = result.sim.signals
-    if "x_d" in signals or result.spec.section >= 9:
+    if "x_d" in signals or ("q_d" not in signals and result.spec.section >= 9):
         references = {"x_d": signals["x_d"]} if "x_d" in signals else {}
         if "x_t" in signals:
             references["x_t"] = signals["x_t"]
@@ -69,6 +69,8 @@ def scope(result: ExperimentResult) -> Figure:
         axis.set_ylabel(f"{label} [{unit}]")
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize=7)
+    if "phi" in result.arrays and rows >= coords + 3:
+        _orientation_panels(result, figure, [grid[coords + j, 0] for j in range(3)])
     for i in range(nv):
         axis = figure.add_subplot(grid[i, 1])
         axis.plot(t, sim.tau[:, i], color="C3", label=f"τ{i + 1} applied")
@@ -88,7 +90,8 @@ def scope(result: ExperimentResult) -> Figure:
         normal = sim.environment.n if sim.environment is not None else np.array([0.0, 1.0, 0.0])
         axis.plot(t, sim.h_e @ normal, label="f_e (along n)", color="C0")
         if "f_d" in sim.signals:
-            axis.plot(t, sim.signals["f_d"] @ normal, "--", label="f_d", color="C1")
+            f_d = sim.signals["f_d"][:, :3]  # the force part of a pose task's (N, 6) f_d
+            axis.plot(t, f_d @ normal, "--", label="f_d", color="C1")
         axis.set_ylabel("force [N]")
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize=7)
@@ -130,6 +133,20 @@ def _identity_panels(result: ExperimentResult, figure: Figure, cell: object) -> 
         axis.plot(result.sim.t, lhs[:, i], color="C0", label=left or "lhs")
         axis.plot(result.sim.t, rhs[:, i], "--", color="C1", label=right or "rhs")
         axis.set_title(f"{_AXES[i] if i < len(_AXES) else i} component", fontsize=8)
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize=7)
+
+
+def _orientation_panels(result: ExperimentResult, figure: Figure, cells: list[object]) -> None:
+    """ZYZ angles φ_e (``arrays["phi"]``, (N, 3)) against ``arrays["phi_d"]`` of a pose task."""
+    phi = result.arrays["phi"]
+    phi_d = result.arrays.get("phi_d")
+    for j, (cell, label) in enumerate(zip(cells, ("φ", "θ", "ψ"))):
+        axis = figure.add_subplot(cell)
+        axis.plot(result.sim.t, phi[:, j], color="C0", label=f"{label}_e")
+        if phi_d is not None:
+            axis.plot(result.sim.t, phi_d[:, j], "--", color="C1", label=f"{label}_d")
+        axis.set_ylabel(f"{label} [rad]")
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize=7)
 
