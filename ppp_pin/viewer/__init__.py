@@ -265,26 +265,31 @@ def play(
 
 
 def robot_of(result: ExperimentResult) -> Robot:
-    """The packaged robot an experiment ran on, found by its URDF's robot name.
+    """The robot an experiment ran on, by name: a packaged URDF (``ppp``, the 1-DoF link) or
+    an example-robot-data arm of :mod:`ppp_pin.experiments.arms` (``ur5``, ``panda``).
 
     Raises:
-        ViewerError: no packaged URDF has that robot name (the message lists them).
+        ViewerError: no robot of that name is known (the message lists the known ones).
     """
+    from ppp_pin.experiments import arms
     from ppp_pin.robot import data_dir, load_robot
 
     packaged = {ET.parse(path).getroot().get("name"): path for path in data_dir().glob("*.urdf")}
-    if result.robot not in packaged:
-        raise ViewerError(
-            f"experiment {result.name!r} ran on robot {result.robot!r}, which is not a packaged "
-            f"URDF; packaged robots: {sorted(packaged)}"
-        )
-    return load_robot(packaged[result.robot])
+    if result.robot in packaged:
+        return load_robot(packaged[result.robot])
+    if result.robot in arms.ARMS:
+        return arms.load_arm(result.robot)
+    raise ViewerError(
+        f"experiment {result.name!r} ran on robot {result.robot!r}, which ppp-pin does not "
+        f"know; known robots: {sorted(packaged) + sorted(arms.ARMS)}"
+    )
 
 
 def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
     """Keyword arguments (t, q, x_d, environment, h_e) drawing an experiment's run.
 
-    The desired point is ``x_d`` where the controller logged it, else the end-effector
+    The desired point is ``x_d`` (its position part, for a pose task) where the controller
+    logged it, else the end-effector
     position at the desired configuration ``q_d`` (joint-space experiments); the force arrow
     is drawn where there is an environment or a non-zero h_e.
     """
@@ -293,7 +298,9 @@ def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
     sim = result.sim
     signals = sim.signals
     x_d = signals.get("x_d")
-    if x_d is None and "q_d" in signals:
+    if x_d is not None:
+        x_d = np.asarray(x_d, dtype=float)[:, :3]  # the position of a pose task's (x, ZYZ)
+    elif "q_d" in signals:
         q_d = np.asarray(signals["q_d"], dtype=float)
         x_d = np.array([kinematics.forward(robot, row)[:3, 3] for row in q_d])
     environment = sim.environment

@@ -251,13 +251,18 @@ class Scene:
             vis[f"{FORCE_ARROW}/head"].set_transform(_placement(np.eye(3), [0.0, 0.9, 0.0]))
 
     def _set_camera(self) -> None:
-        """Look at the base from the front right, above.
+        """Look at the base from the front right, above, on the robot's side of the plane.
 
         meshcat's camera node ``rotated`` turns three.js's y-up frame to the z-up base frame:
-        a base-frame point (x, y, z) is (x, -z, y) in the camera's coordinates.
+        a base-frame point (x, y, z) is (x, z, -y) in the camera's coordinates.
         """
-        x, y, z = self.size * np.array([1.6, 1.2, 0.9])
-        self.visualizer["/Cameras/default/rotated/<object>"].set_property("position", [x, -z, y])
+        position = self.size * np.array([1.6, 1.2, 0.9])
+        if self.motion.environment is not None:
+            n = self.motion.environment.n
+            if n @ position > 0:  # behind the plane: mirror the view through it
+                position = position - 2.0 * (n @ position) * n
+        x, y, z = position
+        self.visualizer["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
     def poses(self, index: int) -> dict[str, Pose]:
         """Pose of every moving node at sample ``index`` of the motion, by node name."""
