@@ -472,9 +472,18 @@ def main(argv: list[str] | None = None) -> int:
     for line in correctness(found, issue_objects, robot):
         print(f"- {line}")
 
+    load_times = []
+    for _ in range(20):
+        start = time.perf_counter()
+        load_robot()
+        load_times.append(time.perf_counter() - start)
     imports = import_time(5 if not args.quick else 3)
     report = None if args.quick else report_time(args.report_runs)
     print("\n## End to end\n")
+    print(
+        f"- load_robot() (inside every experiments.run): "
+        f"{1e3 * statistics.median(load_times):.2f} ms"
+    )
     print(
         f"- import ppp_pin: {1e3 * imports['seconds']:.0f} ms over bare python "
         f"({1e3 * imports['python_seconds']:.0f} ms); heavy modules loaded: "
