@@ -340,8 +340,8 @@ def test_damped_inverse_is_bounded_at_the_singular_configuration(ur5):
     mu_0 = 0.02
     q, dq = WRIST.copy(), np.zeros(6)
     J_A = dynamics.task_jacobian(ur5, q, "pose")
-    lost = np.linalg.svd(J_A)[0][:, -1]  # the task direction J_A cannot move in
-    ddx_d = 1.0 * lost
+    directions = np.linalg.svd(J_A)[0]
+    ddx_d = directions[:, -1] + directions[:, 0]  # the lost task direction and a regular one
     x = task_pose(ur5, q, "pose")
     zero = np.zeros(6)
     damped = OperationalInverseDynamics(
@@ -350,7 +350,7 @@ def test_damped_inverse_is_bounded_at_the_singular_configuration(ur5):
     B = dynamics.mass_matrix(ur5, q)
     n = dynamics.nonlinear_effects(ur5, q, dq)
     bound = np.linalg.norm(B, 2) * np.linalg.norm(np.linalg.solve(B, J_A.T), 2) / mu_0
-    assert np.linalg.norm(damped - n) <= bound * np.linalg.norm(ddx_d)
+    assert 0 < np.linalg.norm(damped - n) <= bound * np.linalg.norm(ddx_d)
     exact = OperationalInverseDynamics(model=ur5, Kp=0.0, Kd=0.0, task="pose")
     try:
         undamped = exact.torque(q, dq, x, zero, ddx_d)
