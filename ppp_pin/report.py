@@ -12,7 +12,6 @@ from __future__ import annotations
 import html
 import json
 import os
-import tempfile
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -22,11 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin._files import write_text
 from ppp_pin.errors import ResultFileError
 
 __all__ = ["ReportOutcome", "build_report"]
 
 ANIMATIONS_DIR = "animations"
+ANIMATION_FPS = 25.0
 
 
 @dataclass(frozen=True)
@@ -59,22 +60,9 @@ def _run_one(name: str, out_dir: str, animate: bool) -> Any:
     if animate:
         from ppp_pin import viewer
 
-        page = viewer.experiment_animation_html(result)
-        _write_text(Path(out_dir) / ANIMATIONS_DIR / f"{name}.html", page)
+        page = viewer.experiment_html(result, fps=ANIMATION_FPS)
+        write_text(Path(out_dir) / ANIMATIONS_DIR / f"{name}.html", page)
     return result
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file, so no half-written file remains."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def _run_all(
@@ -222,6 +210,13 @@ def _model_html(sections: dict[str, Any]) -> str:
     return "\n".join(parts)
 
 
+def _limits(values: Sequence[Any]) -> str:
+    """One number when every joint has the same limit, else the list."""
+    if len(set(map(str, values))) == 1:
+        return _format(values[0])
+    return "(" + ", ".join(_format(v) for v in values) + ")"
+
+
 def _experiment_html(result: Any, animate: bool) -> str:
     summary = result.summary()
     name = result.name
@@ -231,7 +226,7 @@ def _experiment_html(result: Any, animate: bool) -> str:
         f"<h3>§{result.spec.section} {_e(result.spec.title)} <code>{_e(name)}</code></h3>",
         f"<p>Report figure(s): {_e(figures)}. Integrator {_e(summary['integrator'])}, "
         f"dt = {summary['dt']} s, duration {summary['duration']} s, torque limit "
-        f"±{_e(_format(summary['torque_limit'][0]))}, joint limits policy "
+        f"±{_e(_limits(summary['torque_limit']))}, joint limits policy "
         f"<code>{_e(summary['joint_limits'])}</code>.</p>",
     ]
     controller = summary["controller"]
@@ -266,7 +261,7 @@ def _experiment_html(result: Any, animate: bool) -> str:
             f"<p>Model mismatch: <code>{_e(json.dumps(summary['model_mismatch']))}</code></p>"
         )
     parts.append(
-        f'<figure><img src="{_e(name)}.png" alt="scope of {_e(name)}" loading="lazy">'
+        f'<figure><img src="{_e(name)}.png" alt="scope of {_e(name)}">'
         f"<figcaption>Scope of <code>{_e(name)}</code> (files: "
         f'<a href="{_e(name)}.npz">npz</a>, <a href="{_e(name)}.json">json</a>)'
         "</figcaption></figure>"
@@ -385,7 +380,8 @@ def _page(
         f"<style>{_STYLE}</style></head><body>"
         "<h1>The PPP manipulator: report reproduced and verified by ppp-pin</h1>"
         f"{summary}<nav>{toc}</nav>{model}"
-        f'<section id="experiments"><h2>Sections 6-15: control experiments</h2>{experiments}'
+        '<section id="experiments"><h2>Sections 6-15: control experiments '
+        f"(and §16: the same code on a UR5 and a Panda, beyond the report)</h2>{experiments}"
         f"</section>{verification}{errata}</body></html>\n"
     )
 
@@ -430,7 +426,7 @@ def build_report(
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
     verification_path = out / "verification.json"
-    _write_text(
+    write_text(
         verification_path,
         json.dumps({"counts": counts, "checks": [c.to_dict() for c in checks]}, indent=2) + "\n",
     )
@@ -458,7 +454,7 @@ def build_report(
         toc,
     )
     index = out / "index.html"
-    _write_text(index, page)
+    write_text(index, page)
     return ReportOutcome(
         index=index, verification=verification_path, counts=counts, seconds=seconds
     )

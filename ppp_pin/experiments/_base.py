@@ -6,7 +6,6 @@ import contextlib
 import dataclasses
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin._files import publish, temporary_beside
 from ppp_pin.errors import ExperimentError, ResultFileError
 from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult
 
@@ -205,7 +205,8 @@ class ExperimentResult:
                 "joint_limits": sim.settings.joint_limits,
                 "controller": dict(self.controller),
                 "environment": None if self.environment is None else dict(self.environment),
-                "model_mismatch": None if self.model_mismatch is None
+                "model_mismatch": None
+                if self.model_mismatch is None
                 else dict(self.model_mismatch),
                 "metrics": metrics,
                 "saturated": sim.saturated,
@@ -236,12 +237,8 @@ class ExperimentResult:
             targets["png"] = directory / f"{self.name}.png"
         temporaries: dict[str, Path] = {}
         try:
-            for kind in targets:
-                handle, path = tempfile.mkstemp(
-                    prefix=f".{self.name}.", suffix=f".{kind}", dir=directory
-                )
-                os.close(handle)
-                temporaries[kind] = Path(path)
+            for kind, target in targets.items():
+                temporaries[kind] = temporary_beside(target)
             with open(temporaries["npz"], "wb") as stream:
                 np.savez(stream, **self.npz_arrays())
             temporaries["json"].write_text(json.dumps(self.summary(), indent=2) + "\n")
@@ -250,7 +247,7 @@ class ExperimentResult:
 
                 plotting.save_scope(self, temporaries["png"])
             for kind, target in targets.items():
-                os.replace(temporaries.pop(kind), target)
+                publish(temporaries.pop(kind), target)
         except OSError as exc:
             raise ResultFileError(
                 f"cannot write results of {self.name} to {directory}: {exc}"
