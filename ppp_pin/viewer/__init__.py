@@ -265,8 +265,9 @@ def play(
 
 
 def robot_of(result: ExperimentResult) -> Robot:
-    """The robot an experiment ran on, by name: a packaged URDF (``ppp``, the 1-DoF link) or
-    an example-robot-data arm of :mod:`ppp_pin.experiments.arms` (``ur5``, ``panda``).
+    """The robot an experiment ran on: rebuilt from ``result.robot_load`` where the experiment
+    recorded how it loaded its robot, else by name: a packaged URDF (``ppp``, the 1-DoF link)
+    or an example-robot-data arm of :mod:`ppp_pin.experiments.arms` (``ur5``, ``panda``).
 
     Raises:
         ViewerError: no robot of that name is known (the message lists the known ones).
@@ -274,6 +275,8 @@ def robot_of(result: ExperimentResult) -> Robot:
     from ppp_pin.experiments import arms
     from ppp_pin.robot import data_dir, load_robot
 
+    if result.robot_load is not None:
+        return load_robot(**result.robot_load)
     packaged = {ET.parse(path).getroot().get("name"): path for path in data_dir().glob("*.urdf")}
     if result.robot in packaged:
         return load_robot(packaged[result.robot])
