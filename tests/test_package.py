@@ -101,3 +101,16 @@ def test_bad_usage_exits_2():
     )
     assert completed.returncode == 2
     assert "invalid choice" in completed.stderr
+
+
+def test_every_readme_example_runs(tmp_path):
+    for block in _readme_python_blocks():
+        completed = subprocess.run(
+            [sys.executable, "-c", block],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert completed.returncode == 0, completed.stderr
+    assert (tmp_path / "out" / "compliance_contact.npz").is_file()
