@@ -54,14 +54,18 @@ EXPECTED = {
 
 
 @pytest.fixture(scope="module")
-def outputs() -> dict[str, subprocess.CompletedProcess]:
+def outputs(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
     env = {**os.environ, "PYTHONIOENCODING": "utf-8", "MPLBACKEND": "Agg"}
+    # `python -m` puts the working directory first on sys.path: run it away from the
+    # repository so that the installed package is the one tested, as for the examples.
+    elsewhere = tmp_path_factory.mktemp("cwd")
     running = {}
     for command in EXPECTED:
-        args = command.split() if command.startswith("-m") else [command]
+        module = command.startswith("-m")
+        args = command.split() if module else [str(ROOT / command)]
         running[command] = subprocess.Popen(
             [sys.executable, *args],
-            cwd=ROOT,
+            cwd=elsewhere if module else ROOT,
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,

@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 from html.parser import HTMLParser
+from pathlib import Path
 
 import pytest
 from _browser import LocalPage, chromium_context, requires_chromium
@@ -32,8 +33,11 @@ class _Links(HTMLParser):
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
+    script = Path(sys.executable).with_name("ppp-pin")  # the installed command, as the README
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "ppp_pin"]
     completed = subprocess.run(
-        [sys.executable, "-m", "ppp_pin", "report", "--out", str(out)],
+        [*command, "report", "--out", str(out)],
+        cwd=tmp_path_factory.mktemp("cwd"),
         capture_output=True,
         text=True,
         timeout=600,
