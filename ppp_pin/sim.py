@@ -54,6 +54,7 @@ INTEGRATORS = ("euler", "rk4")
 JOINT_LIMIT_POLICIES = ("stop", "record", "error")
 _RUNAWAY_VELOCITY = 1e6
 _LIMIT_TOL = 1e-9
+_CHECK_EVERY = 128  # rows between the vectorised checks of the logged states and torques
 
 
 class Controller(Protocol):
@@ -192,9 +193,7 @@ def _torque_limit(robot: Robot, settings: SimulationSettings) -> np.ndarray:
     if limit.size == 1:
         return np.full(robot.nv, float(limit[0]))
     if limit.size != robot.nv:
-        raise ValueError(
-            f"torque_limit must have 1 or {robot.nv} entries, got {limit.size}"
-        )
+        raise ValueError(f"torque_limit must have 1 or {robot.nv} entries, got {limit.size}")
     return limit
 
 
@@ -221,31 +220,42 @@ class _Plant:
             return np.zeros(3)
         return self.environment.force(self.position(q))
 
-    def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def acceleration(
+        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, h_e: np.ndarray | None = None
+    ) -> np.ndarray:
+        """q̈ at (q, q̇) under τ; ``h_e`` is the environment's force at q if already known."""
         tau_net = tau
         if self.has_damping:
             tau_net = tau_net - self.damping * dq
         if self.has_friction:
             tau_net = tau_net - self.friction * np.sign(dq)
         if self.environment is not None:
-            h_e = self.force(q)
+            if h_e is None:
+                h_e = self.force(q)
             if h_e.any():
                 J = pin.computeFrameJacobian(
                     self.model, self.data, q, self.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
                 )
-                tau_net = tau_net - np.asarray(J).reshape(6, -1)[:3].T @ h_e
+                tau_net = tau_net - np.asarray(J).reshape(6, -1)[:3].T.dot(h_e)
         return pin.aba(self.model, self.data, q, dq, tau_net)
 
 
 def _step(
-    plant: _Plant, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, dt: float, integrator: str
+    plant: _Plant,
+    q: np.ndarray,
+    dq: np.ndarray,
+    tau: np.ndarray,
+    dt: np.ndarray,
+    integrator: str,
+    h_e: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
+    """One step from (q, q̇) under the held τ; ``dt`` is the step [s] as an (nv,) array."""
     model = plant.model
     if integrator == "euler":
-        dq_next = dq + dt * plant.acceleration(q, dq, tau)
+        dq_next = dq + dt * plant.acceleration(q, dq, tau, h_e)
         return pin.integrate(model, q, dq_next * dt), dq_next
     k1v = dq
-    k1a = plant.acceleration(q, dq, tau)
+    k1a = plant.acceleration(q, dq, tau, h_e)
     q2, dq2 = pin.integrate(model, q, 0.5 * dt * k1v), dq + 0.5 * dt * k1a
     k2a = plant.acceleration(q2, dq2, tau)
     q3, dq3 = pin.integrate(model, q, 0.5 * dt * dq2), dq + 0.5 * dt * k2a
@@ -256,7 +266,22 @@ def _step(
     return pin.integrate(model, q, dt * velocity), dq + dt * (k1a + 2 * k2a + 2 * k3a + k4a) / 6.0
 
 
+def _calm(dq: np.ndarray) -> bool:
+    """|q̇| ≤ 1e6 for every joint (False for NaN): the per-step screen of a runaway.
+
+    With q̇ bounded, q (integrated from it) stays finite, so this catches every divergence
+    at the step it happens; the rows check then names it. (A loop: twice as fast as ``all``
+    over a generator, and this runs every step.)
+    """
+    for value in dq.tolist():  # noqa: SIM110
+        if not -_RUNAWAY_VELOCITY <= value <= _RUNAWAY_VELOCITY:
+            return False
+    return True
+
+
 class _LimitMonitor:
+    """Joint-limit policy: per step for ``"stop"``, on blocks of logged rows otherwise."""
+
     def __init__(self, robot: Robot, policy: str) -> None:
         self.names = robot.joint_names
         self.lower = robot.q_lower
@@ -264,24 +289,39 @@ class _LimitMonitor:
         self.policy = policy
         self.events: dict[tuple[int, str], list[float]] = {}
         self.bounded = bool(robot.nq == robot.nv)
+        self.lower_tol = self.lower - _LIMIT_TOL
+        self.upper_tol = self.upper + _LIMIT_TOL
+        self.bounds = tuple(zip(self.lower_tol.tolist(), self.upper_tol.tolist()))
+        self.per_step = self.bounded and policy == "stop"
+
+    def inside(self, q: np.ndarray) -> bool:
+        """Whether every joint is within its limits (False for NaN): the per-step screen."""
+        for value, (low, high) in zip(q.tolist(), self.bounds):  # noqa: SIM110 (as _calm)
+            if not low <= value <= high:
+                return False
+        return True
+
+    def _error(self, t: float, q: np.ndarray, index: int, side: str) -> SimulationError:
+        limit = self.lower[index] if side == "lower" else self.upper[index]
+        return SimulationError(
+            f"joint {self.names[index]!r} left its range at t = {t:.4f} s: "
+            f"q = {q[index]:.6g} beyond the {side} limit {limit:.6g} "
+            f"(range [{self.lower[index]:.6g}, {self.upper[index]:.6g}]); "
+            f"use joint_limits='stop' or 'record' to go on"
+        )
 
     def check(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         if not self.bounded:
             return
-        below = q < self.lower - _LIMIT_TOL
-        above = q > self.upper + _LIMIT_TOL
+        below = q < self.lower_tol
+        above = q > self.upper_tol
         if not (below.any() or above.any()):
             return
         for index in np.flatnonzero(below | above):
             side = "lower" if below[index] else "upper"
             limit = self.lower[index] if side == "lower" else self.upper[index]
             if self.policy == "error":
-                raise SimulationError(
-                    f"joint {self.names[index]!r} left its range at t = {t:.4f} s: "
-                    f"q = {q[index]:.6g} beyond the {side} limit {limit:.6g} "
-                    f"(range [{self.lower[index]:.6g}, {self.upper[index]:.6g}]); "
-                    f"use joint_limits='stop' or 'record' to go on"
-                )
+                raise self._error(t, q, index, side)
             event = self.events.setdefault((int(index), side), [t, q[index], limit])
             worse = q[index] < event[1] if side == "lower" else q[index] > event[1]
             if worse:
@@ -291,10 +331,92 @@ class _LimitMonitor:
                 if (side == "lower" and dq[index] < 0) or (side == "upper" and dq[index] > 0):
                     dq[index] = 0.0
 
+    def outside(self, q_rows: np.ndarray) -> np.ndarray:
+        """Per row of ``q_rows``, whether a joint is beyond its limits (the rows' policy check)."""
+        if not self.bounded or self.policy != "error":
+            return np.zeros(len(q_rows), dtype=bool)
+        return ((q_rows < self.lower_tol) | (q_rows > self.upper_tol)).any(axis=1)
+
+    def error_at(self, t: float, q: np.ndarray) -> SimulationError:
+        """The ``"error"`` policy's exception for the state q at time t."""
+        index = int(np.flatnonzero((q < self.lower_tol) | (q > self.upper_tol))[0])
+        return self._error(t, q, index, "lower" if q[index] < self.lower_tol[index] else "upper")
+
+    def record(self, t: np.ndarray, q_rows: np.ndarray, dt: float) -> None:
+        """The ``"record"`` events of a whole run from its logged rows (row 0, q0, excluded).
+
+        The same events as a per-step check after each step would record: first time
+        t_(r-1) + dt, the worst value beyond the limit.
+        """
+        if not self.bounded or self.policy != "record":
+            return
+        for index in range(q_rows.shape[1]):
+            column = q_rows[1:, index]
+            for side, beyond in (
+                ("lower", column < self.lower_tol[index]),
+                ("upper", column > self.upper_tol[index]),
+            ):
+                rows = np.flatnonzero(beyond)
+                if rows.size:
+                    limit = self.lower[index] if side == "lower" else self.upper[index]
+                    worst = column[rows].min() if side == "lower" else column[rows].max()
+                    self.events[(index, side)] = [float(t[rows[0]]) + dt, worst, limit]
+
     def result(self) -> tuple[LimitEvent, ...]:
         return tuple(
             LimitEvent(self.names[index], float(t), float(worst), float(limit), side)
             for (index, side), (t, worst, limit) in sorted(self.events.items())
+        )
+
+
+@dataclass
+class _Checks:
+    """The divergence, torque and joint-limit checks of the logged rows, a block at a time.
+
+    Each row r is checked as the per-step loop would: its state (r ≥ 1: finite, |q̇| ≤ 1e6),
+    then the joint limits (``"error"``), then the torque the law asked for (finite); the first
+    failure raises the same :class:`SimulationError`, naming the same time and state.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    cmd: np.ndarray
+    monitor: _LimitMonitor
+    dt: float
+    integrator: str
+    checked: int = 0
+
+    def rows(self, stop: int, state_rows: int | None = None) -> None:
+        """Check rows [checked, stop); with ``state_rows`` only the states of the rows past it."""
+        start, full = self.checked, stop if state_rows is None else state_rows
+        q, dq = self.q[start:stop], self.dq[start:stop]
+        diverged = ~(np.isfinite(q).all(axis=1) & np.isfinite(dq).all(axis=1))
+        diverged |= np.abs(dq).max(axis=1) > _RUNAWAY_VELOCITY
+        beyond = self.monitor.outside(q)
+        bad_torque = np.zeros(stop - start, dtype=bool)
+        bad_torque[: full - start] = ~np.isfinite(self.cmd[start:full]).all(axis=1)
+        if start == 0:
+            diverged[0] = beyond[0] = False
+        failed = diverged | beyond | bad_torque
+        if failed.any():
+            row = start + int(np.argmax(failed))
+            if diverged[row - start]:
+                raise self.divergence(row)
+            if beyond[row - start]:
+                raise self.monitor.error_at(float(self.t[row - 1]) + self.dt, self.q[row])
+            raise SimulationError(
+                f"the controller returned a non-finite torque at t = {float(self.t[row]):.4f} s: "
+                f"tau = {self.cmd[row].tolist()} at q = {self.q[row].tolist()}, "
+                f"dq = {self.dq[row].tolist()}"
+            )
+        self.checked = full
+
+    def divergence(self, row: int) -> SimulationError:
+        return SimulationError(
+            f"simulation diverged at t = {float(self.t[row - 1]) + self.dt:.4f} s: "
+            f"q = {self.q[row].tolist()}, dq = {self.dq[row].tolist()} "
+            f"(step dt = {self.dt} s, integrator {self.integrator!r})"
         )
 
 
@@ -337,49 +459,71 @@ def simulate(
     )
     q = _validate.vector("q0", q0, robot.nq).copy()
     dq = np.zeros(robot.nv) if dq0 is None else _validate.vector("dq0", dq0, robot.nv).copy()
+    nv = robot.nv
     limit = _torque_limit(robot, settings)
+    saturate = bool(np.isfinite(limit).any())
+    lowest = -limit
     plant = _Plant(robot, environment)
+    model, data, frame_id = plant.model, plant.data, plant.frame_id
     monitor = _LimitMonitor(robot, settings.joint_limits)
-    steps, step_dt = settings.steps, settings.dt
+    steps, step_dt, integrator = settings.steps, settings.dt, settings.integrator
+    dt = np.full(nv, step_dt)
     rows = steps + 1
     t_log = np.arange(rows) * step_dt
     q_log = np.empty((rows, robot.nq))
-    dq_log = np.empty((rows, robot.nv))
-    tau_log = np.empty((rows, robot.nv))
-    cmd_log = np.empty((rows, robot.nv))
+    dq_log = np.empty((rows, nv))
+    tau_log = np.empty((rows, nv))
+    cmd_log = np.empty((rows, nv))
     x_log = np.empty((rows, 3))
     h_log = np.zeros((rows, 3))
     signal_logs: dict[str, np.ndarray] = {}
+    checks = _Checks(t_log, q_log, dq_log, cmd_log, monitor, step_dt, integrator)
+    command = getattr(controller, "command", None)
+    signals_at = getattr(controller, "signals_at", None)
+    fast = callable(command) and callable(signals_at)
+    per_step_limits = monitor.per_step
+    no_force = np.zeros(3)
+    h_e = no_force
     controller.reset()
-    for k in range(rows):
-        t = float(t_log[k])
-        x = plant.position(q)
-        h_e = environment.force(x) if environment is not None else np.zeros(3)
-        tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
-        tau_command = np.asarray(tau_command, dtype=float).reshape(robot.nv)
-        tau = np.minimum(np.maximum(tau_command, -limit), limit)
-        q_log[k], dq_log[k], x_log[k], h_log[k] = q, dq, x, h_e
-        cmd_log[k], tau_log[k] = tau_command, tau
-        for key, value in signals.items():
-            if k == 0:
-                signal_logs[key] = np.empty((rows, *np.shape(value)))
-            signal_logs[key][k] = value
-        if not np.all(np.isfinite(tau_command)):
-            raise SimulationError(
-                f"the controller returned a non-finite torque at t = {t:.4f} s: "
-                f"tau = {tau_command.tolist()} at q = {q.tolist()}, dq = {dq.tolist()}"
-            )
-        if k == steps:
-            break
-        q, dq = _step(plant, q, dq, tau, step_dt, settings.integrator)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))) or np.max(
-            np.abs(dq)
-        ) > _RUNAWAY_VELOCITY:
-            raise SimulationError(
-                f"simulation diverged at t = {t + step_dt:.4f} s: q = {q.tolist()}, "
-                f"dq = {dq.tolist()} (step dt = {step_dt} s, integrator {settings.integrator!r})"
-            )
-        monitor.check(t + step_dt, q, dq)
+    k = complete = 0  # the row in progress (its state logged); rows with their torque too
+    try:
+        for k in range(rows):
+            t = k * step_dt
+            q_log[k], dq_log[k] = q, dq
+            pin.forwardKinematics(model, data, q)
+            x_log[k] = pin.updateFramePlacement(model, data, frame_id).translation
+            if environment is not None:
+                h_log[k] = h_e = environment.force(x_log[k])
+            if fast:
+                tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
+            else:
+                tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
+                tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
+                for key, value in signals.items():
+                    if k == 0:
+                        signal_logs[key] = np.empty((rows, *np.shape(value)))
+                    signal_logs[key][k] = value
+            tau = np.minimum(np.maximum(tau_command, lowest), limit) if saturate else tau_command
+            cmd_log[k], tau_log[k] = tau_command, tau
+            complete = k + 1
+            if k == steps:
+                break
+            q, dq = _step(plant, q, dq, tau, dt, integrator, h_e)
+            if not _calm(dq) or (per_step_limits and not monitor.inside(q)):
+                q_log[k + 1], dq_log[k + 1] = q, dq
+                checks.rows(k + 2, state_rows=k + 1)
+                monitor.check(t + step_dt, q, dq)
+            if k - checks.checked >= _CHECK_EVERY:
+                checks.rows(k + 1)
+        checks.rows(rows)
+    except SimulationError:
+        raise
+    except Exception:
+        checks.rows(k + 1, state_rows=complete)
+        raise
+    monitor.record(t_log, q_log, step_dt)
+    if fast:
+        signal_logs = {key: np.asarray(value) for key, value in signals_at(t_log).items()}  # type: ignore[misc]
     return SimulationResult(
         t=t_log,
         q=q_log,
