@@ -7,6 +7,7 @@ and :mod:`ppp_pin.viewer` that take a robot.
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -133,7 +134,7 @@ class Robot:
 
     def frame_id(self, name: str) -> int:
         """Index of frame ``name``; raises :class:`FrameNotFoundError` listing valid names."""
-        if not self.model.existFrame(name):
+        if not isinstance(name, str) or not self.model.existFrame(name):
             valid = [frame.name for frame in self.model.frames]
             raise FrameNotFoundError(f"no frame {name!r} in {self.name!r}; frames are {valid}")
         return self.model.getFrameId(name)
@@ -175,7 +176,12 @@ def _check_urdf_file(path: Path) -> None:
         if inertial is None:
             continue
         mass = inertial.find("mass")
-        _numbers(None if mass is None else mass.get("value"), 1, f"link {name!r} mass", path)
+        mass_text = None if mass is None else mass.get("value")
+        _numbers(mass_text, 1, f"link {name!r} mass", path)
+        if float(str(mass_text)) < 0.0:
+            raise URDFError(
+                f"URDF file {path}: link {name!r} mass must be >= 0 [kg], got {mass_text}"
+            )
         inertia = inertial.find("inertia")
         if inertia is not None:
             for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
@@ -200,6 +206,65 @@ def _check_urdf_file(path: Path) -> None:
         if origin is not None:
             for key in ("xyz", "rpy"):
                 _numbers(origin.get(key, "0 0 0"), 3, f"joint {name!r} origin {key}", path)
+        _check_joint_axis_and_limits(joint, path)
+    _check_tree(root, links, path)
+
+
+def _check_joint_axis_and_limits(joint: ET.Element, path: Path) -> None:
+    """A moving joint needs a non-zero axis and limits with lower <= upper."""
+    name, kind = joint.get("name"), joint.get("type")
+    if kind not in ("revolute", "continuous", "prismatic"):
+        return
+    axis = joint.find("axis")
+    if axis is not None:
+        text = axis.get("xyz", "1 0 0")
+        _numbers(text, 3, f"joint {name!r} axis xyz", path)
+        if not any(float(token) for token in text.split()):
+            raise URDFError(f"URDF file {path}: joint {name!r} has a zero axis {text!r}")
+    limit = joint.find("limit")
+    if limit is None:
+        return
+    bounds = {}
+    for key in ("lower", "upper", "effort", "velocity"):
+        if limit.get(key) is not None:
+            _numbers(limit.get(key), 1, f"joint {name!r} limit {key}", path)
+            bounds[key] = float(limit.get(key))
+    if kind != "continuous" and bounds.get("lower", 0.0) > bounds.get("upper", 0.0):
+        raise URDFError(
+            f"URDF file {path}: joint {name!r} has limit lower={bounds.get('lower', 0.0):g} "
+            f"> upper={bounds.get('upper', 0.0):g}"
+        )
+    for key in ("effort", "velocity"):
+        if bounds.get(key, 0.0) < 0.0:
+            raise URDFError(
+                f"URDF file {path}: joint {name!r} limit {key} must be >= 0, got {bounds[key]:g}"
+            )
+
+
+def _check_tree(root: ET.Element, links: set[str | None], path: Path) -> None:
+    """The links must form one tree: one root, each other link the child of exactly one joint."""
+    parent_of: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        child = str(joint.find("child").get("link"))  # type: ignore[union-attr]  # checked above
+        parent = str(joint.find("parent").get("link"))  # type: ignore[union-attr]
+        if child in parent_of:
+            raise URDFError(
+                f"URDF file {path}: link {child!r} is the child of two joints; "
+                "a URDF must be a tree"
+            )
+        parent_of[child] = parent
+    roots = sorted(str(link) for link in links if link not in parent_of)
+    if len(roots) != 1:
+        raise URDFError(
+            f"URDF file {path}: the links must form one tree with one root link, "
+            f"found root links {roots}"
+        )
+    for link in parent_of:
+        chain = [link]
+        while chain[-1] in parent_of:
+            chain.append(parent_of[chain[-1]])
+            if chain[-1] in chain[:-1]:
+                raise URDFError(f"URDF file {path}: the joints form a loop through {chain}")
 
 
 def _lock_joints(
@@ -246,8 +311,16 @@ def load_robot(
             moving joints (the message lists them).
         FrameNotFoundError: ``ee_frame`` is not a frame of the model (the message lists them).
     """
+    if urdf is not None and not isinstance(urdf, (str, os.PathLike)):
+        raise URDFError(f"urdf must be a path to a URDF file or None, got {urdf!r}")
+    if not isinstance(ee_frame, str):
+        raise FrameNotFoundError(f"ee_frame must be a frame name (a string), got {ee_frame!r}")
     path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
     _check_urdf_file(path)
+    if isinstance(package_dirs, (str, os.PathLike)):
+        package_dirs = [package_dirs]
+    if isinstance(locked_joints, str):
+        locked_joints = [locked_joints]
     dirs = [str(Path(p)) for p in (package_dirs or [])]
     if "example-robot-data" in str(path):
         try:

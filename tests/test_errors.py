@@ -12,6 +12,7 @@ from ppp_pin import dynamics, kinematics, symbolic
 from ppp_pin.errors import (
     DimensionError,
     FrameNotFoundError,
+    InvalidArgumentError,
     NonFiniteError,
     PppPinError,
     URDFError,
@@ -131,6 +132,50 @@ BAD_URDFS = {
         "<origin xyz='0 nan 0'/><parent link='a'/><child link='b'/></joint></robot>",
         "joint 'j' origin xyz must be 3 finite",
     ),
+    "negative_mass": (
+        "<robot name='x'><link name='a'><inertial><mass value='-2'/></inertial></link></robot>",
+        "link 'a' mass must be >= 0 [kg], got -2",
+    ),
+    "limits_reversed": (
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='prismatic'>"
+        "<parent link='a'/><child link='b'/><axis xyz='0 0 1'/>"
+        "<limit lower='0.5' upper='-0.5' effort='1' velocity='1'/></joint></robot>",
+        "joint 'j' has limit lower=0.5 > upper=-0.5",
+    ),
+    "negative_effort": (
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='prismatic'>"
+        "<parent link='a'/><child link='b'/><axis xyz='0 0 1'/>"
+        "<limit lower='-1' upper='1' effort='-5' velocity='1'/></joint></robot>",
+        "joint 'j' limit effort must be >= 0, got -5",
+    ),
+    "zero_axis": (
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='prismatic'>"
+        "<parent link='a'/><child link='b'/><axis xyz='0 0 0'/>"
+        "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>",
+        "joint 'j' has a zero axis '0 0 0'",
+    ),
+    "two_roots": (
+        "<robot name='x'><link name='a'/><link name='b'/></robot>",
+        "one root link, found root links ['a', 'b']",
+    ),
+    "two_parents": (
+        "<robot name='x'><link name='a'/><link name='b'/><link name='c'/>"
+        "<joint name='j1' type='fixed'><parent link='a'/><child link='c'/></joint>"
+        "<joint name='j2' type='fixed'><parent link='b'/><child link='c'/></joint></robot>",
+        "link 'c' is the child of two joints",
+    ),
+    "no_root": (
+        "<robot name='x'><link name='a'/><link name='b'/>"
+        "<joint name='j1' type='fixed'><parent link='a'/><child link='b'/></joint>"
+        "<joint name='j2' type='fixed'><parent link='b'/><child link='a'/></joint></robot>",
+        "found root links []",
+    ),
+    "cycle": (
+        "<robot name='x'><link name='r'/><link name='a'/><link name='b'/>"
+        "<joint name='j1' type='fixed'><parent link='b'/><child link='a'/></joint>"
+        "<joint name='j2' type='fixed'><parent link='a'/><child link='b'/></joint></robot>",
+        "the joints form a loop through",
+    ),
 }
 
 
@@ -175,6 +220,37 @@ def test_symbolic_derivation_needs_the_ppp_joints(tmp_path):
     )
     with pytest.raises(URDFError, match=r"has 2 moving joints \['j1', 'j2'\], the DH table has 3"):
         symbolic.derive(path)
+
+
+def test_arguments_of_the_wrong_type_name_what_is_valid(ppp):
+    with pytest.raises(URDFError, match=r"urdf must be a path to a URDF file or None, got 5"):
+        ppp_pin.load_robot(5)
+    with pytest.raises(FrameNotFoundError, match=r"ee_frame must be a frame name"):
+        ppp_pin.load_robot(ee_frame=5)
+    with pytest.raises(FrameNotFoundError, match=r"no frame 3 in 'ppp'; frames are .*'ee'"):
+        kinematics.forward(ppp, ZERO, frame=3)
+    with pytest.raises(DimensionError, match=r"target must be a 3-vector position .* got 'abc'"):
+        kinematics.inverse(ppp, "abc")
+
+
+def test_a_single_package_dir_or_locked_joint_may_be_a_string(tmp_path):
+    robot = ppp_pin.load_robot(package_dirs=str(tmp_path), locked_joints="d1")
+    assert robot.package_dirs == (str(tmp_path),)
+    assert robot.locked_joints == ("d1",)
+    assert robot.joint_names == ["d2", "d3"]
+
+
+@pytest.mark.parametrize(
+    "R, message",
+    [
+        (np.ones((3, 3)), r"R must be a rotation matrix .* got \|R\^T R - I\| = 3"),
+        (np.diag([1.0, 1.0, -1.0]), r"det R = -1"),
+        (2.0 * np.eye(3), r"\|R\^T R - I\| = 3"),
+    ],
+)
+def test_euler_zyz_refuses_a_matrix_that_is_not_a_rotation(R, message):
+    with pytest.raises(InvalidArgumentError, match=message):
+        kinematics.euler_zyz(R)
 
 
 def test_every_error_is_a_ppp_pin_error(ppp):
