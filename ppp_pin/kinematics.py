@@ -46,6 +46,7 @@ __all__ = [
 ]
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_ROTATION_TOL = 1e-6  # |R^T R - I| accepted by euler_zyz
 
 #: DH frame of the report (key) and the URDF frame that carries it (value).
 PPP_DH_FRAMES = {"B_T_0": "link0", "B_T_1": "link1", "B_T_2": "link2", "B_T_E": "ee"}
@@ -224,6 +225,9 @@ def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray
             (-π/2, -π/2, -π/2).
         singular_tol: |sin θ| below which the rotation is treated as singular.
 
+    Raises:
+        InvalidArgumentError: ``R`` is not a rotation matrix, or ``branch`` is not ±1.
+
     Singular case (θ = 0 or π, r33 = ±1): only φ ± ψ is defined. Then φ = 0 is chosen and ψ
     carries the whole rotation about z: ψ = atan2(r21, r11) for θ = 0,
     ψ = atan2(r21, r22) for θ = π.
@@ -231,6 +235,12 @@ def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray
     R = _validate.matrix("R", R, (3, 3))
     if branch not in (1, -1):
         raise InvalidArgumentError(f"branch must be +1 or -1, got {branch!r}")
+    orthogonality = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if orthogonality > _ROTATION_TOL or np.linalg.det(R) < 0.0:
+        raise InvalidArgumentError(
+            f"R must be a rotation matrix (R^T R = I within {_ROTATION_TOL:g}, det R = +1), "
+            f"got |R^T R - I| = {orthogonality:.3g}, det R = {np.linalg.det(R):.6g}"
+        )
     sin_theta = np.hypot(R[0, 2], R[1, 2])
     if sin_theta < singular_tol:
         if R[2, 2] > 0:
@@ -291,7 +301,12 @@ def analytical_jacobian(
 
 
 def _target(target: Any) -> tuple[np.ndarray, np.ndarray | None]:
-    array = np.asarray(target, dtype=float)
+    try:
+        array = np.asarray(target, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(
+            f"target must be a 3-vector position [m] or a 4x4 pose, got {target!r}"
+        ) from exc
     if array.shape == (3,):
         return _validate.vector("target", array, 3), None
     if array.shape == (4, 4):
