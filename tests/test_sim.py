@@ -72,17 +72,23 @@ def test_euler_log_with_damping_on_the_link(link):
     np.testing.assert_allclose(inertia * ddq + F * dq + G * np.sin(q), tau, atol=1e-9)
 
 
-def test_rk4_log_satisfies_equations_of_motion_to_second_order(ppp):
+def test_rk4_integrates_the_held_torque_exactly_on_the_ppp(ppp):
+    # On the PPP q'' = B^-1 (tau - g) depends on neither q nor dq (B, g constant, C = 0, no
+    # damping, no contact), so with tau held over each step RK4 is exact for that step:
+    # dq[k+1] = dq[k] + dt a_k and q[k+1] = q[k] + dt dq[k] + dt^2 / 2 a_k, a_k = B^-1 (tau[k] - g),
+    # B and g from CRBA / RNEA. (Semi-implicit Euler misses the q identity by ~1e-6 m here.)
     dt = 1e-3
-    sim = simulate(ppp, Law(_varying), np.zeros(3), duration=0.3, dt=dt, integrator="rk4")
-    B = dynamics.mass_matrix(ppp, np.zeros(3))  # constant for the PPP
+    sim = simulate(
+        ppp, Law(_varying), np.zeros(3), duration=0.3, dt=dt, integrator="rk4", joint_limits="error"
+    )
+    B = dynamics.mass_matrix(ppp, np.zeros(3))
     g = dynamics.gravity(ppp, np.zeros(3))
-    ddq = (sim.dq[2:] - sim.dq[:-2]) / (2 * dt)
-    # tau is held over each step: compare with the mean torque of the two steps
-    tau = 0.5 * (sim.tau[:-2] + sim.tau[1:-1])
-    residual = ddq @ B.T + g - tau
-    assert np.max(np.abs(residual)) < 0.05  # O(dt) from the held torque, vs ~10 N of torque
-    assert np.max(np.abs(tau - g)) > 1.0
+    a = np.linalg.solve(B, (sim.tau[:-1] - g).T).T
+    np.testing.assert_allclose(sim.dq[1:], sim.dq[:-1] + dt * a, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        sim.q[1:], sim.q[:-1] + dt * sim.dq[:-1] + 0.5 * dt**2 * a, rtol=0, atol=1e-12
+    )
+    assert np.max(np.abs(sim.tau - g)) > 1.0  # the torque varies: the identity is exercised
 
 
 def test_integrator_convergence_orders(link):
