@@ -31,8 +31,10 @@ NAMES = (
     "force_control",
     "parallel_force_position",
 )
-# settling: |error| below this at the end of the default run [m]; the slowest closed-loop pole
-# of every set-up is faster than 10 rad/s and each run lasts ≥ 1 s after its last motion.
+# settling: |error| below this at the end of the default run [m]. The slowest closed-loop decay
+# rate of any set-up is 6.4 1/s (compliance along x: 7.76 s² + 100 s + 500; impedance and
+# admittance free 10 1/s, parallel inner loop 8.0 1/s) and every run lasts ≥ 1.8 s after its
+# last motion or its first contact, so what is left of a transient is below e^-11 of it.
 X_TOL = 1e-5
 F_TOL = 1e-3  # [N]
 
