@@ -35,7 +35,13 @@ import ppp_pin
 from ppp_pin import viewer
 from ppp_pin.cli import main
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import DimensionError, NonFiniteError, ViewerError
+from ppp_pin.errors import (
+    DimensionError,
+    InvalidArgumentError,
+    NonFiniteError,
+    ResultFileError,
+    ViewerError,
+)
 
 TOL = 1e-5  # [m] and [-]: three.js keeps matrices in float32 after a quaternion round trip
 
@@ -130,8 +136,9 @@ def test_frame_indices_hold_the_last_sample_and_reach_the_end():
     for k, index in enumerate(indices):
         assert index == sample_at(t, k / 30.0)
     assert indices[-1] == len(t) - 1
-    with pytest.raises(ValueError, match="fps"):
-        viewer.frame_indices(t, 0.0)
+    for bad in (0.0, -30.0, np.nan, np.inf, "30", True):
+        with pytest.raises(InvalidArgumentError, match=r"fps must be a finite number > 0"):
+            viewer.frame_indices(t, bad)
 
 
 def test_motion_is_checked_against_the_robot(ppp):
@@ -142,10 +149,27 @@ def test_motion_is_checked_against_the_robot(ppp):
     bad[3, 1] = np.nan
     with pytest.raises(NonFiniteError, match="q holds NaN"):
         viewer.Motion.checked(ppp, t, bad)
-    with pytest.raises(ValueError, match="increasing"):
+    with pytest.raises(InvalidArgumentError, match="t must be strictly increasing"):
         viewer.Motion.checked(ppp, t[::-1], q)
     motion = viewer.Motion.checked(ppp, t, q, x_d=[0.1, 0.2, 0.3])
     assert motion.x_d.shape == (len(t), 3)
+
+
+def test_export_html_writes_a_whole_page_with_the_usual_mode_or_a_result_file_error(ppp, tmp_path):
+    t, q = sweep(ppp, duration=0.1)
+    path = viewer.export_html(ppp, tmp_path / "sub" / "page.html", t, q)
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert path.read_text(encoding="utf-8").rstrip().endswith("</html>")
+    with pytest.raises(ResultFileError, match=r"cannot write the page to .*: it is a directory"):
+        viewer.export_html(ppp, tmp_path, t, q)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ResultFileError, match=r"cannot write the page to .*file/page\.html"):
+        viewer.export_html(ppp, blocker / "page.html", t, q)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "sub"]
+    assert [p.name for p in (tmp_path / "sub").iterdir()] == ["page.html"]
 
 
 def test_server_listens_on_loopback_only_and_leaves_nothing_behind():

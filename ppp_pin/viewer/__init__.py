@@ -23,7 +23,6 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-import tempfile
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator
@@ -32,8 +31,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ppp_pin._files import write_text
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import ViewerError
+from ppp_pin.errors import ResultFileError, ViewerError
 from ppp_pin.robot import Robot
 from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
@@ -169,16 +169,15 @@ def animation_html(
 
 
 def _write_atomically(path: Path, text: str) -> Path:
+    """Write a page whole or not at all (:func:`ppp_pin._files.write_text`), with the usual
+    file mode; a path that cannot be written is a :class:`ResultFileError` naming it."""
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    directory.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    if path.is_dir():
+        raise ResultFileError(f"cannot write the page to {path}: it is a directory")
     try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    finally:
-        Path(temporary).unlink(missing_ok=True)
+        write_text(path, text)
+    except OSError as exc:
+        raise ResultFileError(f"cannot write the page to {path}: {exc.strerror or exc}") from exc
     return path
 
 

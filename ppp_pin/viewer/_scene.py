@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import DimensionError, NonFiniteError, ViewerError
+from ppp_pin.errors import DimensionError, InvalidArgumentError, NonFiniteError, ViewerError
 from ppp_pin.robot import Robot
 from ppp_pin.viewer import _meshcat
 
@@ -74,7 +74,7 @@ class Motion:
         if times.ndim != 1 or times.size == 0:
             raise DimensionError(f"t must be a non-empty (N,) array, got shape {times.shape}")
         if times.size > 1 and np.any(np.diff(times) <= 0):
-            raise ValueError("t must be strictly increasing")
+            raise InvalidArgumentError("t must be strictly increasing [s]")
         n = times.size
         configurations = _rows("q", q, n, robot.nq)
         desired = None if x_d is None else _rows("x_d", x_d, n, 3)
@@ -107,8 +107,13 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
 
     The last frame is the first one at or after the final sample, so the final state is shown.
     """
-    if isinstance(fps, bool) or not np.isfinite(fps) or fps <= 0:
-        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, (int, float, np.number))
+        or not np.isfinite(fps)
+        or fps <= 0
+    ):
+        raise InvalidArgumentError(f"fps must be a finite number > 0 [1/s], got {fps!r}")
     span = float(t[-1] - t[0])
     count = int(np.ceil(span * fps - 1e-9)) + 1
     times = t[0] + np.arange(count) / fps
