@@ -23,7 +23,18 @@ Joint limits (``joint_limits``):
 - ``"error"``: the first excursion raises :class:`~ppp_pin.errors.SimulationError`.
 
 A run whose state becomes NaN, infinite or runs away (|q̇| > 1e6) stops with a
-:class:`~ppp_pin.errors.SimulationError` that names the time and the state.
+:class:`~ppp_pin.errors.SimulationError` that names the time and the state; so does a
+non-finite torque from the controller (naming its time, the torque and the state).
+
+Cost: the checks that do not change the state are vectorised over blocks of logged rows
+(every 128 steps and at the end) and raise the error the first offending row would have
+raised step by step: the same time, state and message. A runaway is screened every step (the
+run stops at the step where it happens), a non-finite torque or a ``joint_limits="error"``
+excursion is found at the end of its block (the run has then gone on for at most 128 more
+steps), ``"record"`` events are collected from the log after the run. A controller with the
+optional methods of :class:`Controller` (``command`` and ``signals_at``) is called for its
+torque only and its signals are computed after the run. The same inputs give bit-identical
+arrays.
 """
 
 from __future__ import annotations
@@ -62,8 +73,21 @@ class Controller(Protocol):
 
     ``reset()`` is called once before the run; then the controller is called once per sample
     with the time t [s], joint positions q, velocities q̇ and the measured end-effector force
-    h_e [N] (3,), and returns the requested joint torques τ (nv,) and a mapping of signals
-    to log (e.g. ``q_d``, ``x_d``, ``f_d``), each a fixed-shape array.
+    h_e [N] (3,) (copies: the controller may keep or change them), and returns the requested
+    joint torques τ (nv,) and a mapping of signals to log (e.g. ``q_d``, ``x_d``, ``f_d``),
+    each a fixed-shape array.
+
+    Optional, for a controller without internal state whose signals are functions of t
+    alone (e.g. :class:`~ppp_pin.control.joint.JointTracking`): both methods
+
+    - ``command(t, q, dq, h_e) -> tau``: the τ (nv,) float array ``self(t, q, dq, h_e)``
+      returns, without the signals; its arguments are the simulator's own arrays, to be
+      read, not changed or kept;
+    - ``signals_at(t) -> {name: array}``: the signals ``self`` would log, at every sample
+      time of ``t`` (N,) at once, each (N, ...).
+
+    Then :func:`simulate` calls ``command`` each sample and ``signals_at`` once after the
+    run; the arrays are those of the per-sample protocol, bit for bit.
     """
 
     def reset(self) -> None: ...
@@ -266,21 +290,34 @@ def _step(
     return pin.integrate(model, q, dt * velocity), dq + dt * (k1a + 2 * k2a + 2 * k3a + k4a) / 6.0
 
 
-def _calm(dq: np.ndarray) -> bool:
-    """|q̇| ≤ 1e6 for every joint (False for NaN): the per-step screen of a runaway.
+def _calm(dq: np.ndarray, q: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
+    """|q̇| ≤ 1e6 for every joint and q within ``bounds`` (False for NaN): the per-step screen.
 
-    With q̇ bounded, q (integrated from it) stays finite, so this catches every divergence
-    at the step it happens; the rows check then names it. (A loop: twice as fast as ``all``
-    over a generator, and this runs every step.)
+    With q̇ bounded, q (integrated from it) stays finite, so this catches every divergence at
+    the step it happens; the rows check then names it. ``bounds`` are the joint limits under
+    ``joint_limits="stop"``, else empty. (Loops in floats: this runs every step, and is twice
+    as fast as ``all`` over a generator.)
     """
-    for value in dq.tolist():  # noqa: SIM110
+    for value in dq.tolist():
         if not -_RUNAWAY_VELOCITY <= value <= _RUNAWAY_VELOCITY:
+            return False
+    for value, (low, high) in zip(q.tolist(), bounds):  # noqa: SIM110
+        if not low <= value <= high:
+            return False
+    return True
+
+
+def _within(tau: np.ndarray, limits: tuple[tuple[float, float], ...]) -> bool:
+    """Whether every torque is within its saturation (False for NaN): saturation is a no-op."""
+    for value, (low, high) in zip(tau.tolist(), limits):  # noqa: SIM110 (as _calm)
+        if not low <= value <= high:
             return False
     return True
 
 
 class _LimitMonitor:
-    """Joint-limit policy: per step for ``"stop"``, on blocks of logged rows otherwise."""
+    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_calm` with ``bounds``),
+    on blocks of logged rows for ``"error"``, on the whole log after the run for ``"record"``."""
 
     def __init__(self, robot: Robot, policy: str) -> None:
         self.names = robot.joint_names
@@ -293,13 +330,6 @@ class _LimitMonitor:
         self.upper_tol = self.upper + _LIMIT_TOL
         self.bounds = tuple(zip(self.lower_tol.tolist(), self.upper_tol.tolist()))
         self.per_step = self.bounded and policy == "stop"
-
-    def inside(self, q: np.ndarray) -> bool:
-        """Whether every joint is within its limits (False for NaN): the per-step screen."""
-        for value, (low, high) in zip(q.tolist(), self.bounds):  # noqa: SIM110 (as _calm)
-            if not low <= value <= high:
-                return False
-        return True
 
     def _error(self, t: float, q: np.ndarray, index: int, side: str) -> SimulationError:
         limit = self.lower[index] if side == "lower" else self.upper[index]
@@ -472,7 +502,6 @@ def simulate(
     t_log = np.arange(rows) * step_dt
     q_log = np.empty((rows, robot.nq))
     dq_log = np.empty((rows, nv))
-    tau_log = np.empty((rows, nv))
     cmd_log = np.empty((rows, nv))
     x_log = np.empty((rows, 3))
     h_log = np.zeros((rows, 3))
@@ -481,46 +510,66 @@ def simulate(
     command = getattr(controller, "command", None)
     signals_at = getattr(controller, "signals_at", None)
     fast = callable(command) and callable(signals_at)
-    per_step_limits = monitor.per_step
     no_force = np.zeros(3)
     h_e = no_force
     controller.reset()
+    # Semi-implicit Euler of a plant without damping, friction or environment is written out
+    # in the loop (the step of _step, without its calls); Pinocchio's functions are locals.
+    plain = integrator == "euler" and environment is None
+    plain = plain and not (plant.has_damping or plant.has_friction)
+    kinematics, place, aba, integrate = (
+        pin.forwardKinematics,
+        pin.updateFramePlacement,
+        pin.aba,
+        pin.integrate,
+    )
+    bounds = monitor.bounds if monitor.per_step else ()
+    limits = tuple(zip(lowest.tolist(), limit.tolist()))
     k = complete = 0  # the row in progress (its state logged); rows with their torque too
     try:
-        for k in range(rows):
-            t = k * step_dt
-            q_log[k], dq_log[k] = q, dq
-            pin.forwardKinematics(model, data, q)
-            x_log[k] = pin.updateFramePlacement(model, data, frame_id).translation
-            if environment is not None:
-                h_log[k] = h_e = environment.force(x_log[k])
-            if fast:
-                tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
-            else:
-                tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
-                tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
-                for key, value in signals.items():
-                    if k == 0:
-                        signal_logs[key] = np.empty((rows, *np.shape(value)))
-                    signal_logs[key][k] = value
-            tau = np.minimum(np.maximum(tau_command, lowest), limit) if saturate else tau_command
-            cmd_log[k], tau_log[k] = tau_command, tau
-            complete = k + 1
-            if k == steps:
-                break
-            q, dq = _step(plant, q, dq, tau, dt, integrator, h_e)
-            if not _calm(dq) or (per_step_limits and not monitor.inside(q)):
-                q_log[k + 1], dq_log[k + 1] = q, dq
-                checks.rows(k + 2, state_rows=k + 1)
-                monitor.check(t + step_dt, q, dq)
-            if k - checks.checked >= _CHECK_EVERY:
-                checks.rows(k + 1)
-        checks.rows(rows)
+        for start in range(0, rows, _CHECK_EVERY):
+            for k in range(start, min(start + _CHECK_EVERY, rows)):
+                t = k * step_dt
+                q_log[k], dq_log[k] = q, dq
+                kinematics(model, data, q)
+                x_log[k] = place(model, data, frame_id).translation
+                if environment is not None:
+                    h_log[k] = h_e = environment.force(x_log[k])
+                if fast:
+                    tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
+                else:
+                    tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
+                    tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
+                    for key, value in signals.items():
+                        if k == 0:
+                            signal_logs[key] = np.empty((rows, *np.shape(value)))
+                        signal_logs[key][k] = value
+                cmd_log[k] = tau_command
+                if saturate and not _within(tau_command, limits):
+                    tau = np.minimum(np.maximum(tau_command, lowest), limit)
+                else:
+                    tau = tau_command
+                complete = k + 1
+                if k == steps:
+                    break
+                if plain:
+                    dq_next = aba(model, data, q, dq, tau)  # q̈, then q̇ + dt q̈ in place
+                    dq_next *= dt
+                    dq_next += dq
+                    q, dq = integrate(model, q, dq_next * dt), dq_next
+                else:
+                    q, dq = _step(plant, q, dq, tau, dt, integrator, h_e)
+                if not _calm(dq, q, bounds):
+                    q_log[k + 1], dq_log[k + 1] = q, dq
+                    checks.rows(k + 2, state_rows=k + 1)
+                    monitor.check(t + step_dt, q, dq)
+            checks.rows(complete)
     except SimulationError:
         raise
     except Exception:
         checks.rows(k + 1, state_rows=complete)
         raise
+    tau_log = np.minimum(np.maximum(cmd_log, lowest), limit) if saturate else cmd_log.copy()
     monitor.record(t_log, q_log, step_dt)
     if fast:
         signal_logs = {key: np.asarray(value) for key, value in signals_at(t_log).items()}  # type: ignore[misc]

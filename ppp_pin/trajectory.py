@@ -18,6 +18,7 @@ Before t_0 the trajectory rests at q_0, after t_K at q_K.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,9 +38,17 @@ class Trajectory:
         raise NotImplementedError
 
     def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Positions, velocities, accelerations at every time of ``t``, each (len(t), m)."""
+        """Positions, velocities, accelerations at every time of ``t``, each (len(t), m).
+
+        The same numbers as calling the trajectory at each time (the packaged trajectories
+        compute them vectorised, with the same floating-point operations).
+        """
         rows = [self(float(time)) for time in np.ravel(t)]
         return tuple(np.array([row[i] for row in rows]) for i in range(3))  # type: ignore[return-value]
+
+    def _shared(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``self(t)``, possibly as read-only arrays shared between calls (internal, per step)."""
+        return self(t)
 
 
 def _interior_velocities(times: np.ndarray, points: np.ndarray, rule: str) -> np.ndarray:
@@ -116,12 +125,14 @@ class CubicSpline(Trajectory):
         object.__setattr__(self, "waypoints", tuple(map(tuple, points.tolist())))
         object.__setattr__(self, "dim", points.shape[1])
         object.__setattr__(self, "_t", times)
-        object.__setattr__(self, "_coefficients", np.stack([points[:-1], v0, a2, a3]))
+        coefficients = np.stack([points[:-1], v0, a2, a3])
+        object.__setattr__(self, "_coefficients", coefficients)
+        object.__setattr__(self, "_segments", tuple(map(tuple, coefficients.transpose(1, 0, 2))))
+        object.__setattr__(self, "_first", points[0])
+        object.__setattr__(self, "_last", points[-1])
 
     @classmethod
-    def per_axis(
-        cls, times: Any, *axes: Any, velocities: str = "continuous"
-    ) -> CubicSpline:
+    def per_axis(cls, times: Any, *axes: Any, velocities: str = "continuous") -> CubicSpline:
         """A spline from one waypoint list per component, e.g. ``per_axis(t, xs, ys, zs)``."""
         return cls(
             times=tuple(np.asarray(times, dtype=float).tolist()),
@@ -130,21 +141,37 @@ class CubicSpline(Trajectory):
         )
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        times = self._t  # type: ignore[attr-defined]
-        c = self._coefficients  # type: ignore[attr-defined]
-        zero = np.zeros(self.dim)
+        times = self.times
         if t <= times[0]:
-            return c[0, 0].copy(), zero, zero.copy()
+            return self._first.copy(), np.zeros(self.dim), np.zeros(self.dim)  # type: ignore[attr-defined]
         if t >= times[-1]:
-            return np.asarray(self.waypoints[-1], dtype=float), zero, zero.copy()
-        k = int(np.searchsorted(times, t, side="right")) - 1
-        s = t - times[k]
-        a0, a1, a2, a3 = c[:, k]
+            return self._last.copy(), np.zeros(self.dim), np.zeros(self.dim)  # type: ignore[attr-defined]
+        k = bisect.bisect_right(times, t) - 1
+        a0, a1, a2, a3 = self._segments[k]  # type: ignore[attr-defined]
+        return self._polynomial(t - times[k], a0, a1, a2, a3)
+
+    @staticmethod
+    def _polynomial(
+        s: Any, a0: np.ndarray, a1: np.ndarray, a2: np.ndarray, a3: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration of a segment at s = t − t_k (scalar or (N, 1))."""
         return (
             a0 + s * (a1 + s * (a2 + s * a3)),
             a1 + s * (2.0 * a2 + 3.0 * s * a3),
             2.0 * a2 + 6.0 * s * a3,
         )
+
+    def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.ravel(np.asarray(t, dtype=float))
+        times = self._t  # type: ignore[attr-defined]
+        k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        a0, a1, a2, a3 = self._coefficients[:, k]  # type: ignore[attr-defined]
+        position, velocity, acceleration = self._polynomial((t - times[k])[:, None], a0, a1, a2, a3)
+        for outside, value in ((t <= times[0], self._first), (t >= times[-1], self._last)):  # type: ignore[attr-defined]
+            position[outside] = value
+            velocity[outside] = 0.0
+            acceleration[outside] = 0.0
+        return position, velocity, acceleration
 
 
 @dataclass(frozen=True)
@@ -185,6 +212,9 @@ class Sinusoid(Trajectory):
         s, c = np.sin(angle), np.cos(angle)
         return self._offset + A * s, A * w * c, -A * w * w * s  # type: ignore[attr-defined]
 
+    def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self(np.ravel(np.asarray(t, dtype=float))[:, None])  # type: ignore[arg-type]
+
 
 @dataclass(frozen=True)
 class Constant(Trajectory):
@@ -199,7 +229,20 @@ class Constant(Trajectory):
         object.__setattr__(self, "value", tuple(value.tolist()))
         object.__setattr__(self, "dim", value.size)
         object.__setattr__(self, "_value", value)
+        shared = value.copy(), np.zeros(value.size), np.zeros(value.size)
+        for array in shared:
+            array.setflags(write=False)
+        object.__setattr__(self, "_shared_values", shared)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         zero = np.zeros(self.dim)
         return self._value.copy(), zero, zero.copy()  # type: ignore[attr-defined]
+
+    def _shared(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._shared_values  # type: ignore[attr-defined]
+
+    def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rows = np.ravel(t).size
+        position = np.empty((rows, self.dim))
+        position[:] = self._value  # type: ignore[attr-defined]
+        return position, np.zeros((rows, self.dim)), np.zeros((rows, self.dim))

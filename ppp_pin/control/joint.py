@@ -41,7 +41,7 @@ class JointPD:
 
     def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """τ for the state (q, q̇) and the set point q_d."""
-        tau = self.Kp @ (q_d - q) - self.Kd @ dq
+        tau = self.Kp.dot(q_d - q) - self.Kd.dot(dq)
         if self.gravity_compensation:
             tau = tau + pin.computeGeneralizedGravity(self.model.model, self.model.data, q)
         return tau
@@ -84,6 +84,7 @@ class JointInverseDynamics:
         nv = self.model.nv
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, nv))
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, nv))
+        object.__setattr__(self, "_damping", np.array(self.model.model.damping, dtype=float))
 
     def torque(
         self,
@@ -94,10 +95,9 @@ class JointInverseDynamics:
         ddq_d: np.ndarray,
     ) -> np.ndarray:
         """τ for the state (q, q̇) and the reference (q_d, q̇_d, q̈_d)."""
-        model = self.model.model
-        y = ddq_d + self.Kd @ (dq_d - dq) + self.Kp @ (q_d - q)
-        tau = pin.rnea(model, self.model.data, q, dq, y)
-        return np.asarray(tau) + np.asarray(model.damping) * dq
+        y = ddq_d + self.Kd.dot(dq_d - dq) + self.Kp.dot(q_d - q)
+        tau = pin.rnea(self.model.model, self.model.data, q, dq, y)
+        return tau + self._damping * dq  # type: ignore[attr-defined]
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -127,8 +127,23 @@ class JointTracking:
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
         q_d, dq_d, ddq_d = self.reference(t)
+        return self._torque(q, dq, q_d, dq_d, ddq_d), {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+
+    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+        """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
+        q_d, dq_d, ddq_d = self.reference._shared(t)
         if self.feedforward:
-            tau = self.law.torque(q, dq, q_d, dq_d, ddq_d)
-        else:
-            tau = self.law.torque(q, dq, q_d)
-        return tau, {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+            return self.law.torque(q, dq, q_d, dq_d, ddq_d)
+        return self.law.torque(q, dq, q_d)
+
+    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
+        q_d, dq_d, ddq_d = self.reference.sample(t)
+        return {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+
+    def _torque(
+        self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray, ddq_d: np.ndarray
+    ) -> np.ndarray:
+        if self.feedforward:
+            return self.law.torque(q, dq, q_d, dq_d, ddq_d)
+        return self.law.torque(q, dq, q_d)
