@@ -236,6 +236,19 @@ def _kinematics_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
             "closed-form inverse kinematics against Pinocchio's forward kinematics",
         )
     )
+    start = kinematics.forward(robot, np.zeros(3))[:3, 3]
+    checks.append(
+        make_check(
+            "9.1/start",
+            "9.1",
+            "end-effector start position at d = 0 [m] (printed in §9-15)",
+            "[0.2; 0.2; 0.2502]",
+            start,
+            float(np.max(np.abs(start - [0.2, 0.2, 0.2502]))),
+            1e-12,
+            "kinematics.forward (Pinocchio) at q = 0",
+        )
+    )
     R_E = kinematics.forward(robot, np.zeros(3))[:3, :3]
     printed_angles = np.array([-np.pi / 2] * 3)
     angles = kinematics.euler_zyz(R_E, branch=-1)
@@ -303,10 +316,11 @@ def _dynamics_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
         )
     )
     printed_J = {
+        "J_1": np.array([[1, 0, 0], [0, 0, 0], [0, 0, 0]]),  # printed under the label J_1
         "J_2": np.array([[1, 0, 0], [0, 0, 1], [0, 1, 0]]),  # printed under the label J_2
         "J_3": np.array([[1, 0, 0], [0, 0, 0], [0, 1, 0]]),  # printed under the label J_3
     }
-    for index, label in ((1, "J_2"), (2, "J_3")):
+    for index, label, erratum in ((0, "J_1", None), (1, "J_2", "E6"), (2, "J_3", "E6")):
         true_J = np.array(model.J_P[index].tolist(), dtype=float)
         checks.append(
             make_check(
@@ -318,7 +332,7 @@ def _dynamics_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
                 float(np.max(np.abs(printed_J[label] - true_J))),
                 1e-12,
                 "symbolic.derive: d p_li / dq with p_li the report's own centres of mass",
-                "E6",
+                erratum,
             )
         )
     printed_B = np.diag([7.76, 4.88, 2.0])
@@ -626,7 +640,7 @@ def _formula_checks(rng: np.random.Generator) -> list[Check]:
         make_check(
             "5.1/C_A",
             "5.1",
-            "C_A dx with the printed '+' between its terms (UR5)",
+            "C_A dx read with '+' between its terms (the report prints no operator) (UR5)",
             "B_A J_A B^-1 C dq  B_A dJ_A dq",
             "B_A J_A B^-1 C dq - B_A dJ_A dq",
             float(np.max(np.abs(model.B_A @ ddx + printed + model.g_A - u_true))),

@@ -76,3 +76,12 @@ def test_every_expected_erratum_is_documented(checks):
     for check in checks:
         if check.erratum is not None:
             assert f"### {check.erratum}. §{check.section.split('.')[0]}" in errata, check.id
+
+
+def test_the_start_position_and_the_first_partial_jacobian_are_checked(checks):
+    """§9-15 print the start [0.2; 0.2; 0.2502]; §2.1 prints J_1 (both correct)."""
+    by_id = {c.id: c for c in checks}
+    assert by_id["9.1/start"].status == "pass"
+    assert by_id["9.1/start"].printed == "[0.2; 0.2; 0.2502]"
+    assert by_id["2.1/J_1"].status == "pass"
+    assert by_id["2.1/J_1"].printed == [[1, 0, 0], [0, 0, 0], [0, 0, 0]]
