@@ -108,7 +108,11 @@ def _format(value: Any) -> str:
 
 
 def _math_matrix(name: str, rows: Any) -> str:
-    """A matrix (nested lists of numbers or expression strings) as MathML."""
+    """A matrix (nested lists of numbers or expression strings) as MathML.
+
+    The brackets are drawn by CSS (``mtable.bracket``): an ``<mo>[</mo>`` only stretches to
+    the matrix's height with an OpenType MATH font, which many machines lack.
+    """
     array = rows if isinstance(rows, list) else np.asarray(rows).tolist()
     if not isinstance(array, list) or not array:
         return f"<math><mi>{_e(name)}</mi><mo>=</mo><mtext>{_e(_format(rows))}</mtext></math>"
@@ -121,8 +125,8 @@ def _math_matrix(name: str, rows: Any) -> str:
         for row in array
     )
     return (
-        f'<math display="block"><mrow><mi>{_e(name)}</mi><mo>=</mo><mrow><mo>[</mo>'
-        f"<mtable>{body}</mtable><mo>]</mo></mrow></mrow></math>"
+        f'<math display="block"><mrow><mi>{_e(name)}</mi><mo>=</mo>'
+        f'<mtable class="bracket">{body}</mtable></mrow></math>'
     )
 
 
@@ -358,6 +362,16 @@ body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; 
        color: #1d1d1f; line-height: 1.45; }
 table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.88em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; vertical-align: top; }
+table.verification td:nth-child(4), table.verification td:nth-child(5),
+table.verification td:nth-child(2) { overflow-wrap: anywhere; min-width: 6em; }
+table.verification td:nth-child(1), table.verification td:nth-child(8) { white-space: nowrap; }
+mtable.bracket { padding: 0.1em 0.45em; margin: 0 0.2em;
+  border-left: 1.5px solid; border-right: 1.5px solid;
+  background: linear-gradient(currentColor, currentColor) left top / 0.35em 1.5px no-repeat,
+    linear-gradient(currentColor, currentColor) left bottom / 0.35em 1.5px no-repeat,
+    linear-gradient(currentColor, currentColor) right top / 0.35em 1.5px no-repeat,
+    linear-gradient(currentColor, currentColor) right bottom / 0.35em 1.5px no-repeat; }
+mtable.bracket mtd { padding: 0.05em 0.45em; }
 th { background: #f2f2f2; }
 code { background: #f5f5f5; padding: 0 0.2em; }
 math[display=block] { margin: 0.4em 0 0.4em 1em; text-align: left; }
@@ -425,11 +439,6 @@ def build_report(
     checks = [*verification.model_checks(), *verification.experiment_checks(results)]
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
-    verification_path = out / "verification.json"
-    write_text(
-        verification_path,
-        json.dumps({"counts": counts, "checks": [c.to_dict() for c in checks]}, indent=2) + "\n",
-    )
     summary = (
         f'<p id="summary">{len(checks)} checks: <span class="pass">{counts["pass"]} pass</span>, '
         f'<span class="erratum">{counts["erratum"]} errata</span>, '
@@ -452,6 +461,14 @@ def build_report(
         _errata_html(),
         summary,
         toc,
+    )
+    # both files are written only once the whole page is built, so that a failure (the
+    # errata missing, say) leaves neither a new verification.json beside an old page nor half
+    # of either file
+    verification_path = out / "verification.json"
+    write_text(
+        verification_path,
+        json.dumps({"counts": counts, "checks": [c.to_dict() for c in checks]}, indent=2) + "\n",
     )
     index = out / "index.html"
     write_text(index, page)

@@ -129,7 +129,18 @@ def test_page_renders_offline_without_errors(report_dir):
         drawn = animation.evaluate("() => Object.keys(viewer.scene_tree.children).length")
         frames = page.page.locator("iframe.animation").count()
         maths = page.page.locator("math").count()
+        matrices = page.page.evaluate(
+            "() => Array.from(document.querySelectorAll('mtable')).map(m => [m.className,"
+            " getComputedStyle(m).borderLeftStyle, m.getBoundingClientRect().height])"
+        )
+        page.page.set_viewport_size({"width": 1200, "height": 900})
+        overflow = page.page.evaluate(
+            "() => document.documentElement.scrollWidth - document.documentElement.clientWidth"
+        )
         page.close()
+    # every matrix has its brackets (drawn by CSS: an <mo>[</mo> needs a MATH font to stretch)
+    assert matrices and all(c == "bracket" and b == "solid" and h > 0 for c, b, h in matrices)
+    assert overflow <= 0, f"the page is {overflow} px wider than a 1200 px window"
     assert page.blocked == [] and page.errors == [] and console_errors == []
     assert len(images) == len(experiments.names())
     assert [src for src, width in images if width == 0] == []
