@@ -210,3 +210,60 @@ def operational_space(
         J_A=J_A,
         damped=damped,
     )
+
+
+# --- unvalidated per-step kernels (internal) ------------------------------------------------
+
+
+class _Terms:
+    """This module's quantities for one robot without validation, for per-step use by the laws.
+
+    Callers guarantee q (nq,) and q̇ (nv,) finite float arrays (the simulator does). Each
+    method computes exactly what the public function of the same name computes, with the
+    same floating-point operations (bit-identical results; tests pin that); the task
+    methods cover the end-effector position task and defer the pose task to the public ones.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.model, self.data = robot.model, robot.data
+        self.frame_id = robot.ee_frame_id
+        self.nv = robot.nv
+        self.damping = np.array(robot.model.damping, dtype=float)
+        self.upper = np.triu(np.ones((self.nv, self.nv), dtype=bool))
+        self.zero = np.zeros(self.nv)
+        self.zero.setflags(write=False)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        # CRBA fills the upper triangle; np.triu(B) + np.triu(B, 1).T is B_ij + 0.0 (upper)
+        # and 0.0 + B_ji (lower): the same numbers, signed zeros included, as this.
+        B = pin.crba(self.model, self.data, q)
+        return np.where(self.upper, B, B.T) + 0.0
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        return pin.computeGeneralizedGravity(self.model, self.data, q)
+
+    def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return pin.nonLinearEffects(self.model, self.data, q, dq) + self.damping * dq
+
+    def task_jacobian(self, q: np.ndarray, task: str) -> np.ndarray:
+        """J_A (m, nv); for the position task it also leaves the frame placement at q in data."""
+        if task != "position":
+            return task_jacobian(self.robot, q, task)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
+        )
+        return np.array(J, dtype=float).reshape(6, self.nv)[:3]
+
+    def placed_position(self) -> np.ndarray:
+        """x_e at the q of the last :meth:`task_jacobian` (position task), (3,)."""
+        return self.data.oMf[self.frame_id].translation.copy()
+
+    def task_jacobian_dot_times_dq(self, q: np.ndarray, dq: np.ndarray, task: str) -> np.ndarray:
+        if task != "position":
+            return task_jacobian_dot_times_dq(self.robot, q, dq, task)
+        pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
+        acc = pin.getFrameClassicalAcceleration(
+            self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
+        )
+        return np.array(acc.vector, dtype=float)[:3]

@@ -30,7 +30,11 @@ from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.operational import (
     OperationalPD,
     _check_square,
-    resolved_acceleration_torque,
+    _error,
+    _kernel,
+    _pose_and_jacobian,
+    _resolved_acceleration,
+    _state,
     task_dimension,
     task_error,
     task_force,
@@ -71,6 +75,11 @@ class Compliance(OperationalPD):
     def _law(self) -> str:
         compensation = "g(q) + " if self.gravity_compensation else ""
         return f"tau = {compensation}J_Ad^T (Kp (x_d - x_e) - Kd J_Ad dq)  [compliance]"
+
+
+def _force(h_e: np.ndarray, task: str) -> np.ndarray:
+    """:func:`~ppp_pin.control.operational.task_force` of a valid h_e (3,), unvalidated."""
+    return h_e if task == "position" else np.concatenate([h_e, np.zeros(3)])
 
 
 def _mass(name: str, value: Any, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -118,6 +127,7 @@ class Impedance:
         object.__setattr__(self, "_Md_inv", Md_inv)
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
+        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
 
     def torque(
         self,
@@ -129,12 +139,27 @@ class Impedance:
         h_e: np.ndarray,
     ) -> np.ndarray:
         """τ (nv,) for the state, the reference x_d, ẋ_d, ẍ_d (m,) and the measured h_e (3,)."""
-        J_A = dynamics.task_jacobian(self.model, q, self.task)
-        error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
-        impedance = self.Kd @ (dx_d - J_A @ dq) + self.Kp @ error - task_force(h_e, self.task)
-        acceleration = ddx_d + self._Md_inv @ impedance  # type: ignore[attr-defined]
-        return resolved_acceleration_torque(
-            self.model, q, dq, acceleration, self.task, h_e, self.redundancy
+        q, dq = _state(self.model, q, dq)
+        x_d = _validate.vector("x_d", x_d, task_dimension(self.task))
+        return self._torque(q, dq, x_d, dx_d, ddx_d, _validate.vector("h_e", h_e, 3))
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_d: np.ndarray,
+        dx_d: np.ndarray,
+        ddx_d: np.ndarray,
+        h_e: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`torque`, unvalidated."""
+        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
+        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        error = _error(x_d, x_e, self.task)
+        impedance = self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error) - _force(h_e, self.task)
+        acceleration = ddx_d + self._Md_inv.dot(impedance)  # type: ignore[attr-defined]
+        return _resolved_acceleration(
+            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A
         )
 
     def gains(self) -> dict[str, Any]:
@@ -193,12 +218,13 @@ class Admittance:
         object.__setattr__(self, "_Mt_inv", Mt_inv)
         for name in ("Kdt", "Kpt", "Kp", "Kd"):
             object.__setattr__(self, name, gain_matrix(name, getattr(self, name), m))
+        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
 
     def compliant_frame_acceleration(
         self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
     ) -> np.ndarray:
         """z̈̃ = M_t⁻¹ (h_A − K_Dt ż̃ − K_Pt z̃), (m,), for z̃ = x_d − x_t [m] and h_A [N]."""
-        return self._Mt_inv @ (h_A - self.Kdt @ dz - self.Kpt @ z)  # type: ignore[attr-defined]
+        return self._Mt_inv.dot(h_A - self.Kdt.dot(dz) - self.Kpt.dot(z))  # type: ignore[attr-defined]
 
     def torque(
         self,
@@ -210,11 +236,26 @@ class Admittance:
         h_e: np.ndarray,
     ) -> np.ndarray:
         """τ (nv,) tracking the compliant frame x_t, ẋ_t, ẍ_t (m,), with the measured h_e (3,)."""
-        J_A = dynamics.task_jacobian(self.model, q, self.task)
-        error = task_error(x_t, task_pose(self.model, q, self.task), self.task)
-        acceleration = ddx_t + self.Kd @ (dx_t - J_A @ dq) + self.Kp @ error
-        return resolved_acceleration_torque(
-            self.model, q, dq, acceleration, self.task, h_e, self.redundancy
+        q, dq = _state(self.model, q, dq)
+        x_t = _validate.vector("x_t", x_t, task_dimension(self.task))
+        return self._torque(q, dq, x_t, dx_t, ddx_t, _validate.vector("h_e", h_e, 3))
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_t: np.ndarray,
+        dx_t: np.ndarray,
+        ddx_t: np.ndarray,
+        h_e: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`torque`, unvalidated."""
+        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
+        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        error = _error(x_t, x_e, self.task)
+        acceleration = ddx_t + self.Kd.dot(dx_t - J_A.dot(dq)) + self.Kp.dot(error)
+        return _resolved_acceleration(
+            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A
         )
 
     def gains(self) -> dict[str, Any]:
@@ -262,11 +303,11 @@ class AdmittanceController:
             self._z = self._z + step * self._dz
         x_d, dx_d, ddx_d = self.reference(t)
         self._ddz = self.law.compliant_frame_acceleration(
-            self._z, self._dz, task_force(h_e, self.law.task)
+            self._z, self._dz, _force(h_e, self.law.task)
         )
         self._t = t
         x_t, dx_t, ddx_t = x_d - self._z, dx_d - self._dz, ddx_d - self._ddz
-        tau = self.law.torque(q, dq, x_t, dx_t, ddx_t, h_e)
+        tau = _kernel(self.law)(q, dq, x_t, dx_t, ddx_t, h_e)
         return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
 
 
@@ -318,6 +359,7 @@ class ForceControl:
         object.__setattr__(self, "_Md_inv", Md_inv)
         for name in ("Kd", "Kp", "Kf", "Ki"):
             object.__setattr__(self, name, gain_matrix(name, getattr(self, name), m))
+        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
 
     def force_error(self, f_d: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """f_d − f_e [N], (m,), f_e the task-space form of the measured h_e (3,)."""
@@ -326,11 +368,11 @@ class ForceControl:
 
     def position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
         """x_F = K_F (f_d − f_e) + x_I [m], (m,), with x_I the state of K_I / s."""
-        return self.Kf @ force_error + x_I
+        return self.Kf.dot(force_error) + x_I
 
     def integral_rate(self, force_error: np.ndarray) -> np.ndarray:
         """ẋ_I = K_I (f_d − f_e) [m/s], (m,)."""
-        return self.Ki @ force_error
+        return self.Ki.dot(force_error)
 
     def torque(
         self,
@@ -344,12 +386,28 @@ class ForceControl:
         if self.parallel == (x_d is None):
             need = "needs x_d" if self.parallel else "takes no x_d (set parallel=True)"
             raise InvalidArgumentError(f"{type(self).__name__}(parallel={self.parallel}) {need}")
-        J_A = dynamics.task_jacobian(self.model, q, self.task)
+        q, dq = _state(self.model, q, dq)
+        m = task_dimension(self.task)
+        x_F = _validate.vector("x_F", x_F, m)
+        x_d = None if x_d is None else _validate.vector("x_d", x_d, m)
+        return self._torque(q, dq, _validate.vector("h_e", h_e, 3), x_F, x_d)
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        x_F: np.ndarray,
+        x_d: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`torque`, unvalidated (x_d given exactly when ``parallel``)."""
+        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
+        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
         target = x_F if x_d is None else x_d + x_F
-        error = task_error(target, task_pose(self.model, q, self.task), self.task)
-        acceleration = self._Md_inv @ (self.Kp @ error - self.Kd @ (J_A @ dq))  # type: ignore[attr-defined]
-        return resolved_acceleration_torque(
-            self.model, q, dq, acceleration, self.task, h_e, self.redundancy
+        error = _error(target, x_e, self.task)
+        acceleration = self._Md_inv.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))  # type: ignore[attr-defined]
+        return _resolved_acceleration(
+            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A
         )
 
     def gains(self) -> dict[str, Any]:
@@ -427,4 +485,4 @@ class ForceController:
         self._rate = law.integral_rate(force_error)
         self._t = t
         signals["x_F"] = x_F
-        return law.torque(q, dq, h_e, x_F, x_d), signals
+        return _kernel(law)(q, dq, h_e, x_F, x_d), signals

@@ -17,6 +17,7 @@ laws of :mod:`ppp_pin.control.interaction`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -47,6 +48,23 @@ __all__ = [
 #: Dimension m of each end-effector task.
 TASK_DIMENSIONS = {"position": 3, "pose": 6}
 
+# numpy's LAPACK gesv gufunc behind np.linalg.solve, for a vector right-hand side.
+_SOLVE1 = getattr(getattr(np.linalg, "_umath_linalg", None), "solve1", None)
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(A, b)`` for a square A (m, m) and b (m,), bit for bit, cheaper.
+
+    The gufunc np.linalg.solve calls, without its wrapper's checks (3 of its 4 µs for a 3x3);
+    a result that is not finite (a singular A: numpy then also warns "invalid value") is
+    recomputed by np.linalg.solve itself, which raises LinAlgError as before.
+    """
+    if _SOLVE1 is not None:
+        y = _SOLVE1(A, b)
+        if math.isfinite(sum(y.tolist())):
+            return y
+    return np.linalg.solve(A, b)
+
 
 def task_dimension(task: str) -> int:
     """m of ``task``: 3 for ``"position"``, 6 for ``"pose"``."""
@@ -67,10 +85,25 @@ def task_pose(robot: Robot, q: Any, task: str = "position") -> np.ndarray:
 def task_error(x_d: Any, x: Any, task: str = "position") -> np.ndarray:
     """x̃ = x_d − x, (m,); for the pose task the angle differences are wrapped into (−π, π]."""
     m = task_dimension(task)
-    error = _validate.vector("x_d", x_d, m) - _validate.vector("x", x, m)
-    if m == 6:
+    return _error(_validate.vector("x_d", x_d, m), _validate.vector("x", x, m), task)
+
+
+def _error(x_d: np.ndarray, x: np.ndarray, task: str) -> np.ndarray:
+    """:func:`task_error` of float vectors of the task's size, unvalidated."""
+    error = x_d - x
+    if task == "pose":
         error[3:] = -np.remainder(-error[3:] + np.pi, 2.0 * np.pi) + np.pi
     return error
+
+
+def _pose_and_jacobian(
+    terms: dynamics._Terms, q: np.ndarray, task: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """x_e (:func:`task_pose`) and J_A (:func:`~ppp_pin.dynamics.task_jacobian`) at q."""
+    J_A = terms.task_jacobian(q, task)
+    if task == "position":
+        return terms.placed_position(), J_A
+    return task_pose(terms.robot, q, task), J_A
 
 
 def task_force(h_e: Any, task: str = "position") -> np.ndarray:
@@ -87,7 +120,7 @@ def task_force(h_e: Any, task: str = "position") -> np.ndarray:
 def contact_torque(robot: Robot, q: Any, h_e: Any) -> np.ndarray:
     """J_Pᵀ(q) h_e, (nv,): the joint torques that balance the force h_e [N] at the end effector."""
     J_P = kinematics.geometric_jacobian(robot, q)[:3]
-    return J_P.T @ _validate.vector("h_e", h_e, 3)
+    return J_P.T.dot(_validate.vector("h_e", h_e, 3))
 
 
 def _check_square(robot: Robot, task: str, law: str, redundancy: Redundancy | None = None) -> None:
@@ -138,20 +171,61 @@ def resolved_acceleration_torque(
     inverse J_A^# and the null-space posture torque (I − J_Aᵀ J_A^{#T}) τ_0 is added
     (:mod:`ppp_pin.control.redundancy`): τ = B J_A^# (a − J̇_A q̇) + n + (I − J_Aᵀ J_A^{#T}) τ_0.
     """
-    J_A = dynamics.task_jacobian(robot, q, task)
-    dJ_dq = dynamics.task_jacobian_dot_times_dq(robot, q, dq, task)
-    B = dynamics.mass_matrix(robot, q)
+    q = _validate.vector("q", q, robot.nq)
+    dq = _validate.vector("dq", dq, robot.nv)
+    acceleration = _validate.vector("acceleration", acceleration, task_dimension(task))
+    h_e = None if h_e is None else _validate.vector("h_e", h_e, 3)
+    terms = dynamics._Terms(robot)
+    J_A = terms.task_jacobian(q, task)
+    return _resolved_acceleration(terms, q, dq, acceleration, task, h_e, redundancy, J_A)
+
+
+def _resolved_acceleration(
+    terms: dynamics._Terms,
+    q: np.ndarray,
+    dq: np.ndarray,
+    acceleration: np.ndarray,
+    task: str,
+    h_e: np.ndarray | None,
+    redundancy: Redundancy | None,
+    J_A: np.ndarray,
+) -> np.ndarray:
+    """:func:`resolved_acceleration_torque`, unvalidated, with J_A (m, nv) at q given.
+
+    The contact torque uses J_P = J_A[:3]: the position rows of J_A are those of the
+    geometric Jacobian for both tasks.
+    """
+    dJ_dq = terms.task_jacobian_dot_times_dq(q, dq, task)
+    B = terms.mass_matrix(q)
     if redundancy is None:
-        y = np.linalg.solve(J_A, acceleration - dJ_dq)
-        tau = B @ y + dynamics.nonlinear_effects(robot, q, dq)
+        y = _solve(J_A, acceleration - dJ_dq)
+        tau = B.dot(y) + terms.nonlinear_effects(q, dq)
     else:
         inverse = redundancy.inverse(J_A, B)
-        y = inverse.J_sharp @ (acceleration - dJ_dq)
-        tau = B @ y + dynamics.nonlinear_effects(robot, q, dq)
+        y = inverse.J_sharp.dot(acceleration - dJ_dq)
+        tau = B.dot(y) + terms.nonlinear_effects(q, dq)
         tau = tau + redundancy.null_space_torque(J_A, inverse, q, dq)
     if h_e is not None:
-        tau = tau + contact_torque(robot, q, h_e)
+        tau = tau + J_A[:3].T.dot(h_e)
     return tau
+
+
+def _kernel(law: Any) -> Any:
+    """The law's unvalidated ``_torque`` if its ``torque`` is a packaged one, else ``torque``.
+
+    For the binders: the simulator's q, q̇, h_e and a trajectory's references are valid
+    already. A law class outside ppp_pin that overrides ``torque`` keeps its own.
+    """
+    kernel = getattr(law, "_torque", None)
+    public = getattr(type(law), "torque", None)
+    if kernel is not None and getattr(public, "__module__", "").startswith("ppp_pin."):
+        return kernel
+    return law.torque
+
+
+def _state(robot: Robot, q: Any, dq: Any) -> tuple[np.ndarray, np.ndarray]:
+    """q (nq,) and q̇ (nv,) validated: the public ``torque`` methods' boundary."""
+    return _validate.vector("q", q, robot.nq), _validate.vector("dq", dq, robot.nv)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -183,14 +257,21 @@ class OperationalPD:
         m = task_dimension(self.task)
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
+        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
 
     def torque(self, q: np.ndarray, dq: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """τ (nv,) for the state (q, q̇) and the set point x_d (m,)."""
-        J_A = dynamics.task_jacobian(self.model, q, self.task)
-        error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
-        tau = J_A.T @ (self.Kp @ error - self.Kd @ (J_A @ dq))
+        q, dq = _state(self.model, q, dq)
+        return self._torque(q, dq, _validate.vector("x_d", x_d, task_dimension(self.task)))
+
+    def _torque(self, q: np.ndarray, dq: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """:meth:`torque`, unvalidated (q, q̇, x_d finite float vectors of their sizes)."""
+        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
+        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        error = _error(x_d, x_e, self.task)
+        tau = J_A.T.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))
         if self.gravity_compensation:
-            tau = tau + dynamics.gravity(self.model, q)
+            tau = tau + terms.gravity(q)
         return tau
 
     def _law(self) -> str:
@@ -241,6 +322,7 @@ class OperationalInverseDynamics:
         _check_square(self.model, self.task, type(self).__name__, self.redundancy)
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
+        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
 
     def torque(
         self,
@@ -251,11 +333,25 @@ class OperationalInverseDynamics:
         ddx_d: np.ndarray,
     ) -> np.ndarray:
         """τ (nv,) for the state (q, q̇) and the reference x_d, ẋ_d, ẍ_d (m,) each."""
-        J_A = dynamics.task_jacobian(self.model, q, self.task)
-        error = task_error(x_d, task_pose(self.model, q, self.task), self.task)
-        acceleration = ddx_d + self.Kd @ (dx_d - J_A @ dq) + self.Kp @ error
-        return resolved_acceleration_torque(
-            self.model, q, dq, acceleration, self.task, redundancy=self.redundancy
+        q, dq = _state(self.model, q, dq)
+        x_d = _validate.vector("x_d", x_d, task_dimension(self.task))
+        return self._torque(q, dq, x_d, dx_d, ddx_d)
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_d: np.ndarray,
+        dx_d: np.ndarray,
+        ddx_d: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`torque`, unvalidated."""
+        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
+        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        error = _error(x_d, x_e, self.task)
+        acceleration = ddx_d + self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error)
+        return _resolved_acceleration(
+            terms, q, dq, acceleration, self.task, None, self.redundancy, J_A
         )
 
     def gains(self) -> dict[str, Any]:
@@ -290,8 +386,29 @@ class TaskTracking:
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
         x_d, dx_d, ddx_d = self.reference(t)
+        tau = self._torque(q, dq, h_e, x_d, dx_d, ddx_d)
+        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d}
+
+    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+        """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
+        return self._torque(q, dq, h_e, *self.reference._shared(t))
+
+    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
+        x_d, dx_d, ddx_d = self.reference.sample(t)
+        return {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d}
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        x_d: np.ndarray,
+        dx_d: np.ndarray,
+        ddx_d: np.ndarray,
+    ) -> np.ndarray:
+        torque = _kernel(self.law)
         arguments: tuple[np.ndarray, ...] = (x_d, dx_d, ddx_d) if self.feedforward else (x_d,)
         if self.force_feedback:
             arguments = (*arguments, h_e)
-        tau = self.law.torque(q, dq, *arguments)
-        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d}
+        return torque(q, dq, *arguments)
