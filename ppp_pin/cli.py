@@ -152,19 +152,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_usage(sys.stderr)
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
         return 2
-    except ExperimentError as exc:
-        if args.debug:
-            traceback.print_exc()
-        print(f"ppp-pin: error: {exc}", file=sys.stderr)
-        return 2
+    except BrokenPipeError:  # e.g. `ppp-pin model | head`: the reader left, nothing to report
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print("ppp-pin: interrupted", file=sys.stderr)
+        return 130
     except (PppPinError, OSError, ValueError) as exc:
         if args.debug:
             traceback.print_exc()
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("ppp-pin: interrupted", file=sys.stderr)
-        return 130
+        return 2 if isinstance(exc, ExperimentError) else 1
     parser.error(f"unknown command {args.command!r}")
     return 2
 

@@ -293,8 +293,8 @@ def _experiment_html(result: Any, animate: bool) -> str:
         )
     if animate:
         parts.append(
-            f'<iframe class="animation" src="{ANIMATIONS_DIR}/{_e(name)}.html" '
-            f'title="meshcat animation of {_e(name)}" loading="lazy"></iframe>'
+            f'<iframe class="animation" data-src="{ANIMATIONS_DIR}/{_e(name)}.html" '
+            f'title="meshcat animation of {_e(name)}"></iframe>'
         )
     parts.append("</section>")
     return "\n".join(parts)
@@ -384,6 +384,24 @@ nav a { margin-right: 0.8em; }
 """
 
 
+# A browser keeps about 16 WebGL contexts per page: an animation is loaded only while its frame is
+# near the view, and unloaded when it leaves, so scrolling through every experiment keeps working.
+_LOAD_NEAR_VIEW = """
+const frames = document.querySelectorAll("iframe.animation[data-src]");
+const observer = new IntersectionObserver((entries) => {
+  for (const entry of entries) {
+    const frame = entry.target;
+    if (entry.isIntersecting) {
+      if (!frame.getAttribute("src")) frame.setAttribute("src", frame.dataset.src);
+    } else if (frame.getAttribute("src")) {
+      frame.removeAttribute("src");
+    }
+  }
+}, { rootMargin: "300px 0px" });
+frames.forEach((frame) => observer.observe(frame));
+"""
+
+
 def _page(
     model: str, experiments: str, verification: str, errata: str, summary: str, toc: str
 ) -> str:
@@ -396,7 +414,7 @@ def _page(
         f"{summary}<nav>{toc}</nav>{model}"
         '<section id="experiments"><h2>Sections 6-15: control experiments '
         f"(and §16: the same code on a UR5 and a Panda, beyond the report)</h2>{experiments}"
-        f"</section>{verification}{errata}</body></html>\n"
+        f"</section>{verification}{errata}<script>{_LOAD_NEAR_VIEW}</script></body></html>\n"
     )
 
 
@@ -424,6 +442,8 @@ def build_report(
 
     start = time.perf_counter()
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ResultFileError(f"--out {out} exists and is not a directory")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -25,7 +25,7 @@ class _Links(HTMLParser):
         values = dict(attrs)
         if values.get("id"):
             self.ids.add(values["id"])
-        for key in ("src", "href"):
+        for key in ("src", "data-src", "href"):
             if values.get(key):
                 self.references.append((tag, values[key]))
 
@@ -127,6 +127,12 @@ def test_page_renders_offline_without_errors(report_dir):
             timeout=60_000,
         )
         drawn = animation.evaluate("() => Object.keys(viewer.scene_tree.children).length")
+        page.page.locator("#errata").scroll_into_view_if_needed()  # past every animation
+        page.page.wait_for_timeout(500)
+        loaded = page.page.evaluate(
+            "() => Array.from(document.querySelectorAll('iframe.animation'))"
+            ".filter(f => f.getAttribute('src')).length"
+        )
         frames = page.page.locator("iframe.animation").count()
         maths = page.page.locator("math").count()
         matrices = page.page.evaluate(
@@ -147,3 +153,4 @@ def test_page_renders_offline_without_errors(report_dir):
     assert frames == len(experiments.names())
     assert maths > 20
     assert drawn > 0
+    assert loaded <= 4, f"{loaded} animations stay loaded out of view (WebGL context limit)"
