@@ -1,0 +1,257 @@
+"""The tuned paths give the same numbers as the straightforward ones (issue 7; no timing here).
+
+- The simulator against a plain step-by-step loop written here (semi-implicit Euler with
+  Pinocchio's ABA, saturation, logging, per-step limit recording): identical arrays.
+- Its optional fast protocol (``command`` + ``signals_at``) against the per-sample protocol
+  of the same controller: identical arrays, signals included.
+- The unvalidated kernels (``dynamics._Terms``, the laws' ``_torque``, the LAPACK solve,
+  vectorised trajectory sampling) against the public, validated functions at seeded random
+  states: identical bytes (values and signs of zero).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ppp_pin import dynamics, load_robot
+from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
+from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
+from ppp_pin.control.operational import (
+    OperationalInverseDynamics,
+    OperationalPD,
+    TaskTracking,
+    _solve,
+    task_pose,
+)
+from ppp_pin.environment import ElasticPlane
+from ppp_pin.sim import simulate
+from ppp_pin.trajectory import Constant, CubicSpline, Sinusoid, Trajectory
+
+
+@pytest.fixture(scope="module")
+def ppp():
+    return load_robot()
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+class PerSample:
+    """The controller seen through the per-sample protocol only (no command/signals_at)."""
+
+    def __init__(self, controller):
+        self.controller = controller
+
+    def reset(self):
+        self.controller.reset()
+
+    def __call__(self, t, q, dq, h_e):
+        return self.controller(t, q, dq, h_e)
+
+
+def _states(robot, count, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = rng.uniform(robot.q_lower, robot.q_upper)
+        yield q, rng.normal(size=robot.nv), rng.normal(size=3) * 10.0
+
+
+def _spline(points):
+    return CubicSpline(times=(0.0, 0.1, 0.25), waypoints=tuple(map(tuple, points)))
+
+
+def test_simulator_equals_a_plain_step_by_step_loop(ppp):
+    law = JointPD(model=ppp, Kp=[400.0, 300.0, 200.0], Kd=80.0)
+    controller = JointTracking(
+        law=law, reference=Sinusoid(amplitude=(0.2, 0.3, 0.2), omega=9.0, offset=(0.15, 0.0, 0.15))
+    )
+    steps, dt, limit = 400, 1e-3, 50.0
+    sim = simulate(
+        ppp, controller, np.zeros(3), duration=steps * dt, torque_limit=limit, joint_limits="record"
+    )
+    model, data = ppp.model, ppp.data
+    q, dq = np.zeros(3), np.zeros(3)
+    rows = {"q": [], "dq": [], "tau": [], "tau_command": [], "x": []}
+    events: dict[tuple[int, str], list[float]] = {}
+    for k in range(steps + 1):
+        t = k * dt
+        pin.forwardKinematics(model, data, q)
+        x = pin.updateFramePlacement(model, data, ppp.ee_frame_id).translation.copy()
+        q_d, _, _ = controller.reference(t)
+        command = law.Kp @ (q_d - q) - law.Kd @ dq + pin.computeGeneralizedGravity(model, data, q)
+        tau = np.clip(command, -limit, limit)
+        for key, value in zip(rows, (q, dq, tau, command, x)):
+            rows[key].append(value.copy())
+        if k == steps:
+            break
+        dq = dq + dt * pin.aba(model, data, q, dq, tau)
+        q = pin.integrate(model, q, dq * dt)
+        for index in range(3):
+            for side, beyond in (
+                ("lower", q[index] < ppp.q_lower[index] - 1e-9),
+                ("upper", q[index] > ppp.q_upper[index] + 1e-9),
+            ):
+                if beyond:
+                    event = events.setdefault((index, side), [t + dt, q[index]])
+                    event[1] = (
+                        min(event[1], q[index]) if side == "lower" else max(event[1], q[index])
+                    )
+    for key, values in rows.items():
+        assert _same(getattr(sim, key), np.array(values)), key
+    assert events, "the reference must leave the joint range for this test to mean something"
+    recorded = {
+        (ppp.joint_names.index(e.joint), e.side): [e.first_time, e.worst_value]
+        for e in sim.limit_events
+    }
+    assert recorded == events
+
+
+@pytest.mark.parametrize("case", ["joint_pd", "joint_id", "os_pd", "os_id", "impedance"])
+def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
+    x0 = task_pose(ppp, np.zeros(3))
+    points = np.array([x0, x0 + np.array([0.05, 0.04, -0.03]), x0 + np.array([0.08, 0.06, -0.05])])
+    plane = None
+    if case == "joint_pd":
+        controller = JointTracking(
+            law=JointPD(model=ppp, Kp=400.0, Kd=80.0), reference=Constant((0.1, 0.1, 0.15))
+        )
+    elif case == "joint_id":
+        controller = JointTracking(
+            law=JointInverseDynamics(model=ppp, Kp=100.0, Kd=20.0),
+            reference=_spline([[0, 0, 0], [0.05, -0.05, 0.1], [0.1, 0.05, 0.12]]),
+            feedforward=True,
+        )
+    elif case == "os_pd":
+        controller = TaskTracking(
+            law=OperationalPD(model=ppp, Kp=400.0, Kd=80.0), reference=Constant(tuple(points[-1]))
+        )
+    elif case == "os_id":
+        controller = TaskTracking(
+            law=OperationalInverseDynamics(model=ppp, Kp=100.0, Kd=20.0),
+            reference=_spline(points),
+            feedforward=True,
+        )
+    else:
+        plane = ElasticPlane(
+            stiffness=5e3,
+            normal=(0.0, 1.0, 0.0),
+            rest_position=tuple(x0 + np.array([0.0, 0.03, 0.0])),
+        )
+        controller = TaskTracking(
+            law=Impedance(model=ppp, Md=2.0, Kd=60.0, Kp=500.0),
+            reference=_spline(points),
+            feedforward=True,
+            force_feedback=True,
+        )
+    kwargs = dict(duration=0.3, torque_limit=50.0, environment=plane)
+    fast = simulate(ppp, controller, np.zeros(3), **kwargs)
+    plain = simulate(ppp, PerSample(controller), np.zeros(3), **kwargs)
+    for key in ("t", "q", "dq", "tau", "tau_command", "x", "h_e"):
+        assert _same(getattr(fast, key), getattr(plain, key)), key
+    assert fast.signals.keys() == plain.signals.keys()
+    for key in plain.signals:
+        assert _same(fast.signals[key], plain.signals[key]), key
+    if plane is not None:
+        assert np.any(plain.h_e != 0.0), "the contact case must touch the plane"
+
+
+def test_kernels_equal_the_public_functions(ppp):
+    terms = dynamics._Terms(ppp)
+    for q, dq, _ in _states(ppp, 50, seed=1):
+        assert _same(terms.mass_matrix(q), dynamics.mass_matrix(ppp, q))
+        assert _same(terms.gravity(q), dynamics.gravity(ppp, q))
+        assert _same(terms.nonlinear_effects(q, dq), dynamics.nonlinear_effects(ppp, q, dq))
+        assert _same(terms.task_jacobian(q, "position"), dynamics.task_jacobian(ppp, q))
+        assert _same(terms.placed_position(), task_pose(ppp, q))
+        assert _same(
+            terms.task_jacobian_dot_times_dq(q, dq, "position"),
+            dynamics.task_jacobian_dot_times_dq(ppp, q, dq),
+        )
+
+
+def test_mass_matrix_symmetrisation_keeps_signs_of_zero(ppp):
+    terms = dynamics._Terms(ppp)
+    B = np.array([[-0.0, 1.0, -0.0], [5.0, 2.0, 0.0], [-0.0, 7.0, -0.0]])
+    expected = np.triu(B) + np.triu(B, 1).T
+    got = np.where(terms.upper, B, B.T) + 0.0
+    assert _same(got, expected)
+
+
+def test_laws_kernels_equal_their_validated_torque(ppp):
+    Md = np.diag([2.0, 3.0, 1.5])
+    laws = {
+        "os_pd": OperationalPD(model=ppp, Kp=[400.0, 300.0, 200.0], Kd=80.0),
+        "os_pd_no_g": OperationalPD(model=ppp, Kp=400.0, Kd=80.0, gravity_compensation=False),
+        "os_id": OperationalInverseDynamics(model=ppp, Kp=100.0, Kd=20.0),
+        "impedance": Impedance(model=ppp, Md=Md, Kd=60.0, Kp=500.0),
+        "admittance": Admittance(model=ppp, Mt=Md, Kdt=50.0, Kpt=300.0, Kp=100.0, Kd=20.0),
+        "force": ForceControl(model=ppp, Md=Md, Kd=60.0, Kp=500.0, Kf=1e-3, Ki=2e-3),
+        "parallel": ForceControl(
+            model=ppp, Md=Md, Kd=60.0, Kp=500.0, Kf=1e-3, Ki=2e-3, parallel=True
+        ),
+    }
+    rng = np.random.default_rng(2)
+    for q, dq, h_e in _states(ppp, 20, seed=3):
+        x, dx, ddx = rng.normal(size=(3, 3))
+        arguments = {
+            "os_pd": (x,),
+            "os_pd_no_g": (x,),
+            "os_id": (x, dx, ddx),
+            "impedance": (x, dx, ddx, h_e),
+            "admittance": (x, dx, ddx, h_e),
+            "force": (h_e, x),
+            "parallel": (h_e, x, dx),
+        }
+        for name, law in laws.items():
+            assert _same(
+                law._torque(q, dq, *arguments[name]), law.torque(q, dq, *arguments[name])
+            ), name
+
+
+def test_public_torque_still_validates(ppp):
+    law = OperationalInverseDynamics(model=ppp, Kp=100.0, Kd=20.0)
+    with pytest.raises(Exception, match="q must have shape"):
+        law.torque(np.zeros(2), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(Exception, match="dq must be finite"):
+        law.torque(np.zeros(3), [np.nan, 0, 0], np.zeros(3), np.zeros(3), np.zeros(3))
+
+
+def test_lapack_solve_equals_numpy_and_raises_on_singular():
+    rng = np.random.default_rng(4)
+    for size in (3, 6):
+        for _ in range(200):
+            A, b = rng.normal(size=(size, size)), rng.normal(size=size)
+            assert _same(_solve(A, b), np.linalg.solve(A, b))
+    with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
+        _solve(np.zeros((3, 3)), np.ones(3))
+
+
+def test_vectorised_sampling_equals_calls_at_each_time():
+    rng = np.random.default_rng(5)
+    t = np.concatenate(
+        [np.arange(2001) * 1e-3, [-1.0, 0.0, 0.5, 1.2, 2.0, 3.0], rng.uniform(-1.0, 3.0, 500)]
+    )
+    trajectories = [
+        CubicSpline(
+            times=(0.0, 0.5, 1.2, 2.0), waypoints=tuple(map(tuple, rng.normal(size=(4, 3))))
+        ),
+        CubicSpline(
+            times=(0.0, 1.0, 2.0), waypoints=((0.0,), (1.0,), (0.5,)), velocities="heuristic"
+        ),
+        Sinusoid(
+            amplitude=(0.1, 0.2, 0.05), omega=(1.0, 2.0, np.pi), phase=0.3, offset=(0.0, 1.0, 2.0)
+        ),
+        Constant((0.1, -0.0, 0.3)),
+    ]
+    for trajectory in trajectories:
+        fast = trajectory.sample(t)
+        slow = Trajectory.sample(trajectory, t)
+        for a, b in zip(fast, slow):
+            assert _same(a, b), type(trajectory).__name__
+        for time in (-1.0, 0.7, 5.0):
+            for a, b in zip(trajectory._shared(time), trajectory(time)):
+                assert _same(a, b)
