@@ -380,6 +380,8 @@ def targets(
             lines.append(
                 f"{verdict}  {item.name}: {ratio:.2f}x MuJoCo (target <= {TARGET_JOINT_RATIO})"
             )
+        elif item.section not in OPERATIONAL_SECTIONS:
+            lines.append(f"n/a   {item.name}: another robot (section {item.section}), no reference")
         elif pd_reference is not None:
             ratio = item.case.us_per_step / pd_reference.us_per_step
             verdict = "PASS" if ratio <= TARGET_OPERATIONAL_RATIO else "FAIL"
