@@ -214,6 +214,17 @@ def _model_html(sections: dict[str, Any]) -> str:
     return "\n".join(parts)
 
 
+def _short(value: Any) -> str:
+    """A metric for reading: numbers to 6 significant digits, lists as (a, b, c)."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, (int, float)):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return "(" + ", ".join(_short(v) for v in value) + ")"
+    return str(value)
+
+
 def _limits(values: Sequence[Any]) -> str:
     """One number when every joint has the same limit, else the list."""
     if len(set(map(str, values))) == 1:
@@ -270,7 +281,7 @@ def _experiment_html(result: Any, animate: bool) -> str:
         f'<a href="{_e(name)}.npz">npz</a>, <a href="{_e(name)}.json">json</a>)'
         "</figcaption></figure>"
     )
-    metric_rows = [[_e(k), _e(json.dumps(v))] for k, v in summary["metrics"].items()]
+    metric_rows = [[_e(k), _e(_short(v))] for k, v in summary["metrics"].items()]
     parts.append(_table(["metric", "value"], metric_rows, "metrics"))
     for note in summary["notes"]:
         parts.append(f'<p class="note">{_e(note)}</p>')
