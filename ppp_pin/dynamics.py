@@ -230,15 +230,14 @@ class _Terms:
         self.frame_id = robot.ee_frame_id
         self.nv = robot.nv
         self.damping = np.array(robot.model.damping, dtype=float)
-        self.upper = np.triu(np.ones((self.nv, self.nv), dtype=bool))
         self.zero = np.zeros(self.nv)
         self.zero.setflags(write=False)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        # CRBA fills the upper triangle; np.triu(B) + np.triu(B, 1).T is B_ij + 0.0 (upper)
-        # and 0.0 + B_ji (lower): the same numbers, signed zeros included, as this.
-        B = pin.crba(self.model, self.data, q)
-        return np.where(self.upper, B, B.T) + 0.0
+        # CRBA fills the upper triangle and Pinocchio's Python binding copies it into the
+        # lower one (make_symmetric) before returning data.M, so B_ij and B_ji are the same
+        # bits; np.triu(B) + np.triu(B, 1).T is then B_ij + 0.0 in both triangles: B + 0.0.
+        return pin.crba(self.model, self.data, q) + 0.0
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         return pin.computeGeneralizedGravity(self.model, self.data, q)

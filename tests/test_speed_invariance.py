@@ -26,6 +26,7 @@ from ppp_pin.control.operational import (
     task_pose,
 )
 from ppp_pin.environment import ElasticPlane
+from ppp_pin.experiments.arms import load_arm
 from ppp_pin.sim import simulate
 from ppp_pin.trajectory import Constant, CubicSpline, Sinusoid, Trajectory
 
@@ -173,12 +174,21 @@ def test_kernels_equal_the_public_functions(ppp):
         )
 
 
-def test_mass_matrix_symmetrisation_keeps_signs_of_zero(ppp):
-    terms = dynamics._Terms(ppp)
-    B = np.array([[-0.0, 1.0, -0.0], [5.0, 2.0, 0.0], [-0.0, 7.0, -0.0]])
-    expected = np.triu(B) + np.triu(B, 1).T
-    got = np.where(terms.upper, B, B.T) + 0.0
-    assert _same(got, expected)
+@pytest.mark.parametrize("arm", [None, "ur5", "panda"])
+def test_crba_returns_a_symmetric_matrix_and_the_kernel_equals_mass_matrix(ppp, arm):
+    """_Terms.mass_matrix is pin.crba(...) + 0.0: it relies on the binding's make_symmetric."""
+    robot = ppp if arm is None else load_arm(arm)
+    terms = dynamics._Terms(robot)
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        q = rng.uniform(np.maximum(robot.q_lower, -3.0), np.minimum(robot.q_upper, 3.0))
+        robot.data.M[:] = np.nan  # a lower triangle left to CRBA alone would stay NaN
+        B = pin.crba(robot.model, robot.data, q)
+        assert _same(B, B.T.copy())
+        assert np.any(B[np.triu_indices(robot.nv, 1)] != 0.0)  # the lower copy is checked
+        assert _same(terms.mass_matrix(q), dynamics.mass_matrix(robot, q))
+    signed = np.array([[-0.0, 1.0], [1.0, -0.0]])
+    assert _same(signed + 0.0, np.triu(signed) + np.triu(signed, 1).T)
 
 
 def test_laws_kernels_equal_their_validated_torque(ppp):
