@@ -13,15 +13,16 @@ from ppp_pin import dynamics, experiments, load_robot
 np.set_printoptions(precision=4, suppress=True)
 robot = load_robot()
 
+results = {}
 for name in ("joint_pd_gravity", "joint_pd_no_gravity", "joint_pd_sine"):
-    result = experiments.run(name)
+    result = results[name] = experiments.run(name)
     paths = result.save("ppp-pin-out")
     print(f"{name}: final q = {result.sim.q[-1]} m, final error = {result.metrics['final_error']}")
     print(f"  peak |tau| = {result.metrics['peak_abs_tau']} N, saturated: {result.sim.saturated}")
     print(f"  scope: {paths['png']}")
 
 # Without compensation d2 settles short by g2 / Kp2 (the PD spring holds the link's weight).
-no_gravity = experiments.run("joint_pd_no_gravity")
+no_gravity = results["joint_pd_no_gravity"]
 g2 = dynamics.gravity(robot, np.zeros(3))[1]
 Kp2 = no_gravity.controller["Kp"][1, 1]
 print(f"predicted sag g2 / Kp2 = {g2:.4f} / {Kp2:.0f} = {g2 / Kp2:.5f} m")

@@ -126,8 +126,9 @@ def test_bad_override_values_raise_experiment_error():
         experiments.config("adaptive_1dof", integrator="leapfrog")
 
 
-def test_gain_that_only_the_law_refuses_exits_1(tmp_path, capsys):
-    # Lambda = 0 is a valid gain matrix but not positive definite, which Slotine-Li needs
+def test_gain_that_the_law_refuses_is_a_usage_error(tmp_path, capsys):
+    # Lambda = 0 is a valid gain matrix but not positive definite, which Slotine-Li needs: the
+    # configuration checks it with the law's rule, so it is bad usage (2), refused before running
     assert (
         main(
             [
@@ -141,7 +142,7 @@ def test_gain_that_only_the_law_refuses_exits_1(tmp_path, capsys):
                 "duration=0.01",
             ]
         )
-        == 1
+        == 2
     )
     assert "Lambda must be positive definite" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())

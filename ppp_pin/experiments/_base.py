@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import itertools
 import json
+import math
 import os
-from collections.abc import Mapping
+import shutil
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ppp_pin._files import publish, temporary_beside
+from ppp_pin.control.gains import gain_matrix
 from ppp_pin.errors import ExperimentError, ResultFileError
 from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult
 
@@ -59,6 +63,14 @@ class RunConfig:
                 raise ValueError(f"{key} must be a finite number > 0, got {value!r}")
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
+        steps = self.duration / self.dt
+        if abs(steps - round(steps)) > 1e-9 * steps:
+            shorter, longer = math.floor(steps) * self.dt, math.ceil(steps) * self.dt
+            raise ValueError(
+                f"duration = {self.duration} s is not a whole number of steps dt = {self.dt} s "
+                f"({steps:.6g} steps); nearest valid durations: {shorter:.10g} s or "
+                f"{longer:.10g} s"
+            )
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.joint_limits not in JOINT_LIMIT_POLICIES:
@@ -75,6 +87,175 @@ class RunConfig:
             "joint_limits": self.joint_limits,
             "torque_limit": self.torque_limit,
         }
+
+
+# --- validation of configuration fields (used by every experiment's __post_init__) -------------
+
+
+def _example(config: RunConfig, name: str) -> str:
+    """`` (e.g. the default ...)`` for a field whose class default is not None, else ``""``."""
+    default = next(f.default for f in dataclasses.fields(config) if f.name == name)
+    if default is None or default is dataclasses.MISSING:
+        return ""
+    return f" (e.g. the default {_jsonable(default)!r})"
+
+
+def _numbers(value: Any) -> tuple[float, ...] | None:
+    """``value`` as floats when it is a flat sequence of real numbers (no bools), else None."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        return None
+    if not all(
+        isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+        for v in value
+    ):
+        return None
+    return tuple(float(v) for v in value)
+
+
+def check_vector(config: RunConfig, name: str, size: int, optional: bool = False) -> None:
+    """Field ``name`` must be ``size`` finite numbers (None too if ``optional``); stored as floats.
+
+    Raises:
+        ValueError: naming the field, what was given and what is valid.
+    """
+    value = getattr(config, name)
+    if value is None and optional:
+        return
+    numbers = _numbers(value)
+    if numbers is None or len(numbers) != size:
+        also = " or null" if optional else ""
+        raise ValueError(
+            f"{name} must be a list of {size} numbers{also}{_example(config, name)}, got {value!r}"
+        )
+    if not all(math.isfinite(v) for v in numbers):
+        raise ValueError(f"{name} must be {size} finite numbers, got {list(numbers)}")
+    object.__setattr__(config, name, numbers)
+
+
+def check_matrix(config: RunConfig, name: str, rows: int, columns: int) -> None:
+    """Field ``name`` must be ``rows`` lists of ``columns`` finite numbers; stored as tuples."""
+    value = getattr(config, name)
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    numbers = [_numbers(row) for row in value] if isinstance(value, (list, tuple)) else [None]
+    if len(numbers) != rows or any(row is None or len(row) != columns for row in numbers):
+        raise ValueError(
+            f"{name} must be {rows} list(s) of {columns} numbers{_example(config, name)}, "
+            f"got {value!r}"
+        )
+    if not all(math.isfinite(v) for row in numbers for v in row):  # type: ignore[union-attr]
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    object.__setattr__(config, name, tuple(numbers))
+
+
+def check_times(config: RunConfig, name: str = "times") -> None:
+    """Field ``name`` must be at least two finite, strictly increasing instants [s]."""
+    value = getattr(config, name)
+    numbers = _numbers(value)
+    if numbers is None or len(numbers) < 2:
+        raise ValueError(
+            f"{name} must be a list of at least 2 instants [s]{_example(config, name)}, "
+            f"got {value!r}"
+        )
+    check_vector(config, name, len(numbers))
+    if any(b <= a for a, b in itertools.pairwise(numbers)):
+        raise ValueError(f"{name} must be strictly increasing [s], got {list(numbers)}")
+
+
+def check_waypoints(config: RunConfig, *names: str) -> None:
+    """``times`` strictly increasing [s] and each field of ``names`` one number per time."""
+    check_times(config)
+    times = list(config.times)  # type: ignore[attr-defined]
+    for name in names:
+        try:
+            check_vector(config, name, len(times))
+        except ValueError as exc:
+            raise ValueError(f"{exc}; one waypoint per time, times = {times}") from exc
+
+
+def check_scalar(
+    config: RunConfig,
+    name: str,
+    minimum: float | None = None,
+    strict: bool = False,
+    maximum: float | None = None,
+) -> None:
+    """Field ``name`` must be a finite number, > ``minimum`` (``strict``) or >= it, <= ``maximum``.
+
+    Raises:
+        ValueError: naming the field, what was given and the valid range.
+    """
+    value = getattr(config, name)
+    bounds = []
+    if minimum is not None:
+        bounds.append(f"{'>' if strict else '>='} {minimum:g}")
+    if maximum is not None:
+        bounds.append(f"<= {maximum:g}")
+    valid = "a finite number" + (" " + " and ".join(bounds) if bounds else "")
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not math.isfinite(value)
+        or (minimum is not None and (value <= minimum if strict else value < minimum))
+        or (maximum is not None and value > maximum)
+    ):
+        raise ValueError(f"{name} must be {valid}, got {value!r}")
+
+
+def check_choice(config: RunConfig, name: str, choices: Sequence[Any]) -> None:
+    """Field ``name`` must be one of ``choices``."""
+    value = getattr(config, name)
+    if not any(type(value) is type(choice) and value == choice for choice in choices):
+        raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+
+
+def check_gains(config: RunConfig, *names: str, size: int, positive: Sequence[str] = ()) -> None:
+    """Validate gain fields as the laws will: :func:`~ppp_pin.control.gains.gain_matrix`.
+
+    Args:
+        names: the gain fields, each a scalar, a ``size``-vector (diagonal) or a matrix.
+        size: the laws' dimension (nv for joint laws, the task dimension for operational ones).
+        positive: the names that must be positive definite (masses M_d, M_t; Λ).
+
+    Raises:
+        GainError: (a ValueError) wrong shape, non-finite, non-symmetric or negative (or, in
+            ``positive``, not positive definite), so a bad override is refused before anything
+            runs.
+    """
+    for name in names:
+        gain_matrix(name, getattr(config, name), size, positive=name in positive)
+
+
+def check_plane(config: RunConfig) -> None:
+    """The contact plane's fields: ``stiffness`` K > 0 [N/m], ``normal`` n (non-zero, 3), and
+    ``rest_position`` x_r [m] (3), as :class:`~ppp_pin.environment.ElasticPlane` takes them."""
+    check_scalar(config, "stiffness", minimum=0.0, strict=True)
+    check_vector(config, "normal", 3)
+    check_vector(config, "rest_position", 3)
+    if not any(config.normal):  # type: ignore[attr-defined]
+        raise ValueError(
+            "normal must be a non-zero 3-vector (the contact normal, pointing into the "
+            f"environment){_example(config, 'normal')}, got {list(config.normal)}"  # type: ignore[attr-defined]
+        )
+
+
+def saturation_notes(sim: SimulationResult) -> list[str]:
+    """What the saturation did, joint by joint, or nothing when the law never asked too much."""
+    if not sim.saturated:
+        return []
+    over = np.abs(sim.tau_command) > sim.torque_limit + 1e-12
+    notes = []
+    for j, name in enumerate(sim.joint_names):
+        if over[:, j].any():
+            peak = float(np.max(np.abs(sim.tau_command[:, j])))
+            notes.append(
+                f"saturation: the law asked for up to {peak:.3g} on joint {name}; the applied "
+                f"torque was clipped at ±{sim.torque_limit[j]:g} over "
+                f"{100.0 * over[:, j].mean():.1f}% of the samples"
+            )
+    return notes
 
 
 def _coerce(value: Any, default: Any) -> Any:
@@ -118,10 +299,12 @@ def apply_overrides(config: RunConfig, overrides: Mapping[str, Any], name: str) 
 
 
 def _jsonable(value: Any) -> Any:
+    """``value`` in JSON's types; non-finite numbers (bare, in lists or in numpy arrays) become
+    ``null`` for NaN and the strings ``"inf"`` / ``"-inf"`` for ±∞, so the file is valid JSON."""
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return _jsonable(value.tolist())
     if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
+        return _jsonable(value.item())
     if isinstance(value, Mapping):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -185,7 +368,11 @@ class ExperimentResult:
         return out
 
     def summary(self) -> dict[str, Any]:
-        """The content of ``NAME.json``."""
+        """The content of ``NAME.json``.
+
+        Plain JSON (``json.dumps(..., allow_nan=False)`` accepts it): a NaN is written as
+        ``null`` and ±∞ as the strings ``"inf"`` and ``"-inf"``.
+        """
         sim = self.sim
         metrics = dict(self.metrics)
         metrics.setdefault("peak_abs_tau", np.max(np.abs(sim.tau), axis=0))
@@ -219,8 +406,13 @@ class ExperimentResult:
     def save(self, out_dir: str | os.PathLike[str], plot: bool = True) -> dict[str, Path]:
         """Write ``NAME.npz``, ``NAME.json`` and (``plot``) ``NAME.png`` into ``out_dir``.
 
-        Files are written to temporary names and renamed only when all of them are complete,
-        so a failure never leaves a half-written result.
+        All files are first written to temporary names beside their targets; only when every
+        one is complete are they renamed onto the targets. A failure while writing therefore
+        leaves any previous result files untouched. Before the renames each existing target is
+        backed up (a hard link, or a copy where links are not supported); if a rename fails,
+        the targets already replaced by this save are restored from their backups (or removed
+        if they did not exist), so the folder holds the old set of files, not a mix. No
+        temporary or backup file remains.
 
         Raises:
             ResultFileError: ``out_dir`` cannot be created or written.
@@ -236,23 +428,61 @@ class ExperimentResult:
         if plot:
             targets["png"] = directory / f"{self.name}.png"
         temporaries: dict[str, Path] = {}
+        backups: dict[str, Path] = {}
         try:
             for kind, target in targets.items():
                 temporaries[kind] = temporary_beside(target)
             with open(temporaries["npz"], "wb") as stream:
                 np.savez(stream, **self.npz_arrays())
-            temporaries["json"].write_text(json.dumps(self.summary(), indent=2) + "\n")
+            text = json.dumps(self.summary(), indent=2, allow_nan=False)
+            temporaries["json"].write_text(text + "\n")
             if plot:
                 from ppp_pin import plotting
 
                 plotting.save_scope(self, temporaries["png"])
             for kind, target in targets.items():
-                publish(temporaries.pop(kind), target)
+                if target.exists():
+                    backups[kind] = _backup(target)
+            _publish_all(temporaries, targets, backups)
         except OSError as exc:
             raise ResultFileError(
                 f"cannot write results of {self.name} to {directory}: {exc}"
             ) from exc
         finally:
-            for path in temporaries.values():
+            for path in (*temporaries.values(), *backups.values()):
                 path.unlink(missing_ok=True)
         return targets
+
+
+def _backup(target: Path) -> Path:
+    """A hidden copy of ``target``'s current content beside it (a hard link where possible)."""
+    backup = temporary_beside(target)
+    backup.unlink()
+    try:
+        os.link(target, backup)
+    except OSError:
+        shutil.copy2(target, backup)
+    return backup
+
+
+def _publish_all(
+    temporaries: dict[str, Path], targets: dict[str, Path], backups: dict[str, Path]
+) -> None:
+    """Rename every temporary onto its target; on a failure, undo the renames already done.
+
+    Each published temporary is removed from ``temporaries``; each backup used to restore a
+    target is removed from ``backups``.
+    """
+    published: list[str] = []
+    try:
+        for kind, target in targets.items():
+            publish(temporaries[kind], target)
+            del temporaries[kind]
+            published.append(kind)
+    except OSError:
+        for kind in published:
+            if kind in backups:
+                os.replace(backups.pop(kind), targets[kind])
+            else:
+                targets[kind].unlink(missing_ok=True)
+        raise

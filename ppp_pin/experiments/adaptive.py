@@ -14,8 +14,16 @@ from ppp_pin.control.adaptive import (
     SlotineLi,
 )
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
-from ppp_pin.experiments.joint import check_gains
+from ppp_pin.experiments._base import (
+    ExperimentResult,
+    ExperimentSpec,
+    RunConfig,
+    check_gains,
+    check_scalar,
+    check_vector,
+    saturation_notes,
+)
+from ppp_pin.experiments.joint import NV
 from ppp_pin.robot import Robot, load_robot, urdf_path
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Sinusoid
@@ -69,7 +77,10 @@ class Adaptive1DoFConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_gains(self, "Lambda", "KD", "Gamma")
+        for key in ("amplitude", "omega", "offset", "theta0_fraction"):
+            check_scalar(self, key)
+        check_gains(self, "Lambda", "KD", size=1, positive=("Lambda",))
+        check_gains(self, "Gamma", size=len(LinkRegressor.parameter_names))
 
 
 @dataclass(frozen=True)
@@ -109,7 +120,26 @@ class AdaptivePPPConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_gains(self, "Lambda", "KD", "Gamma")
+        check_vector(self, "amplitude", NV)
+        check_vector(self, "omega", NV)
+        check_scalar(self, "theta0_fraction")
+        columns = self.columns
+        if (
+            not isinstance(columns, (list, tuple))
+            or not columns
+            or not all(isinstance(c, (int, np.integer)) for c in columns)
+            or any(isinstance(c, bool) for c in columns)
+            or len(set(columns)) != len(columns)
+            or min(columns) < 0
+            or max(columns) >= 10 * NV
+        ):
+            raise ValueError(
+                f"columns must be distinct integers in [0, {10 * NV}) (10 inertial parameters "
+                f"per link, e.g. the default [0, 10, 20], the link masses), got {columns!r}"
+            )
+        object.__setattr__(self, "columns", tuple(int(c) for c in columns))
+        check_gains(self, "Lambda", "KD", size=NV, positive=("Lambda",))
+        check_gains(self, "Gamma", size=len(columns))
 
 
 def default_config(name: str) -> RunConfig:
@@ -168,8 +198,7 @@ def _run(
     )
     sim = simulate(robot, controller, reference(0.0)[0], **config.sim_kwargs())
     notes = (*notes, _THETA_NOTE.format(fraction=config.theta0_fraction))
-    if sim.saturated:
-        notes = (*notes, f"saturated on {100 * sim.saturation_fraction:.1f} % of the samples")
+    notes = (*notes, *saturation_notes(sim))
     return ExperimentResult(
         spec=spec,
         robot=robot.name,

@@ -54,7 +54,19 @@ from ppp_pin.control.operational import (
 from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.experiments._base import (
+    ExperimentResult,
+    ExperimentSpec,
+    RunConfig,
+    check_choice,
+    check_gains,
+    check_matrix,
+    check_plane,
+    check_scalar,
+    check_times,
+    check_vector,
+    saturation_notes,
+)
 from ppp_pin.robot import Robot, example_robot_data_dir, load_robot
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Constant, CubicSpline
@@ -74,11 +86,16 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Arm:
-    """An example-robot-data arm: URDF (relative to the ``share`` folder), frame, locked joints."""
+    """An example-robot-data arm: URDF (relative to the ``share`` folder), frame, locked joints.
+
+    ``nv``, the joints left after locking, sizes the configurations' vectors and gains before
+    the arm is loaded (None: not checked until the run).
+    """
 
     urdf: str
     ee_frame: str
     locked_joints: tuple[str, ...] = ()
+    nv: int | None = None
 
     def load_arguments(self) -> dict[str, Any]:
         """Keyword arguments of :func:`ppp_pin.robot.load_robot` for this arm."""
@@ -91,11 +108,12 @@ class Arm:
 
 _ROBOTS = "example-robot-data/robots"
 ARMS: dict[str, Arm] = {
-    "ur5": Arm(f"{_ROBOTS}/ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "ur5": Arm(f"{_ROBOTS}/ur_description/urdf/ur5_robot.urdf", "tool0", nv=6),
     "panda": Arm(
         f"{_ROBOTS}/panda_description/urdf/panda.urdf",
         "panda_hand_tcp",
         ("panda_finger_joint1", "panda_finger_joint2"),
+        nv=7,
     ),
 }
 
@@ -103,6 +121,8 @@ ARMS: dict[str, Arm] = {
 UR5_Q0 = (0.3, -1.3, 1.7, -0.4, 1.57, 0.0)
 #: Panda start: tool tilted 0.6 rad from vertical (θ = 2.54), elbow at the side.
 PANDA_Q0 = (0.3, 0.0, 0.0, -2.0, 0.0, 2.6, -0.4)
+#: Dimension of the pose task x = (p, φ): position [m] and ZYZ angles [rad].
+POSE = 6
 #: Panda posture of the null-space term: the start with the elbow swung by 0.5 rad (joints 1, 3).
 PANDA_POSTURE = (-0.2, 0.0, 0.5, -2.0, 0.0, 2.6, -0.4)
 
@@ -135,8 +155,35 @@ class ArmConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.arm not in ARMS:
-            raise ValueError(f"arm must be one of {sorted(ARMS)}, got {self.arm!r}")
+        check_choice(self, "arm", sorted(ARMS))
+        nv = self.nv
+        if nv is not None:
+            check_vector(self, "q0", nv)
+        check_scalar(self, "singular_threshold", minimum=0.0)
+        check_scalar(self, "min_sin_theta", minimum=0.0, maximum=1.0)
+
+    @property
+    def nv(self) -> int | None:
+        """The arm's number of joints (None if :class:`Arm` does not say)."""
+        return ARMS[self.arm].nv
+
+    def _check_waypoints(self, width: int) -> None:
+        """``times`` strictly increasing, one waypoint of ``width`` entries per time after 0."""
+        check_times(self)
+        try:
+            check_matrix(self, "waypoints", len(self.times) - 1, width)
+        except ValueError as exc:
+            raise ValueError(
+                f"{exc}: one waypoint per time after the start, times = {list(self.times)}"  # type: ignore[attr-defined]
+            ) from exc
+
+    def _check_posture(self) -> None:
+        """The null-space posture q_posture [rad] (or None) and its gains, nv of them."""
+        nv = self.nv
+        if nv is None:
+            return
+        check_vector(self, "q_posture", nv, optional=True)
+        check_gains(self, "K_null", "D_null", size=nv)
 
 
 @dataclass(frozen=True)
@@ -156,6 +203,12 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
     )
     Kp: float = 400.0
     Kd: float = 40.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.nv is not None:
+            self._check_waypoints(self.nv)
+            check_gains(self, "Kp", "Kd", size=self.nv)
 
 
 @dataclass(frozen=True)
@@ -187,6 +240,12 @@ class ArmPoseConfig(ArmConfig):
     K_null: float = 0.0
     D_null: float = 0.0
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_waypoints(POSE)
+        check_gains(self, "Kp", "Kd", size=POSE)
+        self._check_posture()
+
 
 @dataclass(frozen=True)
 class ArmImpedanceConfig(ArmPoseConfig):
@@ -210,6 +269,11 @@ class ArmImpedanceConfig(ArmPoseConfig):
     stiffness: float = 2000.0
     normal: tuple[float, ...] = (1.0, 0.0, 0.0)
     rest_position: tuple[float, ...] = (0.55, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_gains(self, "Md", size=POSE, positive=("Md",))
+        check_plane(self)
 
     def environment(self) -> ElasticPlane:
         return ElasticPlane(
@@ -246,6 +310,13 @@ class ArmForceConfig(ArmConfig):
     q_posture: tuple[float, ...] | None = PANDA_POSTURE
     K_null: float = 20.0
     D_null: float = 5.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_plane(self)
+        check_scalar(self, "f_d")
+        check_gains(self, "Md", "Kd", "Kp", "Kf", "Ki", size=POSE, positive=("Md",))
+        self._check_posture()
 
     def environment(self) -> ElasticPlane:
         return ElasticPlane(
@@ -308,11 +379,6 @@ def _pose_reference(robot: Robot, config: ArmPoseConfig, q0: np.ndarray) -> Cubi
     """The 6-component spline from the pose of q0; refused near the ZYZ singularity."""
     start = task_pose(robot, q0, "pose")
     points = np.asarray(config.waypoints, dtype=float).reshape(-1, 6)
-    if len(config.times) != len(points) + 1:
-        raise ExperimentError(
-            f"{len(config.times)} times for {len(points)} waypoints after the start: "
-            "give one time per waypoint plus t = 0 for the start pose"
-        )
     reference = CubicSpline(times=config.times, waypoints=(tuple(start), *map(tuple, points)))
     t = np.linspace(config.times[0], config.times[-1], 201)
     sin_theta = np.abs(np.sin(reference.sample(t)[0][:, 4]))
@@ -387,15 +453,6 @@ def _orientation_metrics(x_d: np.ndarray, phi: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _saturation_notes(sim: SimulationResult) -> list[str]:
-    if not sim.saturated:
-        return []
-    return [
-        f"the law asked for more than the URDF effort limit on {100 * sim.saturation_fraction:.1f}"
-        "% of the samples; tau is the saturated torque, tau_command the request"
-    ]
-
-
 def _result(
     spec: ExperimentSpec,
     config: ArmConfig,
@@ -420,7 +477,7 @@ def _result(
                 f"{config.arm}: torques saturated at the URDF effort limits "
                 f"{np.round(sim.torque_limit, 3).tolist()} N m; gravity (0, 0, -9.81) m/s^2",
                 *notes,
-                *_saturation_notes(sim),
+                *saturation_notes(sim),
             ]
         ),
         arrays=arrays,
@@ -566,4 +623,7 @@ def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
         return _operational(spec, config)
     if isinstance(config, ArmForceConfig):
         return _force(spec, config)
-    raise ExperimentError(f"no arm experiment takes a {type(config).__name__}")
+    raise ExperimentError(
+        f"experiment {spec.name!r} got a {type(config).__name__}; expected "
+        "ArmJointInverseDynamicsConfig, ArmPoseConfig, ArmImpedanceConfig or ArmForceConfig"
+    )

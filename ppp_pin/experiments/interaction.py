@@ -41,17 +41,29 @@ from ppp_pin.control.interaction import (
 )
 from ppp_pin.control.operational import TaskTracking
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.errors import ExperimentError
+from ppp_pin.experiments._base import (
+    ExperimentResult,
+    ExperimentSpec,
+    RunConfig,
+    check_choice,
+    check_gains,
+    check_plane,
+    check_scalar,
+    check_vector,
+    check_waypoints,
+    saturation_notes,
+)
 from ppp_pin.experiments.operational import (
     REPORT_START,
+    TASK,
     limit_notes,
-    saturation_notes,
     start_configuration,
     tracking_metrics,
 )
 from ppp_pin.robot import Robot, load_robot
 from ppp_pin.sim import SimulationResult, simulate
-from ppp_pin.trajectory import Constant, CubicSpline, Trajectory
+from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Trajectory
 
 __all__ = [
     "AdmittanceConfig",
@@ -86,6 +98,11 @@ class ContactConfig(RunConfig):
     normal: tuple[float, ...] = CONTACT_NORMAL
     rest_position: tuple[float, ...] = (0.3, 0.4, 0.3)
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "x_0", TASK)
+        check_plane(self)
+
     def environment(self) -> ElasticPlane:
         return ElasticPlane(
             stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
@@ -114,6 +131,11 @@ class ComplianceConfig(ContactConfig):
     Kp: float = 500.0
     Kd: float = 100.0
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "x_d", TASK)
+        check_gains(self, "Kp", "Kd", size=TASK)
+
 
 @dataclass(frozen=True)
 class _SplineReference:
@@ -124,6 +146,11 @@ class _SplineReference:
     y_waypoints: tuple[float, ...] = (0.2, 0.22, 0.25, 0.25, 0.25, 0.25)
     z_waypoints: tuple[float, ...] = (0.2502, 0.22, 0.3, 0.3, 0.3, 0.3)
     velocities: str = "heuristic"
+
+    def _check_reference(self) -> None:
+        """Validate the times (strictly increasing), the waypoints (one per time), the rule."""
+        check_waypoints(self, "x_waypoints", "y_waypoints", "z_waypoints")  # type: ignore[arg-type]
+        check_choice(self, "velocities", VELOCITY_RULES)  # type: ignore[arg-type]
 
     def reference(self) -> Trajectory:
         return CubicSpline.per_axis(
@@ -157,6 +184,11 @@ class ImpedanceConfig(_SplineReference, ContactConfig):
     Kd: float = 60.0
     Kp: float = 500.0
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_reference()
+        check_gains(self, "Md", "Kd", "Kp", size=TASK, positive=("Md",))
+
 
 @dataclass(frozen=True)
 class AdmittanceConfig(_SplineReference, ContactConfig):
@@ -178,6 +210,11 @@ class AdmittanceConfig(_SplineReference, ContactConfig):
     Kpt: float = 500.0
     Kp: float = 2500.0
     Kd: float = 100.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_reference()
+        check_gains(self, "Mt", "Kdt", "Kpt", "Kp", "Kd", size=TASK, positive=("Mt",))
 
 
 @dataclass(frozen=True)
@@ -205,6 +242,12 @@ class ForceControlConfig(ContactConfig):
     Ki: float = 0.1
     x_I0: tuple[float, ...] | None = None
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "f_d", TASK)
+        check_vector(self, "x_I0", TASK, optional=True)
+        check_gains(self, "Md", "Kd", "Kp", "Kf", "Ki", size=TASK, positive=("Md",))
+
 
 @dataclass(frozen=True)
 class ParallelForcePositionConfig(ForceControlConfig):
@@ -230,8 +273,8 @@ class ParallelForcePositionConfig(ForceControlConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not (np.isfinite(self.x_d_ramp) and self.x_d_ramp >= 0):
-            raise ValueError(f"x_d_ramp must be a finite number >= 0 [s], got {self.x_d_ramp!r}")
+        check_vector(self, "x_d", TASK)
+        check_scalar(self, "x_d_ramp", minimum=0.0)
 
     def x_d_reference(self) -> Trajectory:
         """x_d(t): a rest-to-rest cubic from x_0 to x_d over ``x_d_ramp``, or the set point."""
@@ -263,16 +306,26 @@ def _steady_window(sim: SimulationResult) -> slice:
     return slice(len(sim.t) - rows, None)
 
 
-def _spring_balance(stiffness_robot: float, x_d: Any, environment: ElasticPlane) -> np.ndarray:
-    """x_e with a robot spring K_P to x_d in series with the environment (if it is reached)."""
+def _spring_balance(Kp: np.ndarray, x_d: Any, environment: ElasticPlane) -> np.ndarray:
+    """x_e at rest: the robot spring K_P [N/m] (3, 3) to x_d in series with the environment.
+
+    Free (x_d outside the environment) x_e = x_d. In contact the balance is
+    K_P (x_d − x_e) = K n nᵀ (x_e − x_r). When n is an eigenvector of K_P (a diagonal K_P and
+    an axis-aligned normal, as in the report) only the stiffness along the normal,
+    k_n = nᵀ K_P n, enters: nᵀ x_e = (k_n nᵀ x_d + K nᵀ x_r) / (k_n + K), and x_e = x_d across
+    n. Otherwise the 3 x 3 balance (K_P + K n nᵀ) x_e = K_P x_d + K n nᵀ x_r is solved.
+    """
     x_d = np.asarray(x_d, dtype=float)
     n = environment.n
     if environment.penetration(x_d) <= 0.0:
         return x_d
     K = environment.stiffness
-    along = stiffness_robot * (n @ x_d) + K * (n @ np.asarray(environment.rest_position))
-    along /= stiffness_robot + K
-    return x_d + (along - n @ x_d) * n
+    x_r_n = n @ np.asarray(environment.rest_position)
+    k_n = n @ Kp @ n
+    if np.allclose(Kp @ n, k_n * n, rtol=0.0, atol=1e-12 * max(1.0, np.abs(Kp).max())):
+        along = (k_n * (n @ x_d) + K * x_r_n) / (k_n + K)
+        return x_d + (along - n @ x_d) * n
+    return np.linalg.solve(Kp + K * np.outer(n, n), Kp @ x_d + K * x_r_n * n)
 
 
 def _contact_metrics(sim: SimulationResult, predicted: np.ndarray) -> dict[str, Any]:
@@ -331,7 +384,7 @@ def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) ->
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     q0 = start_configuration(robot, config.x_0)
     sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
-    predicted = _spring_balance(config.Kp, config.x_d, environment)
+    predicted = _spring_balance(law.Kp, config.x_d, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
     checked = {"set point x_d": config.x_d, "predicted equilibrium": predicted}
     return _result(robot, spec, config, sim, law.gains(), metrics, checked)
@@ -345,7 +398,7 @@ def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> E
     q0 = start_configuration(robot, config.x_0)
     sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
     x_final = reference(config.times[-1])[0]
-    predicted = _spring_balance(config.Kp, x_final, environment)
+    predicted = _spring_balance(law.Kp, x_final, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
     checked = {"final x_d": x_final, "predicted equilibrium": predicted}
     return _result(robot, spec, config, sim, law.gains(), metrics, checked)
@@ -361,7 +414,7 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
     q0 = start_configuration(robot, config.x_0)
     sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
     x_final = reference(config.times[-1])[0]
-    predicted = _spring_balance(config.Kpt, x_final, environment)
+    predicted = _spring_balance(law.Kpt, x_final, environment)
     window = _steady_window(sim)
     metrics = {
         **tracking_metrics(sim),
@@ -429,4 +482,7 @@ def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
         return _admittance(robot, spec, config)
     if isinstance(config, ForceControlConfig):
         return _force(robot, spec, config)
-    raise TypeError(f"no interaction experiment takes a {type(config).__name__}")
+    raise ExperimentError(
+        f"experiment {spec.name!r} got a {type(config).__name__}; expected ComplianceConfig, "
+        "ImpedanceConfig, AdmittanceConfig, ForceControlConfig or ParallelForcePositionConfig"
+    )

@@ -9,13 +9,22 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.experiments._base import (
+    ExperimentResult,
+    ExperimentSpec,
+    RunConfig,
+    check_choice,
+    check_gains,
+    check_scalar,
+    check_vector,
+    check_waypoints,
+    saturation_notes,
+)
 from ppp_pin.robot import Robot, load_robot
 from ppp_pin.sim import SimulationResult, simulate
-from ppp_pin.trajectory import Constant, CubicSpline, Sinusoid, Trajectory
+from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Sinusoid, Trajectory
 
 __all__ = [
     "JointInverseDynamicsConfig",
@@ -28,16 +37,8 @@ __all__ = [
 ]
 
 
-def check_gains(config: RunConfig, *names: str) -> None:
-    """Validate the configuration's gains (scalars or diagonals) as the laws will.
-
-    Raises:
-        GainError: (a ValueError) a negative or non-finite gain, so that a bad override is
-            refused before anything runs.
-    """
-    for name in names:
-        value = getattr(config, name)
-        gain_matrix(name, value, int(np.size(value)) if np.ndim(value) == 1 else 1)
+#: Joints of the PPP: every vector field of these configurations has this many entries.
+NV = 3
 
 
 @dataclass(frozen=True)
@@ -47,8 +48,10 @@ class JointPDConfig(RunConfig):
     Gains: Kp = 400 N/m and Kd = 80 N s/m on every joint. With B = diag(7.76, 4.88, 2.0) kg
     the closed loop of joint i, b_i q̈ + Kd q̇ + Kp q = Kp q_d, has ω_n = √(Kp/b_i) =
     7.2-14.1 rad/s and damping ζ = Kd / (2 √(Kp b_i)) = 0.72-1.41: no overshoot to speak of,
-    settled within 1.5 s, and the initial demand Kp |q_d| ≤ 60 N is briefly saturated at 50 N
-    on joint 3 only (recorded in the result).
+    settled within 1.5 s. The initial demand saturates at 50 N (recorded in the result, joint by
+    joint): on d3, Kp · 0.15 = 60 N, in both experiments; with gravity compensation also on d2,
+    g₂ + Kp · 0.1 = 47.87 + 40 = 87.9 N, clipped on about 16 % of the samples (without it d2
+    is asked for 40 N only and does not saturate).
     """
 
     duration: float = 3.0
@@ -59,7 +62,9 @@ class JointPDConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_gains(self, "Kp", "Kd")
+        check_vector(self, "q_d", NV)
+        check_gains(self, "Kp", "Kd", size=NV)
+        check_choice(self, "gravity_compensation", (True, False))
 
 
 @dataclass(frozen=True)
@@ -90,7 +95,10 @@ class JointPDSineConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_gains(self, "Kp", "Kd")
+        check_vector(self, "amplitude", NV)
+        check_scalar(self, "omega", minimum=0.0)
+        check_gains(self, "Kp", "Kd", size=NV)
+        check_choice(self, "gravity_compensation", (True, False))
 
 
 @dataclass(frozen=True)
@@ -136,14 +144,10 @@ class JointInverseDynamicsConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_gains(self, "Kp", "Kd")
-        if not (np.isfinite(self.mass_scale) and self.mass_scale > 0):
-            raise ValueError(f"mass_scale must be a finite number > 0, got {self.mass_scale!r}")
-        for key in ("qk1", "qk2", "qk3"):
-            if len(getattr(self, key)) != len(self.times):
-                raise ValueError(
-                    f"{key} has {len(getattr(self, key))} waypoints, times has {len(self.times)}"
-                )
+        check_waypoints(self, "qk1", "qk2", "qk3")
+        check_choice(self, "velocities", VELOCITY_RULES)
+        check_gains(self, "Kp", "Kd", size=NV)
+        check_scalar(self, "mass_scale", minimum=0.0, strict=True)
 
 
 def default_config(name: str) -> RunConfig:
@@ -195,15 +199,6 @@ def _limit_notes(sim: SimulationResult) -> tuple[str, ...]:
     )
 
 
-def _saturation_notes(sim: SimulationResult) -> tuple[str, ...]:
-    if not sim.saturated:
-        return ()
-    return (
-        f"the law asked for more than the torque limit on {100 * sim.saturation_fraction:.1f} % "
-        "of the samples; tau is the saturated torque, tau_command the request",
-    )
-
-
 def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> ExperimentResult:
     robot = load_robot()
     law = JointPD(
@@ -232,7 +227,7 @@ def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> 
         controller=law.gains(),
         config=config,
         metrics=_tracking_metrics(sim),
-        notes=notes + _saturation_notes(sim) + _limit_notes(sim),
+        notes=(*notes, *saturation_notes(sim), *_limit_notes(sim)),
     )
 
 
@@ -270,7 +265,7 @@ def _run_inverse_dynamics(
         config=config,
         model_mismatch=mismatch,
         metrics=metrics,
-        notes=notes + _saturation_notes(sim) + _limit_notes(sim),
+        notes=(*notes, *saturation_notes(sim), *_limit_notes(sim)),
     )
 
 

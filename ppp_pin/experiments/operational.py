@@ -21,11 +21,20 @@ import numpy as np
 
 from ppp_pin import kinematics
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD, TaskTracking
-from ppp_pin.errors import ReachabilityError
-from ppp_pin.experiments._base import ExperimentResult, ExperimentSpec, RunConfig
+from ppp_pin.errors import ExperimentError, ReachabilityError
+from ppp_pin.experiments._base import (
+    ExperimentResult,
+    ExperimentSpec,
+    RunConfig,
+    check_choice,
+    check_gains,
+    check_vector,
+    check_waypoints,
+    saturation_notes,
+)
 from ppp_pin.robot import Robot, load_robot
 from ppp_pin.sim import SimulationResult, simulate
-from ppp_pin.trajectory import Constant, CubicSpline
+from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline
 
 __all__ = [
     "OperationalInverseDynamicsConfig",
@@ -39,6 +48,8 @@ __all__ = [
 ]
 
 REPORT_START = (0.2, 0.2, 0.2502)
+#: Dimension of the position task x = (x, y, z): every vector field and gain here has 3.
+TASK = 3
 
 
 @dataclass(frozen=True)
@@ -63,6 +74,13 @@ class OperationalPDConfig(RunConfig):
     Kd: float = 100.0
     gravity_compensation: bool = True
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "x_0", TASK)
+        check_vector(self, "x_d", TASK)
+        check_gains(self, "Kp", "Kd", size=TASK)
+        check_choice(self, "gravity_compensation", (True, False))
+
 
 @dataclass(frozen=True)
 class OperationalInverseDynamicsConfig(RunConfig):
@@ -86,6 +104,12 @@ class OperationalInverseDynamicsConfig(RunConfig):
     velocities: str = "continuous"
     Kp: float = 400.0
     Kd: float = 40.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_waypoints(self, "x_waypoints", "y_waypoints", "z_waypoints")
+        check_choice(self, "velocities", VELOCITY_RULES)
+        check_gains(self, "Kp", "Kd", size=TASK)
 
 
 def default_config(name: str) -> RunConfig:
@@ -114,23 +138,6 @@ def limit_notes(robot: Robot, points: Mapping[str, Any]) -> list[str]:
             kinematics.inverse(robot, np.asarray(point, dtype=float))
         except ReachabilityError as exc:
             notes.append(f"{label} {np.round(np.asarray(point), 6).tolist()} m: {exc}")
-    return notes
-
-
-def saturation_notes(sim: SimulationResult) -> list[str]:
-    """What the saturation did, joint by joint, or nothing when the law never asked too much."""
-    if not sim.saturated:
-        return []
-    over = np.abs(sim.tau_command) > sim.torque_limit + 1e-12
-    notes = []
-    for j, name in enumerate(sim.joint_names):
-        if over[:, j].any():
-            peak = float(np.max(np.abs(sim.tau_command[:, j])))
-            notes.append(
-                f"saturation: the law asked for up to {peak:.3g} on joint {name}; the applied "
-                f"torque was clipped at ±{sim.torque_limit[j]:g} over "
-                f"{100.0 * over[:, j].mean():.1f}% of the samples"
-            )
     return notes
 
 
@@ -203,4 +210,7 @@ def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
         return _pd(robot, spec, config)
     if isinstance(config, OperationalInverseDynamicsConfig):
         return _inverse_dynamics(robot, spec, config)
-    raise TypeError(f"no operational-space experiment takes a {type(config).__name__}")
+    raise ExperimentError(
+        f"experiment {spec.name!r} got a {type(config).__name__}; expected OperationalPDConfig "
+        "or OperationalInverseDynamicsConfig"
+    )
