@@ -77,17 +77,21 @@ class Controller(Protocol):
     joint torques τ (nv,) and a mapping of signals to log (e.g. ``q_d``, ``x_d``, ``f_d``),
     each a fixed-shape array.
 
-    Optional, for a controller without internal state whose signals are functions of t
-    alone (e.g. :class:`~ppp_pin.control.joint.JointTracking`): both methods
+    Optional (e.g. :class:`~ppp_pin.control.joint.JointTracking`): both methods
 
     - ``command(t, q, dq, h_e) -> tau``: the τ (nv,) float array ``self(t, q, dq, h_e)``
-      returns, without the signals; its arguments are the simulator's own arrays, to be
-      read, not changed or kept;
-    - ``signals_at(t) -> {name: array}``: the signals ``self`` would log, at every sample
-      time of ``t`` (N,) at once, each (N, ...).
+      returns, with the same update of the controller's internal state, without the signals;
+      its arguments are the simulator's own arrays, to be read, not changed or kept;
+    - ``signals_at(t) -> {name: array}``: the signals ``self`` would have logged at every
+      sample of the run, ``t`` (N,) their times, each (N, ...): functions of t, or values a
+      controller with internal state kept while ``command`` ran since ``reset()``;
 
-    Then :func:`simulate` calls ``command`` each sample and ``signals_at`` once after the
-    run; the arrays are those of the per-sample protocol, bit for bit.
+    and, optionally with them, ``prepare(t) -> None``: called once after ``reset()`` with
+    every sample time of the run, ``t`` (N,), e.g. to evaluate a reference at all of them at
+    once; ``command`` is then called at those times.
+
+    Then :func:`simulate` calls ``prepare``, ``command`` each sample and ``signals_at`` once
+    after the run; the arrays are those of the per-sample protocol, bit for bit.
     """
 
     def reset(self) -> None: ...
@@ -513,6 +517,9 @@ def simulate(
     no_force = np.zeros(3)
     h_e = no_force
     controller.reset()
+    prepare = getattr(controller, "prepare", None)
+    if fast and callable(prepare):
+        prepare(t_log)
     # Semi-implicit Euler of a plant without damping, friction or environment is written out
     # in the loop (the step of _step, without its calls); Pinocchio's functions are locals.
     plain = integrator == "euler" and environment is None

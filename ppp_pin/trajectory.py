@@ -19,6 +19,7 @@ Before t_0 the trajectory rests at q_0, after t_K at q_K.
 from __future__ import annotations
 
 import bisect
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,6 +50,23 @@ class Trajectory:
     def _shared(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``self(t)``, possibly as read-only arrays shared between calls (internal, per step)."""
         return self(t)
+
+    def _tabulated(self, t: np.ndarray) -> Callable[[float], tuple[np.ndarray, ...]]:
+        """:meth:`_shared` for the sample times ``t`` (N,) of a run (internal, per step).
+
+        The values at every time of ``t`` are computed at once by :meth:`sample` (the same
+        numbers as ``self(t)``); the returned function gives, at one of those times, the row
+        views of them (to be read, not changed), at any other time ``self._shared(t)``.
+        """
+        times = np.ravel(np.asarray(t, dtype=float))
+        rows = dict(zip(times.tolist(), zip(*self.sample(times))))
+        shared = self._shared
+
+        def at(time: float) -> tuple[np.ndarray, ...]:
+            row = rows.get(time)
+            return shared(time) if row is None else row
+
+        return at
 
 
 def _interior_velocities(times: np.ndarray, points: np.ndarray, rule: str) -> np.ndarray:
@@ -240,6 +258,9 @@ class Constant(Trajectory):
 
     def _shared(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self._shared_values  # type: ignore[attr-defined]
+
+    def _tabulated(self, t: np.ndarray) -> Callable[[float], tuple[np.ndarray, ...]]:
+        return self._shared  # the shared set point is cheaper than a table
 
     def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rows = np.ravel(t).size

@@ -16,7 +16,13 @@ import pinocchio as pin
 import pytest
 
 from ppp_pin import dynamics, load_robot
-from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
+from ppp_pin.control.interaction import (
+    Admittance,
+    AdmittanceController,
+    ForceControl,
+    ForceController,
+    Impedance,
+)
 from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
 from ppp_pin.control.operational import (
     OperationalInverseDynamics,
@@ -111,11 +117,18 @@ def test_simulator_equals_a_plain_step_by_step_loop(ppp):
     assert recorded == events
 
 
-@pytest.mark.parametrize("case", ["joint_pd", "joint_id", "os_pd", "os_id", "impedance"])
+@pytest.mark.parametrize(
+    "case",
+    ["joint_pd", "joint_id", "joint_sine", "os_pd", "os_id", "impedance", "admittance", "force",
+     "parallel"],
+)  # fmt: skip
 def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
     x0 = task_pose(ppp, np.zeros(3))
     points = np.array([x0, x0 + np.array([0.05, 0.04, -0.03]), x0 + np.array([0.08, 0.06, -0.05])])
-    plane = None
+    plane = ElasticPlane(
+        stiffness=5e3, normal=(0.0, 1.0, 0.0), rest_position=tuple(x0 + np.array([0.0, 0.03, 0.0]))
+    )
+    Md = np.diag([2.0, 3.0, 1.5])
     if case == "joint_pd":
         controller = JointTracking(
             law=JointPD(model=ppp, Kp=400.0, Kd=80.0), reference=Constant((0.1, 0.1, 0.15))
@@ -125,6 +138,21 @@ def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
             law=JointInverseDynamics(model=ppp, Kp=100.0, Kd=20.0),
             reference=_spline([[0, 0, 0], [0.05, -0.05, 0.1], [0.1, 0.05, 0.12]]),
             feedforward=True,
+        )
+    elif case == "joint_sine":
+        controller = JointTracking(
+            law=JointPD(model=ppp, Kp=400.0, Kd=80.0),
+            reference=Sinusoid(amplitude=(0.05, 0.1, 0.05), omega=9.0, offset=(0.1, 0.0, 0.1)),
+        )
+    elif case == "admittance":
+        law = Admittance(model=ppp, Mt=Md, Kdt=50.0, Kpt=300.0, Kp=2500.0, Kd=100.0)
+        controller = AdmittanceController(law=law, reference=_spline(points))
+    elif case in ("force", "parallel"):
+        parallel = case == "parallel"
+        law = ForceControl(model=ppp, Md=Md, Kd=120.0, Kp=900.0, Kf=5e-3, Ki=0.1, parallel=parallel)
+        f_d = _spline([[0.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 10.0, 0.0]])
+        controller = ForceController(
+            law=law, f_d=f_d, x_d=_spline(points) if parallel else None, x_I0=None
         )
     elif case == "os_pd":
         controller = TaskTracking(
@@ -137,17 +165,14 @@ def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
             feedforward=True,
         )
     else:
-        plane = ElasticPlane(
-            stiffness=5e3,
-            normal=(0.0, 1.0, 0.0),
-            rest_position=tuple(x0 + np.array([0.0, 0.03, 0.0])),
-        )
         controller = TaskTracking(
             law=Impedance(model=ppp, Md=2.0, Kd=60.0, Kp=500.0),
             reference=_spline(points),
             feedforward=True,
             force_feedback=True,
         )
+    if not case.startswith(("impedance", "admittance", "force", "parallel")):
+        plane = None
     kwargs = dict(duration=0.3, torque_limit=50.0, environment=plane)
     fast = simulate(ppp, controller, np.zeros(3), **kwargs)
     plain = simulate(ppp, PerSample(controller), np.zeros(3), **kwargs)
@@ -158,6 +183,9 @@ def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
         assert _same(fast.signals[key], plain.signals[key]), key
     if plane is not None:
         assert np.any(plain.h_e != 0.0), "the contact case must touch the plane"
+    again = simulate(ppp, controller, np.zeros(3), **kwargs)  # reset() restarts the state
+    for key in plain.signals:
+        assert _same(again.signals[key], plain.signals[key]), key
 
 
 def test_kernels_equal_the_public_functions(ppp):
@@ -265,3 +293,7 @@ def test_vectorised_sampling_equals_calls_at_each_time():
         for time in (-1.0, 0.7, 5.0):
             for a, b in zip(trajectory._shared(time), trajectory(time)):
                 assert _same(a, b)
+        table = trajectory._tabulated(t[:2001])
+        for time in [*t[:2001:7].tolist(), -1.0, 0.0005, 5.0]:  # tabulated, then not
+            for a, b in zip(table(time), trajectory(time)):
+                assert _same(a, b), (type(trajectory).__name__, time)

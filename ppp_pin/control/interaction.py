@@ -42,7 +42,7 @@ from ppp_pin.control.operational import (
     with_redundancy,
 )
 from ppp_pin.control.redundancy import Redundancy
-from ppp_pin.errors import InvalidArgumentError
+from ppp_pin.errors import DimensionError, InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
 
@@ -278,7 +278,9 @@ class AdmittanceController:
 
     State: z̃ = x_d − x_t and ż̃, zero at the start (Σ_t starts on Σ_d), advanced between
     samples by semi-implicit Euler with the force measured at the previous sample. Logs
-    ``x_d``, ``dx_d``, ``ddx_d`` and ``x_t``.
+    ``x_d``, ``dx_d``, ``ddx_d`` and ``x_t``. Implements the optional ``prepare``,
+    ``command`` and ``signals_at`` of :class:`~ppp_pin.sim.Controller`: ``signals_at`` gives
+    the x_t of the samples ``command`` has run since ``reset()``.
     """
 
     def __init__(self, law: Admittance, reference: Trajectory) -> None:
@@ -293,22 +295,54 @@ class AdmittanceController:
         self._dz = np.zeros(m)
         self._ddz = np.zeros(m)
         self._t: float | None = None
+        self._x_t: list[np.ndarray] = []
+        self._reference_at = self.reference._shared
+        self._law_torque = _kernel(self.law)
+
+    def prepare(self, t: np.ndarray) -> None:
+        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
+        self._reference_at = self.reference._tabulated(t)
 
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
+        x_d, dx_d, ddx_d = self.reference(t)
+        tau, x_t = self._advance(t, q, dq, h_e, x_d, dx_d, ddx_d)
+        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+
+    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+        """The torque of ``self(t, q, dq, h_e)`` (same state update); x_t kept for the log."""
+        tau, x_t = self._advance(t, q, dq, h_e, *self._reference_at(t))
+        self._x_t.append(x_t)
+        return tau
+
+    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
+        x_d, dx_d, ddx_d = self.reference.sample(t)
+        x_t = np.array(self._x_t, dtype=float).reshape(len(self._x_t), -1)
+        return {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+
+    def _advance(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        x_d: np.ndarray,
+        dx_d: np.ndarray,
+        ddx_d: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Σ_t advanced to t, then τ and x_t at t."""
         if self._t is not None:
             step = t - self._t
             self._dz = self._dz + step * self._ddz
             self._z = self._z + step * self._dz
-        x_d, dx_d, ddx_d = self.reference(t)
         self._ddz = self.law.compliant_frame_acceleration(
             self._z, self._dz, _force(h_e, self.law.task)
         )
         self._t = t
         x_t, dx_t, ddx_t = x_d - self._z, dx_d - self._dz, ddx_d - self._ddz
-        tau = _kernel(self.law)(q, dq, x_t, dx_t, ddx_t, h_e)
-        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+        return self._law_torque(q, dq, x_t, dx_t, ddx_t, h_e), x_t
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -434,6 +468,9 @@ class ForceController:
     equals the end-effector pose at t = 0: no initial torque jump, and along directions where
     f_d − f_e stays zero the end effector holds its initial pose. x_I is advanced between
     samples by forward Euler. Logs ``f_d``, ``x_F`` and, parallel, ``x_d``, ``dx_d``, ``ddx_d``.
+    Implements the optional ``prepare``, ``command`` and ``signals_at`` of
+    :class:`~ppp_pin.sim.Controller` (``signals_at``: the x_F of the samples run since
+    ``reset()``).
     """
 
     def __init__(
@@ -449,6 +486,12 @@ class ForceController:
                 + ("needs an x_d reference" if law.parallel else "takes no x_d reference")
             )
         m = task_dimension(law.task)
+        for name, reference in (("f_d", f_d), ("x_d", x_d)):
+            dim = getattr(reference, "dim", m)
+            if reference is not None and dim != m:
+                raise DimensionError(
+                    f"the {name} reference has {dim} components; task {law.task!r} needs {m}"
+                )
         self.law = law
         self.f_d = f_d
         self.x_d = x_d
@@ -460,18 +503,55 @@ class ForceController:
         self._x_I: np.ndarray | None = None
         self._rate: np.ndarray | None = None
         self._t: float | None = None
+        self._x_F: list[np.ndarray] = []
+        self._f_d_at = self.f_d._shared
+        self._x_d_at = None if self.x_d is None else self.x_d._shared
+        self._law_torque = _kernel(self.law)
+
+    def prepare(self, t: np.ndarray) -> None:
+        """Tabulate the references at the run's sample times ``t`` (``Controller.prepare``)."""
+        self._f_d_at = self.f_d._tabulated(t)
+        self._x_d_at = None if self.x_d is None else self.x_d._tabulated(t)
 
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
-        law = self.law
         f_d = self.f_d(t)[0]
-        force_error = law.force_error(f_d, h_e)
         signals: dict[str, np.ndarray] = {"f_d": f_d}
         x_d = None
         if self.x_d is not None:
             x_d, dx_d, ddx_d = self.x_d(t)
             signals.update({"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d})
+        tau, signals["x_F"] = self._advance(t, q, dq, h_e, f_d, x_d)
+        return tau, signals
+
+    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+        """The torque of ``self(t, q, dq, h_e)`` (same state update); x_F kept for the log."""
+        x_d = None if self._x_d_at is None else self._x_d_at(t)[0]
+        tau, x_F = self._advance(t, q, dq, h_e, self._f_d_at(t)[0], x_d)
+        self._x_F.append(x_F)
+        return tau
+
+    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
+        signals = {"f_d": self.f_d.sample(t)[0]}
+        if self.x_d is not None:
+            signals.update(zip(("x_d", "dx_d", "ddx_d"), self.x_d.sample(t)))
+        signals["x_F"] = np.array(self._x_F, dtype=float).reshape(len(self._x_F), -1)
+        return signals
+
+    def _advance(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        f_d: np.ndarray,
+        x_d: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """C_F's state advanced to t, then τ and x_F at t."""
+        law = self.law
+        force_error = f_d - _force(h_e, law.task)  # law.force_error of valid arrays
         if self._x_I is None:
             if self.x_I0 is not None:
                 self._x_I = self.x_I0.copy()
@@ -484,5 +564,4 @@ class ForceController:
         x_F = law.position_reference(force_error, self._x_I)
         self._rate = law.integral_rate(force_error)
         self._t = t
-        signals["x_F"] = x_F
-        return _kernel(law)(q, dq, h_e, x_F, x_d), signals
+        return self._law_torque(q, dq, h_e, x_F, x_d), x_F

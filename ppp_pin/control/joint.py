@@ -120,8 +120,15 @@ class JointTracking:
     reference: Trajectory
     feedforward: bool = False
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_reference_at", self.reference._shared)
+
     def reset(self) -> None:
         """No internal state."""
+
+    def prepare(self, t: np.ndarray) -> None:
+        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
+        object.__setattr__(self, "_reference_at", self.reference._tabulated(t))
 
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
@@ -131,7 +138,7 @@ class JointTracking:
 
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
-        q_d, dq_d, ddq_d = self.reference._shared(t)
+        q_d, dq_d, ddq_d = self._reference_at(t)  # type: ignore[attr-defined]
         if self.feedforward:
             return self.law.torque(q, dq, q_d, dq_d, ddq_d)
         return self.law.torque(q, dq, q_d)

@@ -379,8 +379,16 @@ class TaskTracking:
     feedforward: bool = False
     force_feedback: bool = False
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_law_torque", _kernel(self.law))
+        object.__setattr__(self, "_reference_at", self.reference._shared)
+
     def reset(self) -> None:
         """No internal state."""
+
+    def prepare(self, t: np.ndarray) -> None:
+        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
+        object.__setattr__(self, "_reference_at", self.reference._tabulated(t))
 
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
@@ -391,7 +399,7 @@ class TaskTracking:
 
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
-        return self._torque(q, dq, h_e, *self.reference._shared(t))
+        return self._torque(q, dq, h_e, *self._reference_at(t))  # type: ignore[attr-defined]
 
     def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
@@ -407,8 +415,11 @@ class TaskTracking:
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
     ) -> np.ndarray:
-        torque = _kernel(self.law)
-        arguments: tuple[np.ndarray, ...] = (x_d, dx_d, ddx_d) if self.feedforward else (x_d,)
+        torque = self._law_torque  # type: ignore[attr-defined]
+        if self.feedforward:
+            if self.force_feedback:
+                return torque(q, dq, x_d, dx_d, ddx_d, h_e)
+            return torque(q, dq, x_d, dx_d, ddx_d)
         if self.force_feedback:
-            arguments = (*arguments, h_e)
-        return torque(q, dq, *arguments)
+            return torque(q, dq, x_d, h_e)
+        return torque(q, dq, x_d)
