@@ -90,7 +90,7 @@ def scope(result: ExperimentResult) -> Figure:
         normal = sim.environment.n if sim.environment is not None else np.array([0.0, 1.0, 0.0])
         axis.plot(t, sim.h_e @ normal, label="f_e (along n)", color="C0")
         if "f_d" in sim.signals:
-            f_d = sim.signals["f_d"][:, :3]  # the force part of a pose task's (N, 6) f_d
+            f_d = sim.signals["f_d"]  # (N, 3), the force part for a pose task too
             axis.plot(t, f_d @ normal, "--", label="f_d", color="C1")
         axis.set_ylabel("force [N]")
         axis.grid(alpha=0.3)
@@ -138,9 +138,10 @@ def _identity_panels(result: ExperimentResult, figure: Figure, cell: object) -> 
 
 
 def _orientation_panels(result: ExperimentResult, figure: Figure, cells: list[object]) -> None:
-    """ZYZ angles φ_e (``arrays["phi"]``, (N, 3)) against ``arrays["phi_d"]`` of a pose task."""
+    """ZYZ angles φ_e (``arrays["phi"]``, (N, 3)) against φ_d of a pose task: the logged
+    ``phi_d`` signal, or ``arrays["phi_d"]`` where the experiment derived one."""
     phi = result.arrays["phi"]
-    phi_d = result.arrays.get("phi_d")
+    phi_d = result.arrays.get("phi_d", result.sim.signals.get("phi_d"))
     for j, (cell, label) in enumerate(zip(cells, ("φ", "θ", "ψ"))):
         axis = figure.add_subplot(cell)
         axis.plot(result.sim.t, phi[:, j], color="C0", label=f"{label}_e")

@@ -100,9 +100,9 @@ def test_result_files_carry_the_robot_and_the_orientation(runs, tmp_path):
     paths = result.save(tmp_path)
     arrays = np.load(paths["npz"])
     rows = len(result.sim.t)
-    assert arrays["x"].shape == (rows, 3) and arrays["x_d"].shape == (rows, 6)
-    for key in ("phi", "phi_d"):
-        assert arrays[key].shape == (rows, 3)
+    assert arrays["x"].shape == (rows, 3)
+    for key in ("x_d", "dx_d", "ddx_d", "phi", "phi_d", "dphi_d", "ddphi_d"):  # m and rad apart
+        assert arrays[key].shape == (rows, 3), key
     assert arrays["mu_min"].shape == arrays["task_damping"].shape == (rows,)
     summary = json.loads(paths["json"].read_text())
     assert summary["torque_limit"] == [87.0] * 4 + [12.0] * 3
@@ -179,11 +179,11 @@ def test_ur5_joint_inverse_dynamics_tracks(runs):
 )
 def test_operational_inverse_dynamics_tracks_the_pose(runs, name):
     result = runs[name]
-    x_d = result.sim.signals["x_d"]
-    assert np.max(np.abs(x_d[:, :3] - result.sim.x)) < POSITION_TOL
-    angle_error = np.angle(np.exp(1j * (x_d[:, 3:] - result.arrays["phi"])))
+    x_d, phi_d = result.sim.signals["x_d"], result.sim.signals["phi_d"]
+    assert np.max(np.abs(x_d - result.sim.x)) < POSITION_TOL
+    angle_error = np.angle(np.exp(1j * (phi_d - result.arrays["phi"])))
     assert np.max(np.abs(angle_error)) < ANGLE_TOL
-    assert np.max(np.ptp(x_d[:, :3], axis=0)) > 0.1 and np.max(np.ptp(x_d[:, 3:], axis=0)) > 0.3
+    assert np.max(np.ptp(x_d, axis=0)) > 0.1 and np.max(np.ptp(phi_d, axis=0)) > 0.3
     assert result.metrics["damped_fraction"] == 0.0
     assert result.metrics["min_abs_sin_theta"] > 0.3
     assert not result.sim.saturated
@@ -194,7 +194,7 @@ def test_sampling_error_halves_with_the_step():
     errors = []
     for dt in (1e-3, 5e-4):
         result = experiments.run("ur5_operational_inverse_dynamics", duration=1.0, dt=dt)
-        errors.append(np.max(np.abs(result.sim.signals["x_d"][:, :3] - result.sim.x)))
+        errors.append(np.max(np.abs(result.sim.signals["x_d"] - result.sim.x)))
     assert 0.35 < errors[1] / errors[0] < 0.65
 
 
@@ -208,7 +208,7 @@ def test_ur5_impedance_balance_along_the_wall_normal(runs):
     n = np.asarray(env["normal"])
     K = env["stiffness"]
     Kp = float(n @ np.asarray(result.controller["Kp"])[:3, :3] @ n)
-    x_d = float(n @ result.sim.signals["x_d"][-1, :3])
+    x_d = float(n @ result.sim.signals["x_d"][-1])
     x_r = float(n @ np.asarray(env["rest_position"]))
     expected = (Kp * x_d + K * x_r) / (Kp + K)
     window = slice(-200, None)
@@ -217,7 +217,7 @@ def test_ur5_impedance_balance_along_the_wall_normal(runs):
     assert np.max(np.abs(x_e - expected)) < 1e-5  # m
     assert np.max(np.abs(result.sim.h_e[window] @ n - K * (expected - x_r))) < 0.02  # N
     free = result.sim.x[window] - np.outer(result.sim.x[window] @ n, n)
-    target = result.sim.signals["x_d"][-1, :3] - (x_d * n)
+    target = result.sim.signals["x_d"][-1] - (x_d * n)
     assert np.max(np.abs(free - target)) < 1e-5  # tangential axes reach x_d
 
 
@@ -226,7 +226,10 @@ def test_panda_force_control_reaches_the_desired_force(runs):
     result = runs["panda_force_control"]
     env = result.environment
     n = np.asarray(env["normal"])
-    f_d = float(n @ result.sim.signals["f_d"][-1, :3])
+    rows = len(result.sim.t)
+    assert result.sim.signals["f_d"].shape == result.sim.signals["mu_d"].shape == (rows, 3)
+    assert not result.sim.signals["mu_d"].any()  # no desired moment
+    f_d = float(n @ result.sim.signals["f_d"][-1])
     window = slice(-200, None)
     force = result.sim.h_e[window] @ n
     assert f_d > 0 and result.sim.h_e[0].any() == 0.0  # starts out of contact
@@ -331,7 +334,7 @@ def test_ur5_through_the_wrist_singularity_is_damped_and_recorded(ur5):
     assert 0 < result.metrics["damped_fraction"] < 0.2
     assert any("damped" in note for note in result.notes)
     assert np.all(np.isfinite(result.sim.tau_command)) and not result.sim.saturated
-    assert np.max(np.abs(result.sim.signals["x_d"][:, :3] - result.sim.x)) < POSITION_TOL
+    assert np.max(np.abs(result.sim.signals["x_d"] - result.sim.x)) < POSITION_TOL
 
 
 def test_damped_inverse_is_bounded_at_the_singular_configuration(ur5):

@@ -297,3 +297,45 @@ def test_vectorised_sampling_equals_calls_at_each_time():
         for time in [*t[:2001:7].tolist(), -1.0, 0.0005, 5.0]:  # tabulated, then not
             for a, b in zip(table(time), trajectory(time)):
                 assert _same(a, b), (type(trajectory).__name__, time)
+
+
+def test_pose_task_signals_split_into_metres_and_radians_in_both_protocols():
+    """A pose task logs x_d (N, 3) [m] and phi_d (N, 3) [rad], f_d and mu_d, fast or not."""
+    from ppp_pin.experiments.arms import UR5_Q0
+
+    ur5 = load_arm("ur5")
+    q0 = np.array(UR5_Q0)
+    x0 = task_pose(ur5, q0, "pose")
+    reference = CubicSpline(times=(0.0, 0.05), waypoints=(tuple(x0), tuple(x0 + 0.01)))
+    plane = ElasticPlane(
+        stiffness=2e3, normal=(0.0, 0.0, 1.0), rest_position=(0.0, 0.0, x0[2] + 0.05)
+    )
+    controllers = {
+        "x_d": TaskTracking(
+            law=OperationalInverseDynamics(model=ur5, Kp=100.0, Kd=20.0, task="pose"),
+            reference=reference,
+            feedforward=True,
+        ),
+        "f_d": ForceController(
+            law=ForceControl(model=ur5, Md=1.0, Kd=60.0, Kp=400.0, Kf=1e-3, Ki=0.05, task="pose"),
+            f_d=Constant((1.0, 2.0, 3.0, 0.1, 0.2, 0.3)),
+        ),
+    }
+    for name, controller in controllers.items():
+        kwargs = dict(duration=0.06, environment=plane)
+        fast = simulate(ur5, controller, q0, **kwargs)
+        plain = simulate(ur5, PerSample(controller), q0, **kwargs)
+        assert fast.signals.keys() == plain.signals.keys()
+        for key in plain.signals:
+            assert _same(fast.signals[key], plain.signals[key]), key
+        rows = len(fast.t)
+        if name == "x_d":
+            x_d, dx_d, ddx_d = reference.sample(fast.t)
+            for key, full in (("x_d", x_d), ("dx_d", dx_d), ("ddx_d", ddx_d)):
+                angular = {"x_d": "phi_d", "dx_d": "dphi_d", "ddx_d": "ddphi_d"}[key]
+                assert _same(fast.signals[key], full[:, :3].copy()), key
+                assert _same(fast.signals[angular], full[:, 3:].copy()), angular
+        else:
+            assert np.array_equal(fast.signals["f_d"], np.tile([1.0, 2.0, 3.0], (rows, 1)))
+            assert np.array_equal(fast.signals["mu_d"], np.tile([0.1, 0.2, 0.3], (rows, 1)))
+            assert fast.signals["x_F"].shape == (rows, 6)

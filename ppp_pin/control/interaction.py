@@ -34,6 +34,7 @@ from ppp_pin.control.operational import (
     _kernel,
     _pose_and_jacobian,
     _resolved_acceleration,
+    _split_pose,
     _state,
     task_dimension,
     task_error,
@@ -278,9 +279,10 @@ class AdmittanceController:
 
     State: z̃ = x_d − x_t and ż̃, zero at the start (Σ_t starts on Σ_d), advanced between
     samples by semi-implicit Euler with the force measured at the previous sample. Logs
-    ``x_d``, ``dx_d``, ``ddx_d`` and ``x_t``. Implements the optional ``prepare``,
-    ``command`` and ``signals_at`` of :class:`~ppp_pin.sim.Controller`: ``signals_at`` gives
-    the x_t of the samples ``command`` has run since ``reset()``.
+    ``x_d``, ``dx_d``, ``ddx_d`` and ``x_t`` (for a pose task their position parts, and the
+    angle parts as ``phi_d``, ``dphi_d``, ``ddphi_d``, ``phi_t``). Implements the optional
+    ``prepare``, ``command`` and ``signals_at`` of :class:`~ppp_pin.sim.Controller`:
+    ``signals_at`` gives the x_t of the samples ``command`` has run since ``reset()``.
     """
 
     def __init__(self, law: Admittance, reference: Trajectory) -> None:
@@ -308,7 +310,8 @@ class AdmittanceController:
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
         x_d, dx_d, ddx_d = self.reference(t)
         tau, x_t = self._advance(t, q, dq, h_e, x_d, dx_d, ddx_d)
-        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+        signals = {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+        return tau, _split_pose(self.law.task, signals)
 
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)`` (same state update); x_t kept for the log."""
@@ -320,7 +323,8 @@ class AdmittanceController:
         """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
         x_d, dx_d, ddx_d = self.reference.sample(t)
         x_t = np.array(self._x_t, dtype=float).reshape(len(self._x_t), -1)
-        return {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+        signals = {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+        return _split_pose(self.law.task, signals)
 
     def _advance(
         self,
@@ -467,7 +471,10 @@ class ForceController:
     x_I(0) = x_e(0) − x_d(0) − K_F (f_d(0) − f_e(0)), so that the position loop's reference
     equals the end-effector pose at t = 0: no initial torque jump, and along directions where
     f_d − f_e stays zero the end effector holds its initial pose. x_I is advanced between
-    samples by forward Euler. Logs ``f_d``, ``x_F`` and, parallel, ``x_d``, ``dx_d``, ``ddx_d``.
+    samples by forward Euler. Logs ``f_d``, ``x_F`` and, parallel, ``x_d``, ``dx_d``, ``ddx_d``;
+    for a pose task ``f_d`` is the force part [N], ``mu_d`` the moment part [N m] and the x_d
+    signals are split as :class:`~ppp_pin.control.operational.TaskTracking`'s (``x_F`` keeps
+    all m components).
     Implements the optional ``prepare``, ``command`` and ``signals_at`` of
     :class:`~ppp_pin.sim.Controller` (``signals_at``: the x_F of the samples run since
     ``reset()``).
@@ -523,7 +530,7 @@ class ForceController:
             x_d, dx_d, ddx_d = self.x_d(t)
             signals.update({"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d})
         tau, signals["x_F"] = self._advance(t, q, dq, h_e, f_d, x_d)
-        return tau, signals
+        return tau, _split_pose(self.law.task, signals)
 
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)`` (same state update); x_F kept for the log."""
@@ -538,7 +545,7 @@ class ForceController:
         if self.x_d is not None:
             signals.update(zip(("x_d", "dx_d", "ddx_d"), self.x_d.sample(t)))
         signals["x_F"] = np.array(self._x_F, dtype=float).reshape(len(self._x_F), -1)
-        return signals
+        return _split_pose(self.law.task, signals)
 
     def _advance(
         self,

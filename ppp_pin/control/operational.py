@@ -66,6 +66,34 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A, b)
 
 
+#: Where a pose task's 6-vector signal logs its last three components (ZYZ angles [rad] and
+#: their rates, or moments [N m]); its first three stay under the signal's own name.
+_ANGULAR_PART = {
+    "x_d": "phi_d",
+    "dx_d": "dphi_d",
+    "ddx_d": "ddphi_d",
+    "x_t": "phi_t",
+    "f_d": "mu_d",
+}
+
+
+def _split_pose(task: str, signals: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The signals to log: unchanged for the position task; for the pose task each 6-vector
+    (or (N, 6)) signal of :data:`_ANGULAR_PART` becomes its position or force part [m, N]
+    under its name and its orientation or moment part [rad, N m] under the other."""
+    if task != "pose":
+        return signals
+    out: dict[str, np.ndarray] = {}
+    for key, value in signals.items():
+        angular = _ANGULAR_PART.get(key)
+        if angular is None:
+            out[key] = value
+        else:
+            out[key] = np.ascontiguousarray(value[..., :3])
+            out[angular] = np.ascontiguousarray(value[..., 3:])
+    return out
+
+
 def task_dimension(task: str) -> int:
     """m of ``task``: 3 for ``"position"``, 6 for ``"pose"``."""
     if task not in TASK_DIMENSIONS:
@@ -369,6 +397,10 @@ class OperationalInverseDynamics:
 class TaskTracking:
     """Binds a task-space law to a reference x_d(t); logs ``x_d``, ``dx_d``, ``ddx_d``.
 
+    For a pose task (the law's ``task="pose"``) they are the position part [m, m/s, m/s²],
+    (3,) per sample, and ``phi_d``, ``dphi_d``, ``ddphi_d`` the ZYZ angle part [rad, rad/s,
+    rad/s²].
+
     The law is called as ``torque(q, dq, x_d)``; with ``feedforward=True`` as
     ``torque(q, dq, x_d, dx_d, ddx_d)``; ``force_feedback=True`` appends the measured
     force h_e [N] (3,) as the last argument.
@@ -395,7 +427,7 @@ class TaskTracking:
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
         x_d, dx_d, ddx_d = self.reference(t)
         tau = self._torque(q, dq, h_e, x_d, dx_d, ddx_d)
-        return tau, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d}
+        return tau, self._signals(x_d, dx_d, ddx_d)
 
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
@@ -403,8 +435,13 @@ class TaskTracking:
 
     def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
-        x_d, dx_d, ddx_d = self.reference.sample(t)
-        return {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d}
+        return self._signals(*self.reference.sample(t))
+
+    def _signals(
+        self, x_d: np.ndarray, dx_d: np.ndarray, ddx_d: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        task = getattr(self.law, "task", "position")
+        return _split_pose(task, {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d})
 
     def _torque(
         self,

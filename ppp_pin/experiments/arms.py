@@ -29,7 +29,8 @@ Common decisions (recorded in every result):
   |sin θ_d| ≥ ``min_sin_theta`` = 0.3 along the whole reference, or the run is refused
   (:class:`~ppp_pin.errors.ExperimentError`); the tools are tilted accordingly (UR5: tool
   axis horizontal, θ = π/2; Panda: tilted 0.6 rad from vertical, θ = 2.54). Each pose run
-  logs ``phi`` (φ_e) and ``phi_d`` (rad, (N, 3)) and records min |sin θ_e| in its metrics.
+  logs ``phi`` (φ_e) and ``phi_d`` (rad, (N, 3)) and records min |sin θ_e| in its metrics;
+  ``x_d``, ``dx_d``, ``ddx_d`` (and ``f_d``) are the position (force) parts, (N, 3).
 - Every run starts on its reference (the first waypoint is the pose of ``q0``), as §7 and
   §10 do: with the exact model the tracking error is then only that of the 1 ms sampling.
 - Durations are a few seconds (an arm step costs ~0.5 ms): ``ppp-pin report`` stays fast.
@@ -433,8 +434,7 @@ def _singularity_report(
 
 
 def _pose_metrics(sim: SimulationResult) -> dict[str, Any]:
-    x_d = sim.signals["x_d"]
-    position = x_d[:, :3] - sim.x
+    position = sim.signals["x_d"] - sim.x
     return {
         "final_position_error": position[-1],
         "max_abs_position_error": np.max(np.abs(position), axis=0),
@@ -442,9 +442,12 @@ def _pose_metrics(sim: SimulationResult) -> dict[str, Any]:
     }
 
 
-def _orientation_metrics(x_d: np.ndarray, phi: np.ndarray) -> dict[str, Any]:
+def _orientation_metrics(x_d: np.ndarray, phi_d: np.ndarray, phi: np.ndarray) -> dict[str, Any]:
     error = np.array(
-        [task_error(xd, np.concatenate([xd[:3], p]), "pose")[3:] for xd, p in zip(x_d, phi)]
+        [
+            task_error(np.concatenate([xd, pd]), np.concatenate([xd, p]), "pose")[3:]
+            for xd, pd, p in zip(x_d, phi_d, phi)
+        ]
     )
     return {
         "final_orientation_error": error[-1],
@@ -491,9 +494,9 @@ def _pose_run_outputs(
     diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
     metrics, notes = _singularity_report(sim, diagnostics)
     metrics.update(_pose_metrics(sim))
-    metrics.update(_orientation_metrics(sim.signals["x_d"], diagnostics["phi"]))
-    arrays = {**diagnostics, "phi_d": sim.signals["x_d"][:, 3:]}
-    return metrics, notes, arrays
+    signals = sim.signals
+    metrics.update(_orientation_metrics(signals["x_d"], signals["phi_d"], diagnostics["phi"]))
+    return metrics, notes, diagnostics
 
 
 # --- the experiments -------------------------------------------------------------------------

@@ -290,8 +290,8 @@ def robot_of(result: ExperimentResult) -> Robot:
 def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
     """Keyword arguments (t, q, x_d, environment, h_e) drawing an experiment's run.
 
-    The desired point is ``x_d`` (its position part, for a pose task) where the controller
-    logged it, else the end-effector
+    The desired point is ``x_d`` (the position, (N, 3), for a pose task too) where the
+    controller logged it, else the end-effector
     position at the desired configuration ``q_d`` (joint-space experiments); the force arrow
     is drawn where there is an environment or a non-zero h_e.
     """
@@ -301,7 +301,7 @@ def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
     signals = sim.signals
     x_d = signals.get("x_d")
     if x_d is not None:
-        x_d = np.asarray(x_d, dtype=float)[:, :3]  # the position of a pose task's (x, ZYZ)
+        x_d = np.asarray(x_d, dtype=float)
     elif "q_d" in signals:
         q_d = np.asarray(signals["q_d"], dtype=float)
         x_d = np.array([kinematics.forward(robot, row)[:3, 3] for row in q_d])
