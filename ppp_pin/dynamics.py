@@ -249,14 +249,17 @@ class _Terms:
         """J_A (m, nv); for the position task it also leaves the frame placement at q in data."""
         if task != "position":
             return task_jacobian(self.robot, q, task)
+        # A new float64 array each call (eigenpy copies the matrix out): no np.array copy.
         J = pin.computeFrameJacobian(
             self.model, self.data, q, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
         )
-        return np.array(J, dtype=float).reshape(6, self.nv)[:3]
+        return J.reshape(6, self.nv)[:3]
 
     def placed_position(self) -> np.ndarray:
         """x_e at the q of the last :meth:`task_jacobian` (position task), (3,)."""
-        return self.data.oMf[self.frame_id].translation.copy()
+        # Its kinematics pass left oMi at q; updateFramePlacement redoes oMf = oMi * placement
+        # (the same product, bit for bit) and is cheaper than reading data.oMf[frame_id].
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
 
     def task_jacobian_dot_times_dq(self, q: np.ndarray, dq: np.ndarray, task: str) -> np.ndarray:
         if task != "position":
@@ -265,4 +268,4 @@ class _Terms:
         acc = pin.getFrameClassicalAcceleration(
             self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
         )
-        return np.array(acc.vector, dtype=float)[:3]
+        return acc.linear.copy()  # the first three of acc.vector
