@@ -88,7 +88,11 @@ class Controller(Protocol):
 
     and, optionally with them, ``prepare(t) -> None``: called once after ``reset()`` with
     every sample time of the run, ``t`` (N,), e.g. to evaluate a reference at all of them at
-    once; ``command`` is then called at those times.
+    once; ``command`` is then called at those times; and ``uses_kinematics(robot) -> bool``:
+    whether ``command`` takes a fifth argument ``kinematics = (x_e, J_P)``, the end-effector
+    position (3,) and the position rows (3, nv) of its LOCAL_WORLD_ALIGNED Jacobian at q,
+    computed by the simulator for ``robot`` in the same pass as the logged x (and reused
+    for the contact torque J_Pᵀ h_e), when they are what the controller's own pass would give.
 
     Then :func:`simulate` calls ``prepare``, ``command`` each sample and ``signals_at`` once
     after the run; the arrays are those of the per-sample protocol, bit for bit.
@@ -243,15 +247,29 @@ class _Plant:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
 
+    def position_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_P (3, nv), the position rows of the end effector's Jacobian in LOCAL_WORLD_ALIGNED;
+        the frame placement at q is left in data."""
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        return J.reshape(6, -1)[:3]
+
     def force(self, q: np.ndarray) -> np.ndarray:
         if self.environment is None:
             return np.zeros(3)
         return self.environment.force(self.position(q))
 
     def acceleration(
-        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, h_e: np.ndarray | None = None
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        tau: np.ndarray,
+        h_e: np.ndarray | None = None,
+        J_P: np.ndarray | None = None,
     ) -> np.ndarray:
-        """q̈ at (q, q̇) under τ; ``h_e`` is the environment's force at q if already known."""
+        """q̈ at (q, q̇) under τ; ``h_e`` is the environment's force at q if already known,
+        ``J_P`` the position rows of the end effector's Jacobian at q if already known."""
         tau_net = tau
         if self.has_damping:
             tau_net = tau_net - self.damping * dq
@@ -261,10 +279,9 @@ class _Plant:
             if h_e is None:
                 h_e = self.force(q)
             if h_e.any():
-                J = pin.computeFrameJacobian(
-                    self.model, self.data, q, self.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-                )
-                tau_net = tau_net - np.asarray(J).reshape(6, -1)[:3].T.dot(h_e)
+                if J_P is None:
+                    J_P = self.position_jacobian(q)
+                tau_net = tau_net - J_P.T.dot(h_e)
         return pin.aba(self.model, self.data, q, dq, tau_net)
 
 
@@ -276,14 +293,16 @@ def _step(
     dt: np.ndarray,
     integrator: str,
     h_e: np.ndarray | None = None,
+    J_P: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One step from (q, q̇) under the held τ; ``dt`` is the step [s] as an (nv,) array."""
+    """One step from (q, q̇) under the held τ; ``dt`` is the step [s] as an (nv,) array;
+    ``h_e`` and ``J_P`` at q if already known (:meth:`_Plant.acceleration`)."""
     model = plant.model
     if integrator == "euler":
-        dq_next = dq + dt * plant.acceleration(q, dq, tau, h_e)
+        dq_next = dq + dt * plant.acceleration(q, dq, tau, h_e, J_P)
         return pin.integrate(model, q, dq_next * dt), dq_next
     k1v = dq
-    k1a = plant.acceleration(q, dq, tau, h_e)
+    k1a = plant.acceleration(q, dq, tau, h_e, J_P)
     q2, dq2 = pin.integrate(model, q, 0.5 * dt * k1v), dq + 0.5 * dt * k1a
     k2a = plant.acceleration(q2, dq2, tau)
     q3, dq3 = pin.integrate(model, q, 0.5 * dt * dq2), dq + 0.5 * dt * k2a
@@ -514,6 +533,9 @@ def simulate(
     command = getattr(controller, "command", None)
     signals_at = getattr(controller, "signals_at", None)
     fast = callable(command) and callable(signals_at)
+    uses_kinematics = getattr(controller, "uses_kinematics", None)
+    shared = fast and callable(uses_kinematics) and bool(uses_kinematics(robot))  # type: ignore[misc]
+    J_P = None
     no_force = np.zeros(3)
     h_e = no_force
     controller.reset()
@@ -538,11 +560,17 @@ def simulate(
             for k in range(start, min(start + _CHECK_EVERY, rows)):
                 t = k * step_dt
                 q_log[k], dq_log[k] = q, dq
-                kinematics(model, data, q)
-                x_log[k] = place(model, data, frame_id).translation
+                if shared:  # one pass: x_e and J_P for the log, the law and the contact
+                    J_P = plant.position_jacobian(q)
+                    x_log[k] = x_e = place(model, data, frame_id).translation.copy()
+                else:
+                    kinematics(model, data, q)
+                    x_log[k] = place(model, data, frame_id).translation
                 if environment is not None:
                     h_log[k] = h_e = environment.force(x_log[k])
-                if fast:
+                if shared:
+                    tau_command = command(t, q, dq, h_e, (x_e, J_P))  # type: ignore[misc]
+                elif fast:
                     tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
                 else:
                     tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
@@ -565,7 +593,7 @@ def simulate(
                     dq_next += dq
                     q, dq = integrate(model, q, dq_next * dt), dq_next
                 else:
-                    q, dq = _step(plant, q, dq, tau, dt, integrator, h_e)
+                    q, dq = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
                 if not _calm(dq, q, bounds):
                     q_log[k + 1], dq_log[k + 1] = q, dq
                     checks.rows(k + 2, state_rows=k + 1)

@@ -174,6 +174,8 @@ def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
     if not case.startswith(("impedance", "admittance", "force", "parallel")):
         plane = None
     kwargs = dict(duration=0.3, torque_limit=50.0, environment=plane)
+    if not case.startswith("joint"):  # the simulator's x_e, J_P go to the law (same robot only)
+        assert controller.uses_kinematics(ppp) and not controller.uses_kinematics(load_robot())
     fast = simulate(ppp, controller, np.zeros(3), **kwargs)
     plain = simulate(ppp, PerSample(controller), np.zeros(3), **kwargs)
     for key in ("t", "q", "dq", "tau", "tau_command", "x", "h_e"):

@@ -34,6 +34,7 @@ from ppp_pin.control.operational import (
     _kernel,
     _pose_and_jacobian,
     _resolved_acceleration,
+    _shares_kinematics,
     _split_pose,
     _state,
     task_dimension,
@@ -152,10 +153,12 @@ class Impedance:
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
         h_e: np.ndarray,
+        *,
+        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
-        """:meth:`torque`, unvalidated."""
+        """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
         error = _error(x_d, x_e, self.task)
         impedance = self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error) - _force(h_e, self.task)
         acceleration = ddx_d + self._Md_inv.dot(impedance)  # type: ignore[attr-defined]
@@ -249,10 +252,12 @@ class Admittance:
         dx_t: np.ndarray,
         ddx_t: np.ndarray,
         h_e: np.ndarray,
+        *,
+        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
-        """:meth:`torque`, unvalidated."""
+        """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
         error = _error(x_t, x_e, self.task)
         acceleration = ddx_t + self.Kd.dot(dx_t - J_A.dot(dq)) + self.Kp.dot(error)
         return _resolved_acceleration(
@@ -313,9 +318,21 @@ class AdmittanceController:
         signals = {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
         return tau, _split_pose(self.law.task, signals)
 
-    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+    def uses_kinematics(self, robot: Robot) -> bool:
+        """Whether ``command`` takes the simulator's x_e, J_P (``Controller.uses_kinematics``)."""
+        return _shares_kinematics(self.law, robot)
+
+    def command(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)`` (same state update); x_t kept for the log."""
-        tau, x_t = self._advance(t, q, dq, h_e, *self._reference_at(t))
+        x_d, dx_d, ddx_d = self._reference_at(t)
+        tau, x_t = self._advance(t, q, dq, h_e, x_d, dx_d, ddx_d, kinematics)
         self._x_t.append(x_t)
         return tau
 
@@ -335,8 +352,9 @@ class AdmittanceController:
         x_d: np.ndarray,
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
+        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Σ_t advanced to t, then τ and x_t at t."""
+        """Σ_t advanced to t, then τ and x_t at t (``kinematics``: x_e, J_A at q, if known)."""
         if self._t is not None:
             step = t - self._t
             self._dz = self._dz + step * self._ddz
@@ -346,7 +364,10 @@ class AdmittanceController:
         )
         self._t = t
         x_t, dx_t, ddx_t = x_d - self._z, dx_d - self._dz, ddx_d - self._ddz
-        return self._law_torque(q, dq, x_t, dx_t, ddx_t, h_e), x_t
+        if kinematics is None:
+            return self._law_torque(q, dq, x_t, dx_t, ddx_t, h_e), x_t
+        tau = self._law_torque(q, dq, x_t, dx_t, ddx_t, h_e, pose_and_jacobian=kinematics)
+        return tau, x_t
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -437,10 +458,13 @@ class ForceControl:
         h_e: np.ndarray,
         x_F: np.ndarray,
         x_d: np.ndarray | None = None,
+        *,
+        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
-        """:meth:`torque`, unvalidated (x_d given exactly when ``parallel``)."""
+        """:meth:`torque`, unvalidated (x_d given exactly when ``parallel``); ``pose_and_jacobian``:
+        x_e and J_A at q if already known."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
         target = x_F if x_d is None else x_d + x_F
         error = _error(target, x_e, self.task)
         acceleration = self._Md_inv.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))  # type: ignore[attr-defined]
@@ -532,10 +556,21 @@ class ForceController:
         tau, signals["x_F"] = self._advance(t, q, dq, h_e, f_d, x_d)
         return tau, _split_pose(self.law.task, signals)
 
-    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+    def uses_kinematics(self, robot: Robot) -> bool:
+        """Whether ``command`` takes the simulator's x_e, J_P (``Controller.uses_kinematics``)."""
+        return _shares_kinematics(self.law, robot)
+
+    def command(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)`` (same state update); x_F kept for the log."""
         x_d = None if self._x_d_at is None else self._x_d_at(t)[0]
-        tau, x_F = self._advance(t, q, dq, h_e, self._f_d_at(t)[0], x_d)
+        tau, x_F = self._advance(t, q, dq, h_e, self._f_d_at(t)[0], x_d, kinematics)
         self._x_F.append(x_F)
         return tau
 
@@ -555,8 +590,9 @@ class ForceController:
         h_e: np.ndarray,
         f_d: np.ndarray,
         x_d: np.ndarray | None,
+        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """C_F's state advanced to t, then τ and x_F at t."""
+        """C_F's state advanced to t, then τ and x_F at t (``kinematics``: x_e, J_A, if known)."""
         law = self.law
         force_error = f_d - _force(h_e, law.task)  # law.force_error of valid arrays
         if self._x_I is None:
@@ -571,4 +607,6 @@ class ForceController:
         x_F = law.position_reference(force_error, self._x_I)
         self._rate = law.integral_rate(force_error)
         self._t = t
-        return self._law_torque(q, dq, h_e, x_F, x_d), x_F
+        if kinematics is None:
+            return self._law_torque(q, dq, h_e, x_F, x_d), x_F
+        return self._law_torque(q, dq, h_e, x_F, x_d, pose_and_jacobian=kinematics), x_F

@@ -251,6 +251,17 @@ def _kernel(law: Any) -> Any:
     return law.torque
 
 
+def _shares_kinematics(law: Any, robot: Robot) -> bool:
+    """Whether ``law``'s kernel may take x_e and J_A from the simulator's pass on ``robot``
+    (``Controller.uses_kinematics``): a packaged law of the position task whose model is
+    ``robot`` itself, so that its own pass would compute the same numbers."""
+    return (
+        getattr(law, "model", None) is robot
+        and getattr(law, "task", None) == "position"
+        and _kernel(law) == getattr(law, "_torque", None)
+    )
+
+
 def _state(robot: Robot, q: Any, dq: Any) -> tuple[np.ndarray, np.ndarray]:
     """q (nq,) and q̇ (nv,) validated: the public ``torque`` methods' boundary."""
     return _validate.vector("q", q, robot.nq), _validate.vector("dq", dq, robot.nv)
@@ -292,10 +303,18 @@ class OperationalPD:
         q, dq = _state(self.model, q, dq)
         return self._torque(q, dq, _validate.vector("x_d", x_d, task_dimension(self.task)))
 
-    def _torque(self, q: np.ndarray, dq: np.ndarray, x_d: np.ndarray) -> np.ndarray:
-        """:meth:`torque`, unvalidated (q, q̇, x_d finite float vectors of their sizes)."""
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x_d: np.ndarray,
+        *,
+        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
+        """:meth:`torque`, unvalidated (q, q̇, x_d finite float vectors of their sizes);
+        ``pose_and_jacobian``: x_e and J_A at q if already known (:func:`_shares_kinematics`)."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
         error = _error(x_d, x_e, self.task)
         tau = J_A.T.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))
         if self.gravity_compensation:
@@ -372,10 +391,12 @@ class OperationalInverseDynamics:
         x_d: np.ndarray,
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
+        *,
+        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
-        """:meth:`torque`, unvalidated."""
+        """:meth:`torque`, unvalidated; ``pose_and_jacobian`` as :meth:`OperationalPD._torque`'s."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
         error = _error(x_d, x_e, self.task)
         acceleration = ddx_d + self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error)
         return _resolved_acceleration(
@@ -429,9 +450,21 @@ class TaskTracking:
         tau = self._torque(q, dq, h_e, x_d, dx_d, ddx_d)
         return tau, self._signals(x_d, dx_d, ddx_d)
 
-    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+    def uses_kinematics(self, robot: Robot) -> bool:
+        """Whether ``command`` takes the simulator's x_e, J_P (``Controller.uses_kinematics``)."""
+        return _shares_kinematics(self.law, robot)
+
+    def command(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        h_e: np.ndarray,
+        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
-        return self._torque(q, dq, h_e, *self._reference_at(t))  # type: ignore[attr-defined]
+        x_d, dx_d, ddx_d = self._reference_at(t)  # type: ignore[attr-defined]
+        return self._torque(q, dq, h_e, x_d, dx_d, ddx_d, kinematics)
 
     def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
@@ -451,12 +484,11 @@ class TaskTracking:
         x_d: np.ndarray,
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
+        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
-        torque = self._law_torque  # type: ignore[attr-defined]
-        if self.feedforward:
-            if self.force_feedback:
-                return torque(q, dq, x_d, dx_d, ddx_d, h_e)
-            return torque(q, dq, x_d, dx_d, ddx_d)
+        arguments = (x_d, dx_d, ddx_d) if self.feedforward else (x_d,)
         if self.force_feedback:
-            return torque(q, dq, x_d, h_e)
-        return torque(q, dq, x_d)
+            arguments = (*arguments, h_e)
+        if kinematics is None:
+            return self._law_torque(q, dq, *arguments)  # type: ignore[attr-defined]
+        return self._law_torque(q, dq, *arguments, pose_and_jacobian=kinematics)  # type: ignore[attr-defined]
