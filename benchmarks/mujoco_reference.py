@@ -9,7 +9,9 @@ row per sample, the final state included, as ppp_pin.sim does). The laws use MuJ
 quantities after mj_step1: ``qfrc_bias`` (= C(q, q̇) q̇ + g(q); C = 0 on the PPP, so it is g),
 ``mj_mulM`` / ``mj_fullM`` for B(q), ``mj_jacSite`` / ``mj_jacDot`` for J and J̇ (position
 rows), ``site_xpos`` for x. Reference trajectories are ppp_pin's own objects (the same q_d(t)
-the experiment uses), called once per sample as ppp_pin's binders do.
+the experiment uses), called once per sample, as a MuJoCo user's loop would (ppp_pin's binders
+tabulate them once per run since aeb2bfd, through ``Controller.prepare``: part of the joint
+ratios of a sine or spline reference, see README).
 """
 
 from __future__ import annotations
