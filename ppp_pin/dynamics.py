@@ -19,6 +19,7 @@ from ppp_pin.robot import Robot
 
 __all__ = [
     "OperationalSpaceModel",
+    "RNEModel",
     "coriolis_matrix",
     "forward_dynamics",
     "gravity",

@@ -39,6 +39,7 @@ arrays.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -105,6 +106,19 @@ class Controller(Protocol):
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]: ...
 
 
+def check_whole_steps(duration: float, dt: float) -> None:
+    """Refuse a duration [s] that is not a whole number of steps dt [s] (a run of round(·)
+    steps would simulate, and record, another duration than the one asked for)."""
+    steps = duration / dt
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        shorter, longer = math.floor(steps) * dt, math.ceil(steps) * dt
+        raise ValueError(
+            f"duration = {duration} s is not a whole number of steps dt = {dt} s "
+            f"({steps:.6g} steps); nearest valid durations: {shorter:.10g} s or "
+            f"{longer:.10g} s"
+        )
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
     """How a run is integrated.
@@ -129,6 +143,7 @@ class SimulationSettings:
         dt = _validate.positive_scalar("dt", self.dt)
         if dt > duration:
             raise ValueError(f"dt = {dt} s must not exceed duration = {duration} s")
+        check_whole_steps(duration, dt)
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.joint_limits not in JOINT_LIMIT_POLICIES:
@@ -145,7 +160,7 @@ class SimulationSettings:
 
     @property
     def steps(self) -> int:
-        """Number of integration steps, round(duration / dt)."""
+        """Number of integration steps, duration / dt (a whole number, checked)."""
         return round(self.duration / self.dt)
 
 

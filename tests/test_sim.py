@@ -204,3 +204,12 @@ def test_end_effector_position_logged(ppp):
     for k in (0, len(sim.t) - 1):
         pin.framesForwardKinematics(model, data, sim.q[k])
         np.testing.assert_allclose(sim.x[k], data.oMf[ppp.ee_frame_id].translation, atol=1e-12)
+
+
+def test_a_duration_that_is_not_a_whole_number_of_steps_is_refused():
+    """round(1.0 / 0.3) = 3 steps would simulate 0.9 s while recording 1.0 s."""
+    from ppp_pin.sim import SimulationSettings
+
+    with pytest.raises(ValueError, match=r"nearest valid durations: 0\.9 s or 1\.2 s"):
+        SimulationSettings(duration=1.0, dt=0.3)
+    assert SimulationSettings(duration=0.9, dt=0.3).steps == 3

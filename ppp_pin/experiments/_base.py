@@ -19,7 +19,7 @@ import numpy as np
 from ppp_pin._files import publish, temporary_beside
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.errors import ExperimentError, ResultFileError
-from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult
+from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult, check_whole_steps
 
 
 @dataclass(frozen=True)
@@ -63,14 +63,7 @@ class RunConfig:
                 raise ValueError(f"{key} must be a finite number > 0, got {value!r}")
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
-        steps = self.duration / self.dt
-        if abs(steps - round(steps)) > 1e-9 * steps:
-            shorter, longer = math.floor(steps) * self.dt, math.ceil(steps) * self.dt
-            raise ValueError(
-                f"duration = {self.duration} s is not a whole number of steps dt = {self.dt} s "
-                f"({steps:.6g} steps); nearest valid durations: {shorter:.10g} s or "
-                f"{longer:.10g} s"
-            )
+        check_whole_steps(self.duration, self.dt)
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.joint_limits not in JOINT_LIMIT_POLICIES:
