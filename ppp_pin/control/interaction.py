@@ -37,6 +37,7 @@ from ppp_pin.control.operational import (
     _shares_kinematics,
     _split_pose,
     _state,
+    _tracking_torque,
     task_dimension,
     task_error,
     task_force,
@@ -256,13 +257,7 @@ class Admittance:
         pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
-        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
-        error = _error(x_t, x_e, self.task)
-        acceleration = ddx_t + self.Kd.dot(dx_t - J_A.dot(dq)) + self.Kp.dot(error)
-        return _resolved_acceleration(
-            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A
-        )
+        return _tracking_torque(self, q, dq, x_t, dx_t, ddx_t, h_e, pose_and_jacobian)
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""

@@ -238,6 +238,31 @@ def _resolved_acceleration(
     return tau
 
 
+def _tracking_torque(
+    law: Any,
+    q: np.ndarray,
+    dq: np.ndarray,
+    x: np.ndarray,
+    dx: np.ndarray,
+    ddx: np.ndarray,
+    h_e: np.ndarray | None,
+    pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None,
+) -> np.ndarray:
+    """τ = B J_A⁻¹ (ẍ + K_D (ẋ − J_A q̇) + K_P (x − x_e) − J̇_A q̇) + n [+ J_Pᵀ h_e], unvalidated.
+
+    The resolved-acceleration tracking law of a reference x, ẋ, ẍ (m,): x_d for
+    :class:`OperationalInverseDynamics` (§10, h_e None), the compliant frame x_t for the
+    admittance's motion loop (:class:`~ppp_pin.control.interaction.Admittance`, §13). ``law``
+    gives ``_terms``, ``Kp``, ``Kd``, ``task`` and ``redundancy``; ``pose_and_jacobian``: x_e
+    and J_A at q if already known.
+    """
+    terms: dynamics._Terms = law._terms
+    x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, law.task)
+    error = _error(x, x_e, law.task)
+    acceleration = ddx + law.Kd.dot(dx - J_A.dot(dq)) + law.Kp.dot(error)
+    return _resolved_acceleration(terms, q, dq, acceleration, law.task, h_e, law.redundancy, J_A)
+
+
 def _kernel(law: Any) -> Any:
     """The law's unvalidated ``_torque`` if its ``torque`` is a packaged one, else ``torque``.
 
@@ -395,13 +420,7 @@ class OperationalInverseDynamics:
         pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated; ``pose_and_jacobian`` as :meth:`OperationalPD._torque`'s."""
-        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
-        error = _error(x_d, x_e, self.task)
-        acceleration = ddx_d + self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error)
-        return _resolved_acceleration(
-            terms, q, dq, acceleration, self.task, None, self.redundancy, J_A
-        )
+        return _tracking_torque(self, q, dq, x_d, dx_d, ddx_d, None, pose_and_jacobian)
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
