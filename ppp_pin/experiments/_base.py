@@ -18,6 +18,7 @@ import numpy as np
 
 from ppp_pin._files import publish, temporary_beside
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError, ResultFileError
 from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult, check_whole_steps
 
@@ -232,6 +233,15 @@ def check_plane(config: RunConfig) -> None:
             "normal must be a non-zero 3-vector (the contact normal, pointing into the "
             f"environment){_example(config, 'normal')}, got {list(config.normal)}"  # type: ignore[attr-defined]
         )
+
+
+def elastic_plane(config: RunConfig) -> ElasticPlane:
+    """The contact plane of a configuration with the fields :func:`check_plane` checks."""
+    return ElasticPlane(
+        stiffness=config.stiffness,  # type: ignore[attr-defined]
+        normal=config.normal,  # type: ignore[attr-defined]
+        rest_position=config.rest_position,  # type: ignore[attr-defined]
+    )
 
 
 def saturation_notes(sim: SimulationResult) -> list[str]:

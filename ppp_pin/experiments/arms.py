@@ -66,6 +66,7 @@ from ppp_pin.experiments._base import (
     check_scalar,
     check_times,
     check_vector,
+    elastic_plane,
     saturation_notes,
 )
 from ppp_pin.robot import Robot, example_robot_data_dir, load_robot
@@ -277,9 +278,7 @@ class ArmImpedanceConfig(ArmPoseConfig):
         check_plane(self)
 
     def environment(self) -> ElasticPlane:
-        return ElasticPlane(
-            stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
-        )
+        return elastic_plane(self)
 
 
 @dataclass(frozen=True)
@@ -320,9 +319,7 @@ class ArmForceConfig(ArmConfig):
         self._check_posture()
 
     def environment(self) -> ElasticPlane:
-        return ElasticPlane(
-            stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
-        )
+        return elastic_plane(self)
 
 
 def default_config(name: str) -> RunConfig:

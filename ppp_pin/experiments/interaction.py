@@ -52,6 +52,7 @@ from ppp_pin.experiments._base import (
     check_scalar,
     check_vector,
     check_waypoints,
+    elastic_plane,
     saturation_notes,
 )
 from ppp_pin.experiments.operational import (
@@ -104,9 +105,7 @@ class ContactConfig(RunConfig):
         check_plane(self)
 
     def environment(self) -> ElasticPlane:
-        return ElasticPlane(
-            stiffness=self.stiffness, normal=self.normal, rest_position=self.rest_position
-        )
+        return elastic_plane(self)
 
 
 @dataclass(frozen=True)
