@@ -7,15 +7,13 @@ match the theory printed beside it.
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _examples import run_into_folders
 
-ROOT = Path(__file__).resolve().parent.parent
 SCRIPTS = {
     "examples/16_ur5.py": (
         "ur5_joint_inverse_dynamics",
@@ -28,28 +26,7 @@ SCRIPTS = {
 
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory) -> dict[str, tuple[subprocess.CompletedProcess, Path]]:
-    env = {**os.environ, "PYTHONIOENCODING": "utf-8", "MPLBACKEND": "Agg"}
-    env.pop("DISPLAY", None)
-    running = {}
-    for script in SCRIPTS:
-        out = tmp_path_factory.mktemp(Path(script).stem)
-        process = subprocess.Popen(
-            [sys.executable, str(ROOT / script), str(out)],
-            cwd=ROOT,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        running[script] = (process, out)
-    done = {}
-    for script, (process, out) in running.items():
-        stdout, stderr = process.communicate(timeout=300)
-        done[script] = (
-            subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr),
-            out,
-        )
-    return done
+    return run_into_folders(tmp_path_factory, SCRIPTS)
 
 
 @pytest.mark.parametrize("script", SCRIPTS)

@@ -8,37 +8,21 @@ from __future__ import annotations
 
 import os
 import re
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _examples import ROOT, run_at_once
 
-ROOT = Path(__file__).resolve().parent.parent
 SCRIPTS = ("06_joint_pd.py", "07_joint_inverse_dynamics.py", "08_adaptive.py")
 
 
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("examples")
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    processes = {
-        script: subprocess.Popen(
-            [sys.executable, str(ROOT / "examples" / script)],
-            cwd=folder,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for script in SCRIPTS
-    }
-    results = {}
-    for script, process in processes.items():
-        out, err = process.communicate(timeout=300)
-        results[script] = (process.returncode, out, err)
-    return folder, results
+    env = {**os.environ, "PYTHONIOENCODING": "utf-8", "MPLBACKEND": "Agg"}
+    commands = {script: ([str(ROOT / "examples" / script)], folder) for script in SCRIPTS}
+    done = run_at_once(commands, env, timeout=300)
+    return folder, {script: (c.returncode, c.stdout, c.stderr) for script, c in done.items()}
 
 
 def _numbers(line: str) -> np.ndarray:

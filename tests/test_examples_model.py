@@ -9,15 +9,12 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _examples import ROOT, run_at_once
 
 from ppp_pin import modelinfo
-
-ROOT = Path(__file__).resolve().parent.parent
 
 EXPECTED = {
     "examples/01_kinematics.py": [
@@ -59,24 +56,12 @@ def outputs(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
     # `python -m` puts the working directory first on sys.path: run it away from the
     # repository so that the installed package is the one tested, as for the examples.
     elsewhere = tmp_path_factory.mktemp("cwd")
-    running = {}
+    commands = {}
     for command in EXPECTED:
         module = command.startswith("-m")
         args = command.split() if module else [str(ROOT / command)]
-        running[command] = subprocess.Popen(
-            [sys.executable, *args],
-            cwd=elsewhere if module else ROOT,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-        )
-    results = {}
-    for command, process in running.items():
-        stdout, stderr = process.communicate(timeout=120)
-        results[command] = subprocess.CompletedProcess(
-            process.args, process.returncode, stdout.decode("utf-8"), stderr.decode("utf-8")
-        )
-    return results
+        commands[command] = (args, elsewhere if module else ROOT)
+    return run_at_once(commands, env, timeout=120)
 
 
 @pytest.mark.parametrize("command", sorted(EXPECTED))

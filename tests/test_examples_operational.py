@@ -8,18 +8,15 @@ next to it, and the result files it writes must be complete.
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _examples import ROOT, run_into_folders
 
 from ppp_pin import experiments
-
-ROOT = Path(__file__).resolve().parent.parent
 
 #: script → experiments whose result files it writes
 SCRIPTS = {
@@ -35,28 +32,7 @@ SCRIPTS = {
 
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory) -> dict[str, tuple[subprocess.CompletedProcess, Path]]:
-    env = {**os.environ, "PYTHONIOENCODING": "utf-8", "MPLBACKEND": "Agg"}
-    env.pop("DISPLAY", None)
-    running = {}
-    for script in SCRIPTS:
-        out = tmp_path_factory.mktemp(Path(script).stem)
-        process = subprocess.Popen(
-            [sys.executable, str(ROOT / script), str(out)],
-            cwd=ROOT,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        running[script] = (process, out)
-    done = {}
-    for script, (process, out) in running.items():
-        stdout, stderr = process.communicate(timeout=300)
-        done[script] = (
-            subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr),
-            out,
-        )
-    return done
+    return run_into_folders(tmp_path_factory, SCRIPTS)
 
 
 def test_every_operational_experiment_has_an_example():
