@@ -7,6 +7,22 @@ import tempfile
 from pathlib import Path
 
 
+def output_directory(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a writable folder, created if missing; raises ResultFileError naming it."""
+    from ppp_pin.errors import ResultFileError
+
+    directory = Path(path)
+    if directory.exists() and not directory.is_dir():
+        raise ResultFileError(f"output directory {directory} exists and is not a directory")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ResultFileError(f"cannot create output directory {directory}: {exc}") from exc
+    if not os.access(directory, os.W_OK):
+        raise ResultFileError(f"output directory {directory} is not writable")
+    return directory
+
+
 def _default_mode() -> int:
     """The mode ``open()`` gives a new file (0o666 less the umask); mkstemp gives 0o600."""
     umask = os.umask(0o022)

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin._files import write_text
+from ppp_pin._files import output_directory, write_text
 from ppp_pin.errors import ResultFileError
 
 __all__ = ["ReportOutcome", "build_report"]
@@ -452,15 +452,7 @@ def build_report(
     from ppp_pin import experiments, modelinfo, verification
 
     start = time.perf_counter()
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ResultFileError(f"--out {out} exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ResultFileError(f"cannot create output directory {out}: {exc}") from exc
-    if not os.access(out, os.W_OK):
-        raise ResultFileError(f"output directory {out} is not writable")
+    out = output_directory(out_dir)
     selected = list(experiments.names() if names is None else names)
     for name in selected:
         experiments.get(name)

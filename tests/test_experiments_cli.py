@@ -169,3 +169,15 @@ def test_failure_while_writing_leaves_no_partial_files(tmp_path, monkeypatch):
     with pytest.raises(ResultFileError, match="disk full"):
         result.save(tmp_path)
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("command", ["run", "report"])
+def test_an_output_path_that_is_a_file_is_refused_by_name(tmp_path, capsys, command):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    names = ["joint_pd_gravity", "--set", "duration=0.1"] if command == "run" else ["--no-progress"]
+    assert main([command, *names, "--out", str(blocker)]) == 1
+    err = capsys.readouterr().err
+    assert f"output directory {blocker} exists and is not a directory" in err
+    assert blocker.read_text() == "not a directory"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin._files import publish, temporary_beside
+from ppp_pin._files import output_directory, publish, temporary_beside
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError, ResultFileError
@@ -420,13 +420,7 @@ class ExperimentResult:
         Raises:
             ResultFileError: ``out_dir`` cannot be created or written.
         """
-        directory = Path(out_dir)
-        try:
-            directory.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ResultFileError(f"cannot create output directory {directory}: {exc}") from exc
-        if not os.access(directory, os.W_OK):
-            raise ResultFileError(f"output directory {directory} is not writable")
+        directory = output_directory(out_dir)
         targets = {"npz": directory / f"{self.name}.npz", "json": directory / f"{self.name}.json"}
         if plot:
             targets["png"] = directory / f"{self.name}.png"
