@@ -65,6 +65,14 @@ class ElasticPlane:
             return np.zeros(3)
         return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]
 
+    def _contact(self, x: np.ndarray) -> np.ndarray | None:
+        """:meth:`force` of a float (3,) x, unvalidated, or None out of contact (the simulator's
+        per-step call: the same arithmetic, without the conversions)."""
+        depth = float(self._n.dot(x - self._xr))  # type: ignore[attr-defined]
+        if depth <= 0.0:
+            return None
+        return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form: ``stiffness`` [N/m], ``normal``, ``rest_position`` [m]."""
         return {

@@ -7,6 +7,7 @@ and :mod:`ppp_pin.viewer` that take a robot.
 
 from __future__ import annotations
 
+import functools
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -288,6 +289,35 @@ def _lock_joints(
     return reduced, list(reduced_geometries)
 
 
+@functools.lru_cache(maxsize=16)
+def _build(
+    path: Path, mtime_ns: int, size: int, dirs: tuple[str, ...], locked: tuple[str, ...]
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """The checked URDF's model and visual and collision geometry, ``locked`` joints fixed.
+
+    Cached per file version (path, modification time, size) and arguments: an experiment or
+    a test loads the same robot many times, and parsing, checking and building it (and its
+    meshes) costs 1 ms for the PPP, 0.35 s for a UR5. A failed build is not cached.
+    """
+    _check_urdf_file(path)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise URDFError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
+    try:
+        visual, collision = (
+            pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=list(dirs))
+            for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
+        )
+    except (RuntimeError, ValueError) as exc:
+        raise URDFError(
+            f"cannot load the geometry of {path} (package_dirs={list(dirs)}): {exc}"
+        ) from exc
+    if locked:
+        model, (visual, collision) = _lock_joints(model, [visual, collision], locked, path)
+    return model, visual, collision
+
+
 def load_robot(
     urdf: str | Path | None = None,
     ee_frame: str = "ee",
@@ -316,12 +346,12 @@ def load_robot(
     if not isinstance(ee_frame, str):
         raise FrameNotFoundError(f"ee_frame must be a frame name (a string), got {ee_frame!r}")
     path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
-    _check_urdf_file(path)
     if isinstance(package_dirs, (str, os.PathLike)):
         package_dirs = [package_dirs]
     if isinstance(locked_joints, str):
         locked_joints = [locked_joints]
     dirs = [str(Path(p)) for p in (package_dirs or [])]
+    locked = tuple(locked_joints or ())
     if "example-robot-data" in str(path):
         try:
             extra = str(example_robot_data_dir())
@@ -330,19 +360,12 @@ def load_robot(
         if extra is not None and extra not in dirs:
             dirs.append(extra)
     try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as exc:
-        raise URDFError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
-    try:
-        visual, collision = (
-            pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=dirs)
-            for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
-        )
-    except (RuntimeError, ValueError) as exc:
-        raise URDFError(f"cannot load the geometry of {path} (package_dirs={dirs}): {exc}") from exc
-    locked = tuple(locked_joints or ())
-    if locked:
-        model, (visual, collision) = _lock_joints(model, [visual, collision], locked, path)
+        stat = path.stat()
+    except OSError as exc:
+        raise URDFError(f"URDF file not found: {path}") from exc
+    built = _build(path, stat.st_mtime_ns, stat.st_size, tuple(dirs), locked)
+    # Copies: every robot owns its model and geometry (the cache keeps the originals).
+    model, visual, collision = pin.Model(built[0]), built[1].copy(), built[2].copy()
     if not model.existFrame(ee_frame):
         valid = [frame.name for frame in model.frames]
         raise FrameNotFoundError(f"no frame {ee_frame!r} in {path.name}; frames are {valid}")

@@ -28,13 +28,13 @@ non-finite torque from the controller (naming its time, the torque and the state
 
 Cost: the checks that do not change the state are vectorised over blocks of logged rows
 (every 128 steps and at the end) and raise the error the first offending row would have
-raised step by step: the same time, state and message. A runaway is screened every step (the
-run stops at the step where it happens), a non-finite torque or a ``joint_limits="error"``
-excursion is found at the end of its block (the run has then gone on for at most 128 more
-steps), ``"record"`` events are collected from the log after the run. A controller with the
-optional methods of :class:`Controller` (``command`` and ``signals_at``) is called for its
-torque only and its signals are computed after the run. The same inputs give bit-identical
-arrays.
+raised step by step: the same time, state and message. A runaway, a non-finite torque or a
+``joint_limits="error"`` excursion is found at the end of its block (the run has then gone
+on for at most 128 more steps, without floating-point warnings), ``"stop"`` is screened every
+step (a runaway is reported before an end stop would hide it), ``"record"`` events are
+collected from the log after the run. A controller with the optional methods of
+:class:`Controller` (``command`` and ``signals_at``) is called for its torque only and its
+signals are computed after the run. The same inputs give bit-identical arrays.
 """
 
 from __future__ import annotations
@@ -345,6 +345,26 @@ def _calm(dq: np.ndarray, q: np.ndarray, bounds: tuple[tuple[float, float], ...]
     return True
 
 
+#: Joints whose pin.integrate(q, v) is q + v, element for element (1-DoF, q in R).
+_ADDITIVE_JOINTS = frozenset(
+    f"JointModel{kind}"
+    for kind in ("RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned")
+)
+
+
+def _additive(model: pin.Model) -> bool:
+    """Whether every joint of ``model`` integrates as q + v (then nq = nv)."""
+    return all(joint.shortname() in _ADDITIVE_JOINTS for joint in list(model.joints)[1:])
+
+
+def _inside(q: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
+    """Whether every q_i is within its ``bounds`` (False for NaN): the "stop" policy's screen."""
+    for value, (low, high) in zip(q.tolist(), bounds):  # noqa: SIM110 (as _calm)
+        if not low <= value <= high:
+            return False
+    return True
+
+
 def _within(tau: np.ndarray, limits: tuple[tuple[float, float], ...]) -> bool:
     """Whether every torque is within its saturation (False for NaN): saturation is a no-op."""
     for value, (low, high) in zip(tau.tolist(), limits):  # noqa: SIM110 (as _calm)
@@ -354,7 +374,7 @@ def _within(tau: np.ndarray, limits: tuple[tuple[float, float], ...]) -> bool:
 
 
 class _LimitMonitor:
-    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_calm` with ``bounds``),
+    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_inside` with ``bounds``),
     on blocks of logged rows for ``"error"``, on the whole log after the run for ``"record"``."""
 
     def __init__(self, robot: Robot, policy: str) -> None:
@@ -543,6 +563,10 @@ def simulate(
     cmd_log = np.empty((rows, nv))
     x_log = np.empty((rows, 3))
     h_log = np.zeros((rows, 3))
+    # The state lives in the log: q and dq are views of its rows, each step writes the next.
+    q_rows, dq_rows = list(q_log), list(dq_log)
+    q_log[0], dq_log[0] = q, dq
+    q, dq = q_rows[0], dq_rows[0]
     signal_logs: dict[str, np.ndarray] = {}
     checks = _Checks(t_log, q_log, dq_log, cmd_log, monitor, step_dt, integrator)
     command = getattr(controller, "command", None)
@@ -552,68 +576,100 @@ def simulate(
     shared = fast and callable(uses_kinematics) and bool(uses_kinematics(robot))  # type: ignore[misc]
     J_P = None
     no_force = np.zeros(3)
+    no_force.setflags(write=False)
     h_e = no_force
     controller.reset()
     prepare = getattr(controller, "prepare", None)
     if fast and callable(prepare):
         prepare(t_log)
-    # Semi-implicit Euler of a plant without damping, friction or environment is written out
-    # in the loop (the step of _step, without its calls); Pinocchio's functions are locals.
-    plain = integrator == "euler" and environment is None
-    plain = plain and not (plant.has_damping or plant.has_friction)
-    kinematics, place, aba, integrate = (
+    # Semi-implicit Euler is written out in the loop (RK4 goes through _step); Pinocchio's
+    # functions are locals. q + dt q̇ is pin.integrate's own sum for 1-DoF revolute and
+    # prismatic joints, written into the next row in place.
+    euler = integrator == "euler"
+    additive = _additive(model)
+    damping, friction = plant.has_damping, plant.has_friction
+    kinematics, place, jacobian, aba, integrate = (
         pin.forwardKinematics,
         pin.updateFramePlacement,
+        pin.computeFrameJacobian,
         pin.aba,
         pin.integrate,
     )
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    contact_at = None if environment is None else environment._contact
     bounds = monitor.bounds if monitor.per_step else ()
     limits = tuple(zip(lowest.tolist(), limit.tolist()))
+    multiply, add, minimum, maximum = np.multiply, np.add, np.minimum, np.maximum
     k = complete = 0  # the row in progress (its state logged); rows with their torque too
+    # Overflow and invalid operations are not warned about: every logged state and torque is
+    # checked, and the first non-finite one (or a runaway) stops the run with its error.
     try:
-        for start in range(0, rows, _CHECK_EVERY):
-            for k in range(start, min(start + _CHECK_EVERY, rows)):
-                t = k * step_dt
-                q_log[k], dq_log[k] = q, dq
-                if shared:  # one pass: x_e and J_P for the log, the law and the contact
-                    J_P = plant.position_jacobian(q)
-                    x_log[k] = x_e = place(model, data, frame_id).translation.copy()
-                else:
-                    kinematics(model, data, q)
-                    x_log[k] = place(model, data, frame_id).translation
-                if environment is not None:
-                    h_log[k] = h_e = environment.force(x_log[k])
-                if shared:
-                    tau_command = command(t, q, dq, h_e, (x_e, J_P))  # type: ignore[misc]
-                elif fast:
-                    tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
-                else:
-                    tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
-                    tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
-                    for key, value in signals.items():
-                        if k == 0:
-                            signal_logs[key] = np.empty((rows, *np.shape(value)))
-                        signal_logs[key][k] = value
-                cmd_log[k] = tau_command
-                if saturate and not _within(tau_command, limits):
-                    tau = np.minimum(np.maximum(tau_command, lowest), limit)
-                else:
-                    tau = tau_command
-                complete = k + 1
-                if k == steps:
-                    break
-                if plain:
-                    dq_next = aba(model, data, q, dq, tau)  # q̈, then q̇ + dt q̈ in place
-                    dq_next *= dt
-                    dq_next += dq
-                    q, dq = integrate(model, q, dq_next * dt), dq_next
-                else:
-                    q, dq = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
-                if not _calm(dq, q, bounds):
-                    q_log[k + 1], dq_log[k + 1] = q, dq
-                    checks.rows(k + 2, state_rows=k + 1)
-                    monitor.check(t + step_dt, q, dq)
-            checks.rows(complete)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for start in range(0, rows, _CHECK_EVERY):
+                for k in range(start, min(start + _CHECK_EVERY, rows)):
+                    t = k * step_dt
+                    if shared:  # one pass: x_e and J_P for the log, the law and the contact
+                        J_P = jacobian(model, data, q, frame_id, world)
+                        J_P = J_P[:3] if nv > 1 else J_P.reshape(6, 1)[:3]
+                        x_log[k] = place(model, data, frame_id).translation
+                        x_e = x_log[k]
+                    else:
+                        kinematics(model, data, q)
+                        x_e = x_log[k] = place(model, data, frame_id).translation
+                    contact_torque = None
+                    if contact_at is not None:
+                        h_e = contact_at(x_e)
+                        if h_e is None:
+                            h_e = no_force
+                        else:
+                            h_log[k] = h_e
+                            if J_P is None:
+                                contact_torque = plant.position_jacobian(q).T.dot(h_e)
+                            else:
+                                contact_torque = J_P.T.dot(h_e)
+                    if shared:
+                        tau_command = command(t, q, dq, h_e, (x_e, J_P))  # type: ignore[misc]
+                    elif fast:
+                        tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
+                    else:
+                        tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
+                        tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
+                        for key, value in signals.items():
+                            if k == 0:
+                                signal_logs[key] = np.empty((rows, *np.shape(value)))
+                            signal_logs[key][k] = value
+                    cmd_log[k] = tau_command
+                    if saturate and not _within(tau_command, limits):
+                        tau = minimum(maximum(tau_command, lowest), limit)
+                    else:
+                        tau = tau_command
+                    complete = k + 1
+                    if k == steps:
+                        break
+                    if euler:  # q̇ + dt q̈, then q + dt q̇_next
+                        if damping:
+                            tau = tau - plant.damping * dq
+                        if friction:
+                            tau = tau - plant.friction * np.sign(dq)
+                        if contact_torque is not None:
+                            tau = tau - contact_torque
+                        dq_next = multiply(aba(model, data, q, dq, tau), dt, dq_rows[k + 1])
+                        dq_next += dq
+                        if additive:
+                            q = add(q, dq_next * dt, q_rows[k + 1])
+                        else:
+                            q_log[k + 1] = integrate(model, q, dq_next * dt)
+                            q = q_rows[k + 1]
+                        dq = dq_next
+                    else:
+                        step = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
+                        q_log[k + 1], dq_log[k + 1] = step
+                        q, dq = q_rows[k + 1], dq_rows[k + 1]
+                    if bounds and not _inside(q, bounds):  # "stop": a runaway, else the stop
+                        if not _calm(dq, q, ()):
+                            checks.rows(k + 2, state_rows=k + 1)
+                        monitor.check(t + step_dt, q, dq)
+                checks.rows(complete)
     except SimulationError:
         raise
     except Exception:

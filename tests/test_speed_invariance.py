@@ -33,7 +33,7 @@ from ppp_pin.control.operational import (
 )
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.experiments.arms import load_arm
-from ppp_pin.sim import simulate
+from ppp_pin.sim import _additive, simulate
 from ppp_pin.trajectory import Constant, CubicSpline, Sinusoid, Trajectory
 
 
@@ -341,3 +341,68 @@ def test_pose_task_signals_split_into_metres_and_radians_in_both_protocols():
             assert np.array_equal(fast.signals["f_d"], np.tile([1.0, 2.0, 3.0], (rows, 1)))
             assert np.array_equal(fast.signals["mu_d"], np.tile([0.1, 0.2, 0.3], (rows, 1)))
             assert fast.signals["x_F"].shape == (rows, 6)
+
+
+@pytest.mark.parametrize("arm", [None, "ur5", "panda"])
+def test_additive_joints_integrate_as_a_plain_sum(arm):
+    """The simulator writes q + dt q̇ with np.add for models of 1-DoF revolute and prismatic
+    joints: it must be pin.integrate's result, bit for bit."""
+    robot = load_robot() if arm is None else load_arm(arm)
+    assert _additive(robot.model)
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        q = rng.uniform(robot.q_lower, robot.q_upper)
+        v = rng.normal(size=robot.nv) * 10.0 ** rng.integers(-6, 1)
+        assert _same(pin.integrate(robot.model, q, v), q + v)
+
+
+def test_a_model_with_a_continuous_joint_is_not_additive(tmp_path):
+    text = load_robot().urdf.read_text()
+    path = tmp_path / "continuous.urdf"
+    path.write_text(text.replace('type="prismatic"', 'type="continuous"', 1))
+    robot = load_robot(path)
+    assert robot.nq == robot.nv + 1
+    assert not _additive(robot.model)
+
+
+def test_loaded_robots_own_their_models(tmp_path):
+    """load_robot caches the parsed file; each robot still gets a model of its own, and an
+    edited file is read again."""
+    first, second = load_robot(), load_robot()
+    assert first.model is not second.model and first.data is not second.data
+    heavy = pin.Inertia(10.0, np.zeros(3), np.eye(3))
+    first.model.inertias[1] = heavy
+    assert first.model.inertias[1].mass == 10.0
+    assert second.model.inertias[1].mass == load_robot().model.inertias[1].mass == 2.88
+    path = tmp_path / "ppp.urdf"
+    path.write_text(load_robot().urdf.read_text())
+    assert load_robot(path).model.inertias[1].mass == 2.88
+    path.write_text(path.read_text().replace('<mass value="2.88"', '<mass value="3.5"', 1))
+    assert load_robot(path).model.inertias[1].mass == 3.5
+
+
+def test_a_non_additive_model_is_integrated_by_pinocchio(tmp_path):
+    """With a continuous joint (q = (cos θ, sin θ)) the simulator goes through pin.integrate."""
+    path = tmp_path / "continuous.urdf"
+    path.write_text(
+        load_robot().urdf.read_text().replace('type="prismatic"', 'type="continuous"', 1)
+    )
+    robot = load_robot(path)
+
+    class Damper:
+        def reset(self):
+            pass
+
+        def __call__(self, t, q, dq, h_e):
+            return np.array([1.0, 0.0, 0.0]) - 2.0 * dq, {}
+
+    q0 = pin.neutral(robot.model)
+    sim = simulate(robot, Damper(), q0, duration=0.2, torque_limit=np.inf, joint_limits="record")
+    q, dq = q0.copy(), np.zeros(3)
+    for k in range(200):
+        assert _same(sim.q[k], q) and _same(sim.dq[k], dq), k
+        tau = np.array([1.0, 0.0, 0.0]) - 2.0 * dq
+        dq = dq + 1e-3 * pin.aba(robot.model, robot.data, q, dq, tau)
+        q = pin.integrate(robot.model, q, dq * 1e-3)
+    assert _same(sim.q[200], q)
+    assert abs(np.arctan2(q[1], q[0])) > 1e-3  # the joint turned

@@ -26,6 +26,7 @@ def gain_matrix(name: str, value: Any, size: int, positive: bool = False) -> np.
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise GainError(f"{name} must be numeric, got {value!r}") from exc
+    diagonal = array.ndim < 2
     if array.ndim == 0:
         array = float(array) * np.eye(size)
     elif array.ndim == 1 and array.shape == (size,):
@@ -35,11 +36,15 @@ def gain_matrix(name: str, value: Any, size: int, positive: bool = False) -> np.
             f"{name} must be a scalar, a {size}-vector or a {size}x{size} matrix, "
             f"got shape {array.shape}"
         )
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise GainError(f"{name} must be finite, got {array.tolist()}")
-    if not np.allclose(array, array.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(array).max())):
-        raise GainError(f"{name} must be symmetric, got {array.tolist()}")
-    eigenvalues = np.linalg.eigvalsh(array)
+    if diagonal:  # symmetric, its eigenvalues are its diagonal
+        eigenvalues = np.sort(np.diagonal(array))
+    else:
+        tolerance = 1e-12 * max(1.0, float(np.abs(array).max()))
+        if float(np.abs(array - array.T).max()) > tolerance:
+            raise GainError(f"{name} must be symmetric, got {array.tolist()}")
+        eigenvalues = np.linalg.eigvalsh(array)
     if positive and eigenvalues.min() <= 0.0:
         raise GainError(f"{name} must be positive definite, got eigenvalues {eigenvalues.tolist()}")
     if eigenvalues.min() < -1e-12 * max(1.0, np.abs(eigenvalues).max()):
