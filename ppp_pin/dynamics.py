@@ -233,12 +233,17 @@ class _Terms:
         self.damping = np.array(robot.model.damping, dtype=float)
         self.zero = np.zeros(self.nv)
         self.zero.setflags(write=False)
+        self._zero_matrix = np.zeros((self.nv, self.nv))
+        self._zero_matrix.setflags(write=False)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         # CRBA fills the upper triangle and Pinocchio's Python binding copies it into the
         # lower one (make_symmetric) before returning data.M, so B_ij and B_ji are the same
         # bits; np.triu(B) + np.triu(B, 1).T is then B_ij + 0.0 in both triangles: B + 0.0.
-        return pin.crba(self.model, self.data, q) + 0.0
+        # B + 0.0 with an array of zeros: the same sum as the scalar, cheaper.
+        B = pin.crba(self.model, self.data, q)
+        B += self._zero_matrix
+        return B
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         return pin.computeGeneralizedGravity(self.model, self.data, q)
@@ -270,3 +275,16 @@ class _Terms:
             self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
         )
         return acc.linear.copy()  # the first three of acc.vector
+
+    def reduced_acceleration(
+        self, q: np.ndarray, dq: np.ndarray, acceleration: np.ndarray, task: str
+    ) -> np.ndarray:
+        """a − J̇_A q̇ (m,) for a task acceleration a: the same numbers as
+        ``acceleration - self.task_jacobian_dot_times_dq(q, dq, task)``."""
+        if task != "position":
+            return acceleration - task_jacobian_dot_times_dq(self.robot, q, dq, task)
+        pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
+        acc = pin.getFrameClassicalAcceleration(
+            self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
+        )
+        return acceleration - acc.linear  # acc (whose memory .linear reads) is alive here

@@ -90,10 +90,11 @@ class Controller(Protocol):
     and, optionally with them, ``prepare(t) -> None``: called once after ``reset()`` with
     every sample time of the run, ``t`` (N,), e.g. to evaluate a reference at all of them at
     once; ``command`` is then called at those times; and ``uses_kinematics(robot) -> bool``:
-    whether ``command`` takes a fifth argument ``kinematics = (x_e, J_P)``, the end-effector
-    position (3,) and the position rows (3, nv) of its LOCAL_WORLD_ALIGNED Jacobian at q,
-    computed by the simulator for ``robot`` in the same pass as the logged x (and reused
-    for the contact torque J_Pᵀ h_e), when they are what the controller's own pass would give.
+    whether ``command`` takes a fifth argument ``kinematics = (x_e, J_P, contact)``: the
+    end-effector position (3,) and the position rows (3, nv) of its LOCAL_WORLD_ALIGNED
+    Jacobian at q, computed by the simulator for ``robot`` in the same pass as the logged x,
+    and the contact torque J_Pᵀ h_e (nv,) it applies to the plant (None while h_e = 0), when
+    they are what the controller's own pass would give.
 
     Then :func:`simulate` calls ``prepare``, ``command`` each sample and ``signals_at`` once
     after the run; the arrays are those of the per-sample protocol, bit for bit.
@@ -616,7 +617,7 @@ def simulate(
                     else:
                         kinematics(model, data, q)
                         x_e = x_log[k] = place(model, data, frame_id).translation
-                    contact_torque = None
+                    contact_torque = None  # J_Pᵀ h_e, None out of contact
                     if contact_at is not None:
                         h_e = contact_at(x_e)
                         if h_e is None:
@@ -628,7 +629,8 @@ def simulate(
                             else:
                                 contact_torque = J_P.T.dot(h_e)
                     if shared:
-                        tau_command = command(t, q, dq, h_e, (x_e, J_P))  # type: ignore[misc]
+                        kinematics_k = (x_e, J_P, contact_torque)
+                        tau_command = command(t, q, dq, h_e, kinematics_k)  # type: ignore[misc]
                     elif fast:
                         tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
                     else:

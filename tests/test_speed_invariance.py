@@ -202,6 +202,11 @@ def test_kernels_equal_the_public_functions(ppp):
             terms.task_jacobian_dot_times_dq(q, dq, "position"),
             dynamics.task_jacobian_dot_times_dq(ppp, q, dq),
         )
+        a = np.sin(q) * 3.0
+        assert _same(
+            terms.reduced_acceleration(q, dq, a, "position"),
+            a - dynamics.task_jacobian_dot_times_dq(ppp, q, dq),
+        )
 
 
 @pytest.mark.parametrize("arm", [None, "ur5", "panda"])

@@ -28,11 +28,12 @@ import numpy as np
 from ppp_pin import _validate, dynamics
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.operational import (
+    Kinematics,
     OperationalPD,
     _check_square,
     _error,
     _kernel,
-    _pose_and_jacobian,
+    _kinematics,
     _resolved_acceleration,
     _shares_kinematics,
     _split_pose,
@@ -155,16 +156,16 @@ class Impedance:
         ddx_d: np.ndarray,
         h_e: np.ndarray,
         *,
-        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
+        pose_and_jacobian: Kinematics | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A, contact = _kinematics(terms, q, self.task, pose_and_jacobian)
         error = _error(x_d, x_e, self.task)
         impedance = self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error) - _force(h_e, self.task)
         acceleration = ddx_d + self._Md_inv.dot(impedance)  # type: ignore[attr-defined]
         return _resolved_acceleration(
-            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A
+            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A, contact
         )
 
     def gains(self) -> dict[str, Any]:
@@ -254,7 +255,7 @@ class Admittance:
         ddx_t: np.ndarray,
         h_e: np.ndarray,
         *,
-        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
+        pose_and_jacobian: Kinematics | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
         return _tracking_torque(self, q, dq, x_t, dx_t, ddx_t, h_e, pose_and_jacobian)
@@ -323,7 +324,7 @@ class AdmittanceController:
         q: np.ndarray,
         dq: np.ndarray,
         h_e: np.ndarray,
-        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+        kinematics: Kinematics | None = None,
     ) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)`` (same state update); x_t kept for the log."""
         x_d, dx_d, ddx_d = self._reference_at(t)
@@ -347,7 +348,7 @@ class AdmittanceController:
         x_d: np.ndarray,
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
-        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+        kinematics: Kinematics | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Σ_t advanced to t, then τ and x_t at t (``kinematics``: x_e, J_A at q, if known)."""
         if self._t is not None:
@@ -454,17 +455,17 @@ class ForceControl:
         x_F: np.ndarray,
         x_d: np.ndarray | None = None,
         *,
-        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
+        pose_and_jacobian: Kinematics | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated (x_d given exactly when ``parallel``); ``pose_and_jacobian``:
         x_e and J_A at q if already known."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A, contact = _kinematics(terms, q, self.task, pose_and_jacobian)
         target = x_F if x_d is None else x_d + x_F
         error = _error(target, x_e, self.task)
         acceleration = self._Md_inv.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))  # type: ignore[attr-defined]
         return _resolved_acceleration(
-            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A
+            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A, contact
         )
 
     def gains(self) -> dict[str, Any]:
@@ -561,7 +562,7 @@ class ForceController:
         q: np.ndarray,
         dq: np.ndarray,
         h_e: np.ndarray,
-        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+        kinematics: Kinematics | None = None,
     ) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)`` (same state update); x_F kept for the log."""
         x_d = None if self._x_d_at is None else self._x_d_at(t)[0]
@@ -585,7 +586,7 @@ class ForceController:
         h_e: np.ndarray,
         f_d: np.ndarray,
         x_d: np.ndarray | None,
-        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+        kinematics: Kinematics | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """C_F's state advanced to t, then τ and x_F at t (``kinematics``: x_e, J_A, if known)."""
         law = self.law

@@ -124,6 +124,21 @@ def _error(x_d: np.ndarray, x: np.ndarray, task: str) -> np.ndarray:
     return error
 
 
+#: The ``contact`` of a kinematics triple (x_e, J_A, contact) that the law computes itself.
+_OWN: Any = object()
+
+#: A kinematics triple's type: x_e (m,), J_A (m, nv), J_Pᵀ h_e (nv,) or None (h_e = 0) or _OWN.
+Kinematics = tuple[np.ndarray, np.ndarray, Any]
+
+
+def _kinematics(terms: dynamics._Terms, q: np.ndarray, task: str, given: Any) -> Kinematics:
+    """``given`` (the simulator's x_e, J_P and J_Pᵀ h_e at q), else the law's own x_e, J_A."""
+    if given is not None:
+        return given
+    x_e, J_A = _pose_and_jacobian(terms, q, task)
+    return x_e, J_A, _OWN
+
+
 def _pose_and_jacobian(
     terms: dynamics._Terms, q: np.ndarray, task: str
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -217,24 +232,26 @@ def _resolved_acceleration(
     h_e: np.ndarray | None,
     redundancy: Redundancy | None,
     J_A: np.ndarray,
+    contact: Any = _OWN,
 ) -> np.ndarray:
     """:func:`resolved_acceleration_torque`, unvalidated, with J_A (m, nv) at q given.
 
     The contact torque uses J_P = J_A[:3]: the position rows of J_A are those of the
-    geometric Jacobian for both tasks.
+    geometric Jacobian for both tasks. ``contact`` is J_Pᵀ h_e if the simulator computed it
+    (None: h_e = 0), :data:`_OWN` to compute it here.
     """
-    dJ_dq = terms.task_jacobian_dot_times_dq(q, dq, task)
+    reduced = terms.reduced_acceleration(q, dq, acceleration, task)  # a − J̇_A q̇
     B = terms.mass_matrix(q)
     if redundancy is None:
-        y = _solve(J_A, acceleration - dJ_dq)
+        y = _solve(J_A, reduced)
         tau = B.dot(y) + terms.nonlinear_effects(q, dq)
     else:
         inverse = redundancy.inverse(J_A, B)
-        y = inverse.J_sharp.dot(acceleration - dJ_dq)
+        y = inverse.J_sharp.dot(reduced)
         tau = B.dot(y) + terms.nonlinear_effects(q, dq)
         tau = tau + redundancy.null_space_torque(J_A, inverse, q, dq)
-    if h_e is not None:
-        tau = tau + J_A[:3].T.dot(h_e)
+    if h_e is not None and contact is not None:
+        tau = tau + (J_A[:3].T.dot(h_e) if contact is _OWN else contact)
     return tau
 
 
@@ -246,7 +263,7 @@ def _tracking_torque(
     dx: np.ndarray,
     ddx: np.ndarray,
     h_e: np.ndarray | None,
-    pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None,
+    pose_and_jacobian: Kinematics | None,
 ) -> np.ndarray:
     """τ = B J_A⁻¹ (ẍ + K_D (ẋ − J_A q̇) + K_P (x − x_e) − J̇_A q̇) + n [+ J_Pᵀ h_e], unvalidated.
 
@@ -257,10 +274,12 @@ def _tracking_torque(
     and J_A at q if already known.
     """
     terms: dynamics._Terms = law._terms
-    x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, law.task)
+    x_e, J_A, contact = _kinematics(terms, q, law.task, pose_and_jacobian)
     error = _error(x, x_e, law.task)
     acceleration = ddx + law.Kd.dot(dx - J_A.dot(dq)) + law.Kp.dot(error)
-    return _resolved_acceleration(terms, q, dq, acceleration, law.task, h_e, law.redundancy, J_A)
+    return _resolved_acceleration(
+        terms, q, dq, acceleration, law.task, h_e, law.redundancy, J_A, contact
+    )
 
 
 def _kernel(law: Any) -> Any:
@@ -334,12 +353,12 @@ class OperationalPD:
         dq: np.ndarray,
         x_d: np.ndarray,
         *,
-        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
+        pose_and_jacobian: Kinematics | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated (q, q̇, x_d finite float vectors of their sizes);
         ``pose_and_jacobian``: x_e and J_A at q if already known (:func:`_shares_kinematics`)."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A = pose_and_jacobian or _pose_and_jacobian(terms, q, self.task)
+        x_e, J_A, _ = _kinematics(terms, q, self.task, pose_and_jacobian)
         error = _error(x_d, x_e, self.task)
         tau = J_A.T.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))
         if self.gravity_compensation:
@@ -417,7 +436,7 @@ class OperationalInverseDynamics:
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
         *,
-        pose_and_jacobian: tuple[np.ndarray, np.ndarray] | None = None,
+        pose_and_jacobian: Kinematics | None = None,
     ) -> np.ndarray:
         """:meth:`torque`, unvalidated; ``pose_and_jacobian`` as :meth:`OperationalPD._torque`'s."""
         return _tracking_torque(self, q, dq, x_d, dx_d, ddx_d, None, pose_and_jacobian)
@@ -479,7 +498,7 @@ class TaskTracking:
         q: np.ndarray,
         dq: np.ndarray,
         h_e: np.ndarray,
-        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+        kinematics: Kinematics | None = None,
     ) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
         x_d, dx_d, ddx_d = self._reference_at(t)  # type: ignore[attr-defined]
@@ -503,7 +522,7 @@ class TaskTracking:
         x_d: np.ndarray,
         dx_d: np.ndarray,
         ddx_d: np.ndarray,
-        kinematics: tuple[np.ndarray, np.ndarray] | None = None,
+        kinematics: Kinematics | None = None,
     ) -> np.ndarray:
         arguments = (x_d, dx_d, ddx_d) if self.feedforward else (x_d,)
         if self.force_feedback:
