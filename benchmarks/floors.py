@@ -6,6 +6,8 @@
   but Pinocchio were free. The replay loop's own overhead (~0.1 µs a call) is included.
 - :func:`closed_form_pd`: the PPP under joint PD + gravity compensation in plain Python
   floats, with its constant B = diag(b1, b2, b3) and g: the floor of any Python step loop.
+- :func:`stripped_loop_pd`: ppp_pin.sim's own operations for that law in one bare loop (same
+  arrays, bit for bit): the floor of ppp-pin's architecture with its results unchanged.
 """
 
 from __future__ import annotations
@@ -125,3 +127,60 @@ def closed_form_pd(
         q2 += dt * v2
         q3 += dt * v3
     return np.array(log)
+
+
+def stripped_loop_pd(
+    robot: Any,
+    q_d: Any,
+    Kp: Any,
+    Kd: Any,
+    *,
+    duration: float,
+    dt: float,
+    torque_limit: float,
+) -> dict[str, np.ndarray]:
+    """ppp_pin.sim's loop under joint PD + gravity compensation with everything but the
+    arithmetic stripped: the same Pinocchio calls and numpy operations in the same order, so
+    the same arrays (q, q̇, τ_command, x), bit for bit, from rest at q = 0; the law inlined
+    (no controller object, no calls but Pinocchio's and numpy's), saturation and the
+    ``joint_limits="stop"`` screen kept, no block checks, no branches, no result object.
+
+    The fastest this architecture can run the experiment while keeping its results and its
+    logged quantities: what issue 7's ratio of a joint experiment can reach at best.
+    """
+    model, data, frame = robot.model, robot.data, robot.ee_frame_id
+    nv = robot.nv
+    rows = round(duration / dt) + 1
+    Kp_dot, Kd_dot = np.asarray(Kp).dot, np.asarray(Kd).dot
+    target = np.asarray(q_d, dtype=float)
+    step = np.full(nv, dt)
+    limit = np.full(nv, float(torque_limit))
+    lowest = -limit
+    limits = tuple(zip(lowest.tolist(), limit.tolist()))
+    bounds = tuple(zip((robot.q_lower - 1e-9).tolist(), (robot.q_upper + 1e-9).tolist()))
+    kinematics, place = pinocchio.forwardKinematics, pinocchio.updateFramePlacement
+    aba, gravity = pinocchio.aba, pinocchio.computeGeneralizedGravity
+    multiply, add, minimum, maximum = np.multiply, np.add, np.minimum, np.maximum
+    q_log, dq_log = np.zeros((rows, nv)), np.zeros((rows, nv))
+    cmd_log, x_log = np.empty((rows, nv)), np.empty((rows, 3))
+    q_rows, dq_rows = list(q_log), list(dq_log)
+    q, dq = q_rows[0], dq_rows[0]
+    for k in range(rows):
+        kinematics(model, data, q)
+        x_log[k] = place(model, data, frame).translation
+        tau = Kp_dot(target - q) - Kd_dot(dq)
+        tau = cmd_log[k] = tau + gravity(model, data, q)
+        if k == rows - 1:
+            break
+        for value, (low, high) in zip(tau.tolist(), limits):
+            if not low <= value <= high:
+                tau = minimum(maximum(tau, lowest), limit)
+                break
+        dq_next = multiply(aba(model, data, q, dq, tau), step, dq_rows[k + 1])
+        dq_next += dq
+        q = add(q, dq_next * step, q_rows[k + 1])
+        dq = dq_next
+        for value, (low, high) in zip(q.tolist(), bounds):
+            if not low <= value <= high:
+                raise RuntimeError("the stripped loop has no end stop: the run left its range")
+    return {"q": q_log, "dq": dq_log, "tau_command": cmd_log, "x": x_log}

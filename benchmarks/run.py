@@ -47,6 +47,7 @@ import floors
 import mujoco_reference
 
 from ppp_pin import experiments, load_robot
+from ppp_pin.control.gains import gain_matrix
 
 HERE = Path(__file__).resolve().parent
 DIGESTS = HERE / "digests.json"
@@ -131,6 +132,7 @@ def discover(notes: list[str]) -> list[ExperimentCase]:
             notes.append(f"{name}: skipped, its configuration fails: {type(exc).__name__}: {exc}")
             continue
         try:
+            experiments.run(name)  # warm: load_robot's cache, then the calls of a steady run
             with floors.PinocchioCalls() as calls:
                 result = experiments.run(name)
         except Exception as exc:  # an experiment under construction
@@ -179,6 +181,19 @@ def issue_cases(robot: Any) -> tuple[list[Case], Any]:
             torque_limit=config.torque_limit,
         )
 
+    Kp, Kd = gain_matrix("Kp", config.Kp, robot.nv), gain_matrix("Kd", config.Kd, robot.nv)
+
+    def stripped() -> dict[str, np.ndarray]:
+        return floors.stripped_loop_pd(
+            robot,
+            config.q_d,
+            Kp,
+            Kd,
+            duration=config.duration,
+            dt=config.dt,
+            torque_limit=config.torque_limit,
+        )
+
     cases = [
         Case(
             "joint_pd_gravity@10s",
@@ -188,8 +203,9 @@ def issue_cases(robot: Any) -> tuple[list[Case], Any]:
         Case("mujoco[joint_pd_gravity]@10s", reference.run, steps),
         Case("pinocchio-floor[joint_pd_gravity]@10s", calls.replay, steps),
         Case("closed-form-python[joint_pd_gravity]@10s", closed_form, steps),
+        Case("stripped-loop[joint_pd_gravity]@10s", stripped, steps),
     ]
-    return cases, (result, reference, closed_form)
+    return cases, (result, reference, closed_form, stripped)
 
 
 def time_rounds(cases: list[Case], rounds: int) -> None:
@@ -289,7 +305,7 @@ def correctness(found: list[ExperimentCase], issue: Any, robot: Any) -> list[str
         "model: MuJoCo vs Pinocchio at 5 random states: "
         + ", ".join(f"{key} {value:.2g}" for key, value in worst.items())
     )
-    result, reference, closed_form = issue
+    result, reference, closed_form, stripped = issue
     log = reference.run()
     sim = result.sim
     lines.append(
@@ -309,6 +325,13 @@ def correctness(found: list[ExperimentCase], issue: Any, robot: Any) -> list[str
         + compare("all q", sim.q, form[:, 0:3])
         + ", "
         + compare("all tau", sim.tau, form[:, 6:9])
+    )
+    bare = stripped()
+    same = [key for key, value in bare.items() if value.tobytes() == getattr(sim, key).tobytes()]
+    lines.append(
+        "joint_pd_gravity@10s vs the stripped loop: identical bytes in "
+        + (", ".join(same) if same else "nothing")
+        + f" (of {', '.join(bare)})"
     )
     for item in found:
         if item.reference is None:

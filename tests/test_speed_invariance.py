@@ -16,6 +16,7 @@ import pinocchio as pin
 import pytest
 
 from ppp_pin import dynamics, load_robot
+from ppp_pin.control.adaptive import AdaptiveTracking, PinocchioRegressor, SlotineLi
 from ppp_pin.control.interaction import (
     Admittance,
     AdmittanceController,
@@ -119,8 +120,8 @@ def test_simulator_equals_a_plain_step_by_step_loop(ppp):
 
 @pytest.mark.parametrize(
     "case",
-    ["joint_pd", "joint_id", "joint_sine", "os_pd", "os_id", "impedance", "admittance", "force",
-     "parallel"],
+    ["joint_pd", "joint_id", "joint_sine", "adaptive", "os_pd", "os_id", "impedance",
+     "admittance", "force", "parallel"],
 )  # fmt: skip
 def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
     x0 = task_pose(ppp, np.zeros(3))
@@ -143,6 +144,14 @@ def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
         controller = JointTracking(
             law=JointPD(model=ppp, Kp=400.0, Kd=80.0),
             reference=Sinusoid(amplitude=(0.05, 0.1, 0.05), omega=9.0, offset=(0.1, 0.0, 0.1)),
+        )
+    elif case == "adaptive":
+        regressor = PinocchioRegressor(robot=ppp, columns=(0, 10, 20))
+        law = SlotineLi(regressor=regressor, Lambda=20.0, KD=50.0, Gamma=[1.0, 2.0, 3.0])
+        controller = AdaptiveTracking(
+            law=law,
+            reference=Sinusoid(amplitude=(0.05, 0.1, 0.05), omega=9.0, offset=(0.1, 0.0, 0.1)),
+            theta0=[2.0, 2.0, 1.5],
         )
     elif case == "admittance":
         law = Admittance(model=ppp, Mt=Md, Kdt=50.0, Kpt=300.0, Kp=2500.0, Kd=100.0)
@@ -174,7 +183,9 @@ def test_fast_protocol_equals_the_per_sample_protocol(ppp, case):
     if not case.startswith(("impedance", "admittance", "force", "parallel")):
         plane = None
     kwargs = dict(duration=0.3, torque_limit=50.0, environment=plane)
-    if not case.startswith("joint"):  # the simulator's x_e, J_P go to the law (same robot only)
+    if not case.startswith(
+        ("joint", "adaptive")
+    ):  # the simulator's x_e, J_P go to the law (same robot only)
         assert controller.uses_kinematics(ppp) and not controller.uses_kinematics(load_robot())
     fast = simulate(ppp, controller, np.zeros(3), **kwargs)
     plain = simulate(ppp, PerSample(controller), np.zeros(3), **kwargs)

@@ -189,12 +189,12 @@ class SlotineLi:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """τ, the estimate's rate θ̂̇ and σ for the state, the reference and θ̂."""
         error = q_d - q
-        dq_r = dq_d + self.Lambda @ error
-        ddq_r = ddq_d + self.Lambda @ (dq_d - dq)
+        dq_r = dq_d + self.Lambda.dot(error)  # .dot: the same BLAS products as @, cheaper
+        ddq_r = ddq_d + self.Lambda.dot(dq_d - dq)
         sigma = dq_r - dq
         Y = self.regressor(q, dq, dq_r, ddq_r)
-        tau = Y @ theta_hat + self.KD @ sigma
-        return tau, self.Gamma @ (Y.T @ sigma), sigma
+        tau = Y.dot(theta_hat) + self.KD.dot(sigma)
+        return tau, self.Gamma.dot(Y.T.dot(sigma)), sigma
 
     def gains(self) -> dict[str, Any]:
         """The law's name, gains and parameter names for the result's JSON."""
@@ -233,20 +233,48 @@ class AdaptiveTracking:
         self._theta_hat = np.array(self.theta0, dtype=float)
         self._rate = np.zeros_like(self._theta_hat)
         self._t_prev = None
+        self._reference_at = self.reference._shared
+        self._logged: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def prepare(self, t: np.ndarray) -> None:
+        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
+        self._reference_at = self.reference._tabulated(t)
+
+    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
+        """The torque of ``self(t, q, dq, h_e)`` (same update of θ̂), without the signals; θ̂
+        and σ kept for :meth:`signals_at` (``Controller.command``)."""
+        tau, theta_hat, sigma = self._advance(t, q, dq, self._reference_at(t))
+        self._logged.append((theta_hat, sigma))  # θ̂ is replaced each sample, never changed
+        return tau
+
+    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
+        q_d, dq_d, ddq_d = self.reference.sample(t)
+        p, nv = self.law.p, self.law.nv
+        theta_hat = np.array([row[0] for row in self._logged], dtype=float).reshape(-1, p)
+        sigma = np.array([row[1] for row in self._logged], dtype=float).reshape(-1, nv)
+        return {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d, "theta_hat": theta_hat, "sigma": sigma}
+
+    def _advance(
+        self, t: float, q: np.ndarray, dq: np.ndarray, reference: tuple[np.ndarray, ...]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """θ̂ advanced to t, then τ, θ̂ and σ at t for the reference (q_d, q̇_d, q̈_d)."""
+        if self._t_prev is not None:
+            self._theta_hat = self._theta_hat + (t - self._t_prev) * self._rate
+        self._t_prev = t
+        tau, self._rate, sigma = self.law.torque(q, dq, *reference, self._theta_hat)
+        return tau, self._theta_hat, sigma
 
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
-        if self._t_prev is not None:
-            self._theta_hat = self._theta_hat + (t - self._t_prev) * self._rate
-        self._t_prev = t
         q_d, dq_d, ddq_d = self.reference(t)
-        tau, self._rate, sigma = self.law.torque(q, dq, q_d, dq_d, ddq_d, self._theta_hat)
+        tau, theta_hat, sigma = self._advance(t, q, dq, (q_d, dq_d, ddq_d))
         signals = {
             "q_d": q_d,
             "dq_d": dq_d,
             "ddq_d": ddq_d,
-            "theta_hat": self._theta_hat.copy(),
+            "theta_hat": theta_hat.copy(),
             "sigma": sigma,
         }
         return tau, signals

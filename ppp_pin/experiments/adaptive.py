@@ -160,8 +160,8 @@ def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
     for q, dq, q_d, dq_d, ddq_d in zip(
         sim.q, sim.dq, sim.signals["q_d"], sim.signals["dq_d"], sim.signals["ddq_d"]
     ):
-        dq_r = dq_d + law.Lambda @ (q_d - q)
-        ddq_r = ddq_d + law.Lambda @ (dq_d - dq)
+        dq_r = dq_d + law.Lambda.dot(q_d - q)  # the law's own dq_r, ddq_r
+        ddq_r = ddq_d + law.Lambda.dot(dq_d - dq)
         rows.append(law.regressor(q, dq, dq_r, ddq_r))
     Y = np.concatenate(rows)
     M = Y.T @ Y / len(rows)
