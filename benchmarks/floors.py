@@ -184,3 +184,83 @@ def stripped_loop_pd(
             if not low <= value <= high:
                 raise RuntimeError("the stripped loop has no end stop: the run left its range")
     return {"q": q_log, "dq": dq_log, "tau_command": cmd_log, "x": x_log}
+
+
+def captured_simulation(name: str) -> tuple[tuple[Any, ...], dict[str, Any]]:
+    """The arguments of the ``simulate`` call that ``experiments.run(name)`` makes."""
+    import sys
+
+    from ppp_pin import experiments, sim
+
+    real, captured = sim.simulate, {}
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        captured["call"] = (args, kwargs)
+        return real(*args, **kwargs)
+
+    modules = [m for m in list(sys.modules.values()) if getattr(m, "simulate", None) is real]
+    for module in modules:
+        module.simulate = spy  # type: ignore[attr-defined]
+    try:
+        experiments.run(name)
+    finally:
+        for module in modules:
+            module.simulate = real  # type: ignore[attr-defined]
+    return captured["call"]
+
+
+class FusedImpedance:
+    """An impedance experiment's controller (``TaskTracking`` of ``Impedance``, position task,
+    measured force) whose law is fused into one function: the same numpy and Pinocchio
+    operations in the same order as ``Impedance._torque`` and ``_resolved_acceleration``,
+    no calls between them, every attribute bound. Run by ppp_pin.sim.simulate in place of the
+    experiment's controller it gives the same arrays, bit for bit: the law's own cost with
+    the Python layers of ppp_pin's control code removed.
+    """
+
+    def __init__(self, controller: Any) -> None:
+        import math
+
+        from ppp_pin.control.operational import _SOLVE1
+
+        self.controller = controller
+        law = controller.law
+        terms = law._terms
+        model, data, frame = terms.model, terms.data, terms.frame_id
+        world = pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        Kd, Kp, Md_inv = law.Kd.dot, law.Kp.dot, law._Md_inv.dot
+        zero, zeros, damping = terms.zero, terms._zero_matrix, terms.damping
+        kinematics, classical = pinocchio.forwardKinematics, pinocchio.getFrameClassicalAcceleration
+        crba, nle, isfinite = pinocchio.crba, pinocchio.nonLinearEffects, math.isfinite
+        self._at: Any = None
+
+        def command(t: float, q: Any, dq: Any, h_e: Any, given: Any) -> np.ndarray:
+            x_d, dx_d, ddx_d = self._at(t)
+            x_e, J, contact = given
+            impedance = Kd(dx_d - J.dot(dq)) + Kp(x_d - x_e) - h_e
+            acceleration = ddx_d + Md_inv(impedance)
+            kinematics(model, data, q, dq, zero)
+            bias = classical(model, data, frame, world)
+            reduced = acceleration - bias.linear
+            B = crba(model, data, q)
+            B += zeros
+            y = _SOLVE1(J, reduced)
+            if not isfinite(sum(y.tolist())):
+                raise np.linalg.LinAlgError("singular J_A")
+            tau = B.dot(y) + (nle(model, data, q, dq) + damping * dq)
+            return tau if contact is None else tau + contact
+
+        self.command = command
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def prepare(self, t: np.ndarray) -> None:
+        self.controller.prepare(t)
+        self._at = self.controller._reference_at
+
+    def uses_kinematics(self, robot: Any) -> bool:
+        return bool(self.controller.uses_kinematics(robot))
+
+    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        return dict(self.controller.signals_at(t))
