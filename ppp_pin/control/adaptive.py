@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate
+from ppp_pin.control._binding import law_kernel
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.errors import DimensionError
 from ppp_pin.robot import Robot
@@ -187,7 +188,32 @@ class SlotineLi:
         ddq_d: np.ndarray,
         theta_hat: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """τ, the estimate's rate θ̂̇ and σ for the state, the reference and θ̂."""
+        """τ [N or N m] (nv,), the estimate's rate θ̂̇ (p,) and σ (nv,) for the state, the
+        reference and θ̂ (p,)."""
+        nv = self.nv
+        q, dq, q_d, dq_d, ddq_d = (
+            _validate.vector(name, value, nv)
+            for name, value in (
+                ("q", q),
+                ("dq", dq),
+                ("q_d", q_d),
+                ("dq_d", dq_d),
+                ("ddq_d", ddq_d),
+            )
+        )
+        theta_hat = _validate.vector("theta_hat", theta_hat, self.p)
+        return self._torque(q, dq, q_d, dq_d, ddq_d, theta_hat)
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_d: np.ndarray,
+        dq_d: np.ndarray,
+        ddq_d: np.ndarray,
+        theta_hat: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`torque`, unvalidated."""
         error = q_d - q
         dq_r = dq_d + self.Lambda.dot(error)  # .dot: the same BLAS products as @, cheaper
         ddq_r = ddq_d + self.Lambda.dot(dq_d - dq)
@@ -234,6 +260,7 @@ class AdaptiveTracking:
         self._rate = np.zeros_like(self._theta_hat)
         self._t_prev = None
         self._reference_at = self.reference._shared
+        self._law_torque = law_kernel(self.law)
         self._logged: list[tuple[np.ndarray, np.ndarray]] = []
 
     def prepare(self, t: np.ndarray) -> None:
@@ -262,7 +289,7 @@ class AdaptiveTracking:
         if self._t_prev is not None:
             self._theta_hat = self._theta_hat + (t - self._t_prev) * self._rate
         self._t_prev = t
-        tau, self._rate, sigma = self.law.torque(q, dq, *reference, self._theta_hat)
+        tau, self._rate, sigma = self._law_torque(q, dq, *reference, self._theta_hat)
         return tau, self._theta_hat, sigma
 
     def __call__(

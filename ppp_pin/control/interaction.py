@@ -34,6 +34,7 @@ from ppp_pin.control.operational import (
     _error,
     _kernel,
     _kinematics,
+    _reference,
     _resolved_acceleration,
     _shares_kinematics,
     _split_pose,
@@ -144,7 +145,7 @@ class Impedance:
     ) -> np.ndarray:
         """τ (nv,) for the state, the reference x_d, ẋ_d, ẍ_d (m,) and the measured h_e (3,)."""
         q, dq = _state(self.model, q, dq)
-        x_d = _validate.vector("x_d", x_d, task_dimension(self.task))
+        x_d, dx_d, ddx_d = _reference(self.task, x_d=x_d, dx_d=dx_d, ddx_d=ddx_d)
         return self._torque(q, dq, x_d, dx_d, ddx_d, _validate.vector("h_e", h_e, 3))
 
     def _torque(
@@ -230,6 +231,13 @@ class Admittance:
         self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
     ) -> np.ndarray:
         """z̈̃ = M_t⁻¹ (h_A − K_Dt ż̃ − K_Pt z̃), (m,), for z̃ = x_d − x_t [m] and h_A [N]."""
+        z, dz, h_A = _reference(self.task, z=z, dz=dz, h_A=h_A)
+        return self._compliant_frame_acceleration(z, dz, h_A)
+
+    def _compliant_frame_acceleration(
+        self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`compliant_frame_acceleration`, unvalidated."""
         return self._Mt_inv.dot(h_A - self.Kdt.dot(dz) - self.Kpt.dot(z))  # type: ignore[attr-defined]
 
     def torque(
@@ -243,7 +251,7 @@ class Admittance:
     ) -> np.ndarray:
         """τ (nv,) tracking the compliant frame x_t, ẋ_t, ẍ_t (m,), with the measured h_e (3,)."""
         q, dq = _state(self.model, q, dq)
-        x_t = _validate.vector("x_t", x_t, task_dimension(self.task))
+        x_t, dx_t, ddx_t = _reference(self.task, x_t=x_t, dx_t=dx_t, ddx_t=ddx_t)
         return self._torque(q, dq, x_t, dx_t, ddx_t, _validate.vector("h_e", h_e, 3))
 
     def _torque(
@@ -355,7 +363,7 @@ class AdmittanceController:
             step = t - self._t
             self._dz = self._dz + step * self._ddz
             self._z = self._z + step * self._dz
-        self._ddz = self.law.compliant_frame_acceleration(
+        self._ddz = self.law._compliant_frame_acceleration(
             self._z, self._dz, _force(h_e, self.law.task)
         )
         self._t = t
@@ -423,10 +431,12 @@ class ForceControl:
 
     def position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
         """x_F = K_F (f_d − f_e) + x_I [m], (m,), with x_I the state of K_I / s."""
+        force_error, x_I = _reference(self.task, force_error=force_error, x_I=x_I)
         return self.Kf.dot(force_error) + x_I
 
     def integral_rate(self, force_error: np.ndarray) -> np.ndarray:
         """ẋ_I = K_I (f_d − f_e) [m/s], (m,)."""
+        (force_error,) = _reference(self.task, force_error=force_error)
         return self.Ki.dot(force_error)
 
     def torque(
@@ -600,8 +610,8 @@ class ForceController:
                 self._x_I = offset - law.Kf @ force_error
         else:
             self._x_I = self._x_I + (t - self._t) * self._rate  # type: ignore[operator]
-        x_F = law.position_reference(force_error, self._x_I)
-        self._rate = law.integral_rate(force_error)
+        x_F = law.Kf.dot(force_error) + self._x_I  # law.position_reference, unvalidated
+        self._rate = law.Ki.dot(force_error)  # law.integral_rate
         self._t = t
         if kinematics is None:
             return self._law_torque(q, dq, h_e, x_F, x_d), x_F

@@ -9,11 +9,22 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ppp_pin import _validate
+from ppp_pin.control._binding import law_kernel
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
 
 __all__ = ["JointInverseDynamics", "JointPD", "JointTracking"]
+
+
+def _joint_vectors(robot: Robot, **vectors: Any) -> tuple[np.ndarray, ...]:
+    """Each of ``vectors`` validated, in the order given: positions (names ``q``, ``q_d``) of
+    nq entries, velocities and accelerations of nv (the public ``torque`` methods' boundary)."""
+    return tuple(
+        _validate.vector(name, value, robot.nq if name in ("q", "q_d") else robot.nv)
+        for name, value in vectors.items()
+    )
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -40,7 +51,12 @@ class JointPD:
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, nv))
 
     def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray) -> np.ndarray:
-        """τ for the state (q, q̇) and the set point q_d."""
+        """τ [N or N m] (nv,) for the state (q, q̇) and the set point q_d."""
+        q, dq, q_d = _joint_vectors(self.model, q=q, dq=dq, q_d=q_d)
+        return self._torque(q, dq, q_d)
+
+    def _torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+        """:meth:`torque`, unvalidated."""
         tau = self.Kp.dot(q_d - q) - self.Kd.dot(dq)
         if self.gravity_compensation:
             tau = tau + pin.computeGeneralizedGravity(self.model.model, self.model.data, q)
@@ -94,7 +110,19 @@ class JointInverseDynamics:
         dq_d: np.ndarray,
         ddq_d: np.ndarray,
     ) -> np.ndarray:
-        """τ for the state (q, q̇) and the reference (q_d, q̇_d, q̈_d)."""
+        """τ [N or N m] (nv,) for the state (q, q̇) and the reference (q_d, q̇_d, q̈_d)."""
+        vectors = _joint_vectors(self.model, q=q, dq=dq, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d)
+        return self._torque(*vectors)
+
+    def _torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_d: np.ndarray,
+        dq_d: np.ndarray,
+        ddq_d: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`torque`, unvalidated."""
         y = ddq_d + self.Kd.dot(dq_d - dq) + self.Kp.dot(q_d - q)
         tau = pin.rnea(self.model.model, self.model.data, q, dq, y)
         return tau + self._damping * dq  # type: ignore[attr-defined]
@@ -122,6 +150,7 @@ class JointTracking:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_reference_at", self.reference._shared)
+        object.__setattr__(self, "_law_torque", law_kernel(self.law))
 
     def reset(self) -> None:
         """No internal state."""
@@ -140,8 +169,8 @@ class JointTracking:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
         q_d, dq_d, ddq_d = self._reference_at(t)  # type: ignore[attr-defined]
         if self.feedforward:
-            return self.law.torque(q, dq, q_d, dq_d, ddq_d)
-        return self.law.torque(q, dq, q_d)
+            return self._law_torque(q, dq, q_d, dq_d, ddq_d)  # type: ignore[attr-defined]
+        return self._law_torque(q, dq, q_d)  # type: ignore[attr-defined]
 
     def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
@@ -152,5 +181,5 @@ class JointTracking:
         self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray, ddq_d: np.ndarray
     ) -> np.ndarray:
         if self.feedforward:
-            return self.law.torque(q, dq, q_d, dq_d, ddq_d)
-        return self.law.torque(q, dq, q_d)
+            return self._law_torque(q, dq, q_d, dq_d, ddq_d)  # type: ignore[attr-defined]
+        return self._law_torque(q, dq, q_d)  # type: ignore[attr-defined]

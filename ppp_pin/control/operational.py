@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
+from ppp_pin.control._binding import law_kernel as _kernel
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.errors import DimensionError, InvalidArgumentError
@@ -282,19 +283,6 @@ def _tracking_torque(
     )
 
 
-def _kernel(law: Any) -> Any:
-    """The law's unvalidated ``_torque`` if its ``torque`` is a packaged one, else ``torque``.
-
-    For the binders: the simulator's q, q̇, h_e and a trajectory's references are valid
-    already. A law class outside ppp_pin that overrides ``torque`` keeps its own.
-    """
-    kernel = getattr(law, "_torque", None)
-    public = getattr(type(law), "torque", None)
-    if kernel is not None and getattr(public, "__module__", "").startswith("ppp_pin."):
-        return kernel
-    return law.torque
-
-
 def _shares_kinematics(law: Any, robot: Robot) -> bool:
     """Whether ``law``'s kernel may take x_e and J_A from the simulator's pass on ``robot``
     (``Controller.uses_kinematics``): a packaged law of the position task whose model is
@@ -304,6 +292,12 @@ def _shares_kinematics(law: Any, robot: Robot) -> bool:
         and getattr(law, "task", None) == "position"
         and _kernel(law) == getattr(law, "_torque", None)
     )
+
+
+def _reference(task: str, **vectors: Any) -> tuple[np.ndarray, ...]:
+    """Each of ``vectors`` validated as a task vector (m,), in the order given."""
+    m = task_dimension(task)
+    return tuple(_validate.vector(name, value, m) for name, value in vectors.items())
 
 
 def _state(robot: Robot, q: Any, dq: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -425,7 +419,7 @@ class OperationalInverseDynamics:
     ) -> np.ndarray:
         """τ (nv,) for the state (q, q̇) and the reference x_d, ẋ_d, ẍ_d (m,) each."""
         q, dq = _state(self.model, q, dq)
-        x_d = _validate.vector("x_d", x_d, task_dimension(self.task))
+        x_d, dx_d, ddx_d = _reference(self.task, x_d=x_d, dx_d=dx_d, ddx_d=ddx_d)
         return self._torque(q, dq, x_d, dx_d, ddx_d)
 
     def _torque(
