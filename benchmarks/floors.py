@@ -221,7 +221,7 @@ class FusedImpedance:
     def __init__(self, controller: Any) -> None:
         import math
 
-        from ppp_pin.control.operational import _SOLVE1
+        from ppp_pin._linalg import _SOLVE1
 
         self.controller = controller
         law = controller.law

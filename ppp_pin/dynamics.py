@@ -235,6 +235,7 @@ class _Terms:
         self.zero.setflags(write=False)
         self._zero_matrix = np.zeros((self.nv, self.nv))
         self._zero_matrix.setflags(write=False)
+        self._pose_pieces: tuple[np.ndarray, ...] | None = None
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         # CRBA fills the upper triangle and Pinocchio's Python binding copies it into the
@@ -276,13 +277,35 @@ class _Terms:
         )
         return acc.linear.copy()  # the first three of acc.vector
 
+    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x_e (6,) and J_A (6, nv) of the pose task at q: the numbers of ``task_pose(robot,
+        q, "pose")`` and ``task_jacobian(robot, q, "pose")`` from one pass of each kind; the
+        ZYZ angles, T⁺ and J are kept for :meth:`reduced_acceleration` at the same q."""
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
+        ).reshape(6, self.nv)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        T = self.data.oMf[self.frame_id].homogeneous
+        angles = kinematics._euler_zyz(T[:3, :3])
+        T_inv = kinematics._T_inverse(angles, kinematics._ANALYTICAL_DAMPING)
+        self._pose_pieces = (q.copy(), angles, T_inv, J)
+        return np.concatenate([T[:3, 3], angles]), kinematics._analytical(J, T_inv)
+
     def reduced_acceleration(
         self, q: np.ndarray, dq: np.ndarray, acceleration: np.ndarray, task: str
     ) -> np.ndarray:
         """a − J̇_A q̇ (m,) for a task acceleration a: the same numbers as
         ``acceleration - self.task_jacobian_dot_times_dq(q, dq, task)``."""
         if task != "position":
-            return acceleration - task_jacobian_dot_times_dq(self.robot, q, dq, task)
+            pieces = self._pose_pieces
+            if pieces is None or not np.array_equal(pieces[0], q):
+                self.pose_and_jacobian(q)
+            _, angles, T_inv, J = self._pose_pieces  # type: ignore[misc]
+            pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
+            acc = pin.getFrameClassicalAcceleration(
+                self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
+            ).vector
+            return acceleration - kinematics._analytical_bias(angles, T_inv, J, dq, acc.copy())
         pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
         acc = pin.getFrameClassicalAcceleration(
             self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin import _validate
+from ppp_pin import _linalg, _validate
 from ppp_pin.errors import (
     DimensionError,
     FrameNotFoundError,
@@ -47,6 +47,7 @@ __all__ = [
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _ROTATION_TOL = 1e-6  # |R^T R - I| accepted by euler_zyz
+_ANALYTICAL_DAMPING = 1e-6  # λ of T(φ)⁺ in the analytical Jacobian
 
 #: DH frame of the report (key) and the URDF frame that carries it (value).
 PPP_DH_FRAMES = {"B_T_0": "link0", "B_T_1": "link1", "B_T_2": "link2", "B_T_E": "ee"}
@@ -241,6 +242,11 @@ def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray
             f"R must be a rotation matrix (R^T R = I within {_ROTATION_TOL:g}, det R = +1), "
             f"got |R^T R - I| = {orthogonality:.3g}, det R = {np.linalg.det(R):.6g}"
         )
+    return _euler_zyz(R, branch, singular_tol)
+
+
+def _euler_zyz(R: np.ndarray, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray:
+    """:func:`euler_zyz` of a float rotation matrix, unchecked."""
     sin_theta = np.hypot(R[0, 2], R[1, 2])
     if sin_theta < singular_tol:
         if R[2, 2] > 0:
@@ -265,7 +271,12 @@ def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray
 
 def T_zyz(angles: Any) -> np.ndarray:
     """T(φ), 3x3, with ω = T(φ) φ̇ for ZYZ angles (Siciliano eq. 3.64); singular at sin θ = 0."""
-    phi, theta, _ = _validate.vector("angles", angles, 3)
+    return _T_zyz(_validate.vector("angles", angles, 3))
+
+
+def _T_zyz(angles: np.ndarray) -> np.ndarray:
+    """:func:`T_zyz` of float angles (3,), unvalidated."""
+    phi, theta, _ = angles
     return np.array(
         [
             [0.0, -np.sin(phi), np.cos(phi) * np.sin(theta)],
@@ -280,7 +291,7 @@ def analytical_jacobian(
     q: Any,
     frame: str | None = None,
     branch: int = 1,
-    damping: float = 1e-6,
+    damping: float = _ANALYTICAL_DAMPING,
 ) -> np.ndarray:
     """Analytical Jacobian J_A = T_A(φ)⁻¹ J, (6, nv), with ZYZ Euler-angle rates as angular rows.
 
@@ -290,10 +301,19 @@ def analytical_jacobian(
     """
     J = geometric_jacobian(robot, q, frame)
     angles = euler_zyz(forward(robot, q, frame)[:3, :3], branch=branch)
-    T = T_zyz(angles)
-    T_inv = T.T @ np.linalg.inv(T @ T.T + damping**2 * np.eye(3))
+    return _analytical(J, _T_inverse(angles, damping))
+
+
+def _T_inverse(angles: np.ndarray, damping: float) -> np.ndarray:
+    """T(φ)⁺ = Tᵀ (T Tᵀ + λ² I)⁻¹ of float ZYZ angles (3,) (:func:`analytical_jacobian`)."""
+    T = _T_zyz(angles)
+    return T.T.dot(_linalg.inv(T.dot(T.T) + damping**2 * np.eye(3)))
+
+
+def _analytical(J: np.ndarray, T_inv: np.ndarray) -> np.ndarray:
+    """J_A = diag(I, T⁺) J of a geometric Jacobian J (6, nv)."""
     J_A = J.copy()
-    J_A[3:] = T_inv @ J[3:]
+    J_A[3:] = T_inv.dot(J[3:])
     return J_A
 
 
@@ -431,8 +451,13 @@ def inverse_numeric(
 
 def T_zyz_dot(angles: Any, rates: Any) -> np.ndarray:
     """Ṫ(φ, φ̇), the time derivative of :func:`T_zyz` for Euler rates φ̇ [rad/s]."""
-    phi, theta, _ = _validate.vector("angles", angles, 3)
-    dphi, dtheta, _ = _validate.vector("rates", rates, 3)
+    return _T_zyz_dot(_validate.vector("angles", angles, 3), _validate.vector("rates", rates, 3))
+
+
+def _T_zyz_dot(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """:func:`T_zyz_dot` of float angles and rates (3,), unvalidated."""
+    phi, theta, _ = angles
+    dphi, dtheta, _ = rates
     sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
     return np.array(
         [
@@ -449,16 +474,21 @@ def analytical_jacobian_dot_times_dq(
     dq: Any,
     frame: str | None = None,
     branch: int = 1,
-    damping: float = 1e-6,
+    damping: float = _ANALYTICAL_DAMPING,
 ) -> np.ndarray:
     """J̇_A q̇, (6,): linear part p̈ at q̈ = 0; angular part T⁻¹ (J̇_O q̇ − Ṫ φ̇)."""
     q = _configuration(robot, q)
     dq = _velocity(robot, "dq", dq)
     angles = euler_zyz(forward(robot, q, frame)[:3, :3], branch=branch)
-    T = T_zyz(angles)
-    T_inv = T.T @ np.linalg.inv(T @ T.T + damping**2 * np.eye(3))
+    T_inv = _T_inverse(angles, damping)
     J = geometric_jacobian(robot, q, frame)
-    rates = T_inv @ (J[3:] @ dq)
-    acc = jacobian_dot_times_dq(robot, q, dq, frame)
-    acc[3:] = T_inv @ (acc[3:] - T_zyz_dot(angles, rates) @ rates)
+    return _analytical_bias(angles, T_inv, J, dq, jacobian_dot_times_dq(robot, q, dq, frame))
+
+
+def _analytical_bias(
+    angles: np.ndarray, T_inv: np.ndarray, J: np.ndarray, dq: np.ndarray, acc: np.ndarray
+) -> np.ndarray:
+    """J̇_A q̇ from the angles, T⁺, the geometric J and J̇ q̇ (``acc``, (6,), changed)."""
+    rates = T_inv.dot(J[3:].dot(dq))
+    acc[3:] = T_inv.dot(acc[3:] - _T_zyz_dot(angles, rates).dot(rates))
     return acc

@@ -422,3 +422,45 @@ def test_a_non_additive_model_is_integrated_by_pinocchio(tmp_path):
         q = pin.integrate(robot.model, q, dq * 1e-3)
     assert _same(sim.q[200], q)
     assert abs(np.arctan2(q[1], q[0])) > 1e-3  # the joint turned
+
+
+def test_linalg_kernels_equal_numpy_and_raise_as_numpy():
+    from ppp_pin import _linalg
+
+    rng = np.random.default_rng(11)
+    for n in (3, 6, 7):
+        for _ in range(50):
+            A, S = rng.normal(size=(n, n)), rng.normal(size=(n, n))
+            S = S @ S.T
+            b, Bm = rng.normal(size=n), rng.normal(size=(n, 4))
+            assert _same(_linalg.solve(A, b), np.linalg.solve(A, b))
+            assert _same(_linalg.solve(A, Bm), np.linalg.solve(A, Bm))
+            assert _same(_linalg.inv(A), np.linalg.inv(A))
+            assert _same(_linalg.eigvalsh(S), np.linalg.eigvalsh(S))
+    singular = np.zeros((3, 3))
+    with np.errstate(invalid="ignore"):
+        for call in (
+            lambda: _linalg.inv(singular),
+            lambda: _linalg.solve(singular, np.ones(3)),
+            lambda: _linalg.solve(singular, np.ones((3, 2))),
+        ):
+            with pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
+                call()
+
+
+@pytest.mark.parametrize("arm", ["ur5", "panda"])
+def test_pose_kernels_equal_the_public_pose_functions(arm):
+    robot = load_arm(arm)
+    terms = dynamics._Terms(robot)
+    rng = np.random.default_rng(12)
+    for _ in range(30):
+        q = rng.uniform(np.maximum(robot.q_lower, -3.0), np.minimum(robot.q_upper, 3.0))
+        dq, a = rng.normal(size=robot.nv), rng.normal(size=6)
+        x_e, J_A = terms.pose_and_jacobian(q)
+        assert _same(x_e, task_pose(robot, q, "pose"))
+        assert _same(J_A, dynamics.task_jacobian(robot, q, "pose"))
+        expected = a - dynamics.task_jacobian_dot_times_dq(robot, q, dq, "pose")
+        assert _same(terms.reduced_acceleration(q, dq, a, "pose"), expected)
+        other = q + 0.1  # pieces of another q are not reused
+        expected = a - dynamics.task_jacobian_dot_times_dq(robot, other, dq, "pose")
+        assert _same(terms.reduced_acceleration(other, dq, a, "pose"), expected)

@@ -17,7 +17,6 @@ laws of :mod:`ppp_pin.control.interaction`.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
+from ppp_pin._linalg import solve as _solve
 from ppp_pin.control._binding import law_kernel as _kernel
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.redundancy import Redundancy
@@ -48,24 +48,6 @@ __all__ = [
 
 #: Dimension m of each end-effector task.
 TASK_DIMENSIONS = {"position": 3, "pose": 6}
-
-# numpy's LAPACK gesv gufunc behind np.linalg.solve, for a vector right-hand side.
-_SOLVE1 = getattr(getattr(np.linalg, "_umath_linalg", None), "solve1", None)
-
-
-def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.linalg.solve(A, b)`` for a square A (m, m) and b (m,), bit for bit, cheaper.
-
-    The gufunc np.linalg.solve calls, without its wrapper's checks (3 of its 4 µs for a 3x3);
-    a result that is not finite (a singular A: numpy then also warns "invalid value") is
-    recomputed by np.linalg.solve itself, which raises LinAlgError as before.
-    """
-    if _SOLVE1 is not None:
-        y = _SOLVE1(A, b)
-        if math.isfinite(sum(y.tolist())):
-            return y
-    return np.linalg.solve(A, b)
-
 
 #: Where a pose task's 6-vector signal logs its last three components (ZYZ angles [rad] and
 #: their rates, or moments [N m]); its first three stay under the signal's own name.
@@ -144,10 +126,10 @@ def _pose_and_jacobian(
     terms: dynamics._Terms, q: np.ndarray, task: str
 ) -> tuple[np.ndarray, np.ndarray]:
     """x_e (:func:`task_pose`) and J_A (:func:`~ppp_pin.dynamics.task_jacobian`) at q."""
-    J_A = terms.task_jacobian(q, task)
     if task == "position":
+        J_A = terms.task_jacobian(q, task)
         return terms.placed_position(), J_A
-    return task_pose(terms.robot, q, task), J_A
+    return terms.pose_and_jacobian(q)
 
 
 def task_force(h_e: Any, task: str = "position") -> np.ndarray:

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin import dynamics, kinematics
+from ppp_pin import dynamics
 from ppp_pin.control.interaction import ForceControl, ForceController, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointTracking
 from ppp_pin.control.operational import (
@@ -54,7 +54,7 @@ from ppp_pin.control.operational import (
 )
 from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import ExperimentError
+from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -397,15 +397,17 @@ def task_diagnostics(
     Both are functions of q alone (:mod:`ppp_pin.control.redundancy`), so evaluating them at
     the logged states gives what the law used at each sample.
     """
+    if task != "pose":
+        raise InvalidArgumentError(f"task_diagnostics is for the pose task, got {task!r}")
     mu = np.empty(len(q))
     damping = np.empty(len(q))
     phi = np.empty((len(q), 3))
-    for k, q_k in enumerate(q):
-        inverse = redundancy.inverse(
-            dynamics.task_jacobian(robot, q_k, task), dynamics.mass_matrix(robot, q_k)
-        )
+    terms = dynamics._Terms(robot)  # the law's kernels: its x_e, J_A and B, bit for bit
+    for k, q_k in enumerate(np.asarray(q, dtype=float)):
+        x_e, J_A = terms.pose_and_jacobian(q_k)
+        inverse = redundancy.inverse(J_A, terms.mass_matrix(q_k))
         mu[k], damping[k] = inverse.mu_min, inverse.damping
-        phi[k] = kinematics.euler_zyz(kinematics.forward(robot, q_k)[:3, :3])
+        phi[k] = x_e[3:]  # = euler_zyz(forward(q)[:3, :3])
     return {"mu_min": mu, "task_damping": damping, "phi": phi}
 
 

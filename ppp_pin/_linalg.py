@@ -1,0 +1,52 @@
+"""numpy.linalg's LAPACK kernels for small float64 matrices, without the wrappers (issue 7).
+
+Each function calls the gufunc that ``np.linalg.solve`` / ``inv`` / ``eigvalsh`` calls, so it
+returns the same numbers bit for bit, without the wrapper's conversions and checks (3 to 8 µs
+of its cost for a 3x3 or 6x6 matrix). A result that is not finite (a singular matrix: numpy
+may then also warn "invalid value") is recomputed by the numpy function itself, which raises
+its LinAlgError as before. The arguments must be float64 arrays of valid shapes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_UMATH = getattr(np.linalg, "_umath_linalg", None)
+_SOLVE1 = getattr(_UMATH, "solve1", None)  # b (m,)
+_SOLVE = getattr(_UMATH, "solve", None)  # b (m, k)
+_INV = getattr(_UMATH, "inv", None)
+_EIGVALSH = getattr(_UMATH, "eigvalsh_lo", None)  # np.linalg.eigvalsh's default UPLO="L"
+
+
+def _finite(x: np.ndarray) -> bool:
+    return math.isfinite(sum(x.ravel().tolist()))
+
+
+def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(A, b)`` for a square A (m, m) and b (m,) or (m, k)."""
+    gufunc = _SOLVE1 if b.ndim == 1 else _SOLVE
+    if gufunc is not None:
+        x = gufunc(A, b, signature="dd->d")
+        if _finite(x):
+            return x
+    return np.linalg.solve(A, b)
+
+
+def inv(A: np.ndarray) -> np.ndarray:
+    """``np.linalg.inv(A)`` for a square A (m, m)."""
+    if _INV is not None:
+        x = _INV(A, signature="d->d")
+        if _finite(x):
+            return x
+    return np.linalg.inv(A)
+
+
+def eigvalsh(A: np.ndarray) -> np.ndarray:
+    """``np.linalg.eigvalsh(A)`` (ascending, from the lower triangle) for a symmetric A."""
+    if _EIGVALSH is not None:
+        w = _EIGVALSH(A, signature="d->d")
+        if _finite(w):
+            return w
+    return np.linalg.eigvalsh(A)
