@@ -10,6 +10,7 @@ its LinAlgError as before. The arguments must be float64 arrays of valid shapes.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -20,33 +21,25 @@ _INV = getattr(_UMATH, "inv", None)
 _EIGVALSH = getattr(_UMATH, "eigvalsh_lo", None)  # np.linalg.eigvalsh's default UPLO="L"
 
 
-def _finite(x: np.ndarray) -> bool:
-    return math.isfinite(sum(x.ravel().tolist()))
+def _checked(gufunc: Any, numpy_function: Any, *arrays: np.ndarray) -> np.ndarray:
+    """``gufunc(*arrays)``, or ``numpy_function(*arrays)`` if it is missing or not finite."""
+    if gufunc is not None:
+        x = gufunc(*arrays, signature="dd->d" if len(arrays) == 2 else "d->d")
+        if math.isfinite(sum(x.ravel().tolist())):
+            return x
+    return numpy_function(*arrays)
 
 
 def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.linalg.solve(A, b)`` for a square A (m, m) and b (m,) or (m, k)."""
-    gufunc = _SOLVE1 if b.ndim == 1 else _SOLVE
-    if gufunc is not None:
-        x = gufunc(A, b, signature="dd->d")
-        if _finite(x):
-            return x
-    return np.linalg.solve(A, b)
+    return _checked(_SOLVE1 if b.ndim == 1 else _SOLVE, np.linalg.solve, A, b)
 
 
 def inv(A: np.ndarray) -> np.ndarray:
     """``np.linalg.inv(A)`` for a square A (m, m)."""
-    if _INV is not None:
-        x = _INV(A, signature="d->d")
-        if _finite(x):
-            return x
-    return np.linalg.inv(A)
+    return _checked(_INV, np.linalg.inv, A)
 
 
 def eigvalsh(A: np.ndarray) -> np.ndarray:
     """``np.linalg.eigvalsh(A)`` (ascending, from the lower triangle) for a symmetric A."""
-    if _EIGVALSH is not None:
-        w = _EIGVALSH(A, signature="d->d")
-        if _finite(w):
-            return w
-    return np.linalg.eigvalsh(A)
+    return _checked(_EIGVALSH, np.linalg.eigvalsh, A)
