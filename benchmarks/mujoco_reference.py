@@ -23,15 +23,18 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from floors import captured_simulation
 
 from ppp_pin.trajectory import Constant, CubicSpline, Sinusoid, Trajectory
 
 MJCF = Path(__file__).resolve().parent / "ppp.xml"
+LINK_MJCF = Path(__file__).resolve().parent / "link1dof.xml"
 
 
-def load_model(disable_limits: bool = False) -> mujoco.MjModel:
-    """The PPP of ``ppp.xml``; ``disable_limits`` for runs without end stops ("record")."""
-    model = mujoco.MjModel.from_xml_path(str(MJCF))
+def load_model(disable_limits: bool = False, path: Path = MJCF) -> mujoco.MjModel:
+    """The PPP of ``ppp.xml`` (or the model at ``path``); ``disable_limits`` for runs without
+    end stops ("record")."""
+    model = mujoco.MjModel.from_xml_path(str(path))
     if disable_limits:
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_LIMIT
     return model
@@ -82,6 +85,33 @@ class JointInverseDynamicsLaw:
         y = ddq_d + self.Kd @ (dq_d - data.qvel) + self.Kp @ (q_d - data.qpos)
         mujoco.mj_mulM(model, data, self.By, y)
         return self.scale * (self.By + data.qfrc_bias)
+
+
+class AdaptiveLaw:
+    """The Slotine-Li law of an adaptive experiment (report §8), with its θ̂ (the law's state).
+
+    The experiment's own ``SlotineLi`` (its regressor: the closed-form link or Pinocchio's
+    joint torque regressor) and reference, called as a MuJoCo user reusing ppp-pin's law
+    would: θ̂ advanced by forward Euler over the time since the last sample, then
+    τ, θ̂̇ = law(q, q̇, q_d, q̇_d, q̈_d, θ̂).
+    """
+
+    def __init__(self, controller: Any) -> None:
+        self.kernel = controller.law._torque
+        self.reference = controller.reference
+        self.theta0 = np.array(controller.theta0, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        self.theta_hat, self.rate, self.t = self.theta0.copy(), np.zeros_like(self.theta0), None
+
+    def __call__(self, t: float, model: Any, data: Any) -> np.ndarray:
+        if self.t is not None:
+            self.theta_hat = self.theta_hat + (t - self.t) * self.rate
+        self.t = t
+        q_d, dq_d, ddq_d = self.reference(t)
+        tau, self.rate, _ = self.kernel(data.qpos, data.qvel, q_d, dq_d, ddq_d, self.theta_hat)
+        return tau
 
 
 class OperationalPDLaw:
@@ -137,9 +167,13 @@ def simulate(
     dt: float,
     torque_limit: float,
     disable_limits: bool = False,
+    path: Path = MJCF,
 ) -> Log:
-    """Run ``law`` on the PPP from (q0, 0): compile the MJCF, then the step1/law/step2 loop."""
-    model = load_model(disable_limits)
+    """Run ``law`` on the PPP (or the model at ``path``) from (q0, 0): compile the MJCF, then
+    the step1/law/step2 loop."""
+    if hasattr(law, "reset"):
+        law.reset()
+    model = load_model(disable_limits, path)
     model.opt.timestep = dt
     data = mujoco.MjData(model)
     data.qpos[:] = q0
@@ -169,7 +203,9 @@ class Reference:
     steps: int
 
 
-def _run(law: Any, q0: np.ndarray, config: Any, disable_limits: bool = False) -> Callable[[], Log]:
+def _run(
+    law: Any, q0: np.ndarray, config: Any, disable_limits: bool = False, path: Path = MJCF
+) -> Callable[[], Log]:
     def run() -> Log:
         return simulate(
             law,
@@ -178,6 +214,7 @@ def _run(law: Any, q0: np.ndarray, config: Any, disable_limits: bool = False) ->
             dt=config.dt,
             torque_limit=config.torque_limit,
             disable_limits=disable_limits,
+            path=path,
         )
 
     return run
@@ -186,7 +223,7 @@ def _run(law: Any, q0: np.ndarray, config: Any, disable_limits: bool = False) ->
 def for_experiment(name: str, config: Any) -> Reference | None:
     """The MuJoCo reference of experiment ``name`` run with ``config``, or None if none exists.
 
-    Joint-space experiments of sections 6-7 have one (same law, gains, reference, q0,
+    Joint-space experiments of sections 6-8 have one (same law, gains, reference, q0,
     duration, step, saturation); joint_limits="record" runs disable MuJoCo's limits.
     """
     steps = round(config.duration / config.dt)
@@ -208,6 +245,14 @@ def for_experiment(name: str, config: Any) -> Reference | None:
         q0 = reference(config.times[0])[0]
         record = config.joint_limits == "record"
         return Reference(f"mujoco[{name}]", _run(law, q0, config, record), steps)
+    if name in ("adaptive_1dof", "adaptive_ppp"):
+        args, _ = captured_simulation(name)
+        controller, q0 = args[1], np.asarray(args[2], dtype=float)
+        path = LINK_MJCF if name == "adaptive_1dof" else MJCF
+        record = config.joint_limits == "record"
+        return Reference(
+            f"mujoco[{name}]", _run(AdaptiveLaw(controller), q0, config, record, path), steps
+        )
     return None
 
 
