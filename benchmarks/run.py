@@ -5,7 +5,10 @@
 
 In one process, interleaved (round-robin rounds, median per case), it times:
 
-- every registered experiment's ``experiments.run(name)`` (no saving), per step;
+- every registered experiment's simulation (its ``simulate`` call, recorded from a run and
+  replayed: the model and the step loop, what the MuJoCo reference times, the column the
+  targets are judged on) and its whole ``experiments.run(name)`` (configuration checks, robot,
+  simulation, metrics, result; no saving), per step;
 - a MuJoCo reference of the same plant (benchmarks/ppp.xml) and law for the joint-space
   experiments (mj_step1 -> Python law -> mj_step2), and two operational laws;
 - the Pinocchio-calls-only floor of each experiment (its recorded Pinocchio calls replayed);
@@ -48,6 +51,7 @@ import mujoco_reference
 
 from ppp_pin import experiments, load_robot
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.sim import simulate
 
 HERE = Path(__file__).resolve().parent
 DIGESTS = HERE / "digests.json"
@@ -83,6 +87,7 @@ class ExperimentCase:
     name: str
     section: int
     case: Case
+    simulation: Case
     floor: Case
     reference: Case | None
     result: Any
@@ -140,12 +145,14 @@ def discover(notes: list[str]) -> list[ExperimentCase]:
             continue
         steps = result.sim.settings.steps
         counts = {key: value / steps for key, value in calls.counts().most_common()}
+        args, kwargs = floors.captured_simulation(name)
         reference = mujoco_reference.for_experiment(name, config)
         found.append(
             ExperimentCase(
                 name=name,
                 section=spec.section,
                 case=Case(name, lambda name=name: experiments.run(name), steps),
+                simulation=Case(f"sim[{name}]", lambda a=args, k=kwargs: simulate(*a, **k), steps),
                 floor=Case(f"pinocchio-floor[{name}]", calls.replay, steps),
                 reference=None
                 if reference is None
@@ -211,8 +218,6 @@ def issue_cases(robot: Any) -> tuple[list[Case], Any]:
 def fused_impedance() -> tuple[Case, Callable[[], str]]:
     """impedance_contact's simulation with its law fused (floors.FusedImpedance), and the
     check that it gives the experiment's arrays."""
-    from ppp_pin.sim import simulate
-
     args, kwargs = floors.captured_simulation("impedance_contact")
     fused = floors.FusedImpedance(args[1])
     steps = round(kwargs["duration"] / kwargs.get("dt", 1e-3))
@@ -380,39 +385,40 @@ def correctness(found: list[ExperimentCase], issue: Any, robot: Any) -> list[str
 
 def table(found: list[ExperimentCase], extra: list[Case], pd_reference: Case | None) -> str:
     rows = [
-        "| experiment | steps | ms | µs/step | ratio to MuJoCo | ratio to Pinocchio floor |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| experiment | steps | simulation µs/step | ratio to MuJoCo | whole run µs/step "
+        "| its ratio | ratio to Pinocchio floor |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     pd_us = pd_reference.us_per_step if pd_reference is not None else None
-    for item in found:
-        case = item.case
+
+    def ratio(us: float, item: ExperimentCase) -> str:
         if item.reference is not None:
-            ratio = f"{case.us_per_step / item.reference.us_per_step:.2f}"
-        elif pd_us is not None:
-            ratio = f"{case.us_per_step / pd_us:.2f} (vs joint PD ref)"
-        else:
-            ratio = "n/a"
+            return f"{us / item.reference.us_per_step:.2f}"
+        if pd_us is not None:
+            return f"{us / pd_us:.2f} (vs joint PD ref)"
+        return "n/a"
+
+    for item in found:
+        case, sim = item.case, item.simulation
+        own = ratio(sim.us_per_step, item)
         rows.append(
-            f"| {item.name} | {case.steps} | {1e3 * case.median:.1f} | {case.us_per_step:.2f} "
-            f"| {ratio} | {case.us_per_step / item.floor.us_per_step:.1f} |"
+            f"| {item.name} | {case.steps} | {sim.us_per_step:.2f} | {own} "
+            f"| {case.us_per_step:.2f} | {ratio(case.us_per_step, item)} "
+            f"| {sim.us_per_step / item.floor.us_per_step:.1f} |"
         )
     for item in found:
         for case in (item.reference, item.floor):
             if case is not None:
-                rows.append(
-                    f"| {case.label} | {case.steps} | {1e3 * case.median:.1f} "
-                    f"| {case.us_per_step:.2f} | | |"
-                )
+                rows.append(f"| {case.label} | {case.steps} | {case.us_per_step:.2f} | | | | |")
     mujoco_10s = next((c for c in extra if c.label == "mujoco[joint_pd_gravity]@10s"), None)
     for case in extra:
-        ratio = ""
+        ratio_text = ""
         if case.label.startswith("stripped-loop") and mujoco_10s is not None:
-            ratio = f"{case.us_per_step / mujoco_10s.us_per_step:.2f}"
+            ratio_text = f"{case.us_per_step / mujoco_10s.us_per_step:.2f}"
         elif case.label.startswith("fused-law") and pd_us is not None:
-            ratio = f"{case.us_per_step / pd_us:.2f} (vs joint PD ref)"
+            ratio_text = f"{case.us_per_step / pd_us:.2f} (vs joint PD ref)"
         rows.append(
-            f"| {case.label} | {case.steps} | {1e3 * case.median:.1f} | {case.us_per_step:.2f} "
-            f"| {ratio} | |"
+            f"| {case.label} | {case.steps} | {case.us_per_step:.2f} | {ratio_text} | | | |"
         )
     return "\n".join(rows)
 
@@ -431,19 +437,22 @@ def targets(
             if item.reference is None:
                 lines.append(f"n/a   {item.name}: no MuJoCo reference of this law")
                 continue
-            ratio = item.case.us_per_step / item.reference.us_per_step
+            ratio = item.simulation.us_per_step / item.reference.us_per_step
+            whole = item.case.us_per_step / item.reference.us_per_step
             verdict = "PASS" if ratio <= TARGET_JOINT_RATIO else "FAIL"
             lines.append(
-                f"{verdict}  {item.name}: {ratio:.2f}x MuJoCo (target <= {TARGET_JOINT_RATIO})"
+                f"{verdict}  {item.name}: {ratio:.2f}x MuJoCo (target <= {TARGET_JOINT_RATIO}; "
+                f"whole run {whole:.2f}x)"
             )
         elif item.section not in OPERATIONAL_SECTIONS:
             lines.append(f"n/a   {item.name}: another robot (section {item.section}), no reference")
         elif pd_reference is not None:
-            ratio = item.case.us_per_step / pd_reference.us_per_step
+            ratio = item.simulation.us_per_step / pd_reference.us_per_step
+            whole = item.case.us_per_step / pd_reference.us_per_step
             verdict = "PASS" if ratio <= TARGET_OPERATIONAL_RATIO else "FAIL"
             lines.append(
                 f"{verdict}  {item.name}: {ratio:.2f}x the MuJoCo joint PD reference "
-                f"(target <= {TARGET_OPERATIONAL_RATIO})"
+                f"(target <= {TARGET_OPERATIONAL_RATIO}; whole run {whole:.2f}x)"
             )
     ours, theirs = issue[0], issue[1]
     ratio = ours.us_per_step / theirs.us_per_step
@@ -510,7 +519,7 @@ def main(argv: list[str] | None = None) -> int:
     os_refs = [Case(r.label, r.run, r.steps) for r in mujoco_reference.operational_references()]
     fused_case, fused_check = fused_impedance()
     os_refs.append(fused_case)
-    cases = [item.case for item in found]
+    cases = [c for item in found for c in (item.case, item.simulation)]
     cases += [c for item in found for c in (item.reference, item.floor) if c is not None]
     cases += issue + os_refs
     print(f"\ntiming {len(cases)} cases, {rounds} rounds, interleaved ...", file=sys.stderr)
