@@ -3,7 +3,8 @@
     /work/venv/bin/python benchmarks/run.py            # full run (about 2-3 minutes)
     /work/venv/bin/python benchmarks/run.py --quick    # 3 rounds, no `ppp-pin report`
 
-In one process, interleaved (round-robin rounds, median per case), it times:
+In one process, interleaved (round-robin rounds; per case the best round, the one least
+disturbed by the shared machine's other load, as timeit advises), it times:
 
 - every registered experiment's simulation (its ``simulate`` call, recorded from a run and
   replayed: the model and the step loop, what the MuJoCo reference times, the column the
@@ -78,8 +79,13 @@ class Case:
         return statistics.median(self.times)
 
     @property
+    def best(self) -> float:
+        return min(self.times)
+
+    @property
     def us_per_step(self) -> float:
-        return 1e6 * self.median / self.steps
+        """The best round's time per step [µs] (rounds disturbed by other load only add)."""
+        return 1e6 * self.best / self.steps
 
 
 @dataclass
@@ -526,7 +532,7 @@ def main(argv: list[str] | None = None) -> int:
     time_rounds(cases, rounds)
     pd_reference = next((i.reference for i in found if i.name == "joint_pd_gravity"), None)
 
-    print(f"\n## Simulation ({rounds} rounds, median)\n")
+    print(f"\n## Simulation ({rounds} rounds, best of each)\n")
     print(table(found, issue + os_refs, pd_reference))
     print("\nPinocchio calls per step (recorded):")
     for item in found:
