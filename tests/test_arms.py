@@ -369,3 +369,24 @@ def test_pose_reference_near_the_zyz_singularity_is_refused(ur5):
         experiments.run(
             "ur5_operational_inverse_dynamics", times=(0.0, 1.0), waypoints=(toward_pole,)
         )
+
+
+@pytest.mark.parametrize("name", ["ur5_impedance_contact", "panda_force_control"])
+def test_diagnostics_recorded_during_the_run_equal_their_recomputation(runs, name):
+    """mu_min and task_damping are recorded as the law computes them; recomputed afterwards
+    from the logged states (a plain Redundancy) they are the same bits, and so is phi."""
+    from ppp_pin.experiments.arms import _redundancy, task_diagnostics
+
+    result = runs[name]
+    fresh = _redundancy(result.config)  # the run's settings, nothing recorded: recomputed
+    plain = Redundancy(
+        singular_threshold=fresh.singular_threshold,
+        q_posture=fresh.q_posture,
+        K_null=fresh.K_null,
+        D_null=fresh.D_null,
+    )
+    robot = load_arm(result.config.arm)
+    again = task_diagnostics(robot, result.sim.q, "pose", plain)
+    for key in ("mu_min", "task_damping", "phi"):
+        assert again[key].tobytes() == np.asarray(result.arrays[key]).tobytes(), key
+    assert np.isfinite(again["mu_min"]).all() and len(again["mu_min"]) == len(result.sim.t)

@@ -42,8 +42,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
-from ppp_pin import dynamics
+from ppp_pin import dynamics, kinematics
 from ppp_pin.control.interaction import ForceControl, ForceController, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointTracking
 from ppp_pin.control.operational import (
@@ -52,7 +53,7 @@ from ppp_pin.control.operational import (
     task_error,
     task_pose,
 )
-from ppp_pin.control.redundancy import Redundancy
+from ppp_pin.control.redundancy import Redundancy, TaskInverse
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.experiments._base import (
@@ -363,9 +364,24 @@ def _q0(robot: Robot, config: ArmConfig) -> np.ndarray:
     return q0
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _RecordingRedundancy(Redundancy):
+    """A :class:`Redundancy` that keeps (μ_min, δ²) of each inverse it computes, in call order:
+    one per sample of a run, as the law used them (:func:`task_diagnostics` reads them)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "record", [])
+
+    def inverse(self, J_A: np.ndarray, B: np.ndarray) -> TaskInverse:
+        result = super().inverse(J_A, B)
+        self.record.append((result.mu_min, result.damping))  # type: ignore[attr-defined]
+        return result
+
+
 def _redundancy(config: ArmConfig) -> Redundancy:
     posture = getattr(config, "q_posture", None)
-    return Redundancy(
+    return _RecordingRedundancy(
         singular_threshold=config.singular_threshold,
         q_posture=posture,
         K_null=getattr(config, "K_null", 0.0) if posture is not None else 0.0,
@@ -395,19 +411,28 @@ def task_diagnostics(
     """Per logged row: ``mu_min``, ``task_damping`` δ² (as the law computed them) and ``phi``.
 
     Both are functions of q alone (:mod:`ppp_pin.control.redundancy`), so evaluating them at
-    the logged states gives what the law used at each sample.
+    the logged states gives what the law used at each sample; a redundancy that recorded them
+    while the run went (one per logged row) is read instead.
     """
     if task != "pose":
         raise InvalidArgumentError(f"task_diagnostics is for the pose task, got {task!r}")
+    q = np.asarray(q, dtype=float)
+    record = getattr(redundancy, "record", None)
+    model, data, frame = robot.model, robot.data, robot.ee_frame_id
+    phi = np.empty((len(q), 3))
+    for k, q_k in enumerate(q):  # = euler_zyz(forward(robot, q_k)[:3, :3])
+        pin.framesForwardKinematics(model, data, q_k)
+        phi[k] = kinematics._euler_zyz(data.oMf[frame].homogeneous[:3, :3])
+    if record is not None and len(record) == len(q):
+        mu, damping = (np.array(column, dtype=float) for column in zip(*record))
+        return {"mu_min": mu, "task_damping": damping, "phi": phi}
     mu = np.empty(len(q))
     damping = np.empty(len(q))
-    phi = np.empty((len(q), 3))
-    terms = dynamics._Terms(robot)  # the law's kernels: its x_e, J_A and B, bit for bit
-    for k, q_k in enumerate(np.asarray(q, dtype=float)):
-        x_e, J_A = terms.pose_and_jacobian(q_k)
-        inverse = redundancy.inverse(J_A, terms.mass_matrix(q_k))
+    terms = dynamics._Terms(robot)  # the law's kernels: its J_A and B, bit for bit
+    for k, q_k in enumerate(q):
+        _, J_A = terms.pose_and_jacobian(q_k)
+        inverse = Redundancy.inverse(redundancy, J_A, terms.mass_matrix(q_k))
         mu[k], damping[k] = inverse.mu_min, inverse.damping
-        phi[k] = x_e[3:]  # = euler_zyz(forward(q)[:3, :3])
     return {"mu_min": mu, "task_damping": damping, "phi": phi}
 
 
