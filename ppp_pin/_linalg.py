@@ -2,9 +2,12 @@
 
 Each function calls the gufunc that ``np.linalg.solve`` / ``inv`` / ``eigvalsh`` calls, so it
 returns the same numbers bit for bit, without the wrapper's conversions and checks (3 to 8 µs
-of its cost for a 3x3 or 6x6 matrix). A result that is not finite (a singular matrix: numpy
-may then also warn "invalid value") is recomputed by the numpy function itself, which raises
-its LinAlgError as before. The arguments must be float64 arrays of valid shapes.
+of its cost for a 3x3 or 6x6 matrix). On a singular (or non-finite) matrix the gufunc runs
+under the caller's floating-point settings, not numpy's: its result is not finite, or (with
+``np.errstate(invalid="raise")`` or warnings as errors) it raises; either way the numpy function
+then recomputes it and raises its own LinAlgError, as before. One difference remains: under
+numpy's default settings the gufunc first warns "invalid value encountered" (RuntimeWarning).
+The arguments must be float64 arrays of valid shapes.
 """
 
 from __future__ import annotations
@@ -22,9 +25,13 @@ _EIGVALSH = getattr(_UMATH, "eigvalsh_lo", None)  # np.linalg.eigvalsh's default
 
 
 def _checked(gufunc: Any, numpy_function: Any, *arrays: np.ndarray) -> np.ndarray:
-    """``gufunc(*arrays)``, or ``numpy_function(*arrays)`` if it is missing or not finite."""
+    """``gufunc(*arrays)``, or ``numpy_function(*arrays)`` (which raises numpy's LinAlgError)
+    if the gufunc is missing, fails, or gives a result that is not finite."""
     if gufunc is not None:
-        x = gufunc(*arrays, signature="dd->d" if len(arrays) == 2 else "d->d")
+        try:
+            x = gufunc(*arrays, signature="dd->d" if len(arrays) == 2 else "d->d")
+        except (FloatingPointError, RuntimeWarning):  # np.errstate(invalid="raise"), -W error
+            return numpy_function(*arrays)
         if math.isfinite(sum(x.ravel().tolist())):
             return x
     return numpy_function(*arrays)

@@ -219,10 +219,13 @@ def operational_space(
 class _Terms:
     """This module's quantities for one robot without validation, for per-step use by the laws.
 
-    Callers guarantee q (nq,) and q̇ (nv,) finite float arrays (the simulator does). Each
-    method computes exactly what the public function of the same name computes, with the
-    same floating-point operations (bit-identical results; tests pin that); the task
-    methods cover the end-effector position task and defer the pose task to the public ones.
+    Callers give q (nq,) and q̇ (nv,) as float arrays; the simulator's are finite except in
+    the steps after a runaway, before its block check reports it (the kernels then return
+    non-finite numbers, or raise numpy's LinAlgError, and the run stops with the runaway's
+    error). Each method computes exactly what the public function of the same name computes,
+    with the same floating-point operations (bit-identical results; tests pin that): the
+    end-effector position task here, the pose task through :meth:`pose_and_jacobian` and
+    :meth:`reduced_acceleration` (the other pose quantities through the public functions).
     """
 
     def __init__(self, robot: Robot) -> None:

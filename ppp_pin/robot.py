@@ -7,9 +7,10 @@ and :mod:`ppp_pin.viewer` that take a robot.
 
 from __future__ import annotations
 
-import functools
+import hashlib
 import os
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -289,16 +290,62 @@ def _lock_joints(
     return reduced, list(reduced_geometries)
 
 
-@functools.lru_cache(maxsize=16)
-def _build(
-    path: Path, mtime_ns: int, size: int, dirs: tuple[str, ...], locked: tuple[str, ...]
-) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """The checked URDF's model and visual and collision geometry, ``locked`` joints fixed.
+def _file_stamp(path: str) -> tuple[int, int, int] | None:
+    """(mtime, ctime, size) of a file, None if it is missing: what changes when it is edited
+    (ctime also when a copy keeps the modification time)."""
+    try:
+        stat = os.stat(path)
+    except OSError:
+        return None
+    return stat.st_mtime_ns, stat.st_ctime_ns, stat.st_size
 
-    Cached per file version (path, modification time, size) and arguments: an experiment or
-    a test loads the same robot many times, and parsing, checking and building it (and its
-    meshes) costs 1 ms for the PPP, 0.35 s for a UR5. A failed build is not cached.
-    """
+
+@dataclass(frozen=True)
+class _Built:
+    """A checked, built URDF: model, visual and collision geometry, and its meshes' stamps."""
+
+    model: pin.Model
+    visual: pin.GeometryModel
+    collision: pin.GeometryModel
+    meshes: tuple[tuple[str, tuple[int, int, int] | None], ...]
+
+    def current(self) -> bool:
+        """Whether every mesh file is as it was when the geometry was built."""
+        return all(_file_stamp(mesh) == stamp for mesh, stamp in self.meshes)
+
+
+#: Built robots by (URDF path, SHA-256 of its text, absolute package dirs, locked joints):
+#: an experiment or a test loads the same robot many times, and parsing, checking and building
+#: it (and its meshes) costs 1 ms for the PPP, 0.35 s for a UR5. Bounded, least recent out.
+_BUILT: OrderedDict[tuple[str, str, tuple[str, ...], tuple[str, ...]], _Built] = OrderedDict()
+_BUILT_SIZE = 16
+
+
+def _built(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
+    """The cached build of the URDF at ``path`` if the file's text and its meshes are the same
+    as when it was built, else a new (checked) build. A failed build is not cached."""
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise URDFError(f"URDF file not found: {path}") from exc
+    key = (
+        str(path),
+        hashlib.sha256(text).hexdigest(),
+        tuple(str(Path(d).resolve()) for d in dirs),
+        locked,
+    )
+    built = _BUILT.get(key)
+    if built is None or not built.current():
+        built = _build(path, dirs, locked)
+        _BUILT[key] = built
+        while len(_BUILT) > _BUILT_SIZE:
+            _BUILT.popitem(last=False)
+    _BUILT.move_to_end(key)
+    return built
+
+
+def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
+    """The checked URDF's model and visual and collision geometry, ``locked`` joints fixed."""
     _check_urdf_file(path)
     try:
         model = pin.buildModelFromUrdf(str(path))
@@ -315,7 +362,15 @@ def _build(
         ) from exc
     if locked:
         model, (visual, collision) = _lock_joints(model, [visual, collision], locked, path)
-    return model, visual, collision
+    meshes = sorted(
+        {
+            os.path.abspath(obj.meshPath)
+            for geometry in (visual, collision)
+            for obj in geometry.geometryObjects
+            if obj.meshPath and os.path.isfile(obj.meshPath)
+        }
+    )
+    return _Built(model, visual, collision, tuple((m, _file_stamp(m)) for m in meshes))
 
 
 def load_robot(
@@ -359,13 +414,11 @@ def load_robot(
             extra = None
         if extra is not None and extra not in dirs:
             dirs.append(extra)
-    try:
-        stat = path.stat()
-    except OSError as exc:
-        raise URDFError(f"URDF file not found: {path}") from exc
-    built = _build(path, stat.st_mtime_ns, stat.st_size, tuple(dirs), locked)
+    if not path.is_file():
+        raise URDFError(f"URDF file not found: {path}")
+    built = _built(path, dirs, locked)
     # Copies: every robot owns its model and geometry (the cache keeps the originals).
-    model, visual, collision = pin.Model(built[0]), built[1].copy(), built[2].copy()
+    model, visual, collision = pin.Model(built.model), built.visual.copy(), built.collision.copy()
     if not model.existFrame(ee_frame):
         valid = [frame.name for frame in model.frames]
         raise FrameNotFoundError(f"no frame {ee_frame!r} in {path.name}; frames are {valid}")

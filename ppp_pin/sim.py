@@ -29,11 +29,12 @@ non-finite torque from the controller (naming its time, the torque and the state
 Cost: the checks that do not change the state are vectorised over blocks of logged rows
 (every 128 steps and at the end) and raise the error the first offending row would have
 raised step by step: the same time, state and message. A runaway, a non-finite torque or a
-``joint_limits="error"`` excursion is found at the end of its block (the run has then gone
-on for at most 128 more steps, without floating-point warnings), ``"stop"`` is screened every
-step (a runaway is reported before an end stop would hide it), ``"record"`` events are
-collected from the log after the run. A controller with the optional methods of
-:class:`Controller` (``command`` and ``signals_at``) is called for its torque only and its
+``joint_limits="error"`` excursion is found at the end of its block: the run has then gone on
+for at most 127 more steps (numpy may warn about the overflowing values meanwhile; a
+controller that fails on them is reported as the runaway). ``"stop"`` is screened every step
+(a runaway is reported before an end stop would hide it), ``"record"`` events are collected
+from the log after the run. A controller with the optional methods of :class:`Controller`
+(``command`` and ``signals_at``) is called for its torque only and its
 signals are computed after the run. The same inputs give bit-identical arrays.
 """
 
@@ -93,7 +94,7 @@ class Controller(Protocol):
     whether ``command`` takes a fifth argument ``kinematics = (x_e, J_P, contact)``: the
     end-effector position (3,) and the position rows (3, nv) of its LOCAL_WORLD_ALIGNED
     Jacobian at q, computed by the simulator for ``robot`` in the same pass as the logged x,
-    and the contact torque J_Pᵀ h_e (nv,) it applies to the plant (None while h_e = 0), when
+    and the contact torque J_Pᵀ h_e (nv,) it applies to the plant (None out of contact), when
     they are what the controller's own pass would give.
 
     Then :func:`simulate` calls ``prepare``, ``command`` each sample and ``signals_at`` once
@@ -330,12 +331,12 @@ def _step(
 
 
 def _calm(dq: np.ndarray, q: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
-    """|q̇| ≤ 1e6 for every joint and q within ``bounds`` (False for NaN): the per-step screen.
+    """|q̇| ≤ 1e6 for every joint and q within ``bounds`` (False for NaN).
 
-    With q̇ bounded, q (integrated from it) stays finite, so this catches every divergence at
-    the step it happens; the rows check then names it. ``bounds`` are the joint limits under
-    ``joint_limits="stop"``, else empty. (Loops in floats: this runs every step, and is twice
-    as fast as ``all`` over a generator.)
+    Under ``joint_limits="stop"``, when q has left its range, the simulator first asks this
+    (with empty ``bounds``) whether the state ran away: then the rows check reports the
+    runaway before the end stop would reset q and q̇. (Loops in floats: twice as fast as
+    ``all`` over a generator for a few joints.)
     """
     for value in dq.tolist():
         if not -_RUNAWAY_VELOCITY <= value <= _RUNAWAY_VELOCITY:
@@ -475,6 +476,7 @@ class _Checks:
     dt: float
     integrator: str
     checked: int = 0
+    raised: SimulationError | None = None  # the error the checks raised, if they did
 
     def rows(self, stop: int, state_rows: int | None = None) -> None:
         """Check rows [checked, stop); with ``state_rows`` only the states of the rows past it."""
@@ -491,14 +493,16 @@ class _Checks:
         if failed.any():
             row = start + int(np.argmax(failed))
             if diverged[row - start]:
-                raise self.divergence(row)
-            if beyond[row - start]:
-                raise self.monitor.error_at(float(self.t[row - 1]) + self.dt, self.q[row])
-            raise SimulationError(
-                f"the controller returned a non-finite torque at t = {float(self.t[row]):.4f} s: "
-                f"tau = {self.cmd[row].tolist()} at q = {self.q[row].tolist()}, "
-                f"dq = {self.dq[row].tolist()}"
-            )
+                self.raised = self.divergence(row)
+            elif beyond[row - start]:
+                self.raised = self.monitor.error_at(float(self.t[row - 1]) + self.dt, self.q[row])
+            else:
+                self.raised = SimulationError(
+                    f"the controller returned a non-finite torque at t = "
+                    f"{float(self.t[row]):.4f} s: tau = {self.cmd[row].tolist()} at "
+                    f"q = {self.q[row].tolist()}, dq = {self.dq[row].tolist()}"
+                )
+            raise self.raised
         self.checked = full
 
     def divergence(self, row: int) -> SimulationError:
@@ -565,9 +569,8 @@ def simulate(
     x_log = np.empty((rows, 3))
     h_log = np.zeros((rows, 3))
     # The state lives in the log: q and dq are views of its rows, each step writes the next.
-    q_rows, dq_rows = list(q_log), list(dq_log)
     q_log[0], dq_log[0] = q, dq
-    q, dq = q_rows[0], dq_rows[0]
+    q, dq = q_log[0], dq_log[0]
     signal_logs: dict[str, np.ndarray] = {}
     checks = _Checks(t_log, q_log, dq_log, cmd_log, monitor, step_dt, integrator)
     command = getattr(controller, "command", None)
@@ -602,80 +605,81 @@ def simulate(
     limits = tuple(zip(lowest.tolist(), limit.tolist()))
     multiply, add, minimum, maximum = np.multiply, np.add, np.minimum, np.maximum
     k = complete = 0  # the row in progress (its state logged); rows with their torque too
-    # Overflow and invalid operations are not warned about: every logged state and torque is
-    # checked, and the first non-finite one (or a runaway) stops the run with its error.
     try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            for start in range(0, rows, _CHECK_EVERY):
-                for k in range(start, min(start + _CHECK_EVERY, rows)):
-                    t = k * step_dt
-                    if shared:  # one pass: x_e and J_P for the log, the law and the contact
-                        J_P = jacobian(model, data, q, frame_id, world)
-                        J_P = J_P[:3] if nv > 1 else J_P.reshape(6, 1)[:3]
-                        x_log[k] = place(model, data, frame_id).translation
-                        x_e = x_log[k]
+        for start in range(0, rows, _CHECK_EVERY):
+            for k in range(start, min(start + _CHECK_EVERY, rows)):
+                t = k * step_dt
+                if shared:  # one pass: x_e and J_P for the log, the law and the contact
+                    J_P = jacobian(model, data, q, frame_id, world)
+                    J_P = J_P[:3] if nv > 1 else J_P.reshape(6, 1)[:3]
+                    x_log[k] = place(model, data, frame_id).translation
+                    x_e = x_log[k]
+                else:
+                    kinematics(model, data, q)
+                    x_e = x_log[k] = place(model, data, frame_id).translation
+                contact_torque = None  # J_Pᵀ h_e, None out of contact
+                if contact_at is not None:
+                    h_e = contact_at(x_e)
+                    if h_e is None:
+                        h_e = no_force
                     else:
-                        kinematics(model, data, q)
-                        x_e = x_log[k] = place(model, data, frame_id).translation
-                    contact_torque = None  # J_Pᵀ h_e, None out of contact
-                    if contact_at is not None:
-                        h_e = contact_at(x_e)
-                        if h_e is None:
-                            h_e = no_force
+                        h_log[k] = h_e
+                        if J_P is None:
+                            contact_torque = plant.position_jacobian(q).T.dot(h_e)
                         else:
-                            h_log[k] = h_e
-                            if J_P is None:
-                                contact_torque = plant.position_jacobian(q).T.dot(h_e)
-                            else:
-                                contact_torque = J_P.T.dot(h_e)
-                    if shared:
-                        kinematics_k = (x_e, J_P, contact_torque)
-                        tau_command = command(t, q, dq, h_e, kinematics_k)  # type: ignore[misc]
-                    elif fast:
-                        tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
+                            contact_torque = J_P.T.dot(h_e)
+                if shared:
+                    kinematics_k = (x_e, J_P, contact_torque)
+                    tau_command = command(t, q, dq, h_e, kinematics_k)  # type: ignore[misc]
+                elif fast:
+                    tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
+                else:
+                    tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
+                    tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
+                    for key, value in signals.items():
+                        if k == 0:
+                            signal_logs[key] = np.empty((rows, *np.shape(value)))
+                        signal_logs[key][k] = value
+                cmd_log[k] = tau_command
+                if saturate and not _within(tau_command, limits):
+                    tau = minimum(maximum(tau_command, lowest), limit)
+                else:
+                    tau = tau_command
+                complete = k + 1
+                if k == steps:
+                    break
+                if euler:  # q̇ + dt q̈, then q + dt q̇_next
+                    if damping:
+                        tau = tau - plant.damping * dq
+                    if friction:
+                        tau = tau - plant.friction * np.sign(dq)
+                    if contact_torque is not None:
+                        tau = tau - contact_torque
+                    dq_next = multiply(aba(model, data, q, dq, tau), dt, dq_log[k + 1])
+                    dq_next += dq
+                    if additive:
+                        q = add(q, dq_next * dt, q_log[k + 1])
                     else:
-                        tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
-                        tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
-                        for key, value in signals.items():
-                            if k == 0:
-                                signal_logs[key] = np.empty((rows, *np.shape(value)))
-                            signal_logs[key][k] = value
-                    cmd_log[k] = tau_command
-                    if saturate and not _within(tau_command, limits):
-                        tau = minimum(maximum(tau_command, lowest), limit)
-                    else:
-                        tau = tau_command
-                    complete = k + 1
-                    if k == steps:
-                        break
-                    if euler:  # q̇ + dt q̈, then q + dt q̇_next
-                        if damping:
-                            tau = tau - plant.damping * dq
-                        if friction:
-                            tau = tau - plant.friction * np.sign(dq)
-                        if contact_torque is not None:
-                            tau = tau - contact_torque
-                        dq_next = multiply(aba(model, data, q, dq, tau), dt, dq_rows[k + 1])
-                        dq_next += dq
-                        if additive:
-                            q = add(q, dq_next * dt, q_rows[k + 1])
-                        else:
-                            q_log[k + 1] = integrate(model, q, dq_next * dt)
-                            q = q_rows[k + 1]
-                        dq = dq_next
-                    else:
-                        step = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
-                        q_log[k + 1], dq_log[k + 1] = step
-                        q, dq = q_rows[k + 1], dq_rows[k + 1]
-                    if bounds and not _inside(q, bounds):  # "stop": a runaway, else the stop
-                        if not _calm(dq, q, ()):
-                            checks.rows(k + 2, state_rows=k + 1)
-                        monitor.check(t + step_dt, q, dq)
-                checks.rows(complete)
-    except SimulationError:
-        raise
-    except Exception:
-        checks.rows(k + 1, state_rows=complete)
+                        q_log[k + 1] = integrate(model, q, dq_next * dt)
+                        q = q_log[k + 1]
+                    dq = dq_next
+                else:
+                    step = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
+                    q_log[k + 1], dq_log[k + 1] = step
+                    q, dq = q_log[k + 1], dq_log[k + 1]
+                if bounds and not _inside(q, bounds):  # "stop": a runaway, else the stop
+                    if not _calm(dq, q, ()):
+                        checks.rows(k + 2, state_rows=k + 1)
+                    monitor.check(t + step_dt, q, dq)
+            checks.rows(complete)
+    except Exception as error:
+        # A runaway earlier in the block is the cause of a controller's failure on its state:
+        # it is reported first (as the step-by-step loop would have stopped there).
+        if error is not checks.raised:
+            try:
+                checks.rows(k + 1, state_rows=complete)
+            except SimulationError as runaway:
+                raise runaway from None
         raise
     tau_log = np.minimum(np.maximum(cmd_log, lowest), limit) if saturate else cmd_log.copy()
     monitor.record(t_log, q_log, step_dt)

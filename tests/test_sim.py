@@ -178,6 +178,7 @@ def test_joint_limit_error(ppp):
         simulate(ppp, Law(_push_d1), np.zeros(3), duration=0.6, joint_limits="error")
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # the law's own 1e6 dq
 def test_divergence_raises_naming_time_and_state(ppp):
     runaway = Law(lambda t, q, dq: 1e6 * dq)  # huge negative damping
     with pytest.raises(SimulationError, match=r"diverged at t = [\d.]+ s: q = \[.*\], dq = "):
@@ -213,3 +214,39 @@ def test_a_duration_that_is_not_a_whole_number_of_steps_is_refused():
     with pytest.raises(ValueError, match=r"nearest valid durations: 0\.9 s or 1\.2 s"):
         SimulationSettings(duration=1.0, dt=0.3)
     assert SimulationSettings(duration=0.9, dt=0.3).steps == 3
+
+
+def _runaway_then(failure):
+    """A law that runs away at t = 0.01 s (|dq| > 1e6 long before its block ends), then,
+    once the state it is given is no longer finite or small, fails with ``failure``."""
+
+    def law(t, q, dq):
+        if not np.all(np.abs(dq) < 1e7):
+            raise failure
+        return np.array([1e12 if t >= 0.01 else 0.0, 47.8728, 0.0])
+
+    return Law(law)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+@pytest.mark.parametrize(
+    "failure",
+    [SimulationError("the controller's own complaint"), ValueError("q must be finite")],
+    ids=["its own SimulationError", "a ValueError"],
+)
+def test_a_controller_failing_after_a_runaway_reports_the_runaway(ppp, failure):
+    """The runaway is found at the end of its block of 128 rows; a controller that fails on
+    the runaway's state before then is reported as the runaway (its time and state), as the
+    step-by-step check would have stopped the run there, without the controller's error as
+    context."""
+    with pytest.raises(SimulationError, match=r"diverged at t = 0\.01\d\d s") as caught:
+        simulate(
+            ppp,
+            _runaway_then(failure),
+            np.zeros(3),
+            duration=1.0,
+            torque_limit=np.inf,
+            joint_limits="record",
+        )
+    assert caught.value is not failure
+    assert caught.value.__suppress_context__ and caught.value.__cause__ is None

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -464,3 +466,82 @@ def test_pose_kernels_equal_the_public_pose_functions(arm):
         other = q + 0.1  # pieces of another q are not reused
         expected = a - dynamics.task_jacobian_dot_times_dq(robot, other, dq, "pose")
         assert _same(terms.reduced_acceleration(other, dq, a, "pose"), expected)
+
+
+_MESH_URDF = """<?xml version="1.0"?>
+<robot name="one">
+  <link name="base"/>
+  <link name="l1">
+    <visual><geometry><mesh filename="package://mypkg/m.stl"/></geometry></visual>
+    <inertial><mass value="1.5"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.01"/>
+    </inertial>
+  </link>
+  <joint name="j1" type="prismatic"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-0.5" upper="0.5" effort="40" velocity="5"/></joint>
+  <link name="ee"/>
+  <joint name="fix" type="fixed"><parent link="l1"/><child link="ee"/></joint>
+</robot>
+"""
+
+
+def _stl(path, size):
+    """An ASCII STL triangle reaching ``size`` [m] along x."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\n"
+        f"vertex 0 0 0\nvertex {size} 0 0\nvertex 0 {size} 0\n"
+        "endloop\nendfacet\nendsolid t\n"
+    )
+
+
+def _mesh_size(robot):
+    return round(float(np.max(robot.visual_model.geometryObjects[0].geometry.vertices())), 6)
+
+
+def test_load_robot_cache_sees_every_change_of_what_it_loaded(tmp_path, monkeypatch):
+    """The cache of load_robot returns a new build when the URDF's text, a mesh file or the
+    folder a relative package dir names changes, even when a copy keeps the mtime and size."""
+    urdf = tmp_path / "one.urdf"
+    urdf.write_text(_MESH_URDF)
+    for folder, size in (("a", 0.1), ("b", 0.5)):
+        _stl(tmp_path / folder / "pk" / "mypkg" / "m.stl", size)
+    monkeypatch.chdir(tmp_path / "a")
+    assert _mesh_size(load_robot(urdf, package_dirs=["pk"])) == 0.1
+    monkeypatch.chdir(tmp_path / "b")  # the same relative package dir, another folder
+    assert _mesh_size(load_robot(urdf, package_dirs=["pk"])) == 0.5
+    _stl(tmp_path / "b" / "pk" / "mypkg" / "m.stl", 0.7)  # the mesh edited in place
+    assert _mesh_size(load_robot(urdf, package_dirs=["pk"])) == 0.7
+    stat = urdf.stat()
+    urdf.write_text(_MESH_URDF.replace('mass value="1.5"', 'mass value="2.5"'))  # same size
+    os.utime(urdf, ns=(stat.st_atime_ns, stat.st_mtime_ns))  # as cp -p or tar would leave it
+    assert urdf.stat().st_size == stat.st_size
+    assert load_robot(urdf, package_dirs=["pk"]).model.inertias[1].mass == 2.5
+
+
+def test_binders_call_a_subclass_s_overrides_of_the_public_helpers(ppp):
+    """The binders use a law's unvalidated kernels only where the public method is ppp-pin's
+    own: a subclass overriding compliant_frame_acceleration, position_reference or
+    integral_rate is called, every sample."""
+    calls = {"frame": 0, "reference": 0, "rate": 0}
+
+    class CountingAdmittance(Admittance):
+        def compliant_frame_acceleration(self, z, dz, h_A):
+            calls["frame"] += 1
+            return super().compliant_frame_acceleration(z, dz, h_A)
+
+    class CountingForce(ForceControl):
+        def position_reference(self, force_error, x_I):
+            calls["reference"] += 1
+            return super().position_reference(force_error, x_I)
+
+        def integral_rate(self, force_error):
+            calls["rate"] += 1
+            return super().integral_rate(force_error)
+
+    x0 = task_pose(ppp, np.zeros(3))
+    admittance = CountingAdmittance(model=ppp, Mt=1.0, Kdt=50.0, Kpt=300.0, Kp=2500.0, Kd=100.0)
+    simulate(ppp, AdmittanceController(admittance, Constant(tuple(x0))), np.zeros(3), duration=0.01)
+    force = CountingForce(model=ppp, Md=1.0, Kd=120.0, Kp=900.0, Kf=5e-3, Ki=0.1)
+    controller = ForceController(law=force, f_d=Constant((0.0, 1.0, 0.0)))
+    simulate(ppp, controller, np.zeros(3), duration=0.01)
+    assert calls == {"frame": 11, "reference": 11, "rate": 11}

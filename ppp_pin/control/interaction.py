@@ -309,6 +309,7 @@ class AdmittanceController:
         self._x_t: list[np.ndarray] = []
         self._reference_at = self.reference._shared
         self._law_torque = _kernel(self.law)
+        self._frame_acceleration = _kernel(self.law, "compliant_frame_acceleration")
 
     def prepare(self, t: np.ndarray) -> None:
         """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
@@ -363,7 +364,7 @@ class AdmittanceController:
             step = t - self._t
             self._dz = self._dz + step * self._ddz
             self._z = self._z + step * self._dz
-        self._ddz = self.law._compliant_frame_acceleration(
+        self._ddz = self._frame_acceleration(
             self._z, self._dz, _force(h_e, self.law.task)
         )
         self._t = t
@@ -432,11 +433,19 @@ class ForceControl:
     def position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
         """x_F = K_F (f_d − f_e) + x_I [m], (m,), with x_I the state of K_I / s."""
         force_error, x_I = _reference(self.task, force_error=force_error, x_I=x_I)
+        return self._position_reference(force_error, x_I)
+
+    def _position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
+        """:meth:`position_reference`, unvalidated."""
         return self.Kf.dot(force_error) + x_I
 
     def integral_rate(self, force_error: np.ndarray) -> np.ndarray:
         """ẋ_I = K_I (f_d − f_e) [m/s], (m,)."""
         (force_error,) = _reference(self.task, force_error=force_error)
+        return self._integral_rate(force_error)
+
+    def _integral_rate(self, force_error: np.ndarray) -> np.ndarray:
+        """:meth:`integral_rate`, unvalidated."""
         return self.Ki.dot(force_error)
 
     def torque(
@@ -544,6 +553,8 @@ class ForceController:
         self._f_d_at = self.f_d._shared
         self._x_d_at = None if self.x_d is None else self.x_d._shared
         self._law_torque = _kernel(self.law)
+        self._position_reference = _kernel(self.law, "position_reference")
+        self._integral_rate = _kernel(self.law, "integral_rate")
 
     def prepare(self, t: np.ndarray) -> None:
         """Tabulate the references at the run's sample times ``t`` (``Controller.prepare``)."""
@@ -610,8 +621,8 @@ class ForceController:
                 self._x_I = offset - law.Kf @ force_error
         else:
             self._x_I = self._x_I + (t - self._t) * self._rate  # type: ignore[operator]
-        x_F = law.Kf.dot(force_error) + self._x_I  # law.position_reference, unvalidated
-        self._rate = law.Ki.dot(force_error)  # law.integral_rate
+        x_F = self._position_reference(force_error, self._x_I)
+        self._rate = self._integral_rate(force_error)
         self._t = t
         if kinematics is None:
             return self._law_torque(q, dq, h_e, x_F, x_d), x_F

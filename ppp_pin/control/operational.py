@@ -331,7 +331,7 @@ class OperationalPD:
         *,
         pose_and_jacobian: Kinematics | None = None,
     ) -> np.ndarray:
-        """:meth:`torque`, unvalidated (q, q̇, x_d finite float vectors of their sizes);
+        """:meth:`torque`, unvalidated (q, q̇, x_d float vectors of their sizes);
         ``pose_and_jacobian``: x_e and J_A at q if already known (:func:`_shares_kinematics`)."""
         terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
         x_e, J_A, _ = _kinematics(terms, q, self.task, pose_and_jacobian)
