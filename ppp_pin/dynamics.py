@@ -271,15 +271,6 @@ class _Terms:
         # (the same product, bit for bit) and is cheaper than reading data.oMf[frame_id].
         return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
 
-    def task_jacobian_dot_times_dq(self, q: np.ndarray, dq: np.ndarray, task: str) -> np.ndarray:
-        if task != "position":
-            return task_jacobian_dot_times_dq(self.robot, q, dq, task)
-        pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
-        acc = pin.getFrameClassicalAcceleration(
-            self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
-        )
-        return acc.linear.copy()  # the first three of acc.vector
-
     def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x_e (6,) and J_A (6, nv) of the pose task at q: the numbers of ``task_pose(robot,
         q, "pose")`` and ``task_jacobian(robot, q, "pose")`` from one pass of each kind; the
@@ -298,19 +289,16 @@ class _Terms:
         self, q: np.ndarray, dq: np.ndarray, acceleration: np.ndarray, task: str
     ) -> np.ndarray:
         """a − J̇_A q̇ (m,) for a task acceleration a: the same numbers as
-        ``acceleration - self.task_jacobian_dot_times_dq(q, dq, task)``."""
-        if task != "position":
-            pieces = self._pose_pieces
-            if pieces is None or not np.array_equal(pieces[0], q):
-                self.pose_and_jacobian(q)
-            _, angles, T_inv, J = self._pose_pieces  # type: ignore[misc]
-            pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
-            acc = pin.getFrameClassicalAcceleration(
-                self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
-            ).vector
-            return acceleration - kinematics._analytical_bias(angles, T_inv, J, dq, acc.copy())
+        ``acceleration - task_jacobian_dot_times_dq(robot, q, dq, task)``."""
         pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
-        acc = pin.getFrameClassicalAcceleration(
+        acc = pin.getFrameClassicalAcceleration(  # J̇ q̇: the acceleration at q̈ = 0
             self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
         )
-        return acceleration - acc.linear  # acc (whose memory .linear reads) is alive here
+        if task == "position":
+            return acceleration - acc.linear  # acc (whose memory .linear reads) is alive here
+        pieces = self._pose_pieces
+        if pieces is None or not np.array_equal(pieces[0], q):
+            self.pose_and_jacobian(q)
+        _, angles, T_inv, J = self._pose_pieces  # type: ignore[misc]
+        bias = kinematics._analytical_bias(angles, T_inv, J, dq, acc.vector.copy())
+        return acceleration - bias

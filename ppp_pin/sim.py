@@ -330,23 +330,6 @@ def _step(
     return pin.integrate(model, q, dt * velocity), dq + dt * (k1a + 2 * k2a + 2 * k3a + k4a) / 6.0
 
 
-def _calm(dq: np.ndarray, q: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
-    """|q̇| ≤ 1e6 for every joint and q within ``bounds`` (False for NaN).
-
-    Under ``joint_limits="stop"``, when q has left its range, the simulator first asks this
-    (with empty ``bounds``) whether the state ran away: then the rows check reports the
-    runaway before the end stop would reset q and q̇. (Loops in floats: twice as fast as
-    ``all`` over a generator for a few joints.)
-    """
-    for value in dq.tolist():
-        if not -_RUNAWAY_VELOCITY <= value <= _RUNAWAY_VELOCITY:
-            return False
-    for value, (low, high) in zip(q.tolist(), bounds):  # noqa: SIM110
-        if not low <= value <= high:
-            return False
-    return True
-
-
 #: Joints whose pin.integrate(q, v) is q + v, element for element (1-DoF, q in R).
 _ADDITIVE_JOINTS = frozenset(
     f"JointModel{kind}"
@@ -359,24 +342,18 @@ def _additive(model: pin.Model) -> bool:
     return all(joint.shortname() in _ADDITIVE_JOINTS for joint in list(model.joints)[1:])
 
 
-def _inside(q: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
-    """Whether every q_i is within its ``bounds`` (False for NaN): the "stop" policy's screen."""
-    for value, (low, high) in zip(q.tolist(), bounds):  # noqa: SIM110 (as _calm)
-        if not low <= value <= high:
-            return False
-    return True
-
-
-def _within(tau: np.ndarray, limits: tuple[tuple[float, float], ...]) -> bool:
-    """Whether every torque is within its saturation (False for NaN): saturation is a no-op."""
-    for value, (low, high) in zip(tau.tolist(), limits):  # noqa: SIM110 (as _calm)
+def _within(values: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
+    """Whether every value is within its (low, high) bounds (False for NaN): the per-step
+    screens of the saturation, the ``"stop"`` end stops and a runaway q̇. (Loops in floats:
+    twice as fast as ``all`` over a generator for a few joints.)"""
+    for value, (low, high) in zip(values.tolist(), bounds):  # noqa: SIM110
         if not low <= value <= high:
             return False
     return True
 
 
 class _LimitMonitor:
-    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_inside` with ``bounds``),
+    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_within` with ``bounds``),
     on blocks of logged rows for ``"error"``, on the whole log after the run for ``"record"``."""
 
     def __init__(self, robot: Robot, policy: str) -> None:
@@ -602,6 +579,7 @@ def simulate(
     world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     contact_at = None if environment is None else environment._contact
     bounds = monitor.bounds if monitor.per_step else ()
+    runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * nv
     limits = tuple(zip(lowest.tolist(), limit.tolist()))
     multiply, add, minimum, maximum = np.multiply, np.add, np.minimum, np.maximum
     k = complete = 0  # the row in progress (its state logged); rows with their torque too
@@ -667,8 +645,8 @@ def simulate(
                     step = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
                     q_log[k + 1], dq_log[k + 1] = step
                     q, dq = q_log[k + 1], dq_log[k + 1]
-                if bounds and not _inside(q, bounds):  # "stop": a runaway, else the stop
-                    if not _calm(dq, q, ()):
+                if bounds and not _within(q, bounds):  # "stop": a runaway, else the stop
+                    if not _within(dq, runaway):
                         checks.rows(k + 2, state_rows=k + 1)
                     monitor.check(t + step_dt, q, dq)
             checks.rows(complete)

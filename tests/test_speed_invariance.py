@@ -211,10 +211,6 @@ def test_kernels_equal_the_public_functions(ppp):
         assert _same(terms.nonlinear_effects(q, dq), dynamics.nonlinear_effects(ppp, q, dq))
         assert _same(terms.task_jacobian(q, "position"), dynamics.task_jacobian(ppp, q))
         assert _same(terms.placed_position(), task_pose(ppp, q))
-        assert _same(
-            terms.task_jacobian_dot_times_dq(q, dq, "position"),
-            dynamics.task_jacobian_dot_times_dq(ppp, q, dq),
-        )
         a = np.sin(q) * 3.0
         assert _same(
             terms.reduced_acceleration(q, dq, a, "position"),
