@@ -246,6 +246,10 @@ def _torque_limit(robot: Robot, settings: SimulationSettings) -> np.ndarray:
     return limit
 
 
+#: The ``contact`` of :meth:`_Plant.acceleration` when the plant is to compute it at q.
+_AT_Q: Any = object()
+
+
 class _Plant:
     """q̈ = ABA(q, q̇, τ − F_v q̇ − F_s sign q̇ − J_Pᵀ h_e) and the environment force."""
 
@@ -253,7 +257,6 @@ class _Plant:
         self.model = robot.model
         self.data = robot.data
         self.frame_id = robot.ee_frame_id
-        self.joint_id = robot.model.frames[robot.ee_frame_id].parentJoint
         self.damping = np.asarray(robot.model.damping, dtype=float)
         self.friction = np.asarray(robot.model.friction, dtype=float)
         self.has_damping = bool(np.any(self.damping != 0))
@@ -272,54 +275,50 @@ class _Plant:
         )
         return J.reshape(6, -1)[:3]
 
-    def force(self, q: np.ndarray) -> np.ndarray:
-        if self.environment is None:
-            return np.zeros(3)
-        return self.environment.force(self.position(q))
+    def contact_torque(
+        self, q: np.ndarray, h_e: np.ndarray | None, J_P: np.ndarray | None = None
+    ) -> np.ndarray | None:
+        """J_Pᵀ h_e (nv,) for the force h_e [N] at q (None out of contact: None);
+        ``J_P`` at q if already known."""
+        if h_e is None:
+            return None
+        return (self.position_jacobian(q) if J_P is None else J_P).T.dot(h_e)
+
+    def net_torque(self, dq: np.ndarray, tau: np.ndarray, contact: np.ndarray | None) -> np.ndarray:
+        """τ − F_v q̇ − F_s sign q̇ − ``contact`` (J_Pᵀ h_e, or None out of contact)."""
+        if self.has_damping:
+            tau = tau - self.damping * dq
+        if self.has_friction:
+            tau = tau - self.friction * np.sign(dq)
+        if contact is not None:
+            tau = tau - contact
+        return tau
 
     def acceleration(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        tau: np.ndarray,
-        h_e: np.ndarray | None = None,
-        J_P: np.ndarray | None = None,
+        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, contact: Any = _AT_Q
     ) -> np.ndarray:
-        """q̈ at (q, q̇) under τ; ``h_e`` is the environment's force at q if already known,
-        ``J_P`` the position rows of the end effector's Jacobian at q if already known."""
-        tau_net = tau
-        if self.has_damping:
-            tau_net = tau_net - self.damping * dq
-        if self.has_friction:
-            tau_net = tau_net - self.friction * np.sign(dq)
-        if self.environment is not None:
-            if h_e is None:
-                h_e = self.force(q)
-            if h_e.any():
-                if J_P is None:
-                    J_P = self.position_jacobian(q)
-                tau_net = tau_net - J_P.T.dot(h_e)
-        return pin.aba(self.model, self.data, q, dq, tau_net)
+        """q̈ at (q, q̇) under τ; ``contact`` is J_Pᵀ h_e at q if already known (None out of
+        contact), else computed here."""
+        if contact is _AT_Q:
+            environment = self.environment
+            h_e = None if environment is None else environment._contact(self.position(q))
+            contact = self.contact_torque(q, h_e)
+        return pin.aba(self.model, self.data, q, dq, self.net_torque(dq, tau, contact))
 
 
-def _step(
+def _rk4_step(
     plant: _Plant,
     q: np.ndarray,
     dq: np.ndarray,
     tau: np.ndarray,
     dt: np.ndarray,
-    integrator: str,
-    h_e: np.ndarray | None = None,
-    J_P: np.ndarray | None = None,
+    contact: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One step from (q, q̇) under the held τ; ``dt`` is the step [s] as an (nv,) array;
-    ``h_e`` and ``J_P`` at q if already known (:meth:`_Plant.acceleration`)."""
+    """One classical RK4 step from (q, q̇) under the held τ; ``dt`` is the step [s] as an
+    (nv,) array, ``contact`` J_Pᵀ h_e at q (None out of contact)."""
     model = plant.model
-    if integrator == "euler":
-        dq_next = dq + dt * plant.acceleration(q, dq, tau, h_e, J_P)
-        return pin.integrate(model, q, dq_next * dt), dq_next
     k1v = dq
-    k1a = plant.acceleration(q, dq, tau, h_e, J_P)
+    k1a = plant.acceleration(q, dq, tau, contact)
     q2, dq2 = pin.integrate(model, q, 0.5 * dt * k1v), dq + 0.5 * dt * k1a
     k2a = plant.acceleration(q2, dq2, tau)
     q3, dq3 = pin.integrate(model, q, 0.5 * dt * dq2), dq + 0.5 * dt * k2a
@@ -563,12 +562,12 @@ def simulate(
     prepare = getattr(controller, "prepare", None)
     if fast and callable(prepare):
         prepare(t_log)
-    # Semi-implicit Euler is written out in the loop (RK4 goes through _step); Pinocchio's
+    # Semi-implicit Euler is written out in the loop (RK4 goes through _rk4_step); Pinocchio's
     # functions are locals. q + dt q̇ is pin.integrate's own sum for 1-DoF revolute and
     # prismatic joints, written into the next row in place.
     euler = integrator == "euler"
     additive = _additive(model)
-    damping, friction = plant.has_damping, plant.has_friction
+    damping, friction = plant.has_damping, plant.has_friction  # the plain case calls nothing
     kinematics, place, jacobian, aba, integrate = (
         pin.forwardKinematics,
         pin.updateFramePlacement,
@@ -602,10 +601,7 @@ def simulate(
                         h_e = no_force
                     else:
                         h_log[k] = h_e
-                        if J_P is None:
-                            contact_torque = plant.position_jacobian(q).T.dot(h_e)
-                        else:
-                            contact_torque = J_P.T.dot(h_e)
+                        contact_torque = plant.contact_torque(q, h_e, J_P)
                 if shared:
                     kinematics_k = (x_e, J_P, contact_torque)
                     tau_command = command(t, q, dq, h_e, kinematics_k)  # type: ignore[misc]
@@ -627,12 +623,8 @@ def simulate(
                 if k == steps:
                     break
                 if euler:  # q̇ + dt q̈, then q + dt q̇_next
-                    if damping:
-                        tau = tau - plant.damping * dq
-                    if friction:
-                        tau = tau - plant.friction * np.sign(dq)
-                    if contact_torque is not None:
-                        tau = tau - contact_torque
+                    if damping or friction or contact_torque is not None:
+                        tau = plant.net_torque(dq, tau, contact_torque)
                     dq_next = multiply(aba(model, data, q, dq, tau), dt, dq_log[k + 1])
                     dq_next += dq
                     if additive:
@@ -642,7 +634,7 @@ def simulate(
                         q = q_log[k + 1]
                     dq = dq_next
                 else:
-                    step = _step(plant, q, dq, tau, dt, integrator, h_e, J_P)
+                    step = _rk4_step(plant, q, dq, tau, dt, contact_torque)
                     q_log[k + 1], dq_log[k + 1] = step
                     q, dq = q_log[k + 1], dq_log[k + 1]
                 if bounds and not _within(q, bounds):  # "stop": a runaway, else the stop
