@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,13 @@ def vector(name: str, value: Any, size: int) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise NonFiniteError(f"{name} must be finite, got {array.tolist()}")
     return array
+
+
+def vectors(size: int | Callable[[str], int], **named: Any) -> tuple[np.ndarray, ...]:
+    """Each of ``named`` as :func:`vector` of ``size`` entries (or ``size(name)``), in order."""
+    if callable(size):
+        return tuple(vector(name, value, size(name)) for name, value in named.items())
+    return tuple(vector(name, value, size) for name, value in named.items())
 
 
 def matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:

@@ -190,16 +190,8 @@ class SlotineLi:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """τ [N or N m] (nv,), the estimate's rate θ̂̇ (p,) and σ (nv,) for the state, the
         reference and θ̂ (p,)."""
-        nv = self.nv
-        q, dq, q_d, dq_d, ddq_d = (
-            _validate.vector(name, value, nv)
-            for name, value in (
-                ("q", q),
-                ("dq", dq),
-                ("q_d", q_d),
-                ("dq_d", dq_d),
-                ("ddq_d", ddq_d),
-            )
+        q, dq, q_d, dq_d, ddq_d = _validate.vectors(
+            self.nv, q=q, dq=dq, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d
         )
         theta_hat = _validate.vector("theta_hat", theta_hat, self.p)
         return self._torque(q, dq, q_d, dq_d, ddq_d, theta_hat)

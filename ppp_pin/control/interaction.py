@@ -364,9 +364,7 @@ class AdmittanceController:
             step = t - self._t
             self._dz = self._dz + step * self._ddz
             self._z = self._z + step * self._dz
-        self._ddz = self._frame_acceleration(
-            self._z, self._dz, _force(h_e, self.law.task)
-        )
+        self._ddz = self._frame_acceleration(self._z, self._dz, _force(h_e, self.law.task))
         self._t = t
         x_t, dx_t, ddx_t = x_d - self._z, dx_d - self._dz, ddx_d - self._ddz
         if kinematics is None:

@@ -21,10 +21,7 @@ __all__ = ["JointInverseDynamics", "JointPD", "JointTracking"]
 def _joint_vectors(robot: Robot, **vectors: Any) -> tuple[np.ndarray, ...]:
     """Each of ``vectors`` validated, in the order given: positions (names ``q``, ``q_d``) of
     nq entries, velocities and accelerations of nv (the public ``torque`` methods' boundary)."""
-    return tuple(
-        _validate.vector(name, value, robot.nq if name in ("q", "q_d") else robot.nv)
-        for name, value in vectors.items()
-    )
+    return _validate.vectors(lambda name: robot.nq if name in ("q", "q_d") else robot.nv, **vectors)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

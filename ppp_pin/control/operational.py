@@ -278,8 +278,7 @@ def _shares_kinematics(law: Any, robot: Robot) -> bool:
 
 def _reference(task: str, **vectors: Any) -> tuple[np.ndarray, ...]:
     """Each of ``vectors`` validated as a task vector (m,), in the order given."""
-    m = task_dimension(task)
-    return tuple(_validate.vector(name, value, m) for name, value in vectors.items())
+    return _validate.vectors(task_dimension(task), **vectors)
 
 
 def _state(robot: Robot, q: Any, dq: Any) -> tuple[np.ndarray, np.ndarray]:
