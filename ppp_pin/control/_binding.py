@@ -18,3 +18,24 @@ def law_kernel(law: Any, name: str = "torque") -> Any:
     if kernel is not None and getattr(public, "__module__", "").startswith("ppp_pin."):
         return kernel
     return getattr(law, name)
+
+
+class ReferenceBinding:
+    """What a stateless binder of a law to a reference shares (``JointTracking``,
+    ``TaskTracking``): the law's kernel (:func:`law_kernel`) and the reference read per sample
+    (its shared values, tabulated for the run's sample times by ``prepare``). For frozen
+    dataclasses with the fields ``law`` and ``reference``."""
+
+    law: Any
+    reference: Any
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_law_torque", law_kernel(self.law))
+        object.__setattr__(self, "_reference_at", self.reference._shared)
+
+    def reset(self) -> None:
+        """No internal state."""
+
+    def prepare(self, t: Any) -> None:
+        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
+        object.__setattr__(self, "_reference_at", self.reference._tabulated(t))

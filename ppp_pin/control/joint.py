@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate
-from ppp_pin.control._binding import law_kernel
+from ppp_pin.control._binding import ReferenceBinding
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.robot import Robot
 from ppp_pin.trajectory import Trajectory
@@ -134,7 +134,7 @@ class JointInverseDynamics:
 
 
 @dataclass(frozen=True, eq=False)
-class JointTracking:
+class JointTracking(ReferenceBinding):
     """Binds a joint-space law to a reference q_d(t); logs ``q_d``, ``dq_d``, ``ddq_d``.
 
     The law must have ``torque(q, dq, q_d)`` or, with ``feedforward=True``,
@@ -145,17 +145,6 @@ class JointTracking:
     reference: Trajectory
     feedforward: bool = False
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_reference_at", self.reference._shared)
-        object.__setattr__(self, "_law_torque", law_kernel(self.law))
-
-    def reset(self) -> None:
-        """No internal state."""
-
-    def prepare(self, t: np.ndarray) -> None:
-        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
-        object.__setattr__(self, "_reference_at", self.reference._tabulated(t))
-
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
     ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
@@ -164,10 +153,7 @@ class JointTracking:
 
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
-        q_d, dq_d, ddq_d = self._reference_at(t)  # type: ignore[attr-defined]
-        if self.feedforward:
-            return self._law_torque(q, dq, q_d, dq_d, ddq_d)  # type: ignore[attr-defined]
-        return self._law_torque(q, dq, q_d)  # type: ignore[attr-defined]
+        return self._torque(q, dq, *self._reference_at(t))  # type: ignore[attr-defined]
 
     def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""

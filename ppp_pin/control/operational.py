@@ -25,6 +25,7 @@ import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
 from ppp_pin._linalg import solve as _solve
+from ppp_pin.control._binding import ReferenceBinding
 from ppp_pin.control._binding import law_kernel as _kernel
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.redundancy import Redundancy
@@ -428,7 +429,7 @@ class OperationalInverseDynamics:
 
 
 @dataclass(frozen=True, eq=False)
-class TaskTracking:
+class TaskTracking(ReferenceBinding):
     """Binds a task-space law to a reference x_d(t); logs ``x_d``, ``dx_d``, ``ddx_d``.
 
     For a pose task (the law's ``task="pose"``) they are the position part [m, m/s, m/s²],
@@ -444,17 +445,6 @@ class TaskTracking:
     reference: Trajectory
     feedforward: bool = False
     force_feedback: bool = False
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_law_torque", _kernel(self.law))
-        object.__setattr__(self, "_reference_at", self.reference._shared)
-
-    def reset(self) -> None:
-        """No internal state."""
-
-    def prepare(self, t: np.ndarray) -> None:
-        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
-        object.__setattr__(self, "_reference_at", self.reference._tabulated(t))
 
     def __call__(
         self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
