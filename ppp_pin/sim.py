@@ -257,6 +257,7 @@ class _Plant:
         self.model = robot.model
         self.data = robot.data
         self.frame_id = robot.ee_frame_id
+        self.world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self.damping = np.asarray(robot.model.damping, dtype=float)
         self.friction = np.asarray(robot.model.friction, dtype=float)
         self.has_damping = bool(np.any(self.damping != 0))
@@ -270,10 +271,8 @@ class _Plant:
     def position_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J_P (3, nv), the position rows of the end effector's Jacobian in LOCAL_WORLD_ALIGNED;
         the frame placement at q is left in data."""
-        J = pin.computeFrameJacobian(
-            self.model, self.data, q, self.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
-        return J.reshape(6, -1)[:3]
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, self.world)
+        return J[:3] if J.ndim == 2 else J.reshape(6, 1)[:3]  # eigenpy gives (6,) for nv = 1
 
     def contact_torque(
         self, q: np.ndarray, h_e: np.ndarray | None, J_P: np.ndarray | None = None
@@ -568,14 +567,13 @@ def simulate(
     euler = integrator == "euler"
     additive = _additive(model)
     damping, friction = plant.has_damping, plant.has_friction  # the plain case calls nothing
-    kinematics, place, jacobian, aba, integrate = (
+    kinematics, place, aba, integrate = (
         pin.forwardKinematics,
         pin.updateFramePlacement,
-        pin.computeFrameJacobian,
         pin.aba,
         pin.integrate,
     )
-    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    position_jacobian = plant.position_jacobian
     contact_at = None if environment is None else environment._contact
     bounds = monitor.bounds if monitor.per_step else ()
     runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * nv
@@ -587,8 +585,7 @@ def simulate(
             for k in range(start, min(start + _CHECK_EVERY, rows)):
                 t = k * step_dt
                 if shared:  # one pass: x_e and J_P for the log, the law and the contact
-                    J_P = jacobian(model, data, q, frame_id, world)
-                    J_P = J_P[:3] if nv > 1 else J_P.reshape(6, 1)[:3]
+                    J_P = position_jacobian(q)
                     x_log[k] = place(model, data, frame_id).translation
                     x_e = x_log[k]
                 else:
