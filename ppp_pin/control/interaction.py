@@ -26,16 +26,15 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import _validate, dynamics
-from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.operational import (
     Kinematics,
     OperationalPD,
-    _check_square,
     _error,
     _kernel,
     _kinematics,
     _reference,
     _resolved_acceleration,
+    _set_up,
     _shares_kinematics,
     _split_pose,
     _state,
@@ -87,13 +86,6 @@ def _force(h_e: np.ndarray, task: str) -> np.ndarray:
     return h_e if task == "position" else np.concatenate([h_e, np.zeros(3)])
 
 
-def _mass(name: str, value: Any, m: int) -> tuple[np.ndarray, np.ndarray]:
-    matrix = gain_matrix(name, value, m, positive=True)
-    inverse = np.linalg.inv(matrix)
-    inverse.setflags(write=False)
-    return matrix, inverse
-
-
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Impedance:
     """Impedance control with the measured force (report §12, Siciliano eq. 9.28-9.30).
@@ -125,14 +117,7 @@ class Impedance:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
-        Md, Md_inv = _mass("Md", self.Md, m)
-        object.__setattr__(self, "Md", Md)
-        object.__setattr__(self, "_Md_inv", Md_inv)
-        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
-        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
-        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
+        _set_up(self, "Kd", "Kp", mass="Md")
 
     def torque(
         self,
@@ -218,14 +203,7 @@ class Admittance:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
-        Mt, Mt_inv = _mass("Mt", self.Mt, m)
-        object.__setattr__(self, "Mt", Mt)
-        object.__setattr__(self, "_Mt_inv", Mt_inv)
-        for name in ("Kdt", "Kpt", "Kp", "Kd"):
-            object.__setattr__(self, name, gain_matrix(name, getattr(self, name), m))
-        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
+        _set_up(self, "Kdt", "Kpt", "Kp", "Kd", mass="Mt")
 
     def compliant_frame_acceleration(
         self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
@@ -414,14 +392,7 @@ class ForceControl:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
-        Md, Md_inv = _mass("Md", self.Md, m)
-        object.__setattr__(self, "Md", Md)
-        object.__setattr__(self, "_Md_inv", Md_inv)
-        for name in ("Kd", "Kp", "Kf", "Ki"):
-            object.__setattr__(self, name, gain_matrix(name, getattr(self, name), m))
-        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
+        _set_up(self, "Kd", "Kp", "Kf", "Ki", mass="Md")
 
     def force_error(self, f_d: np.ndarray, h_e: np.ndarray) -> np.ndarray:
         """f_d − f_e [N], (m,), f_e the task-space form of the measured h_e (3,)."""

@@ -282,6 +282,25 @@ def _reference(task: str, **vectors: Any) -> tuple[np.ndarray, ...]:
     return _validate.vectors(task_dimension(task), **vectors)
 
 
+def _set_up(law: Any, *gains: str, mass: str | None = None) -> None:
+    """A task-space law's construction, in this order: its model checked against its task
+    (laws with a ``redundancy``: J_A square unless one is given), its inertia ``mass`` (positive
+    definite, its inverse kept as ``_<mass>_inv``), its ``gains``, each a gain matrix of the
+    task's size, and its per-step kernels ``_terms``."""
+    m = task_dimension(law.task)
+    if hasattr(law, "redundancy"):
+        _check_square(law.model, law.task, type(law).__name__, law.redundancy)
+    if mass is not None:
+        matrix = gain_matrix(mass, getattr(law, mass), m, positive=True)
+        inverse = np.linalg.inv(matrix)
+        inverse.setflags(write=False)
+        object.__setattr__(law, mass, matrix)
+        object.__setattr__(law, f"_{mass}_inv", inverse)
+    for name in gains:
+        object.__setattr__(law, name, gain_matrix(name, getattr(law, name), m))
+    object.__setattr__(law, "_terms", dynamics._Terms(law.model))
+
+
 def _state(robot: Robot, q: Any, dq: Any) -> tuple[np.ndarray, np.ndarray]:
     """q (nq,) and q̇ (nv,) validated: the public ``torque`` methods' boundary."""
     return _validate.vector("q", q, robot.nq), _validate.vector("dq", dq, robot.nv)
@@ -313,10 +332,7 @@ class OperationalPD:
     task: str = "position"
 
     def __post_init__(self) -> None:
-        m = task_dimension(self.task)
-        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
-        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
-        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
+        _set_up(self, "Kp", "Kd")
 
     def torque(self, q: np.ndarray, dq: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """τ (nv,) for the state (q, q̇) and the set point x_d (m,)."""
@@ -385,11 +401,7 @@ class OperationalInverseDynamics:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        m = task_dimension(self.task)
-        _check_square(self.model, self.task, type(self).__name__, self.redundancy)
-        object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, m))
-        object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, m))
-        object.__setattr__(self, "_terms", dynamics._Terms(self.model))
+        _set_up(self, "Kp", "Kd")
 
     def torque(
         self,
