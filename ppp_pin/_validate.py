@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -11,7 +12,16 @@ from ppp_pin.errors import DimensionError, NonFiniteError
 
 
 def vector(name: str, value: Any, size: int) -> np.ndarray:
-    """Return ``value`` as a finite float vector of ``size`` entries, or raise."""
+    """Return ``value`` as a finite float vector of ``size`` entries, or raise.
+
+    A float64 array of the right shape is returned as it is (not copied); its finiteness is
+    checked through x·x, which is finite exactly when every entry is (short of an overflow,
+    which falls back to the entry-by-entry check).
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        if math.isfinite(value.dot(value)) or np.all(np.isfinite(value)):
+            return value
+        raise NonFiniteError(f"{name} must be finite, got {value.tolist()}")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -34,6 +44,10 @@ def vectors(size: int | Callable[[str], int], **named: Any) -> tuple[np.ndarray,
 
 def matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
     """Return ``value`` as a finite float matrix of ``shape``, or raise."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == shape:
+        if math.isfinite(float(np.einsum("ij,ij->", value, value))) or np.all(np.isfinite(value)):
+            return value
+        raise NonFiniteError(f"{name} must be finite, got {value.tolist()}")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -53,4 +67,15 @@ def positive_scalar(name: str, value: Any) -> float:
         raise DimensionError(f"{name} must be a positive number, got {value!r}") from exc
     if not np.isfinite(number) or number <= 0.0:
         raise NonFiniteError(f"{name} must be a finite number > 0, got {value!r}")
+    return number
+
+
+def non_negative_scalar(name: str, value: Any) -> float:
+    """Return ``value`` as a finite float >= 0, or raise."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(f"{name} must be a number >= 0, got {value!r}") from exc
+    if isinstance(value, bool) or not np.isfinite(number) or number < 0.0:
+        raise NonFiniteError(f"{name} must be a finite number >= 0, got {value!r}")
     return number

@@ -11,13 +11,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from ppp_pin import _validate, kinematics
-from ppp_pin.errors import InvalidArgumentError
+from ppp_pin import _validate
 from ppp_pin.robot import Robot
+from ppp_pin.state import TASKS, RobotState, task_dimension
 
 __all__ = [
+    "TASKS",
     "OperationalSpaceModel",
     "RNEModel",
     "coriolis_matrix",
@@ -35,66 +35,50 @@ __all__ = [
 ]
 
 
-def _q(robot: Robot, q: Any) -> np.ndarray:
-    return _validate.vector("q", q, robot.nq)
-
-
-def _v(robot: Robot, name: str, v: Any) -> np.ndarray:
-    return _validate.vector(name, v, robot.nv)
-
-
 def mass_matrix(robot: Robot, q: Any) -> np.ndarray:
     """Joint-space inertia B(q), (nv, nv), symmetric positive definite [kg, kg m²].
 
     For the PPP, B = diag(m1 + m2 + m3, m2 + m3, m3) = diag(7.76, 4.88, 2.0) (report §2.1).
     """
-    q = _q(robot, q)
-    B = pin.crba(robot.model, robot.data, q)
-    return np.triu(B) + np.triu(B, 1).T
+    return RobotState(robot, q).B
 
 
 def coriolis_matrix(robot: Robot, q: Any, dq: Any) -> np.ndarray:
     """C(q, q̇), (nv, nv), built from the Christoffel symbols (report §3.1); zero for the PPP."""
-    q, dq = _q(robot, q), _v(robot, "dq", dq)
-    return np.array(pin.computeCoriolisMatrix(robot.model, robot.data, q, dq))
+    return RobotState(robot, q, dq).C
 
 
 def gravity(robot: Robot, q: Any) -> np.ndarray:
     """g(q) = ∂U/∂q, (nv,) [N or N m]; for the PPP (0, 47.8728, 0) (report §3.2)."""
-    q = _q(robot, q)
-    return np.array(pin.computeGeneralizedGravity(robot.model, robot.data, q))
+    return RobotState(robot, q).g
 
 
 def nonlinear_effects(robot: Robot, q: Any, dq: Any) -> np.ndarray:
     """n(q, q̇) = C(q, q̇) q̇ + F_v q̇ + g(q), (nv,) (report §7), F_v the URDF's joint damping."""
-    q, dq = _q(robot, q), _v(robot, "dq", dq)
-    n = pin.nonLinearEffects(robot.model, robot.data, q, dq)
-    return np.array(n) + np.asarray(robot.model.damping) * dq
+    return RobotState(robot, q, dq).n
 
 
 def inverse_dynamics(robot: Robot, q: Any, dq: Any, ddq: Any) -> np.ndarray:
     """τ = B(q) q̈ + C(q, q̇) q̇ + g(q) by RNEA (report §4), (nv,); no friction."""
-    q, dq, ddq = _q(robot, q), _v(robot, "dq", dq), _v(robot, "ddq", ddq)
-    return np.array(pin.rnea(robot.model, robot.data, q, dq, ddq))
+    state = RobotState(robot, q, dq)
+    return state.rnea(_validate.vector("ddq", ddq, robot.nv))
 
 
 def forward_dynamics(robot: Robot, q: Any, dq: Any, tau: Any) -> np.ndarray:
-    """q̈ = B⁻¹ (τ − C q̇ − F_v q̇ − g) by ABA, (nv,), with the URDF's joint damping F_v."""
-    q, dq, tau = _q(robot, q), _v(robot, "dq", dq), _v(robot, "tau", tau)
-    tau_net = tau - np.asarray(robot.model.damping) * dq
-    return np.array(pin.aba(robot.model, robot.data, q, dq, tau_net))
+    """q̈ = B⁻¹ (τ − C q̇ − F_v q̇ − F_s sign q̇ − g) by ABA, (nv,), with the URDF's joint
+    damping F_v and friction F_s."""
+    state = RobotState(robot, q, dq)
+    return state.forward_dynamics(_validate.vector("tau", tau, robot.nv))
 
 
 def kinetic_energy(robot: Robot, q: Any, dq: Any) -> float:
     """T = ½ q̇ᵀ B(q) q̇ [J] of the links (report §2.1: 3.88 ḋ1² + 2.44 ḋ2² + ḋ3²)."""
-    q, dq = _q(robot, q), _v(robot, "dq", dq)
-    return float(pin.computeKineticEnergy(robot.model, robot.data, q, dq))
+    return RobotState(robot, q, dq).kinetic_energy
 
 
 def potential_energy(robot: Robot, q: Any) -> float:
     """U = −Σ m_i g0ᵀ p_li [J] of the links (report §2.2: 47.8728 d2 + 27.5112)."""
-    q = _q(robot, q)
-    return float(pin.computePotentialEnergy(robot.model, robot.data, q))
+    return RobotState(robot, q).potential_energy
 
 
 @dataclass(frozen=True)
@@ -111,37 +95,27 @@ def rne_model(robot: Robot, q: Any, dq: Any) -> RNEModel:
 
     g = τ(q, 0, 0); C q̇ = τ(q, q̇, 0) − g; column i of B = τ(q, 0, eᵢ) − g.
     """
-    q, dq = _q(robot, q), _v(robot, "dq", dq)
+    moving, still = RobotState(robot, q, dq), RobotState(robot, q)
     zero = np.zeros(robot.nv)
-    g = inverse_dynamics(robot, q, zero, zero)
-    C_dq = inverse_dynamics(robot, q, dq, zero) - g
-    B = np.column_stack([inverse_dynamics(robot, q, zero, unit) - g for unit in np.eye(robot.nv)])
+    g = still.rnea(zero)
+    C_dq = moving.rnea(zero) - g
+    B = np.column_stack([still.rnea(unit) - g for unit in np.eye(robot.nv)])
     return RNEModel(B=B, C_dq=C_dq, g=g)
 
 
 # --- operational space (report §5) ----------------------------------------------------------
 
-TASKS = ("position", "pose")
-
-
-def _task(task: str) -> str:
-    if task not in TASKS:
-        raise InvalidArgumentError(f"task must be one of {TASKS}, got {task!r}")
-    return task
-
 
 def task_jacobian(robot: Robot, q: Any, task: str = "position") -> np.ndarray:
     """J_A of the end-effector task: (3, nv) position rows, or (6, nv) with ZYZ angle rates."""
-    if _task(task) == "position":
-        return kinematics.geometric_jacobian(robot, q)[:3]
-    return kinematics.analytical_jacobian(robot, q)
+    task_dimension(task)
+    return RobotState(robot, q).task_jacobian(task)
 
 
 def task_jacobian_dot_times_dq(robot: Robot, q: Any, dq: Any, task: str = "position") -> np.ndarray:
     """J̇_A q̇ of the end-effector task, (3,) or (6,)."""
-    if _task(task) == "position":
-        return kinematics.jacobian_dot_times_dq(robot, q, dq)[:3]
-    return kinematics.analytical_jacobian_dot_times_dq(robot, q, dq)
+    task_dimension(task)
+    return RobotState(robot, q, dq).task_bias(task)
 
 
 @dataclass(frozen=True)
@@ -189,12 +163,10 @@ def operational_space(
     Near a singularity (smallest eigenvalue of J_A B⁻¹ J_Aᵀ below ``singular_tol``)
     the inverse is damped: (J_A B⁻¹ J_Aᵀ + λ² I)⁻¹ with λ = ``damping``.
     """
-    q, dq = _q(robot, q), _v(robot, "dq", dq)
-    B = mass_matrix(robot, q)
-    C_dq = coriolis_matrix(robot, q, dq) @ dq
-    g = gravity(robot, q)
-    J_A = task_jacobian(robot, q, task)
-    dJ_dq = task_jacobian_dot_times_dq(robot, q, dq, task)
+    task_dimension(task)
+    state = RobotState(robot, q, dq)
+    B, C_dq, g = state.B, state.C.dot(state.dq), state.g
+    J_A, dJ_dq = state.task_jacobian(task), state.task_bias(task)
     B_inv_JT = np.linalg.solve(B, J_A.T)
     lambda_inv = J_A @ B_inv_JT
     lambda_inv = 0.5 * (lambda_inv + lambda_inv.T)
@@ -211,94 +183,3 @@ def operational_space(
         J_A=J_A,
         damped=damped,
     )
-
-
-# --- unvalidated per-step kernels (internal) ------------------------------------------------
-
-
-class _Terms:
-    """This module's quantities for one robot without validation, for per-step use by the laws.
-
-    Callers give q (nq,) and q̇ (nv,) as float arrays; the simulator's are finite except in
-    the steps after a runaway, before its block check reports it (the kernels then return
-    non-finite numbers, or raise numpy's LinAlgError, and the run stops with the runaway's
-    error). Each method computes exactly what the public function of the same name computes,
-    with the same floating-point operations (bit-identical results; tests pin that): the
-    end-effector position task here, the pose task through :meth:`pose_and_jacobian` and
-    :meth:`reduced_acceleration` (the other pose quantities through the public functions).
-    """
-
-    def __init__(self, robot: Robot) -> None:
-        self.robot = robot
-        self.model, self.data = robot.model, robot.data
-        self.frame_id = robot.ee_frame_id
-        self.nv = robot.nv
-        self.damping = np.array(robot.model.damping, dtype=float)
-        self.zero = np.zeros(self.nv)
-        self.zero.setflags(write=False)
-        self._zero_matrix = np.zeros((self.nv, self.nv))
-        self._zero_matrix.setflags(write=False)
-        self._pose_pieces: tuple[np.ndarray, ...] | None = None
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        # CRBA fills the upper triangle and Pinocchio's Python binding copies it into the
-        # lower one (make_symmetric) before returning data.M, so B_ij and B_ji are the same
-        # bits; np.triu(B) + np.triu(B, 1).T is then B_ij + 0.0 in both triangles: B + 0.0.
-        # B + 0.0 with an array of zeros: the same sum as the scalar, cheaper.
-        B = pin.crba(self.model, self.data, q)
-        B += self._zero_matrix
-        return B
-
-    def gravity(self, q: np.ndarray) -> np.ndarray:
-        return pin.computeGeneralizedGravity(self.model, self.data, q)
-
-    def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return pin.nonLinearEffects(self.model, self.data, q, dq) + self.damping * dq
-
-    def task_jacobian(self, q: np.ndarray, task: str) -> np.ndarray:
-        """J_A (m, nv); for the position task it also leaves the frame placement at q in data."""
-        if task != "position":
-            return task_jacobian(self.robot, q, task)
-        # A new float64 array each call (eigenpy copies the matrix out): no np.array copy.
-        J = pin.computeFrameJacobian(
-            self.model, self.data, q, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
-        )
-        return J.reshape(6, self.nv)[:3]
-
-    def placed_position(self) -> np.ndarray:
-        """x_e at the q of the last :meth:`task_jacobian` (position task), (3,)."""
-        # Its kinematics pass left oMi at q; updateFramePlacement redoes oMf = oMi * placement
-        # (the same product, bit for bit) and is cheaper than reading data.oMf[frame_id].
-        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
-
-    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """x_e (6,) and J_A (6, nv) of the pose task at q: the numbers of ``task_pose(robot,
-        q, "pose")`` and ``task_jacobian(robot, q, "pose")`` from one pass of each kind; the
-        ZYZ angles, T⁺ and J are kept for :meth:`reduced_acceleration` at the same q."""
-        J = pin.computeFrameJacobian(
-            self.model, self.data, q, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
-        ).reshape(6, self.nv)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        T = self.data.oMf[self.frame_id].homogeneous
-        angles = kinematics._euler_zyz(T[:3, :3])
-        T_inv = kinematics._T_inverse(angles, kinematics._ANALYTICAL_DAMPING)
-        self._pose_pieces = (q.copy(), angles, T_inv, J)
-        return np.concatenate([T[:3, 3], angles]), kinematics._analytical(J, T_inv)
-
-    def reduced_acceleration(
-        self, q: np.ndarray, dq: np.ndarray, acceleration: np.ndarray, task: str
-    ) -> np.ndarray:
-        """a − J̇_A q̇ (m,) for a task acceleration a: the same numbers as
-        ``acceleration - task_jacobian_dot_times_dq(robot, q, dq, task)``."""
-        pin.forwardKinematics(self.model, self.data, q, dq, self.zero)
-        acc = pin.getFrameClassicalAcceleration(  # J̇ q̇: the acceleration at q̈ = 0
-            self.model, self.data, self.frame_id, kinematics.LOCAL_WORLD_ALIGNED
-        )
-        if task == "position":
-            return acceleration - acc.linear  # acc (whose memory .linear reads) is alive here
-        pieces = self._pose_pieces
-        if pieces is None or not np.array_equal(pieces[0], q):
-            self.pose_and_jacobian(q)
-        _, angles, T_inv, J = self._pose_pieces  # type: ignore[misc]
-        bias = kinematics._analytical_bias(angles, T_inv, J, dq, acc.vector.copy())
-        return acceleration - bias

@@ -59,16 +59,13 @@ class ElasticPlane:
         return float(self._n @ (np.asarray(x, dtype=float) - self._xr))  # type: ignore[attr-defined]
 
     def force(self, x: Any) -> np.ndarray:
-        """h_e [N], (3,): the force the end effector at x exerts on the environment."""
-        depth = self.penetration(x)
-        if depth <= 0.0:
-            return np.zeros(3)
-        return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]
+        """h_e [N], (3,): the force the end effector at x [m] exerts on the environment."""
+        force = self.contact_force(x)
+        return np.zeros(3) if force is None else force
 
-    def _contact(self, x: np.ndarray) -> np.ndarray | None:
-        """:meth:`force` of a float (3,) x, unvalidated, or None out of contact (the simulator's
-        per-step call: the same arithmetic, without the conversions)."""
-        depth = float(self._n.dot(x - self._xr))  # type: ignore[attr-defined]
+    def contact_force(self, x: Any) -> np.ndarray | None:
+        """h_e [N], (3,), at x [m] while in contact; None out of contact (n·(x − x_r) ≤ 0)."""
+        depth = float(self._n.dot(_validate.vector("x", x, 3) - self._xr))  # type: ignore[attr-defined]
         if depth <= 0.0:
             return None
         return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]

@@ -15,14 +15,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin import _linalg, _validate
-from ppp_pin.errors import (
-    DimensionError,
-    FrameNotFoundError,
-    InvalidArgumentError,
-    ReachabilityError,
-)
+from ppp_pin import _validate
+from ppp_pin.errors import DimensionError, FrameNotFoundError, ReachabilityError
 from ppp_pin.robot import Robot
+from ppp_pin.rotations import T_zyz, T_zyz_dot, euler_zyz, rotation_zyz
+from ppp_pin.state import ANALYTICAL_DAMPING, RobotState
 
 __all__ = [
     "PPP_DH_FRAMES",
@@ -45,9 +42,6 @@ __all__ = [
     "rotation_zyz",
 ]
 
-LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_ROTATION_TOL = 1e-6  # |R^T R - I| accepted by euler_zyz
-_ANALYTICAL_DAMPING = 1e-6  # λ of T(φ)⁺ in the analytical Jacobian
 
 #: DH frame of the report (key) and the URDF frame that carries it (value).
 PPP_DH_FRAMES = {"B_T_0": "link0", "B_T_1": "link1", "B_T_2": "link2", "B_T_E": "ee"}
@@ -124,16 +118,8 @@ def dh_chain(q: Any, table: Sequence[DHRow] | None = None) -> dict[str, np.ndarr
     return transforms
 
 
-def _configuration(robot: Robot, q: Any) -> np.ndarray:
-    return _validate.vector("q", q, robot.nq)
-
-
-def _velocity(robot: Robot, name: str, v: Any) -> np.ndarray:
-    return _validate.vector(name, v, robot.nv)
-
-
-def _frame(robot: Robot, frame: str | None) -> int:
-    return robot.ee_frame_id if frame is None else robot.frame_id(frame)
+def _state(robot: Robot, q: Any, dq: Any | None = None, frame: str | None = None) -> RobotState:
+    return RobotState(robot, q, dq, frame=frame)
 
 
 def frame_transforms(robot: Robot, q: Any) -> dict[str, np.ndarray]:
@@ -141,149 +127,34 @@ def frame_transforms(robot: Robot, q: Any) -> dict[str, np.ndarray]:
 
     Only for a robot that carries the report's DH frames (the packaged PPP).
     """
-    q = _configuration(robot, q)
+    q = _validate.vector("q", q, robot.nq)
     missing = [frame for frame in PPP_DH_FRAMES.values() if not robot.model.existFrame(frame)]
     if missing:
         raise FrameNotFoundError(
             f"{robot.name!r} lacks the DH frames {missing}: frame_transforms needs the PPP's "
             f"frames {list(PPP_DH_FRAMES.values())}"
         )
-    pin.framesForwardKinematics(robot.model, robot.data, q)
-    return {
-        key: robot.data.oMf[robot.model.getFrameId(frame)].homogeneous.copy()
-        for key, frame in PPP_DH_FRAMES.items()
-    }
+    return {key: _state(robot, q, frame=frame).T_base_ee for key, frame in PPP_DH_FRAMES.items()}
 
 
 def forward(robot: Robot, q: Any, frame: str | None = None) -> np.ndarray:
     """4x4 transform of the end effector (or ``frame``) in the base frame."""
-    q = _configuration(robot, q)
-    frame_id = _frame(robot, frame)
-    pin.framesForwardKinematics(robot.model, robot.data, q)
-    return robot.data.oMf[frame_id].homogeneous.copy()
+    return _state(robot, q, frame=frame).T_base_ee
 
 
 def geometric_jacobian(robot: Robot, q: Any, frame: str | None = None) -> np.ndarray:
     """Geometric Jacobian J(q), (6, nv): [ṗ; ω] = J q̇, base-aligned axes, linear rows first."""
-    q = _configuration(robot, q)
-    frame_id = _frame(robot, frame)
-    jacobian = pin.computeFrameJacobian(robot.model, robot.data, q, frame_id, LOCAL_WORLD_ALIGNED)
-    return np.array(jacobian, dtype=float).reshape(6, robot.nv)
+    return _state(robot, q, frame=frame).J_base
 
 
 def jacobian_dot(robot: Robot, q: Any, dq: Any, frame: str | None = None) -> np.ndarray:
     """Time derivative J̇(q, q̇) of :func:`geometric_jacobian`, (6, nv)."""
-    q = _configuration(robot, q)
-    dq = _velocity(robot, "dq", dq)
-    frame_id = _frame(robot, frame)
-    pin.computeJointJacobiansTimeVariation(robot.model, robot.data, q, dq)
-    pin.updateFramePlacements(robot.model, robot.data)
-    dJ = pin.getFrameJacobianTimeVariation(robot.model, robot.data, frame_id, LOCAL_WORLD_ALIGNED)
-    return np.array(dJ, dtype=float).reshape(6, robot.nv)
+    return _state(robot, q, dq, frame).J_dot
 
 
 def jacobian_dot_times_dq(robot: Robot, q: Any, dq: Any, frame: str | None = None) -> np.ndarray:
     """J̇ q̇, (6,): the classical acceleration [p̈; ω̇] of the frame at q̈ = 0."""
-    q = _configuration(robot, q)
-    dq = _velocity(robot, "dq", dq)
-    frame_id = _frame(robot, frame)
-    pin.forwardKinematics(robot.model, robot.data, q, dq, np.zeros(robot.nv))
-    acc = pin.getFrameClassicalAcceleration(robot.model, robot.data, frame_id, LOCAL_WORLD_ALIGNED)
-    return np.array(acc.vector, dtype=float)
-
-
-# --- ZYZ Euler angles ---------------------------------------------------------------------
-
-
-def rotation_zyz(angles: Any) -> np.ndarray:
-    """R = Rz(φ) Ry(θ) Rz(ψ) for ZYZ angles (φ, θ, ψ) [rad] (Siciliano eq. 2.18)."""
-    phi, theta, psi = _validate.vector("angles", angles, 3)
-    cf, sf, ct, st, cp, sp = (
-        np.cos(phi),
-        np.sin(phi),
-        np.cos(theta),
-        np.sin(theta),
-        np.cos(psi),
-        np.sin(psi),
-    )
-    return np.array(
-        [
-            [cf * ct * cp - sf * sp, -cf * ct * sp - sf * cp, cf * st],
-            [sf * ct * cp + cf * sp, -sf * ct * sp + cf * cp, sf * st],
-            [-st * cp, st * sp, ct],
-        ]
-    )
-
-
-def euler_zyz(R: Any, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray:
-    """ZYZ Euler angles (φ, θ, ψ) [rad] of a rotation matrix.
-
-    Args:
-        R: 3x3 rotation matrix.
-        branch: ``+1`` (default) returns θ ∈ [0, π] (Siciliano eq. 2.19); ``-1`` returns the
-            other solution, θ ∈ [-π, 0] (eq. 2.20). Both rebuild R. For the PPP's end effector
-            the default gives (π/2, π/2, π/2); the report prints the other branch,
-            (-π/2, -π/2, -π/2).
-        singular_tol: |sin θ| below which the rotation is treated as singular.
-
-    Raises:
-        InvalidArgumentError: ``R`` is not a rotation matrix, or ``branch`` is not ±1.
-
-    Singular case (θ = 0 or π, r33 = ±1): only φ ± ψ is defined. Then φ = 0 is chosen and ψ
-    carries the whole rotation about z: ψ = atan2(r21, r11) for θ = 0,
-    ψ = atan2(r21, r22) for θ = π.
-    """
-    R = _validate.matrix("R", R, (3, 3))
-    if branch not in (1, -1):
-        raise InvalidArgumentError(f"branch must be +1 or -1, got {branch!r}")
-    orthogonality = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if orthogonality > _ROTATION_TOL or np.linalg.det(R) < 0.0:
-        raise InvalidArgumentError(
-            f"R must be a rotation matrix (R^T R = I within {_ROTATION_TOL:g}, det R = +1), "
-            f"got |R^T R - I| = {orthogonality:.3g}, det R = {np.linalg.det(R):.6g}"
-        )
-    return _euler_zyz(R, branch, singular_tol)
-
-
-def _euler_zyz(R: np.ndarray, branch: int = 1, singular_tol: float = 1e-9) -> np.ndarray:
-    """:func:`euler_zyz` of a float rotation matrix, unchecked."""
-    sin_theta = np.hypot(R[0, 2], R[1, 2])
-    if sin_theta < singular_tol:
-        if R[2, 2] > 0:
-            return np.array([0.0, 0.0, np.arctan2(R[1, 0], R[0, 0])])
-        return np.array([0.0, np.pi, np.arctan2(R[1, 0], R[1, 1])])
-    if branch == 1:
-        return np.array(
-            [
-                np.arctan2(R[1, 2], R[0, 2]),
-                np.arctan2(sin_theta, R[2, 2]),
-                np.arctan2(R[2, 1], -R[2, 0]),
-            ]
-        )
-    return np.array(
-        [
-            np.arctan2(-R[1, 2], -R[0, 2]),
-            np.arctan2(-sin_theta, R[2, 2]),
-            np.arctan2(-R[2, 1], R[2, 0]),
-        ]
-    )
-
-
-def T_zyz(angles: Any) -> np.ndarray:
-    """T(φ), 3x3, with ω = T(φ) φ̇ for ZYZ angles (Siciliano eq. 3.64); singular at sin θ = 0."""
-    return _T_zyz(_validate.vector("angles", angles, 3))
-
-
-def _T_zyz(angles: np.ndarray) -> np.ndarray:
-    """:func:`T_zyz` of float angles (3,), unvalidated."""
-    phi, theta, _ = angles
-    return np.array(
-        [
-            [0.0, -np.sin(phi), np.cos(phi) * np.sin(theta)],
-            [0.0, np.cos(phi), np.sin(phi) * np.sin(theta)],
-            [1.0, 0.0, np.cos(theta)],
-        ]
-    )
+    return _state(robot, q, dq, frame).dJ_dq
 
 
 def analytical_jacobian(
@@ -291,7 +162,7 @@ def analytical_jacobian(
     q: Any,
     frame: str | None = None,
     branch: int = 1,
-    damping: float = _ANALYTICAL_DAMPING,
+    damping: float = ANALYTICAL_DAMPING,
 ) -> np.ndarray:
     """Analytical Jacobian J_A = T_A(φ)⁻¹ J, (6, nv), with ZYZ Euler-angle rates as angular rows.
 
@@ -299,22 +170,21 @@ def analytical_jacobian(
     (|sin θ| small) T(φ) is inverted by damped least squares, T⁺ = Tᵀ (T Tᵀ + λ² I)⁻¹ with
     λ = ``damping``; away from it the damping changes J_A by O(λ²).
     """
-    J = geometric_jacobian(robot, q, frame)
-    angles = euler_zyz(forward(robot, q, frame)[:3, :3], branch=branch)
-    return _analytical(J, _T_inverse(angles, damping))
+    state = RobotState(robot, q, frame=frame, zyz_branch=branch, analytical_damping=damping)
+    return state.task_jacobian("pose")
 
 
-def _T_inverse(angles: np.ndarray, damping: float) -> np.ndarray:
-    """T(φ)⁺ = Tᵀ (T Tᵀ + λ² I)⁻¹ of float ZYZ angles (3,) (:func:`analytical_jacobian`)."""
-    T = _T_zyz(angles)
-    return T.T.dot(_linalg.inv(T.dot(T.T) + damping**2 * np.eye(3)))
-
-
-def _analytical(J: np.ndarray, T_inv: np.ndarray) -> np.ndarray:
-    """J_A = diag(I, T⁺) J of a geometric Jacobian J (6, nv)."""
-    J_A = J.copy()
-    J_A[3:] = T_inv.dot(J[3:])
-    return J_A
+def analytical_jacobian_dot_times_dq(
+    robot: Robot,
+    q: Any,
+    dq: Any,
+    frame: str | None = None,
+    branch: int = 1,
+    damping: float = ANALYTICAL_DAMPING,
+) -> np.ndarray:
+    """J̇_A q̇, (6,): linear part p̈ at q̈ = 0; angular part T⁻¹ (J̇_O q̇ − Ṫ φ̇)."""
+    state = RobotState(robot, q, dq, frame=frame, zyz_branch=branch, analytical_damping=damping)
+    return state.task_bias("pose")
 
 
 # --- inverse kinematics -------------------------------------------------------------------
@@ -416,25 +286,24 @@ def inverse_numeric(
             (the message gives the remaining error).
     """
     position, rotation = _target(target)
-    frame_id = _frame(robot, frame)
-    q = robot.neutral() if q0 is None else _configuration(robot, q0)
+    q = robot.neutral() if q0 is None else _validate.vector("q0", q0, robot.nq)
     max_step = _validate.positive_scalar("max_step", max_step)
     lower, upper = robot.q_lower, robot.q_upper
-    model, data = robot.model, robot.data
+    state = RobotState(robot, q, frame=frame)
     oMd = None if rotation is None else pin.SE3(rotation, position)
     error_norm = np.inf
     for _ in range(max_iterations):
-        pin.framesForwardKinematics(model, data, q)
-        oMf = data.oMf[frame_id]
+        state.update(q)
         if oMd is None:
-            error = oMf.translation - position
-            J = pin.computeFrameJacobian(model, data, q, frame_id, LOCAL_WORLD_ALIGNED)
-            J = np.asarray(J).reshape(6, robot.nv)[:3]
+            error = state.position - position
+            J = state.J_P
         else:
-            dMf = oMd.actInv(oMf)  # T_d⁻¹ T(q): identity at the target
+            T = state.T_base_ee
+            dMf = oMd.actInv(pin.SE3(T[:3, :3], T[:3, 3]))  # T_d⁻¹ T(q): identity at the target
             error = pin.log6(dMf).vector
-            J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL)
-            J = pin.Jlog6(dMf) @ np.asarray(J).reshape(6, robot.nv)
+            R_T = T[:3, :3].T  # the frame's own axes: J_local = diag(Rᵀ, Rᵀ) J_base
+            J_local = np.vstack([R_T.dot(state.J_base[:3]), R_T.dot(state.J_base[3:])])
+            J = pin.Jlog6(dMf) @ J_local
         error_norm = float(np.linalg.norm(error))
         if error_norm < tol:
             return q
@@ -442,53 +311,8 @@ def inverse_numeric(
         step_norm = float(np.linalg.norm(step))
         if step_norm > max_step:
             step *= max_step / step_norm
-        q = np.clip(pin.integrate(model, q, step), lower, upper)
+        q = np.clip(pin.integrate(robot.model, q, step), lower, upper)
     raise ReachabilityError(
         f"inverse kinematics did not reach the target within the joint limits after "
         f"{max_iterations} iterations (remaining error {error_norm:.3g})"
     )
-
-
-def T_zyz_dot(angles: Any, rates: Any) -> np.ndarray:
-    """Ṫ(φ, φ̇), the time derivative of :func:`T_zyz` for Euler rates φ̇ [rad/s]."""
-    return _T_zyz_dot(_validate.vector("angles", angles, 3), _validate.vector("rates", rates, 3))
-
-
-def _T_zyz_dot(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    """:func:`T_zyz_dot` of float angles and rates (3,), unvalidated."""
-    phi, theta, _ = angles
-    dphi, dtheta, _ = rates
-    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
-    return np.array(
-        [
-            [0.0, -cf * dphi, -sf * st * dphi + cf * ct * dtheta],
-            [0.0, -sf * dphi, cf * st * dphi + sf * ct * dtheta],
-            [0.0, 0.0, -st * dtheta],
-        ]
-    )
-
-
-def analytical_jacobian_dot_times_dq(
-    robot: Robot,
-    q: Any,
-    dq: Any,
-    frame: str | None = None,
-    branch: int = 1,
-    damping: float = _ANALYTICAL_DAMPING,
-) -> np.ndarray:
-    """J̇_A q̇, (6,): linear part p̈ at q̈ = 0; angular part T⁻¹ (J̇_O q̇ − Ṫ φ̇)."""
-    q = _configuration(robot, q)
-    dq = _velocity(robot, "dq", dq)
-    angles = euler_zyz(forward(robot, q, frame)[:3, :3], branch=branch)
-    T_inv = _T_inverse(angles, damping)
-    J = geometric_jacobian(robot, q, frame)
-    return _analytical_bias(angles, T_inv, J, dq, jacobian_dot_times_dq(robot, q, dq, frame))
-
-
-def _analytical_bias(
-    angles: np.ndarray, T_inv: np.ndarray, J: np.ndarray, dq: np.ndarray, acc: np.ndarray
-) -> np.ndarray:
-    """J̇_A q̇ from the angles, T⁺, the geometric J and J̇ q̇ (``acc``, (6,), changed)."""
-    rates = T_inv.dot(J[3:].dot(dq))
-    acc[3:] = T_inv.dot(acc[3:] - _T_zyz_dot(angles, rates).dot(rates))
-    return acc

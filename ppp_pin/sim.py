@@ -1,18 +1,19 @@
 """A fixed-step simulator of a URDF robot under a digital controller.
 
 Semantics (those of a sampled controller with a zero-order hold, as a fixed-step Simulink
-model): at each sample t_k = k dt the controller reads (t_k, q_k, q̇_k, h_e,k) and returns a
-torque; the torque is saturated to ±``torque_limit`` and held over [t_k, t_k + dt] while the
-plant is integrated by one step of semi-implicit Euler or classical RK4. The controller
-updates its own internal states (integrators, estimates, the compliant frame) once per
-sample.
+model): at each sample t_k = k dt the controller reads the robot state (t_k, q_k, q̇_k, h_e,k)
+and returns a torque; the torque is saturated to ±``torque_limit`` and held over
+[t_k, t_k + dt] while the plant is integrated by one step of semi-implicit Euler or classical
+RK4. The controller updates its own internal states (integrators, estimates, the compliant
+frame) once per sample (:mod:`ppp_pin.control.controller`).
 
 Plant (Siciliano eq. 7.82 with the environment of :mod:`ppp_pin.environment`):
 
 .. math:: B(q)\\ddot q + C(q,\\dot q)\\dot q + F_v \\dot q + F_s \\,\\mathrm{sign}(\\dot q)
           + g(q) = \\tau - J_P^T(q) h_e
 
-with F_v, F_s the URDF's joint damping and friction, computed by Pinocchio's ABA.
+with F_v, F_s the URDF's joint damping and friction, computed by Pinocchio's ABA
+(:meth:`~ppp_pin.state.RobotState.forward_dynamics`).
 
 Joint limits (``joint_limits``):
 
@@ -26,32 +27,31 @@ A run whose state becomes NaN, infinite or runs away (|q̇| > 1e6) stops with a
 :class:`~ppp_pin.errors.SimulationError` that names the time and the state; so does a
 non-finite torque from the controller (naming its time, the torque and the state).
 
-Cost: the checks that do not change the state are vectorised over blocks of logged rows
-(every 128 steps and at the end) and raise the error the first offending row would have
-raised step by step: the same time, state and message. A runaway, a non-finite torque or a
-``joint_limits="error"`` excursion is found at the end of its block: the run has then gone on
-for at most 127 more steps (numpy may warn about the overflowing values meanwhile; a
-controller that fails on them is reported as the runaway). ``"stop"`` is screened every step
-(a runaway is reported before an end stop would hide it), ``"record"`` events are collected
-from the log after the run. A controller with the optional methods of :class:`Controller`
-(``command`` and ``signals_at``) is called for its torque only and its
-signals are computed after the run. The same inputs give bit-identical arrays.
+The checks that do not change the state run over blocks of logged rows (every 128 steps and
+at the end) and raise the error the first offending row would have raised: the same time,
+state and message. A runaway, a non-finite torque or a ``joint_limits="error"`` excursion is
+thus found at the end of its block, after at most 127 more steps (a controller that fails on
+those states is reported as the runaway). ``"stop"`` is screened every step (a runaway is
+reported before an end stop would hide it), ``"record"`` events are collected from the log
+after the run. The same inputs give bit-identical arrays.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin import _validate
+from ppp_pin.control.controller import Controller, as_controller
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import SimulationError
+from ppp_pin.errors import DimensionError, SimulationError
 from ppp_pin.robot import Robot
+from ppp_pin.state import RobotState
 
 __all__ = [
     "INTEGRATORS",
@@ -67,45 +67,7 @@ INTEGRATORS = ("euler", "rk4")
 JOINT_LIMIT_POLICIES = ("stop", "record", "error")
 _RUNAWAY_VELOCITY = 1e6
 _LIMIT_TOL = 1e-9
-_CHECK_EVERY = 128  # rows between the vectorised checks of the logged states and torques
-
-
-class Controller(Protocol):
-    """A sampled control law bound to its reference: what :func:`simulate` drives.
-
-    ``reset()`` is called once before the run; then the controller is called once per sample
-    with the time t [s], joint positions q, velocities q̇ and the measured end-effector force
-    h_e [N] (3,) (copies: the controller may keep or change them), and returns the requested
-    joint torques τ (nv,) and a mapping of signals to log (e.g. ``q_d``, ``x_d``, ``f_d``),
-    each a fixed-shape array.
-
-    Optional (e.g. :class:`~ppp_pin.control.joint.JointTracking`): both methods
-
-    - ``command(t, q, dq, h_e) -> tau``: the τ (nv,) float array ``self(t, q, dq, h_e)``
-      returns, with the same update of the controller's internal state, without the signals;
-      its arguments are the simulator's own arrays, to be read, not changed or kept;
-    - ``signals_at(t) -> {name: array}``: the signals ``self`` would have logged at every
-      sample of the run, ``t`` (N,) their times, each (N, ...): functions of t, or values a
-      controller with internal state kept while ``command`` ran since ``reset()``;
-
-    and, optionally with them, ``prepare(t) -> None``: called once after ``reset()`` with
-    every sample time of the run, ``t`` (N,), e.g. to evaluate a reference at all of them at
-    once; ``command`` is then called at those times; and ``uses_kinematics(robot) -> bool``:
-    whether ``command`` takes a fifth argument ``kinematics = (x_e, J_P, contact)``: the
-    end-effector position (3,) and the position rows (3, nv) of its LOCAL_WORLD_ALIGNED
-    Jacobian at q, computed by the simulator for ``robot`` in the same pass as the logged x,
-    and the contact torque J_Pᵀ h_e (nv,) it applies to the plant (None out of contact), when
-    they are what the controller's own pass would give.
-
-    Then :func:`simulate` calls ``prepare``, ``command`` each sample and ``signals_at`` once
-    after the run; the arrays are those of the per-sample protocol, bit for bit.
-    """
-
-    def reset(self) -> None: ...
-
-    def __call__(
-        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
-    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]: ...
+_CHECK_EVERY = 128  # rows between the checks of the logged states and torques
 
 
 def check_whole_steps(duration: float, dt: float) -> None:
@@ -121,30 +83,41 @@ def check_whole_steps(duration: float, dt: float) -> None:
         )
 
 
+def _positive_number(name: str, value: Any) -> float:
+    """A finite number > 0 (no bool), as the settings take it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
-    """How a run is integrated.
+    """How a run is integrated: the one settings object of :func:`simulate` and of every
+    experiment's configuration (:class:`~ppp_pin.experiments.RunConfig` extends it).
 
     Attributes:
-        duration: simulated time [s], > 0.
-        dt: fixed step [s], > 0 (default 1 ms).
+        duration: simulated time [s], > 0, a whole number of steps.
+        dt: fixed step [s], > 0, at most ``duration`` (default 1 ms).
         integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
-        torque_limit: symmetric saturation [N or N m] per joint; None takes the URDF's effort
-            limits; ``inf`` entries do not saturate.
         joint_limits: ``"stop"``, ``"record"`` or ``"error"`` (see the module docstring).
+        torque_limit: symmetric saturation [N or N m]: a number for every joint, one per
+            joint, or None for the URDF's effort limits (an effort of 0 or none given: no
+            saturation); ``inf`` does not saturate.
     """
 
     duration: float
     dt: float = 1e-3
     integrator: str = "euler"
-    torque_limit: tuple[float, ...] | None = None
     joint_limits: str = "stop"
+    torque_limit: float | tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        duration = _validate.positive_scalar("duration", self.duration)
-        dt = _validate.positive_scalar("dt", self.dt)
+        duration = _positive_number("duration", self.duration)
+        dt = _positive_number("dt", self.dt)
         if dt > duration:
-            raise ValueError(f"dt = {dt} s must not exceed duration = {duration} s")
+            raise ValueError(f"dt = {dt} must not exceed duration = {duration}")
         check_whole_steps(duration, dt)
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
@@ -152,18 +125,32 @@ class SimulationSettings:
             raise ValueError(
                 f"joint_limits must be one of {JOINT_LIMIT_POLICIES}, got {self.joint_limits!r}"
             )
-        if self.torque_limit is not None:
-            limit = np.asarray(self.torque_limit, dtype=float).reshape(-1)
-            if limit.size == 0 or np.any(np.isnan(limit)) or np.any(limit <= 0):
-                raise ValueError(f"torque_limit must be positive, got {self.torque_limit!r}")
-            object.__setattr__(self, "torque_limit", tuple(float(v) for v in limit))
-        object.__setattr__(self, "duration", duration)
-        object.__setattr__(self, "dt", dt)
+        limit = self.torque_limit
+        if isinstance(limit, (list, tuple, np.ndarray)):
+            values = np.asarray(limit, dtype=float).reshape(-1)
+            if values.size == 0 or np.any(np.isnan(values)) or np.any(values <= 0):
+                raise ValueError(f"torque_limit must be positive, got {limit!r}")
+            object.__setattr__(self, "torque_limit", tuple(values.tolist()))
+        elif limit is not None:
+            if isinstance(limit, bool) or not isinstance(
+                limit, (int, float, np.integer, np.floating)
+            ):
+                raise ValueError(f"torque_limit must be a number, got {limit!r}")
+            if math.isnan(limit) or limit <= 0:
+                raise ValueError(f"torque_limit must be a number > 0 (or inf), got {limit!r}")
+            object.__setattr__(self, "torque_limit", float(limit))
 
     @property
     def steps(self) -> int:
         """Number of integration steps, duration / dt (a whole number, checked)."""
         return round(self.duration / self.dt)
+
+    def simulation_settings(self) -> SimulationSettings:
+        """These settings alone (for a configuration that extends them: its five fields)."""
+        if type(self) is SimulationSettings:
+            return self
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(SimulationSettings)}
+        return SimulationSettings(**fields)
 
 
 @dataclass(frozen=True)
@@ -235,10 +222,11 @@ class SimulationResult:
 
 
 def _torque_limit(robot: Robot, settings: SimulationSettings) -> np.ndarray:
+    """The saturation per joint (nv,): the settings' or the URDF's effort limits (0: none)."""
     if settings.torque_limit is None:
         limit = robot.effort_limit
         return np.where(limit > 0, limit, np.inf)
-    limit = np.asarray(settings.torque_limit, dtype=float)
+    limit = np.atleast_1d(np.asarray(settings.torque_limit, dtype=float))
     if limit.size == 1:
         return np.full(robot.nv, float(limit[0]))
     if limit.size != robot.nv:
@@ -246,86 +234,78 @@ def _torque_limit(robot: Robot, settings: SimulationSettings) -> np.ndarray:
     return limit
 
 
-#: The ``contact`` of :meth:`_Plant.acceleration` when the plant is to compute it at q.
-_AT_Q: Any = object()
+@dataclass
+class _Log:
+    """The arrays of a run, one row per sample (the state of row k+1 is written by step k)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    cmd: np.ndarray
+    x: np.ndarray
+    h_e: np.ndarray
+
+    @classmethod
+    def allocate(cls, robot: Robot, settings: SimulationSettings) -> _Log:
+        rows = settings.steps + 1
+        return cls(
+            t=np.arange(rows) * settings.dt,
+            q=np.empty((rows, robot.nq)),
+            dq=np.empty((rows, robot.nv)),
+            cmd=np.empty((rows, robot.nv)),
+            x=np.empty((rows, 3)),
+            h_e=np.zeros((rows, 3)),
+        )
 
 
 class _Plant:
-    """q̈ = ABA(q, q̇, τ − F_v q̇ − F_s sign q̇ − J_Pᵀ h_e) and the environment force."""
+    """One integration step of the plant under a held torque, written into the log's next row."""
 
-    def __init__(self, robot: Robot, environment: ElasticPlane | None) -> None:
+    def __init__(
+        self, robot: Robot, settings: SimulationSettings, environment: ElasticPlane | None
+    ) -> None:
         self.model = robot.model
-        self.data = robot.data
-        self.frame_id = robot.ee_frame_id
-        self.world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self.damping = np.asarray(robot.model.damping, dtype=float)
-        self.friction = np.asarray(robot.model.friction, dtype=float)
-        self.has_damping = bool(np.any(self.damping != 0))
-        self.has_friction = bool(np.any(self.friction != 0))
+        self.dt = settings.dt
         self.environment = environment
+        self.additive = _additive(robot.model)
+        self.rk4 = settings.integrator == "rk4"
+        self.stage = RobotState(robot, robot.neutral())  # RK4's intermediate states
 
-    def position(self, q: np.ndarray) -> np.ndarray:
-        pin.forwardKinematics(self.model, self.data, q)
-        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
+    def step(self, state: RobotState, tau: np.ndarray, q_next: np.ndarray, dq_next: np.ndarray):
+        """(q, q̇) at t + dt from ``state`` under τ, into the rows ``q_next``, ``dq_next``."""
+        if self.rk4:
+            q_next[:], dq_next[:] = self._rk4(state, tau)
+            return
+        dt = self.dt  # semi-implicit Euler: q̇ + dt q̈, then q + dt q̇_next
+        np.multiply(state.forward_dynamics(tau), dt, out=dq_next)
+        dq_next += state.dq
+        if self.additive:
+            np.add(state.q, dq_next * dt, out=q_next)
+        else:
+            q_next[:] = pin.integrate(self.model, state.q, dq_next * dt)
 
-    def position_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """J_P (3, nv), the position rows of the end effector's Jacobian in LOCAL_WORLD_ALIGNED;
-        the frame placement at q is left in data."""
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, self.world)
-        return J[:3] if J.ndim == 2 else J.reshape(6, 1)[:3]  # eigenpy gives (6,) for nv = 1
+    def _acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """q̈ at an intermediate (q, q̇), with the environment's force there."""
+        stage = self.stage.update(q, dq, check=False)
+        if self.environment is not None:
+            force = self.environment.contact_force(stage.position)
+            if force is not None:
+                stage.set_force(force, check=False)
+        return stage.forward_dynamics(tau)
 
-    def contact_torque(
-        self, q: np.ndarray, h_e: np.ndarray | None, J_P: np.ndarray | None = None
-    ) -> np.ndarray | None:
-        """J_Pᵀ h_e (nv,) for the force h_e [N] at q (None out of contact: None);
-        ``J_P`` at q if already known."""
-        if h_e is None:
-            return None
-        return (self.position_jacobian(q) if J_P is None else J_P).T.dot(h_e)
-
-    def net_torque(self, dq: np.ndarray, tau: np.ndarray, contact: np.ndarray | None) -> np.ndarray:
-        """τ − F_v q̇ − F_s sign q̇ − ``contact`` (J_Pᵀ h_e, or None out of contact)."""
-        if self.has_damping:
-            tau = tau - self.damping * dq
-        if self.has_friction:
-            tau = tau - self.friction * np.sign(dq)
-        if contact is not None:
-            tau = tau - contact
-        return tau
-
-    def acceleration(
-        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, contact: Any = _AT_Q
-    ) -> np.ndarray:
-        """q̈ at (q, q̇) under τ; ``contact`` is J_Pᵀ h_e at q if already known (None out of
-        contact), else computed here."""
-        if contact is _AT_Q:
-            environment = self.environment
-            h_e = None if environment is None else environment._contact(self.position(q))
-            contact = self.contact_torque(q, h_e)
-        return pin.aba(self.model, self.data, q, dq, self.net_torque(dq, tau, contact))
-
-
-def _rk4_step(
-    plant: _Plant,
-    q: np.ndarray,
-    dq: np.ndarray,
-    tau: np.ndarray,
-    dt: np.ndarray,
-    contact: np.ndarray | None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step from (q, q̇) under the held τ; ``dt`` is the step [s] as an
-    (nv,) array, ``contact`` J_Pᵀ h_e at q (None out of contact)."""
-    model = plant.model
-    k1v = dq
-    k1a = plant.acceleration(q, dq, tau, contact)
-    q2, dq2 = pin.integrate(model, q, 0.5 * dt * k1v), dq + 0.5 * dt * k1a
-    k2a = plant.acceleration(q2, dq2, tau)
-    q3, dq3 = pin.integrate(model, q, 0.5 * dt * dq2), dq + 0.5 * dt * k2a
-    k3a = plant.acceleration(q3, dq3, tau)
-    q4, dq4 = pin.integrate(model, q, dt * dq3), dq + dt * k3a
-    k4a = plant.acceleration(q4, dq4, tau)
-    velocity = (k1v + 2.0 * dq2 + 2.0 * dq3 + dq4) / 6.0
-    return pin.integrate(model, q, dt * velocity), dq + dt * (k1a + 2 * k2a + 2 * k3a + k4a) / 6.0
+    def _rk4(self, state: RobotState, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Classical RK4 from the state under the held τ."""
+        model, q, dq, dt = self.model, state.q, state.dq, self.dt
+        k1a = state.forward_dynamics(tau)
+        q2, dq2 = pin.integrate(model, q, 0.5 * dt * dq), dq + 0.5 * dt * k1a
+        k2a = self._acceleration(q2, dq2, tau)
+        q3, dq3 = pin.integrate(model, q, 0.5 * dt * dq2), dq + 0.5 * dt * k2a
+        k3a = self._acceleration(q3, dq3, tau)
+        q4, dq4 = pin.integrate(model, q, dt * dq3), dq + dt * k3a
+        k4a = self._acceleration(q4, dq4, tau)
+        velocity = (dq + 2.0 * dq2 + 2.0 * dq3 + dq4) / 6.0
+        acceleration = (k1a + 2.0 * k2a + 2.0 * k3a + k4a) / 6.0
+        return pin.integrate(model, q, dt * velocity), dq + dt * acceleration
 
 
 #: Joints whose pin.integrate(q, v) is q + v, element for element (1-DoF, q in R).
@@ -363,8 +343,11 @@ class _LimitMonitor:
         self.bounded = bool(robot.nq == robot.nv)
         self.lower_tol = self.lower - _LIMIT_TOL
         self.upper_tol = self.upper + _LIMIT_TOL
-        self.bounds = tuple(zip(self.lower_tol.tolist(), self.upper_tol.tolist()))
         self.per_step = self.bounded and policy == "stop"
+        #: The per-step screen of the end stops ("stop" only; empty otherwise).
+        self.bounds = (
+            tuple(zip(self.lower_tol.tolist(), self.upper_tol.tolist())) if self.per_step else ()
+        )
 
     def _error(self, t: float, q: np.ndarray, index: int, side: str) -> SimulationError:
         limit = self.lower[index] if side == "lower" else self.upper[index]
@@ -480,6 +463,17 @@ class _Checks:
             raise self.raised
         self.checked = full
 
+    def report_runaway_first(self, error: Exception, k: int, complete: int) -> None:
+        """Raise the runaway earlier in the block, if any, instead of ``error``: a controller
+        that failed on a runaway's state failed because of it (the step-by-step loop would
+        have stopped there). Returns when there is none."""
+        if error is self.raised:
+            return
+        try:
+            self.rows(k + 1, state_rows=complete)
+        except SimulationError as runaway:
+            raise runaway from None
+
     def divergence(self, row: int) -> SimulationError:
         return SimulationError(
             f"simulation diverged at t = {float(self.t[row - 1]) + self.dt:.4f} s: "
@@ -488,26 +482,65 @@ class _Checks:
         )
 
 
+def _checked_torque(tau: Any, nv: int, t: float) -> np.ndarray:
+    """The controller's τ as a float (nv,) array, or a DimensionError naming what it gave."""
+    try:
+        array = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(
+            f"the controller returned {tau!r} at t = {t:.4f} s; it must return {nv} joint torques"
+        ) from exc
+    if array.shape != (nv,):
+        raise DimensionError(
+            f"the controller returned torques of shape {array.shape} at t = {t:.4f} s; "
+            f"expected ({nv},)"
+        )
+    return array
+
+
+def _signals(controller: Controller, rows: int) -> dict[str, np.ndarray]:
+    """The controller's logged signals, each checked to have one row per sample."""
+    signals = {key: np.asarray(value) for key, value in controller.signals().items()}
+    for key, value in signals.items():
+        if value.ndim == 0 or len(value) != rows:
+            raise DimensionError(
+                f"the controller's signal {key!r} has shape {value.shape}; it must have one "
+                f"row per sample ({rows})"
+            )
+    return signals
+
+
+def _settings(
+    settings: SimulationSettings | None, keywords: Mapping[str, Any]
+) -> SimulationSettings:
+    """The run's settings: ``settings`` (or a configuration extending them) with ``keywords``."""
+    if settings is None:
+        return SimulationSettings(**keywords)
+    if keywords:
+        settings = dataclasses.replace(settings, **keywords)
+    return settings.simulation_settings()
+
+
 def simulate(
     robot: Robot,
-    controller: Controller,
+    controller: Any,
     q0: Any,
     dq0: Any | None = None,
     *,
-    duration: float,
-    dt: float = 1e-3,
-    integrator: str = "euler",
-    torque_limit: Any = None,
-    joint_limits: str = "stop",
+    settings: SimulationSettings | None = None,
     environment: ElasticPlane | None = None,
+    **keywords: Any,
 ) -> SimulationResult:
-    """Run ``controller`` on ``robot`` from (q0, q̇0) for ``duration`` seconds.
+    """Run ``controller`` on ``robot`` from (q0, q̇0) (q̇0 zero if None).
 
     Args:
         robot: the plant (its URDF inertias, damping, friction and effort limits).
-        controller: see :class:`Controller`.
-        q0, dq0: initial joint positions [m or rad] and velocities (default zero).
-        duration, dt, integrator, torque_limit, joint_limits: see :class:`SimulationSettings`.
+        controller: a :class:`~ppp_pin.control.controller.Controller`, or a function
+            ``f(t, q, dq, h_e) -> tau | (tau, signals)``.
+        q0, dq0: initial joint positions [m or rad] and velocities.
+        settings: a :class:`SimulationSettings` (an experiment's configuration is one);
+            ``keywords`` (``duration=``, ``dt=``, ``integrator=``, ``torque_limit=``,
+            ``joint_limits=``) build or replace its fields.
         environment: an elastic contact plane, or None for free motion.
 
     Returns:
@@ -516,151 +549,58 @@ def simulate(
     Raises:
         SimulationError: divergence, or a joint limit under ``joint_limits="error"``.
     """
-    if torque_limit is not None and np.ndim(torque_limit) == 0:
-        torque_limit = (float(torque_limit),)
-    settings = SimulationSettings(
-        duration=duration,
-        dt=dt,
-        integrator=integrator,
-        torque_limit=None if torque_limit is None else tuple(np.ravel(torque_limit)),
-        joint_limits=joint_limits,
-    )
-    q = _validate.vector("q0", q0, robot.nq).copy()
-    dq = np.zeros(robot.nv) if dq0 is None else _validate.vector("dq0", dq0, robot.nv).copy()
-    nv = robot.nv
+    settings = _settings(settings, keywords)
+    controller = as_controller(controller)
+    state = RobotState(robot, q0, dq0)
+    log, plant = _Log.allocate(robot, settings), _Plant(robot, settings, environment)
     limit = _torque_limit(robot, settings)
-    saturate = bool(np.isfinite(limit).any())
-    lowest = -limit
-    plant = _Plant(robot, environment)
-    model, data, frame_id = plant.model, plant.data, plant.frame_id
+    saturation = tuple(zip((-limit).tolist(), limit.tolist())) if np.isfinite(limit).any() else ()
     monitor = _LimitMonitor(robot, settings.joint_limits)
-    steps, step_dt, integrator = settings.steps, settings.dt, settings.integrator
-    dt = np.full(nv, step_dt)
-    rows = steps + 1
-    t_log = np.arange(rows) * step_dt
-    q_log = np.empty((rows, robot.nq))
-    dq_log = np.empty((rows, nv))
-    cmd_log = np.empty((rows, nv))
-    x_log = np.empty((rows, 3))
-    h_log = np.zeros((rows, 3))
-    # The state lives in the log: q and dq are views of its rows, each step writes the next.
-    q_log[0], dq_log[0] = q, dq
-    q, dq = q_log[0], dq_log[0]
-    signal_logs: dict[str, np.ndarray] = {}
-    checks = _Checks(t_log, q_log, dq_log, cmd_log, monitor, step_dt, integrator)
-    command = getattr(controller, "command", None)
-    signals_at = getattr(controller, "signals_at", None)
-    fast = callable(command) and callable(signals_at)
-    uses_kinematics = getattr(controller, "uses_kinematics", None)
-    shared = fast and callable(uses_kinematics) and bool(uses_kinematics(robot))  # type: ignore[misc]
-    J_P = None
-    no_force = np.zeros(3)
-    no_force.setflags(write=False)
-    h_e = no_force
-    controller.reset()
-    prepare = getattr(controller, "prepare", None)
-    if fast and callable(prepare):
-        prepare(t_log)
-    # Semi-implicit Euler is written out in the loop (RK4 goes through _rk4_step); Pinocchio's
-    # functions are locals. q + dt q̇ is pin.integrate's own sum for 1-DoF revolute and
-    # prismatic joints, written into the next row in place.
-    euler = integrator == "euler"
-    additive = _additive(model)
-    damping, friction = plant.has_damping, plant.has_friction  # the plain case calls nothing
-    kinematics, place, aba, integrate = (
-        pin.forwardKinematics,
-        pin.updateFramePlacement,
-        pin.aba,
-        pin.integrate,
-    )
-    position_jacobian = plant.position_jacobian
-    contact_at = None if environment is None else environment._contact
-    bounds = monitor.bounds if monitor.per_step else ()
-    runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * nv
-    limits = tuple(zip(lowest.tolist(), limit.tolist()))
-    multiply, add, minimum, maximum = np.multiply, np.add, np.minimum, np.maximum
-    k = complete = 0  # the row in progress (its state logged); rows with their torque too
+    checks = _Checks(log.t, log.q, log.dq, log.cmd, monitor, settings.dt, settings.integrator)
+    runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * robot.nv
+    log.q[0], log.dq[0] = state.q, state.dq
+    controller.reset(log.t)
+    rows, nv = len(log.t), robot.nv
+    step = (nv,)
+    k = complete = 0  # the row in progress (its state logged); the rows with their torque too
     try:
-        for start in range(0, rows, _CHECK_EVERY):
-            for k in range(start, min(start + _CHECK_EVERY, rows)):
-                t = k * step_dt
-                if shared:  # one pass: x_e and J_P for the log, the law and the contact
-                    J_P = position_jacobian(q)
-                    x_log[k] = place(model, data, frame_id).translation
-                    x_e = x_log[k]
-                else:
-                    kinematics(model, data, q)
-                    x_e = x_log[k] = place(model, data, frame_id).translation
-                contact_torque = None  # J_Pᵀ h_e, None out of contact
-                if contact_at is not None:
-                    h_e = contact_at(x_e)
-                    if h_e is None:
-                        h_e = no_force
-                    else:
-                        h_log[k] = h_e
-                        contact_torque = plant.contact_torque(q, h_e, J_P)
-                if shared:
-                    kinematics_k = (x_e, J_P, contact_torque)
-                    tau_command = command(t, q, dq, h_e, kinematics_k)  # type: ignore[misc]
-                elif fast:
-                    tau_command = command(t, q, dq, h_e)  # type: ignore[misc]
-                else:
-                    tau_command, signals = controller(t, q.copy(), dq.copy(), h_e.copy())
-                    tau_command = np.asarray(tau_command, dtype=float).reshape(nv)
-                    for key, value in signals.items():
-                        if k == 0:
-                            signal_logs[key] = np.empty((rows, *np.shape(value)))
-                        signal_logs[key][k] = value
-                cmd_log[k] = tau_command
-                if saturate and not _within(tau_command, limits):
-                    tau = minimum(maximum(tau_command, lowest), limit)
-                else:
-                    tau = tau_command
-                complete = k + 1
-                if k == steps:
-                    break
-                if euler:  # q̇ + dt q̈, then q + dt q̇_next
-                    if damping or friction or contact_torque is not None:
-                        tau = plant.net_torque(dq, tau, contact_torque)
-                    dq_next = multiply(aba(model, data, q, dq, tau), dt, dq_log[k + 1])
-                    dq_next += dq
-                    if additive:
-                        q = add(q, dq_next * dt, q_log[k + 1])
-                    else:
-                        q_log[k + 1] = integrate(model, q, dq_next * dt)
-                        q = q_log[k + 1]
-                    dq = dq_next
-                else:
-                    step = _rk4_step(plant, q, dq, tau, dt, contact_torque)
-                    q_log[k + 1], dq_log[k + 1] = step
-                    q, dq = q_log[k + 1], dq_log[k + 1]
-                if bounds and not _within(q, bounds):  # "stop": a runaway, else the stop
-                    if not _within(dq, runaway):
-                        checks.rows(k + 2, state_rows=k + 1)
-                    monitor.check(t + step_dt, q, dq)
-            checks.rows(complete)
+        for k in range(rows):
+            t = float(log.t[k])
+            state.update(log.q[k], log.dq[k], check=False)
+            log.x[k] = x = state.position
+            if environment is not None and (force := environment.contact_force(x)) is not None:
+                log.h_e[k] = force
+                state.set_force(force, check=False)
+            tau = controller.command(t, state)
+            if type(tau) is not np.ndarray or tau.shape != step:
+                tau = _checked_torque(tau, nv, t)
+            log.cmd[k] = tau
+            if saturation and not _within(tau, saturation):
+                tau = np.minimum(np.maximum(tau, -limit), limit)
+            complete = k + 1
+            if k + 1 == rows:
+                break
+            plant.step(state, tau, log.q[k + 1], log.dq[k + 1])
+            if monitor.bounds and not _within(log.q[k + 1], monitor.bounds):  # "stop"
+                if not _within(log.dq[k + 1], runaway):
+                    checks.rows(k + 2, state_rows=k + 1)
+                monitor.check(t + settings.dt, log.q[k + 1], log.dq[k + 1])
+            if complete % _CHECK_EVERY == 0:
+                checks.rows(complete)
+        checks.rows(complete)
     except Exception as error:
-        # A runaway earlier in the block is the cause of a controller's failure on its state:
-        # it is reported first (as the step-by-step loop would have stopped there).
-        if error is not checks.raised:
-            try:
-                checks.rows(k + 1, state_rows=complete)
-            except SimulationError as runaway:
-                raise runaway from None
+        checks.report_runaway_first(error, k, complete)
         raise
-    tau_log = np.minimum(np.maximum(cmd_log, lowest), limit) if saturate else cmd_log.copy()
-    monitor.record(t_log, q_log, step_dt)
-    if fast:
-        signal_logs = {key: np.asarray(value) for key, value in signals_at(t_log).items()}  # type: ignore[misc]
+    monitor.record(log.t, log.q, settings.dt)
     return SimulationResult(
-        t=t_log,
-        q=q_log,
-        dq=dq_log,
-        tau=tau_log,
-        tau_command=cmd_log,
-        x=x_log,
-        h_e=h_log,
-        signals=signal_logs,
+        t=log.t,
+        q=log.q,
+        dq=log.dq,
+        tau=np.minimum(np.maximum(log.cmd, -limit), limit) if saturation else log.cmd.copy(),
+        tau_command=log.cmd,
+        x=log.x,
+        h_e=log.h_e,
+        signals=_signals(controller, rows),
         settings=settings,
         torque_limit=limit,
         environment=environment,

@@ -19,7 +19,6 @@ Before t_0 the trajectory rests at q_0, after t_K at q_K.
 from __future__ import annotations
 
 import bisect
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,27 +45,6 @@ class Trajectory:
         """
         rows = [self(float(time)) for time in np.ravel(t)]
         return tuple(np.array([row[i] for row in rows]) for i in range(3))  # type: ignore[return-value]
-
-    def _shared(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``self(t)``, possibly as read-only arrays shared between calls (internal, per step)."""
-        return self(t)
-
-    def _tabulated(self, t: np.ndarray) -> Callable[[float], tuple[np.ndarray, ...]]:
-        """:meth:`_shared` for the sample times ``t`` (N,) of a run (internal, per step).
-
-        The values at every time of ``t`` are computed at once by :meth:`sample` (the same
-        numbers as ``self(t)``); the returned function gives, at one of those times, the row
-        views of them (to be read, not changed), at any other time ``self._shared(t)``.
-        """
-        times = np.ravel(np.asarray(t, dtype=float))
-        rows = dict(zip(times.tolist(), zip(*self.sample(times))))
-        shared = self._shared
-
-        def at(time: float) -> tuple[np.ndarray, ...]:
-            row = rows.get(time)
-            return shared(time) if row is None else row
-
-        return at
 
 
 def _interior_velocities(times: np.ndarray, points: np.ndarray, rule: str) -> np.ndarray:
@@ -247,20 +225,10 @@ class Constant(Trajectory):
         object.__setattr__(self, "value", tuple(value.tolist()))
         object.__setattr__(self, "dim", value.size)
         object.__setattr__(self, "_value", value)
-        shared = value.copy(), np.zeros(value.size), np.zeros(value.size)
-        for array in shared:
-            array.setflags(write=False)
-        object.__setattr__(self, "_shared_values", shared)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         zero = np.zeros(self.dim)
         return self._value.copy(), zero, zero.copy()  # type: ignore[attr-defined]
-
-    def _shared(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self._shared_values  # type: ignore[attr-defined]
-
-    def _tabulated(self, t: np.ndarray) -> Callable[[float], tuple[np.ndarray, ...]]:
-        return self._shared  # the shared set point is cheaper than a table
 
     def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rows = np.ravel(t).size

@@ -12,21 +12,25 @@ Two regressors are provided: :class:`LinkRegressor`, the report's 1-DoF link und
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from types import SimpleNamespace
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate
-from ppp_pin.control._binding import law_kernel
+from ppp_pin.control.deprecated import old_arguments
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.control.references import JointReference, SampledReference
 from ppp_pin.errors import DimensionError
 from ppp_pin.robot import Robot
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Trajectory
 
 __all__ = [
+    "AdaptiveTorque",
     "AdaptiveTracking",
     "LinkRegressor",
     "PinocchioRegressor",
@@ -44,6 +48,14 @@ class Regressor(Protocol):
     def __call__(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray: ...
+
+
+class AdaptiveTorque(NamedTuple):
+    """What :meth:`SlotineLi.torque` returns: τ [N or N m] (nv,), θ̂̇ (p,) and σ (nv,)."""
+
+    tau: np.ndarray
+    theta_hat_rate: np.ndarray
+    sigma: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -180,39 +192,33 @@ class SlotineLi:
         return len(self.regressor.parameter_names)
 
     def torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        q_d: np.ndarray,
-        dq_d: np.ndarray,
-        ddq_d: np.ndarray,
-        theta_hat: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self, state: RobotState, reference: JointReference, theta_hat: Any, *old: Any
+    ) -> AdaptiveTorque:
         """τ [N or N m] (nv,), the estimate's rate θ̂̇ (p,) and σ (nv,) for the state, the
-        reference and θ̂ (p,)."""
-        q, dq, q_d, dq_d, ddq_d = _validate.vectors(
-            self.nv, q=q, dq=dq, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d
-        )
-        theta_hat = _validate.vector("theta_hat", theta_hat, self.p)
-        return self._torque(q, dq, q_d, dq_d, ddq_d, theta_hat)
+        reference (q_d, q̇_d, q̈_d) and the estimate θ̂ (p,).
 
-    def _torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        q_d: np.ndarray,
-        dq_d: np.ndarray,
-        ddq_d: np.ndarray,
-        theta_hat: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`torque`, unvalidated."""
-        error = q_d - q
-        dq_r = dq_d + self.Lambda.dot(error)  # .dot: the same BLAS products as @, cheaper
+        The law reads the state's q and q̇ only: Y is the regressor's.
+        """
+        if not isinstance(state, RobotState):
+            names = ("q", "dq", "q_d", "dq_d", "ddq_d", "theta_hat")
+            given = old_arguments(
+                self, names, (state, reference, theta_hat, *old), 6, "state, reference, theta_hat"
+            )
+            nv = self.nv  # the state's q and q̇ are all the law reads of it
+            state = SimpleNamespace(  # type: ignore[assignment]
+                q=_validate.vector("q", given["q"], nv), dq=_validate.vector("dq", given["dq"], nv)
+            )
+            reference = JointReference(given["q_d"], given["dq_d"], given["ddq_d"])
+            theta_hat = given["theta_hat"]
+        theta_hat = _validate.vector("theta_hat", theta_hat, self.p)
+        q, dq = state.q, state.dq
+        q_d, dq_d, ddq_d = reference
+        dq_r = dq_d + self.Lambda.dot(q_d - q)
         ddq_r = ddq_d + self.Lambda.dot(dq_d - dq)
         sigma = dq_r - dq
         Y = self.regressor(q, dq, dq_r, ddq_r)
         tau = Y.dot(theta_hat) + self.KD.dot(sigma)
-        return tau, self.Gamma.dot(Y.T.dot(sigma)), sigma
+        return AdaptiveTorque(tau, self.Gamma.dot(Y.T.dot(sigma)), sigma)
 
     def gains(self) -> dict[str, Any]:
         """The law's name, gains and parameter names for the result's JSON."""
@@ -226,7 +232,6 @@ class SlotineLi:
         }
 
 
-@dataclass(eq=False)
 class AdaptiveTracking:
     """Binds :class:`SlotineLi` to a reference and holds the estimate θ̂ (the law's state).
 
@@ -235,65 +240,42 @@ class AdaptiveTracking:
     sample k uses θ̂_k. Logs ``q_d``, ``dq_d``, ``ddq_d``, ``theta_hat`` (p,) and ``sigma``.
     """
 
-    law: SlotineLi
-    reference: Trajectory
-    theta0: Sequence[float]
-    _theta_hat: np.ndarray = field(init=False, repr=False)
-    _rate: np.ndarray = field(init=False, repr=False)
-    _t_prev: float | None = field(init=False, repr=False)
+    def __init__(self, law: SlotineLi, reference: Trajectory, theta0: Sequence[float]) -> None:
+        self.law = law
+        self.reference = reference
+        self.theta0 = tuple(_validate.vector("theta0", theta0, law.p).tolist())
+        self._sampled: SampledReference | None = None
+        self.reset(np.zeros(0))
 
-    def __post_init__(self) -> None:
-        self.theta0 = tuple(_validate.vector("theta0", self.theta0, self.law.p).tolist())
-        self.reset()
-
-    def reset(self) -> None:
-        """θ̂ back to θ̂0."""
+    def reset(self, sample_times: np.ndarray) -> None:
+        """θ̂ back to θ̂0; the reference sampled at every time of the run."""
         self._theta_hat = np.array(self.theta0, dtype=float)
         self._rate = np.zeros_like(self._theta_hat)
-        self._t_prev = None
-        self._reference_at = self.reference._shared
-        self._law_torque = law_kernel(self.law)
-        self._logged: list[tuple[np.ndarray, np.ndarray]] = []
+        self._t_prev: float | None = None
+        self._sampled = SampledReference(self.reference, JointReference, sample_times, self.law.nv)
+        self._theta_log: list[np.ndarray] = []
+        self._sigma_log: list[np.ndarray] = []
 
-    def prepare(self, t: np.ndarray) -> None:
-        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
-        self._reference_at = self.reference._tabulated(t)
-
-    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
-        """The torque of ``self(t, q, dq, h_e)`` (same update of θ̂), without the signals; θ̂
-        and σ kept for :meth:`signals_at` (``Controller.command``)."""
-        tau, theta_hat, sigma = self._advance(t, q, dq, self._reference_at(t))
-        self._logged.append((theta_hat, sigma))  # θ̂ is replaced each sample, never changed
-        return tau
-
-    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
-        q_d, dq_d, ddq_d = self.reference.sample(t)
-        p, nv = self.law.p, self.law.nv
-        theta_hat = np.array([row[0] for row in self._logged], dtype=float).reshape(-1, p)
-        sigma = np.array([row[1] for row in self._logged], dtype=float).reshape(-1, nv)
-        return {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d, "theta_hat": theta_hat, "sigma": sigma}
-
-    def _advance(
-        self, t: float, q: np.ndarray, dq: np.ndarray, reference: tuple[np.ndarray, ...]
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """θ̂ advanced to t, then τ, θ̂ and σ at t for the reference (q_d, q̇_d, q̈_d)."""
+    def command(self, t: float, state: RobotState) -> np.ndarray:
+        """θ̂ advanced to t [s], then τ for the state; θ̂ and σ kept for :meth:`signals`."""
         if self._t_prev is not None:
             self._theta_hat = self._theta_hat + (t - self._t_prev) * self._rate
         self._t_prev = t
-        tau, self._rate, sigma = self._law_torque(q, dq, *reference, self._theta_hat)
-        return tau, self._theta_hat, sigma
+        tau, self._rate, sigma = self.law.torque(
+            state, self._sampled.at(t), self._theta_hat  # type: ignore[union-attr]
+        )
+        self._theta_log.append(self._theta_hat)  # replaced each sample, never changed
+        self._sigma_log.append(sigma)
+        return tau
 
-    def __call__(
-        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
-    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
-        q_d, dq_d, ddq_d = self.reference(t)
-        tau, theta_hat, sigma = self._advance(t, q, dq, (q_d, dq_d, ddq_d))
-        signals = {
+    def signals(self) -> dict[str, np.ndarray]:
+        """q_d, q̇_d, q̈_d (N, nv), θ̂ (N, p) and σ (N, nv) of the samples run since reset."""
+        q_d, dq_d, ddq_d = self._sampled.table  # type: ignore[union-attr]
+        p, nv = self.law.p, self.law.nv
+        return {
             "q_d": q_d,
             "dq_d": dq_d,
             "ddq_d": ddq_d,
-            "theta_hat": theta_hat.copy(),
-            "sigma": sigma,
+            "theta_hat": np.array(self._theta_log, dtype=float).reshape(-1, p),
+            "sigma": np.array(self._sigma_log, dtype=float).reshape(-1, nv),
         }
-        return tau, signals

@@ -3,13 +3,14 @@
 Compliance (§11), impedance (§12), admittance (§13), force control with an inner position
 loop (§14) and parallel force/position control (§15), after Siciliano et al., *Robotics*,
 ch. 9. Every law works on an end-effector task of any dimension (``task="position"`` for the
-PPP, ``task="pose"`` with ZYZ angles for a 6-DoF arm; see :mod:`ppp_pin.control.operational`).
+PPP, ``task="pose"`` with ZYZ angles for a 6-DoF arm; see :mod:`ppp_pin.control.task`).
 
 h_e [N] is the force the end effector exerts on the environment, measured by the sensor
-(:mod:`ppp_pin.environment`: h_e = K (x_e − x_r) along the normal while in contact); h_A is
-its task-space form (:func:`~ppp_pin.control.operational.task_force`). The desired frame Σ_d
-is taken aligned with the base frame (R_d = I), so the report's J_{A_d} is J_A and its
-x̃ = −(o^d_{d,e}, φ_{d,e}) is x_d − x_e in base axes.
+(:mod:`ppp_pin.environment`: h_e = K (x_e − x_r) along the normal while in contact) and
+carried by the robot state; h_A is its task-space form
+(:func:`~ppp_pin.control.task.task_force`). The desired frame Σ_d is taken aligned with the
+base frame (R_d = I), so the report's J_{A_d} is J_A and its x̃ = −(o^d_{d,e}, φ_{d,e}) is
+x_d − x_e in base axes.
 
 The laws are frozen; the two schemes with internal states — the compliant frame Σ_t of the
 admittance (:class:`AdmittanceController`) and the integral of C_F (:class:`ForceController`)
@@ -19,35 +20,27 @@ and advances once per sample.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ppp_pin import _validate, dynamics
-from ppp_pin.control.operational import (
-    Kinematics,
-    OperationalPD,
-    _error,
-    _kernel,
-    _kinematics,
-    _reference,
-    _resolved_acceleration,
-    _set_up,
-    _shares_kinematics,
-    _split_pose,
-    _state,
-    _tracking_torque,
+from ppp_pin import _validate
+from ppp_pin.control.operational import OperationalPD, old_task_call, tracking_acceleration
+from ppp_pin.control.redundancy import Redundancy
+from ppp_pin.control.references import ForceReference, SampledReference, TaskReference
+from ppp_pin.control.task import (
+    resolved_acceleration_torque,
+    set_up_task_law,
+    split_pose_signals,
     task_dimension,
     task_error,
     task_force,
-    task_pose,
     with_redundancy,
 )
-from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.errors import DimensionError, InvalidArgumentError
 from ppp_pin.robot import Robot
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Trajectory
 
 __all__ = [
@@ -81,9 +74,9 @@ class Compliance(OperationalPD):
         return f"tau = {compensation}J_Ad^T (Kp (x_d - x_e) - Kd J_Ad dq)  [compliance]"
 
 
-def _force(h_e: np.ndarray, task: str) -> np.ndarray:
-    """:func:`~ppp_pin.control.operational.task_force` of a valid h_e (3,), unvalidated."""
-    return h_e if task == "position" else np.concatenate([h_e, np.zeros(3)])
+def _measured_force(state: RobotState, task: str) -> np.ndarray:
+    """h_A of the state's measured force: h_e (position task) or (h_e, 0, 0, 0) (pose)."""
+    return state.h_e if task == "position" else np.concatenate([state.h_e, np.zeros(3)])
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -117,41 +110,26 @@ class Impedance:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        _set_up(self, "Kd", "Kp", mass="Md")
+        set_up_task_law(self, "Kd", "Kp", mass="Md")
 
-    def torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        x_d: np.ndarray,
-        dx_d: np.ndarray,
-        ddx_d: np.ndarray,
-        h_e: np.ndarray,
-    ) -> np.ndarray:
-        """τ (nv,) for the state, the reference x_d, ẋ_d, ẍ_d (m,) and the measured h_e (3,)."""
-        q, dq = _state(self.model, q, dq)
-        x_d, dx_d, ddx_d = _reference(self.task, x_d=x_d, dx_d=dx_d, ddx_d=ddx_d)
-        return self._torque(q, dq, x_d, dx_d, ddx_d, _validate.vector("h_e", h_e, 3))
-
-    def _torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        x_d: np.ndarray,
-        dx_d: np.ndarray,
-        ddx_d: np.ndarray,
-        h_e: np.ndarray,
-        *,
-        pose_and_jacobian: Kinematics | None = None,
-    ) -> np.ndarray:
-        """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
-        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A, contact = _kinematics(terms, q, self.task, pose_and_jacobian)
-        error = _error(x_d, x_e, self.task)
-        impedance = self.Kd.dot(dx_d - J_A.dot(dq)) + self.Kp.dot(error) - _force(h_e, self.task)
-        acceleration = ddx_d + self._Md_inv.dot(impedance)  # type: ignore[attr-defined]
-        return _resolved_acceleration(
-            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A, contact
+    def torque(self, state: RobotState, reference: TaskReference, *old: Any) -> np.ndarray:
+        """τ (nv,) for the state (q, q̇ and the measured h_e) and the reference x_d, ẋ_d, ẍ_d."""
+        if not isinstance(state, RobotState):
+            names = ("q", "dq", "x_d", "dx_d", "ddx_d", "h_e")
+            state, given = old_task_call(self, names, (state, reference, *old))
+            reference = TaskReference(given["x_d"], given["dx_d"], given["ddx_d"])
+        own = state.of(self.model)
+        task = self.task
+        J_A = own.task_jacobian(task)
+        error = task_error(reference.x, own.task_pose(task), task)
+        impedance = (
+            self.Kd.dot(reference.dx - J_A.dot(own.dq))
+            + self.Kp.dot(error)
+            - _measured_force(own, task)
+        )
+        acceleration = reference.ddx + self.Md_inv.dot(impedance)  # type: ignore[attr-defined]
+        return resolved_acceleration_torque(
+            own, acceleration, task, self.redundancy, contact=True
         )
 
     def gains(self) -> dict[str, Any]:
@@ -203,48 +181,27 @@ class Admittance:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        _set_up(self, "Kdt", "Kpt", "Kp", "Kd", mass="Mt")
+        set_up_task_law(self, "Kdt", "Kpt", "Kp", "Kd", mass="Mt")
 
-    def compliant_frame_acceleration(
-        self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
-    ) -> np.ndarray:
+    def compliant_frame_acceleration(self, z: Any, dz: Any, h_A: Any) -> np.ndarray:
         """z̈̃ = M_t⁻¹ (h_A − K_Dt ż̃ − K_Pt z̃), (m,), for z̃ = x_d − x_t [m] and h_A [N]."""
-        z, dz, h_A = _reference(self.task, z=z, dz=dz, h_A=h_A)
-        return self._compliant_frame_acceleration(z, dz, h_A)
+        m = task_dimension(self.task)
+        z, dz, h_A = (_validate.vector(name, value, m) for name, value in (
+            ("z", z), ("dz", dz), ("h_A", h_A)))
+        return self.Mt_inv.dot(h_A - self.Kdt.dot(dz) - self.Kpt.dot(z))  # type: ignore[attr-defined]
 
-    def _compliant_frame_acceleration(
-        self, z: np.ndarray, dz: np.ndarray, h_A: np.ndarray
-    ) -> np.ndarray:
-        """:meth:`compliant_frame_acceleration`, unvalidated."""
-        return self._Mt_inv.dot(h_A - self.Kdt.dot(dz) - self.Kpt.dot(z))  # type: ignore[attr-defined]
-
-    def torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        x_t: np.ndarray,
-        dx_t: np.ndarray,
-        ddx_t: np.ndarray,
-        h_e: np.ndarray,
-    ) -> np.ndarray:
-        """τ (nv,) tracking the compliant frame x_t, ẋ_t, ẍ_t (m,), with the measured h_e (3,)."""
-        q, dq = _state(self.model, q, dq)
-        x_t, dx_t, ddx_t = _reference(self.task, x_t=x_t, dx_t=dx_t, ddx_t=ddx_t)
-        return self._torque(q, dq, x_t, dx_t, ddx_t, _validate.vector("h_e", h_e, 3))
-
-    def _torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        x_t: np.ndarray,
-        dx_t: np.ndarray,
-        ddx_t: np.ndarray,
-        h_e: np.ndarray,
-        *,
-        pose_and_jacobian: Kinematics | None = None,
-    ) -> np.ndarray:
-        """:meth:`torque`, unvalidated; ``pose_and_jacobian``: x_e and J_A at q if already known."""
-        return _tracking_torque(self, q, dq, x_t, dx_t, ddx_t, h_e, pose_and_jacobian)
+    def torque(self, state: RobotState, reference: TaskReference, *old: Any) -> np.ndarray:
+        """τ (nv,) tracking the compliant frame x_t, ẋ_t, ẍ_t (``reference``, m each), with the
+        state's measured h_e."""
+        if not isinstance(state, RobotState):
+            names = ("q", "dq", "x_t", "dx_t", "ddx_t", "h_e")
+            state, given = old_task_call(self, names, (state, reference, *old))
+            reference = TaskReference(given["x_t"], given["dx_t"], given["ddx_t"])
+        own = state.of(self.model)
+        acceleration = tracking_acceleration(self, own, reference)
+        return resolved_acceleration_torque(
+            own, acceleration, self.task, self.redundancy, contact=True
+        )
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -267,88 +224,47 @@ class AdmittanceController:
     State: z̃ = x_d − x_t and ż̃, zero at the start (Σ_t starts on Σ_d), advanced between
     samples by semi-implicit Euler with the force measured at the previous sample. Logs
     ``x_d``, ``dx_d``, ``ddx_d`` and ``x_t`` (for a pose task their position parts, and the
-    angle parts as ``phi_d``, ``dphi_d``, ``ddphi_d``, ``phi_t``). Implements the optional
-    ``prepare``, ``command`` and ``signals_at`` of :class:`~ppp_pin.sim.Controller`:
-    ``signals_at`` gives the x_t of the samples ``command`` has run since ``reset()``.
+    angle parts as ``phi_d``, ``dphi_d``, ``ddphi_d``, ``phi_t``).
     """
 
     def __init__(self, law: Admittance, reference: Trajectory) -> None:
         self.law = law
         self.reference = reference
-        self.reset()
+        self.reset(np.zeros(0))
 
-    def reset(self) -> None:
-        """Σ_t back on Σ_d, at rest."""
+    def reset(self, sample_times: np.ndarray) -> None:
+        """Σ_t back on Σ_d, at rest; the reference sampled at every time of the run."""
         m = task_dimension(self.law.task)
         self._z = np.zeros(m)
         self._dz = np.zeros(m)
         self._ddz = np.zeros(m)
         self._t: float | None = None
         self._x_t: list[np.ndarray] = []
-        self._reference_at = self.reference._shared
-        self._law_torque = _kernel(self.law)
-        self._frame_acceleration = _kernel(self.law, "compliant_frame_acceleration")
+        self._sampled = SampledReference(self.reference, TaskReference, sample_times, m)
 
-    def prepare(self, t: np.ndarray) -> None:
-        """Tabulate the reference at the run's sample times ``t`` (``Controller.prepare``)."""
-        self._reference_at = self.reference._tabulated(t)
-
-    def __call__(
-        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
-    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
-        x_d, dx_d, ddx_d = self.reference(t)
-        tau, x_t = self._advance(t, q, dq, h_e, x_d, dx_d, ddx_d)
-        signals = {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
-        return tau, _split_pose(self.law.task, signals)
-
-    def uses_kinematics(self, robot: Robot) -> bool:
-        """Whether ``command`` takes the simulator's x_e, J_P (``Controller.uses_kinematics``)."""
-        return _shares_kinematics(self.law, robot)
-
-    def command(
-        self,
-        t: float,
-        q: np.ndarray,
-        dq: np.ndarray,
-        h_e: np.ndarray,
-        kinematics: Kinematics | None = None,
-    ) -> np.ndarray:
-        """The torque of ``self(t, q, dq, h_e)`` (same state update); x_t kept for the log."""
-        x_d, dx_d, ddx_d = self._reference_at(t)
-        tau, x_t = self._advance(t, q, dq, h_e, x_d, dx_d, ddx_d, kinematics)
-        self._x_t.append(x_t)
-        return tau
-
-    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
-        x_d, dx_d, ddx_d = self.reference.sample(t)
-        x_t = np.array(self._x_t, dtype=float).reshape(len(self._x_t), -1)
-        signals = {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
-        return _split_pose(self.law.task, signals)
-
-    def _advance(
-        self,
-        t: float,
-        q: np.ndarray,
-        dq: np.ndarray,
-        h_e: np.ndarray,
-        x_d: np.ndarray,
-        dx_d: np.ndarray,
-        ddx_d: np.ndarray,
-        kinematics: Kinematics | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Σ_t advanced to t, then τ and x_t at t (``kinematics``: x_e, J_A at q, if known)."""
+    def command(self, t: float, state: RobotState) -> np.ndarray:
+        """Σ_t advanced to t [s] with the force of the previous sample, then τ tracking x_t."""
+        law = self.law
         if self._t is not None:
             step = t - self._t
             self._dz = self._dz + step * self._ddz
             self._z = self._z + step * self._dz
-        self._ddz = self._frame_acceleration(self._z, self._dz, _force(h_e, self.law.task))
+        self._ddz = law.compliant_frame_acceleration(
+            self._z, self._dz, _measured_force(state, law.task)
+        )
         self._t = t
-        x_t, dx_t, ddx_t = x_d - self._z, dx_d - self._dz, ddx_d - self._ddz
-        if kinematics is None:
-            return self._law_torque(q, dq, x_t, dx_t, ddx_t, h_e), x_t
-        tau = self._law_torque(q, dq, x_t, dx_t, ddx_t, h_e, pose_and_jacobian=kinematics)
-        return tau, x_t
+        x_d, dx_d, ddx_d = self._sampled.at(t)
+        x_t = x_d - self._z
+        self._x_t.append(x_t)
+        compliant_frame = TaskReference._make((x_t, dx_d - self._dz, ddx_d - self._ddz))
+        return law.torque(state, compliant_frame)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """x_d, ẋ_d, ẍ_d and x_t, (N, m) each, of the samples run since reset."""
+        x_d, dx_d, ddx_d = self._sampled.table
+        x_t = np.array(self._x_t, dtype=float).reshape(len(self._x_t), -1)
+        signals = {"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d, "x_t": x_t}
+        return split_pose_signals(self.law.task, signals)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -392,68 +308,44 @@ class ForceControl:
     redundancy: Redundancy | None = None
 
     def __post_init__(self) -> None:
-        _set_up(self, "Kd", "Kp", "Kf", "Ki", mass="Md")
+        set_up_task_law(self, "Kd", "Kp", "Kf", "Ki", mass="Md")
 
-    def force_error(self, f_d: np.ndarray, h_e: np.ndarray) -> np.ndarray:
-        """f_d − f_e [N], (m,), f_e the task-space form of the measured h_e (3,)."""
+    def force_error(self, f_d: Any, h_e: Any) -> np.ndarray:
+        """f_d − f_e [N], (m,), f_e = h_A the task-space form of the measured h_e (3,)."""
         m = task_dimension(self.task)
         return _validate.vector("f_d", f_d, m) - task_force(h_e, self.task)
 
-    def position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
+    def position_reference(self, force_error: Any, x_I: Any) -> np.ndarray:
         """x_F = K_F (f_d − f_e) + x_I [m], (m,), with x_I the state of K_I / s."""
-        force_error, x_I = _reference(self.task, force_error=force_error, x_I=x_I)
-        return self._position_reference(force_error, x_I)
+        m = task_dimension(self.task)
+        force_error = _validate.vector("force_error", force_error, m)
+        return self.Kf.dot(force_error) + _validate.vector("x_I", x_I, m)
 
-    def _position_reference(self, force_error: np.ndarray, x_I: np.ndarray) -> np.ndarray:
-        """:meth:`position_reference`, unvalidated."""
-        return self.Kf.dot(force_error) + x_I
-
-    def integral_rate(self, force_error: np.ndarray) -> np.ndarray:
+    def integral_rate(self, force_error: Any) -> np.ndarray:
         """ẋ_I = K_I (f_d − f_e) [m/s], (m,)."""
-        (force_error,) = _reference(self.task, force_error=force_error)
-        return self._integral_rate(force_error)
+        m = task_dimension(self.task)
+        return self.Ki.dot(_validate.vector("force_error", force_error, m))
 
-    def _integral_rate(self, force_error: np.ndarray) -> np.ndarray:
-        """:meth:`integral_rate`, unvalidated."""
-        return self.Ki.dot(force_error)
-
-    def torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        h_e: np.ndarray,
-        x_F: np.ndarray,
-        x_d: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """τ (nv,) for the state, the measured h_e (3,), x_F and (parallel) x_d (m,)."""
-        if self.parallel == (x_d is None):
+    def torque(self, state: RobotState, reference: ForceReference, *old: Any) -> np.ndarray:
+        """τ (nv,) for the state (q, q̇ and the measured h_e) and the position loop's
+        references x_F and (parallel) x_d of ``reference``."""
+        if not isinstance(state, RobotState):
+            names = ("q", "dq", "h_e", "x_F", "x_d")
+            state, given = old_task_call(self, names, (state, reference, *old), required=4)
+            m = task_dimension(self.task)
+            reference = ForceReference(np.zeros(m), given["x_F"], given["x_d"])
+        if self.parallel == (reference.x is None):
             need = "needs x_d" if self.parallel else "takes no x_d (set parallel=True)"
             raise InvalidArgumentError(f"{type(self).__name__}(parallel={self.parallel}) {need}")
-        q, dq = _state(self.model, q, dq)
-        m = task_dimension(self.task)
-        x_F = _validate.vector("x_F", x_F, m)
-        x_d = None if x_d is None else _validate.vector("x_d", x_d, m)
-        return self._torque(q, dq, _validate.vector("h_e", h_e, 3), x_F, x_d)
-
-    def _torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        h_e: np.ndarray,
-        x_F: np.ndarray,
-        x_d: np.ndarray | None = None,
-        *,
-        pose_and_jacobian: Kinematics | None = None,
-    ) -> np.ndarray:
-        """:meth:`torque`, unvalidated (x_d given exactly when ``parallel``); ``pose_and_jacobian``:
-        x_e and J_A at q if already known."""
-        terms: dynamics._Terms = self._terms  # type: ignore[attr-defined]
-        x_e, J_A, contact = _kinematics(terms, q, self.task, pose_and_jacobian)
-        target = x_F if x_d is None else x_d + x_F
-        error = _error(target, x_e, self.task)
-        acceleration = self._Md_inv.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(dq)))  # type: ignore[attr-defined]
-        return _resolved_acceleration(
-            terms, q, dq, acceleration, self.task, h_e, self.redundancy, J_A, contact
+        own = state.of(self.model)
+        task = self.task
+        target = reference.x_F if reference.x is None else reference.x + reference.x_F
+        error = task_error(target, own.task_pose(task), task)
+        J_A = own.task_jacobian(task)
+        motion = self.Kp.dot(error) - self.Kd.dot(J_A.dot(own.dq))
+        acceleration = self.Md_inv.dot(motion)  # type: ignore[attr-defined]
+        return resolved_acceleration_torque(
+            own, acceleration, task, self.redundancy, contact=True
         )
 
     def gains(self) -> dict[str, Any]:
@@ -483,9 +375,6 @@ class ForceController:
     for a pose task ``f_d`` is the force part [N], ``mu_d`` the moment part [N m] and the x_d
     signals are split as :class:`~ppp_pin.control.operational.TaskTracking`'s (``x_F`` keeps
     all m components).
-    Implements the optional ``prepare``, ``command`` and ``signals_at`` of
-    :class:`~ppp_pin.sim.Controller` (``signals_at``: the x_F of the samples run since
-    ``reset()``).
     """
 
     def __init__(
@@ -511,88 +400,46 @@ class ForceController:
         self.f_d = f_d
         self.x_d = x_d
         self.x_I0 = None if x_I0 is None else _validate.vector("x_I0", x_I0, m)
-        self.reset()
+        self.reset(np.zeros(0))
 
-    def reset(self) -> None:
-        """The integrator back to its initial state (set at the first sample)."""
+    def reset(self, sample_times: np.ndarray) -> None:
+        """The integrator back to its initial state (set at the first sample); the references
+        sampled at every time of the run."""
+        m = task_dimension(self.law.task)
         self._x_I: np.ndarray | None = None
         self._rate: np.ndarray | None = None
         self._t: float | None = None
         self._x_F: list[np.ndarray] = []
-        self._f_d_at = self.f_d._shared
-        self._x_d_at = None if self.x_d is None else self.x_d._shared
-        self._law_torque = _kernel(self.law)
-        self._position_reference = _kernel(self.law, "position_reference")
-        self._integral_rate = _kernel(self.law, "integral_rate")
+        self._f_d = SampledReference(self.f_d, TaskReference, sample_times, m)
+        self._x_d = (
+            None if self.x_d is None else SampledReference(self.x_d, TaskReference, sample_times, m)
+        )
 
-    def prepare(self, t: np.ndarray) -> None:
-        """Tabulate the references at the run's sample times ``t`` (``Controller.prepare``)."""
-        self._f_d_at = self.f_d._tabulated(t)
-        self._x_d_at = None if self.x_d is None else self.x_d._tabulated(t)
-
-    def __call__(
-        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
-    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
-        f_d = self.f_d(t)[0]
-        signals: dict[str, np.ndarray] = {"f_d": f_d}
-        x_d = None
-        if self.x_d is not None:
-            x_d, dx_d, ddx_d = self.x_d(t)
-            signals.update({"x_d": x_d, "dx_d": dx_d, "ddx_d": ddx_d})
-        tau, signals["x_F"] = self._advance(t, q, dq, h_e, f_d, x_d)
-        return tau, _split_pose(self.law.task, signals)
-
-    def uses_kinematics(self, robot: Robot) -> bool:
-        """Whether ``command`` takes the simulator's x_e, J_P (``Controller.uses_kinematics``)."""
-        return _shares_kinematics(self.law, robot)
-
-    def command(
-        self,
-        t: float,
-        q: np.ndarray,
-        dq: np.ndarray,
-        h_e: np.ndarray,
-        kinematics: Kinematics | None = None,
-    ) -> np.ndarray:
-        """The torque of ``self(t, q, dq, h_e)`` (same state update); x_F kept for the log."""
-        x_d = None if self._x_d_at is None else self._x_d_at(t)[0]
-        tau, x_F = self._advance(t, q, dq, h_e, self._f_d_at(t)[0], x_d, kinematics)
-        self._x_F.append(x_F)
-        return tau
-
-    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """The signals ``self`` logs at the times ``t`` of the samples run by ``command``."""
-        signals = {"f_d": self.f_d.sample(t)[0]}
-        if self.x_d is not None:
-            signals.update(zip(("x_d", "dx_d", "ddx_d"), self.x_d.sample(t)))
-        signals["x_F"] = np.array(self._x_F, dtype=float).reshape(len(self._x_F), -1)
-        return _split_pose(self.law.task, signals)
-
-    def _advance(
-        self,
-        t: float,
-        q: np.ndarray,
-        dq: np.ndarray,
-        h_e: np.ndarray,
-        f_d: np.ndarray,
-        x_d: np.ndarray | None,
-        kinematics: Kinematics | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """C_F's state advanced to t, then τ and x_F at t (``kinematics``: x_e, J_A, if known)."""
+    def command(self, t: float, state: RobotState) -> np.ndarray:
+        """C_F's state advanced to t [s], then τ for x_F (and x_d); x_F kept for the log."""
         law = self.law
-        force_error = f_d - _force(h_e, law.task)  # law.force_error of valid arrays
+        f_d = self._f_d.at(t).x
+        x_d = None if self._x_d is None else self._x_d.at(t).x
+        force_error = f_d - _measured_force(state, law.task)
         if self._x_I is None:
             if self.x_I0 is not None:
                 self._x_I = self.x_I0.copy()
             else:
-                x_e = task_pose(law.model, q, law.task)
+                x_e = state.of(law.model).task_pose(law.task)
                 offset = x_e if x_d is None else -task_error(x_d, x_e, law.task)
-                self._x_I = offset - law.Kf @ force_error
+                self._x_I = offset - law.Kf.dot(force_error)
         else:
             self._x_I = self._x_I + (t - self._t) * self._rate  # type: ignore[operator]
-        x_F = self._position_reference(force_error, self._x_I)
-        self._rate = self._integral_rate(force_error)
+        x_F = law.position_reference(force_error, self._x_I)
+        self._rate = law.integral_rate(force_error)
         self._t = t
-        if kinematics is None:
-            return self._law_torque(q, dq, h_e, x_F, x_d), x_F
-        return self._law_torque(q, dq, h_e, x_F, x_d, pose_and_jacobian=kinematics), x_F
+        self._x_F.append(x_F)
+        return law.torque(state, ForceReference._make((f_d, x_F, x_d)))
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """f_d, x_F and (parallel) x_d, ẋ_d, ẍ_d, (N, m) each, of the samples run since reset."""
+        signals = {"f_d": self._f_d.table[0]}
+        if self._x_d is not None:
+            signals.update(zip(("x_d", "dx_d", "ddx_d"), self._x_d.table))
+        signals["x_F"] = np.array(self._x_F, dtype=float).reshape(len(self._x_F), -1)
+        return split_pose_signals(self.law.task, signals)

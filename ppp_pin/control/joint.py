@@ -2,26 +2,29 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from ppp_pin import _validate
-from ppp_pin.control._binding import ReferenceBinding
+from ppp_pin.control.deprecated import old_arguments
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.control.references import JointReference, SampledReference
 from ppp_pin.robot import Robot
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Trajectory
 
 __all__ = ["JointInverseDynamics", "JointPD", "JointTracking"]
 
 
-def _joint_vectors(robot: Robot, **vectors: Any) -> tuple[np.ndarray, ...]:
-    """Each of ``vectors`` validated, in the order given: positions (names ``q``, ``q_d``) of
-    nq entries, velocities and accelerations of nv (the public ``torque`` methods' boundary)."""
-    return _validate.vectors(lambda name: robot.nq if name in ("q", "q_d") else robot.nv, **vectors)
+def _old_call(
+    law: Any, names: tuple[str, ...], state: Any, reference: Any, rest: tuple[Any, ...]
+) -> tuple[RobotState, JointReference]:
+    """The state and reference of a 0.1-style ``torque(q, dq, q_d[, dq_d, ddq_d])`` call."""
+    given = old_arguments(law, names, (state, reference, *rest), len(names), "state, reference")
+    state = RobotState(law.model, given["q"], given["dq"])
+    return state, JointReference(given["q_d"], given.get("dq_d"), given.get("ddq_d"))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -47,17 +50,13 @@ class JointPD:
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, nv))
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, nv))
 
-    def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray) -> np.ndarray:
-        """τ [N or N m] (nv,) for the state (q, q̇) and the set point q_d."""
-        q, dq, q_d = _joint_vectors(self.model, q=q, dq=dq, q_d=q_d)
-        return self._torque(q, dq, q_d)
-
-    def _torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray) -> np.ndarray:
-        """:meth:`torque`, unvalidated."""
-        tau = self.Kp.dot(q_d - q) - self.Kd.dot(dq)
-        if self.gravity_compensation:
-            tau = tau + pin.computeGeneralizedGravity(self.model.model, self.model.data, q)
-        return tau
+    def torque(self, state: RobotState, reference: JointReference, *old: Any) -> np.ndarray:
+        """τ [N or N m] (nv,) for the state (q, q̇) and the set point q_d of ``reference``."""
+        if not isinstance(state, RobotState):
+            state, reference = _old_call(self, ("q", "dq", "q_d"), state, reference, old)
+        own = state.of(self.model)
+        tau = self.Kp.dot(reference.q - own.q) - self.Kd.dot(own.dq)
+        return tau + own.g if self.gravity_compensation else tau
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -79,7 +78,7 @@ class JointInverseDynamics:
               \\qquad n = C(q, \\dot q)\\dot q + F \\dot q + g(q)
 
     B, C and g are those of ``model`` (the law's model, which may differ from the plant: report
-    figure 10), F its URDF joint damping; B y + C q̇ + g is evaluated in one RNEA pass with the
+    figure 10), F its URDF joint damping; B y + n is evaluated in one RNEA pass with the
     acceleration y = q̈_d + K_d(q̇_d − q̇) + K_p(q_d − q). With the true model the closed loop is
     the linear ë + K_d ė + K_p e = 0, e = q_d − q, for every joint.
 
@@ -97,32 +96,16 @@ class JointInverseDynamics:
         nv = self.model.nv
         object.__setattr__(self, "Kp", gain_matrix("Kp", self.Kp, nv))
         object.__setattr__(self, "Kd", gain_matrix("Kd", self.Kd, nv))
-        object.__setattr__(self, "_damping", np.array(self.model.model.damping, dtype=float))
 
-    def torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        q_d: np.ndarray,
-        dq_d: np.ndarray,
-        ddq_d: np.ndarray,
-    ) -> np.ndarray:
+    def torque(self, state: RobotState, reference: JointReference, *old: Any) -> np.ndarray:
         """τ [N or N m] (nv,) for the state (q, q̇) and the reference (q_d, q̇_d, q̈_d)."""
-        vectors = _joint_vectors(self.model, q=q, dq=dq, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d)
-        return self._torque(*vectors)
-
-    def _torque(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        q_d: np.ndarray,
-        dq_d: np.ndarray,
-        ddq_d: np.ndarray,
-    ) -> np.ndarray:
-        """:meth:`torque`, unvalidated."""
-        y = ddq_d + self.Kd.dot(dq_d - dq) + self.Kp.dot(q_d - q)
-        tau = pin.rnea(self.model.model, self.model.data, q, dq, y)
-        return tau + self._damping * dq  # type: ignore[attr-defined]
+        if not isinstance(state, RobotState):
+            names = ("q", "dq", "q_d", "dq_d", "ddq_d")
+            state, reference = _old_call(self, names, state, reference, old)
+        own = state.of(self.model)
+        q_d, dq_d, ddq_d = reference
+        y = ddq_d + self.Kd.dot(dq_d - own.dq) + self.Kp.dot(q_d - own.q)
+        return own.required_torque(y)
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -133,36 +116,38 @@ class JointInverseDynamics:
         }
 
 
-@dataclass(frozen=True, eq=False)
-class JointTracking(ReferenceBinding):
-    """Binds a joint-space law to a reference q_d(t); logs ``q_d``, ``dq_d``, ``ddq_d``.
+class JointTracking:
+    """Binds a joint-space law to a reference trajectory q_d(t); logs ``q_d``, ``dq_d``,
+    ``ddq_d`` (a :class:`~ppp_pin.control.controller.Controller`).
 
-    The law must have ``torque(q, dq, q_d)`` or, with ``feedforward=True``,
-    ``torque(q, dq, q_d, dq_d, ddq_d)``.
+    Args:
+        law: a law with ``torque(state, JointReference)`` (JointPD uses q_d only).
+        reference: q_d(t), with nv components.
+        feedforward: deprecated and ignored (every law now gets q_d, q̇_d and q̈_d).
     """
 
-    law: Any
-    reference: Trajectory
-    feedforward: bool = False
+    def __init__(self, law: Any, reference: Trajectory, feedforward: bool | None = None) -> None:
+        if feedforward is not None:
+            warnings.warn(
+                "JointTracking(feedforward=...) is deprecated and ignored: the law gets the "
+                "whole JointReference (q_d, dq_d, ddq_d)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+        self.law = law
+        self.reference = reference
+        self._sampled: SampledReference | None = None
 
-    def __call__(
-        self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray
-    ) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
-        q_d, dq_d, ddq_d = self.reference(t)
-        return self._torque(q, dq, q_d, dq_d, ddq_d), {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+    def reset(self, sample_times: np.ndarray) -> None:
+        """Sample the reference at every time of the run."""
+        size = self.law.model.nv
+        self._sampled = SampledReference(self.reference, JointReference, sample_times, size)
 
-    def command(self, t: float, q: np.ndarray, dq: np.ndarray, h_e: np.ndarray) -> np.ndarray:
-        """The torque of ``self(t, q, dq, h_e)``, without the signals (``Controller.command``)."""
-        return self._torque(q, dq, *self._reference_at(t))  # type: ignore[attr-defined]
+    def command(self, t: float, state: RobotState) -> np.ndarray:
+        """τ of the law for the state at t [s]."""
+        return self.law.torque(state, self._sampled.at(t))  # type: ignore[union-attr]
 
-    def signals_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """The signals ``self`` logs, at every time of ``t`` at once (the reference's)."""
-        q_d, dq_d, ddq_d = self.reference.sample(t)
+    def signals(self) -> dict[str, np.ndarray]:
+        """q_d, q̇_d, q̈_d at every sample time, (N, nv) each."""
+        q_d, dq_d, ddq_d = self._sampled.table  # type: ignore[union-attr]
         return {"q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
-
-    def _torque(
-        self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray, ddq_d: np.ndarray
-    ) -> np.ndarray:
-        if self.feedforward:
-            return self._law_torque(q, dq, q_d, dq_d, ddq_d)  # type: ignore[attr-defined]
-        return self._law_torque(q, dq, q_d)  # type: ignore[attr-defined]

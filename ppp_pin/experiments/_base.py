@@ -9,7 +9,7 @@ import json
 import math
 import os
 import shutil
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,26 +20,47 @@ from ppp_pin._files import output_directory, publish, temporary_beside
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError, ResultFileError
-from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult, check_whole_steps
+from ppp_pin.sim import SimulationResult, SimulationSettings
 
 
 @dataclass(frozen=True)
 class ExperimentSpec:
-    """Name, report section, report figures, implementing module and a one-line title."""
+    """An experiment of the registry: its name, report section and figures, a one-line title,
+    the factory of its default configuration and the function that runs it.
+
+    Attributes:
+        name: the experiment's name (``ppp-pin run NAME``).
+        section: the report section it reproduces.
+        figures: the report's figure numbers it reproduces.
+        title: one line for lists and the report page.
+        configure: ``configure(**fields) -> RunConfig``: the default configuration (the
+            report's values), with fields replaced by keyword.
+        runner: ``runner(spec, config) -> ExperimentResult``.
+    """
 
     name: str
     section: int
     figures: tuple[int, ...]
-    module: str
     title: str
+    configure: Callable[..., RunConfig]
+    runner: Callable[[ExperimentSpec, RunConfig], ExperimentResult]
+
+    def config(self) -> RunConfig:
+        """The default configuration."""
+        return self.configure()
+
+    def run(self, config: RunConfig) -> ExperimentResult:
+        """Run the experiment with ``config``."""
+        return self.runner(self, config)
 
 
 @dataclass(frozen=True)
-class RunConfig:
-    """Simulation settings every experiment shares; experiments subclass it with their own.
+class RunConfig(SimulationSettings):
+    """The simulation settings (:class:`~ppp_pin.sim.SimulationSettings`, validated there) with
+    the experiments' defaults; every experiment's configuration extends it with its own fields.
 
     Attributes:
-        duration: simulated time [s].
+        duration: simulated time [s] (default 5).
         dt: fixed step [s].
         integrator: ``"euler"`` or ``"rk4"``.
         joint_limits: ``"stop"``, ``"record"`` or ``"error"`` (see :mod:`ppp_pin.sim`).
@@ -48,39 +69,11 @@ class RunConfig:
     """
 
     duration: float = 5.0
-    dt: float = 1e-3
-    integrator: str = "euler"
-    joint_limits: str = "stop"
-    torque_limit: float | None = 50.0
-
-    def __post_init__(self) -> None:
-        for key in ("duration", "dt", "torque_limit"):
-            value = getattr(self, key)
-            if key == "torque_limit" and value is None:
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{key} must be a number, got {value!r}")
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{key} must be a finite number > 0, got {value!r}")
-        if self.dt > self.duration:
-            raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
-        check_whole_steps(self.duration, self.dt)
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
-        if self.joint_limits not in JOINT_LIMIT_POLICIES:
-            raise ValueError(
-                f"joint_limits must be one of {JOINT_LIMIT_POLICIES}, got {self.joint_limits!r}"
-            )
+    torque_limit: float | tuple[float, ...] | None = 50.0
 
     def sim_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for :func:`ppp_pin.sim.simulate`."""
-        return {
-            "duration": self.duration,
-            "dt": self.dt,
-            "integrator": self.integrator,
-            "joint_limits": self.joint_limits,
-            "torque_limit": self.torque_limit,
-        }
+        """The five settings as keyword arguments of :func:`ppp_pin.sim.simulate`."""
+        return dataclasses.asdict(self.simulation_settings())
 
 
 # --- validation of configuration fields (used by every experiment's __post_init__) -------------

@@ -13,7 +13,6 @@ from ppp_pin.control.adaptive import (
     PinocchioRegressor,
     SlotineLi,
 )
-from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -29,11 +28,10 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Sinusoid
 
 __all__ = [
+    "EXPERIMENTS",
     "Adaptive1DoFConfig",
     "AdaptivePPPConfig",
-    "default_config",
     "excitation",
-    "run",
 ]
 
 _THETA_NOTE = (
@@ -142,14 +140,6 @@ class AdaptivePPPConfig(RunConfig):
         check_gains(self, "Gamma", size=len(columns))
 
 
-def default_config(name: str) -> RunConfig:
-    if name == "adaptive_1dof":
-        return Adaptive1DoFConfig()
-    if name == "adaptive_ppp":
-        return AdaptivePPPConfig()
-    raise KeyError(name)
-
-
 def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
     """Eigenvalues of the normalised excitation matrix D M D along a run, ascending.
 
@@ -196,7 +186,7 @@ def _run(
     controller = AdaptiveTracking(
         law=law, reference=reference, theta0=config.theta0_fraction * theta
     )
-    sim = simulate(robot, controller, reference(0.0)[0], **config.sim_kwargs())
+    sim = simulate(robot, controller, reference(0.0)[0], settings=config)
     notes = (*notes, _THETA_NOTE.format(fraction=config.theta0_fraction))
     notes = (*notes, *saturation_notes(sim))
     return ExperimentResult(
@@ -211,36 +201,43 @@ def _run(
     )
 
 
-def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
-    if isinstance(config, Adaptive1DoFConfig):
-        robot = load_robot(urdf_path("link1dof"))
-        regressor = LinkRegressor()
-        law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
-        reference = Sinusoid(
-            amplitude=(config.amplitude,), omega=config.omega, offset=config.offset
-        )
-        notes = (
-            "plant I ddq + F dq + G sin q = tau; regressor Y = [ddq_r, dq_r, sin q] with "
-            "theta = [I, F, G]: the report's theta = [F, I, G] pairs ddq_r with F and dq_r "
-            "with I, which contradicts its plant equation",
-            "update law d(theta_hat)/dt = Gamma Y^T sigma (the report's diag(gamma) form), "
-            "sigma = dq_r - dq, integrated by forward Euler once per sample",
-        )
-        return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
-    if isinstance(config, AdaptivePPPConfig):
-        robot = load_robot()
-        regressor = PinocchioRegressor(robot=robot, columns=config.columns)
-        law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
-        reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
-        notes = (
-            "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
-            f"{list(config.columns)} ({', '.join(regressor.parameter_names)}); exact for the "
-            "PPP since C = 0; the other inertial parameters do not enter a PPP's dynamics",
-            f"torque limit {config.torque_limit:g} N (the report's 50 N leaves d2 2.1 N above "
-            "gravity, too little for the transient of the 0.8 theta start)",
-        )
-        return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
-    raise ExperimentError(
-        f"experiment {spec.name!r} got a {type(config).__name__}; expected Adaptive1DoFConfig "
-        "or AdaptivePPPConfig"
+def _run_1dof(spec: ExperimentSpec, config: Adaptive1DoFConfig) -> ExperimentResult:
+    robot = load_robot(urdf_path("link1dof"))
+    regressor = LinkRegressor()
+    law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
+    reference = Sinusoid(amplitude=(config.amplitude,), omega=config.omega, offset=config.offset)
+    notes = (
+        "plant I ddq + F dq + G sin q = tau; regressor Y = [ddq_r, dq_r, sin q] with "
+        "theta = [I, F, G]: the report's theta = [F, I, G] pairs ddq_r with F and dq_r "
+        "with I, which contradicts its plant equation",
+        "update law d(theta_hat)/dt = Gamma Y^T sigma (the report's diag(gamma) form), "
+        "sigma = dq_r - dq, integrated by forward Euler once per sample",
     )
+    return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+
+
+def _run_ppp(spec: ExperimentSpec, config: AdaptivePPPConfig) -> ExperimentResult:
+    robot = load_robot()
+    regressor = PinocchioRegressor(robot=robot, columns=config.columns)
+    law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
+    reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
+    notes = (
+        "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
+        f"{list(config.columns)} ({', '.join(regressor.parameter_names)}); exact for the "
+        "PPP since C = 0; the other inertial parameters do not enter a PPP's dynamics",
+        f"torque limit {config.torque_limit:g} N (the report's 50 N leaves d2 2.1 N above "
+        "gravity, too little for the transient of the 0.8 theta start)",
+    )
+    return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+
+
+EXPERIMENTS = (
+    ExperimentSpec(
+        "adaptive_1dof", 8, (), "Slotine-Li adaptive control of a 1-DoF link under gravity",
+        Adaptive1DoFConfig, _run_1dof,
+    ),
+    ExperimentSpec(
+        "adaptive_ppp", 8, (), "Slotine-Li adaptive control of the PPP (beyond the report)",
+        AdaptivePPPConfig, _run_ppp,
+    ),
+)

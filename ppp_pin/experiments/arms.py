@@ -39,12 +39,11 @@ Common decisions (recorded in every result):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from ppp_pin import dynamics, kinematics
 from ppp_pin.control.interaction import ForceControl, ForceController, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointTracking
 from ppp_pin.control.operational import (
@@ -72,18 +71,18 @@ from ppp_pin.experiments._base import (
 )
 from ppp_pin.robot import Robot, example_robot_data_dir, load_robot
 from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Constant, CubicSpline
 
 __all__ = [
     "ARMS",
+    "EXPERIMENTS",
     "Arm",
     "ArmForceConfig",
     "ArmImpedanceConfig",
     "ArmJointInverseDynamicsConfig",
     "ArmPoseConfig",
-    "default_config",
     "load_arm",
-    "run",
 ]
 
 
@@ -323,31 +322,6 @@ class ArmForceConfig(ArmConfig):
         return elastic_plane(self)
 
 
-def default_config(name: str) -> RunConfig:
-    configs: dict[str, RunConfig] = {
-        "ur5_joint_inverse_dynamics": ArmJointInverseDynamicsConfig(),
-        "ur5_operational_inverse_dynamics": ArmPoseConfig(),
-        "ur5_impedance_contact": ArmImpedanceConfig(),
-        "panda_operational_inverse_dynamics": ArmPoseConfig(
-            arm="panda",
-            q0=PANDA_Q0,
-            duration=3.0,
-            times=(0.0, 1.0, 2.0),
-            waypoints=(
-                (0.55, 0.30, 0.50, 0.50, 2.30, 1.70),
-                (0.60, 0.10, 0.40, 0.10, 2.60, 2.20),
-            ),
-            q_posture=PANDA_POSTURE,
-            K_null=20.0,
-            D_null=5.0,
-        ),
-        "panda_force_control": ArmForceConfig(),
-    }
-    if name not in configs:
-        raise KeyError(name)
-    return configs[name]
-
-
 # --- helpers ---------------------------------------------------------------------------------
 
 
@@ -418,21 +392,19 @@ def task_diagnostics(
         raise InvalidArgumentError(f"task_diagnostics is for the pose task, got {task!r}")
     q = np.asarray(q, dtype=float)
     record = getattr(redundancy, "record", None)
-    model, data, frame = robot.model, robot.data, robot.ee_frame_id
+    state = RobotState(robot, robot.neutral())
     phi = np.empty((len(q), 3))
-    for k, q_k in enumerate(q):  # = euler_zyz(forward(robot, q_k)[:3, :3])
-        pin.framesForwardKinematics(model, data, q_k)
-        phi[k] = kinematics._euler_zyz(data.oMf[frame].homogeneous[:3, :3])
-    if record is not None and len(record) == len(q):
-        mu, damping = (np.array(column, dtype=float) for column in zip(*record))
-        return {"mu_min": mu, "task_damping": damping, "phi": phi}
     mu = np.empty(len(q))
     damping = np.empty(len(q))
-    terms = dynamics._Terms(robot)  # the law's kernels: its J_A and B, bit for bit
+    recorded = record is not None and len(record) == len(q)
     for k, q_k in enumerate(q):
-        _, J_A = terms.pose_and_jacobian(q_k)
-        inverse = Redundancy.inverse(redundancy, J_A, terms.mass_matrix(q_k))
-        mu[k], damping[k] = inverse.mu_min, inverse.damping
+        state.update(q_k)
+        phi[k] = state.task_pose("pose")[3:]
+        if not recorded:
+            inverse = Redundancy.inverse(redundancy, state.task_jacobian("pose"), state.B)
+            mu[k], damping[k] = inverse.mu_min, inverse.damping
+    if recorded:
+        mu, damping = (np.array(column, dtype=float) for column in zip(*record))  # type: ignore[arg-type]
     return {"mu_min": mu, "task_damping": damping, "phi": phi}
 
 
@@ -534,9 +506,9 @@ def _joint(spec: ExperimentSpec, config: ArmJointInverseDynamicsConfig) -> Exper
     reference = CubicSpline(times=config.times, waypoints=(tuple(q0), *map(tuple, points)))
     sim = simulate(
         robot,
-        JointTracking(law=law, reference=reference, feedforward=True),
+        JointTracking(law=law, reference=reference),
         q0,
-        **config.sim_kwargs(),
+        settings=config,
     )
     error = sim.signals["q_d"] - sim.q
     metrics = {
@@ -555,8 +527,8 @@ def _operational(spec: ExperimentSpec, config: ArmPoseConfig) -> ExperimentResul
         model=robot, Kp=config.Kp, Kd=config.Kd, task="pose", redundancy=redundancy
     )
     reference = _pose_reference(robot, config, q0)
-    controller = TaskTracking(law=law, reference=reference, feedforward=True)
-    sim = simulate(robot, controller, q0, **config.sim_kwargs())
+    controller = TaskTracking(law=law, reference=reference)
+    sim = simulate(robot, controller, q0, settings=config)
     metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
     if redundancy.q_posture is not None:
         distance = np.linalg.norm(sim.q - redundancy.q_posture, axis=1)
@@ -579,8 +551,8 @@ def _impedance(spec: ExperimentSpec, config: ArmImpedanceConfig) -> ExperimentRe
         model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp, task="pose", redundancy=redundancy
     )
     reference = _pose_reference(robot, config, q0)
-    controller = TaskTracking(law=law, reference=reference, feedforward=True, force_feedback=True)
-    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    controller = TaskTracking(law=law, reference=reference)
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
     n = environment.n
     x_d = reference(config.times[-1])[0][:3]
@@ -618,7 +590,7 @@ def _force(spec: ExperimentSpec, config: ArmForceConfig) -> ExperimentResult:
     n = environment.n
     f_d = np.concatenate([config.f_d * n, np.zeros(3)])
     controller = ForceController(law=law, f_d=Constant(tuple(f_d)))
-    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
     metrics, notes = _singularity_report(sim, diagnostics)
     window = _steady(sim)
@@ -641,16 +613,44 @@ def _force(spec: ExperimentSpec, config: ArmForceConfig) -> ExperimentResult:
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
 
-def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
-    if isinstance(config, ArmJointInverseDynamicsConfig):
-        return _joint(spec, config)
-    if isinstance(config, ArmImpedanceConfig):
-        return _impedance(spec, config)
-    if isinstance(config, ArmPoseConfig):
-        return _operational(spec, config)
-    if isinstance(config, ArmForceConfig):
-        return _force(spec, config)
-    raise ExperimentError(
-        f"experiment {spec.name!r} got a {type(config).__name__}; expected "
-        "ArmJointInverseDynamicsConfig, ArmPoseConfig, ArmImpedanceConfig or ArmForceConfig"
-    )
+EXPERIMENTS = (
+    ExperimentSpec(
+        "ur5_joint_inverse_dynamics", 16, (),
+        "UR5: joint-space inverse dynamics (beyond the report)",
+        ArmJointInverseDynamicsConfig, _joint,
+    ),
+    ExperimentSpec(
+        "ur5_operational_inverse_dynamics", 16, (),
+        "UR5: operational inverse dynamics, ZYZ pose task (beyond the report)",
+        ArmPoseConfig, _operational,
+    ),
+    ExperimentSpec(
+        "ur5_impedance_contact", 16, (),
+        "UR5: impedance control against a wall (beyond the report)",
+        ArmImpedanceConfig, _impedance,
+    ),
+    ExperimentSpec(
+        "panda_operational_inverse_dynamics", 16, (),
+        "Panda: operational inverse dynamics, null-space posture (beyond the report)",
+        partial(
+            ArmPoseConfig,
+            arm="panda",
+            q0=PANDA_Q0,
+            duration=3.0,
+            times=(0.0, 1.0, 2.0),
+            waypoints=(
+                (0.55, 0.30, 0.50, 0.50, 2.30, 1.70),
+                (0.60, 0.10, 0.40, 0.10, 2.60, 2.20),
+            ),
+            q_posture=PANDA_POSTURE,
+            K_null=20.0,
+            D_null=5.0,
+        ),
+        _operational,
+    ),
+    ExperimentSpec(
+        "panda_force_control", 16, (),
+        "Panda: force control with inner position loop on a table (beyond the report)",
+        ArmForceConfig, _force,
+    ),
+)

@@ -26,7 +26,9 @@ inside the box, e.g. ``x_d=(0.3, 0.35, 0.3)`` with ``rest_position=(0.3, 0.3, 0.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -41,7 +43,6 @@ from ppp_pin.control.interaction import (
 )
 from ppp_pin.control.operational import TaskTracking
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -67,14 +68,13 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Trajectory
 
 __all__ = [
+    "EXPERIMENTS",
     "AdmittanceConfig",
     "ComplianceConfig",
     "ContactConfig",
     "ForceControlConfig",
     "ImpedanceConfig",
     "ParallelForcePositionConfig",
-    "default_config",
-    "run",
 ]
 
 ENVIRONMENT_STIFFNESS = 1000.0
@@ -282,20 +282,6 @@ class ParallelForcePositionConfig(ForceControlConfig):
         return CubicSpline(times=(0.0, self.x_d_ramp), waypoints=(self.x_0, self.x_d))
 
 
-def default_config(name: str) -> RunConfig:
-    configs: dict[str, RunConfig] = {
-        "compliance_free": ComplianceConfig(rest_position=(0.3, 0.51, 0.3)),
-        "compliance_contact": ComplianceConfig(),
-        "impedance_free": ImpedanceConfig(rest_position=(0.2, 0.26, 0.2502)),
-        "impedance_contact": ImpedanceConfig(),
-        "admittance_free": AdmittanceConfig(rest_position=(0.3, 0.31, 0.3)),
-        "admittance_contact": AdmittanceConfig(),
-        "force_control": ForceControlConfig(),
-        "parallel_force_position": ParallelForcePositionConfig(),
-    }
-    return configs[name]
-
-
 # --- steady states and metrics ---------------------------------------------------------------
 
 
@@ -382,7 +368,7 @@ def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) ->
     law = Compliance(model=robot, Kp=config.Kp, Kd=config.Kd)
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     q0 = start_configuration(robot, config.x_0)
-    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     predicted = _spring_balance(law.Kp, config.x_d, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
     checked = {"set point x_d": config.x_d, "predicted equilibrium": predicted}
@@ -393,9 +379,9 @@ def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> E
     environment = config.environment()
     law = Impedance(model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp)
     reference = config.reference()
-    controller = TaskTracking(law=law, reference=reference, feedforward=True, force_feedback=True)
+    controller = TaskTracking(law=law, reference=reference)
     q0 = start_configuration(robot, config.x_0)
-    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
     predicted = _spring_balance(law.Kp, x_final, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
@@ -411,7 +397,7 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
     reference = config.reference()
     controller = AdmittanceController(law=law, reference=reference)
     q0 = start_configuration(robot, config.x_0)
-    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
     predicted = _spring_balance(law.Kpt, x_final, environment)
     window = _steady_window(sim)
@@ -440,7 +426,7 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     x_d = config.x_d_reference() if parallel else None  # type: ignore[attr-defined]
     controller = ForceController(law=law, f_d=Constant(config.f_d), x_d=x_d, x_I0=config.x_I0)
     q0 = start_configuration(robot, config.x_0)
-    sim = simulate(robot, controller, q0, environment=environment, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     window = _steady_window(sim)
     K_matrix = environment.stiffness * np.outer(environment.n, environment.n)
     f_d = np.asarray(config.f_d, dtype=float)
@@ -471,17 +457,47 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     return _result(robot, spec, config, sim, law.gains(), metrics, checked, notes, arrays)
 
 
-def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
-    robot = load_robot()
-    if isinstance(config, ComplianceConfig):
-        return _compliance(robot, spec, config)
-    if isinstance(config, ImpedanceConfig):
-        return _impedance(robot, spec, config)
-    if isinstance(config, AdmittanceConfig):
-        return _admittance(robot, spec, config)
-    if isinstance(config, ForceControlConfig):
-        return _force(robot, spec, config)
-    raise ExperimentError(
-        f"experiment {spec.name!r} got a {type(config).__name__}; expected ComplianceConfig, "
-        "ImpedanceConfig, AdmittanceConfig, ForceControlConfig or ParallelForcePositionConfig"
-    )
+def _on_the_ppp(run: Callable[..., ExperimentResult]) -> Callable[..., ExperimentResult]:
+    """The runner ``run(robot, spec, config)`` on the packaged PPP."""
+
+    def runner(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
+        return run(load_robot(), spec, config)
+
+    return runner
+
+
+EXPERIMENTS = (
+    ExperimentSpec(
+        "compliance_free", 11, (18,),
+        "Compliance control, environment out of reach (rest 0.51 m)",
+        partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)), _on_the_ppp(_compliance),
+    ),
+    ExperimentSpec(
+        "compliance_contact", 11, (19,), "Compliance control in contact (rest 0.4 m)",
+        ComplianceConfig, _on_the_ppp(_compliance),
+    ),
+    ExperimentSpec(
+        "impedance_free", 12, (22,), "Impedance control, free motion",
+        partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)), _on_the_ppp(_impedance),
+    ),
+    ExperimentSpec(
+        "impedance_contact", 12, (23,), "Impedance control in contact",
+        ImpedanceConfig, _on_the_ppp(_impedance),
+    ),
+    ExperimentSpec(
+        "admittance_free", 13, (26,), "Admittance control, free motion",
+        partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)), _on_the_ppp(_admittance),
+    ),
+    ExperimentSpec(
+        "admittance_contact", 13, (27,), "Admittance control in contact",
+        AdmittanceConfig, _on_the_ppp(_admittance),
+    ),
+    ExperimentSpec(
+        "force_control", 14, (30, 31), "Force control with inner position loop",
+        ForceControlConfig, _on_the_ppp(_force),
+    ),
+    ExperimentSpec(
+        "parallel_force_position", 15, (34, 35), "Parallel force/position control",
+        ParallelForcePositionConfig, _on_the_ppp(_force),
+    ),
+)

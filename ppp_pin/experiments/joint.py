@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
-from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -27,12 +27,11 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Sinusoid, Trajectory
 
 __all__ = [
+    "EXPERIMENTS",
     "JointInverseDynamicsConfig",
     "JointPDConfig",
     "JointPDSineConfig",
     "check_gains",
-    "default_config",
-    "run",
     "scaled_masses",
 ]
 
@@ -150,20 +149,6 @@ class JointInverseDynamicsConfig(RunConfig):
         check_scalar(self, "mass_scale", minimum=0.0, strict=True)
 
 
-def default_config(name: str) -> RunConfig:
-    if name == "joint_pd_gravity":
-        return JointPDConfig()
-    if name == "joint_pd_no_gravity":
-        return JointPDConfig(gravity_compensation=False)
-    if name == "joint_pd_sine":
-        return JointPDSineConfig()
-    if name == "joint_inverse_dynamics":
-        return JointInverseDynamicsConfig()
-    if name == "joint_inverse_dynamics_mismatch":
-        return JointInverseDynamicsConfig(mass_scale=0.8)
-    raise KeyError(name)
-
-
 def scaled_masses(robot: Robot, scale: float) -> Robot:
     """A copy of ``robot`` whose link masses and rotational inertias are ``scale`` times its own.
 
@@ -219,7 +204,7 @@ def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> 
     else:
         reference = Constant(config.q_d)
     controller = JointTracking(law=law, reference=reference)
-    sim = simulate(robot, controller, np.zeros(robot.nq), **config.sim_kwargs())
+    sim = simulate(robot, controller, np.zeros(robot.nq), settings=config)
     return ExperimentResult(
         spec=spec,
         robot=robot.name,
@@ -240,8 +225,8 @@ def _run_inverse_dynamics(
     reference = CubicSpline.per_axis(
         config.times, config.qk1, config.qk2, config.qk3, velocities=config.velocities
     )
-    controller = JointTracking(law=law, reference=reference, feedforward=True)
-    sim = simulate(robot, controller, reference(config.times[0])[0], **config.sim_kwargs())
+    controller = JointTracking(law=law, reference=reference)
+    sim = simulate(robot, controller, reference(config.times[0])[0], settings=config)
     metrics = _tracking_metrics(sim)
     mismatch = None
     if config.mass_scale != 1.0:
@@ -269,12 +254,27 @@ def _run_inverse_dynamics(
     )
 
 
-def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
-    if isinstance(config, (JointPDConfig, JointPDSineConfig)):
-        return _run_pd(spec, config)
-    if isinstance(config, JointInverseDynamicsConfig):
-        return _run_inverse_dynamics(spec, config)
-    raise ExperimentError(
-        f"experiment {spec.name!r} got a {type(config).__name__}; expected JointPDConfig, "
-        "JointPDSineConfig or JointInverseDynamicsConfig"
-    )
+EXPERIMENTS = (
+    ExperimentSpec(
+        "joint_pd_gravity", 6, (4,), "Joint-space PD with gravity compensation",
+        JointPDConfig, _run_pd,
+    ),
+    ExperimentSpec(
+        "joint_pd_no_gravity", 6, (5,), "Joint-space PD without gravity compensation",
+        partial(JointPDConfig, gravity_compensation=False), _run_pd,
+    ),
+    ExperimentSpec(
+        "joint_pd_sine", 6, (6,),
+        "Joint-space PD with gravity compensation, sinusoidal reference",
+        JointPDSineConfig, _run_pd,
+    ),
+    ExperimentSpec(
+        "joint_inverse_dynamics", 7, (9,), "Joint-space inverse dynamics, cubic-spline reference",
+        JointInverseDynamicsConfig, _run_inverse_dynamics,
+    ),
+    ExperimentSpec(
+        "joint_inverse_dynamics_mismatch", 7, (10,),
+        "Joint-space inverse dynamics with a mismatched model",
+        partial(JointInverseDynamicsConfig, mass_scale=0.8), _run_inverse_dynamics,
+    ),
+)

@@ -15,13 +15,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from ppp_pin import kinematics
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD, TaskTracking
-from ppp_pin.errors import ExperimentError, ReachabilityError
+from ppp_pin.errors import ReachabilityError
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -37,11 +38,10 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline
 
 __all__ = [
+    "EXPERIMENTS",
     "OperationalInverseDynamicsConfig",
     "OperationalPDConfig",
-    "default_config",
     "limit_notes",
-    "run",
     "saturation_notes",
     "start_configuration",
     "tracking_metrics",
@@ -112,16 +112,6 @@ class OperationalInverseDynamicsConfig(RunConfig):
         check_gains(self, "Kp", "Kd", size=TASK)
 
 
-def default_config(name: str) -> RunConfig:
-    if name == "operational_pd_gravity":
-        return OperationalPDConfig()
-    if name == "operational_pd_no_gravity":
-        return OperationalPDConfig(gravity_compensation=False)
-    if name == "operational_inverse_dynamics":
-        return OperationalInverseDynamicsConfig()
-    raise KeyError(name)
-
-
 # --- shared by the operational and interaction experiments ---------------------------------
 
 
@@ -158,7 +148,7 @@ def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> Expe
     )
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     q0 = start_configuration(robot, config.x_0)
-    sim = simulate(robot, controller, q0, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, settings=config)
     metrics = tracking_metrics(sim)
     notes = limit_notes(robot, {"set point x_d": config.x_d})
     if not config.gravity_compensation:
@@ -188,9 +178,9 @@ def _inverse_dynamics(
         config.z_waypoints,
         velocities=config.velocities,
     )
-    controller = TaskTracking(law=law, reference=reference, feedforward=True)
+    controller = TaskTracking(law=law, reference=reference)
     q0 = start_configuration(robot, reference(0.0)[0])
-    sim = simulate(robot, controller, q0, **config.sim_kwargs())
+    sim = simulate(robot, controller, q0, settings=config)
     waypoints = np.column_stack([config.x_waypoints, config.y_waypoints, config.z_waypoints])
     notes = limit_notes(robot, {f"waypoint {k}": point for k, point in enumerate(waypoints)})
     return ExperimentResult(
@@ -204,13 +194,28 @@ def _inverse_dynamics(
     )
 
 
-def run(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
-    robot = load_robot()
-    if isinstance(config, OperationalPDConfig):
-        return _pd(robot, spec, config)
-    if isinstance(config, OperationalInverseDynamicsConfig):
-        return _inverse_dynamics(robot, spec, config)
-    raise ExperimentError(
-        f"experiment {spec.name!r} got a {type(config).__name__}; expected OperationalPDConfig "
-        "or OperationalInverseDynamicsConfig"
-    )
+def _run_pd(spec: ExperimentSpec, config: OperationalPDConfig) -> ExperimentResult:
+    return _pd(load_robot(), spec, config)
+
+
+def _run_inverse_dynamics(
+    spec: ExperimentSpec, config: OperationalInverseDynamicsConfig
+) -> ExperimentResult:
+    return _inverse_dynamics(load_robot(), spec, config)
+
+
+EXPERIMENTS = (
+    ExperimentSpec(
+        "operational_pd_gravity", 9, (), "Operational-space PD with gravity compensation",
+        OperationalPDConfig, _run_pd,
+    ),
+    ExperimentSpec(
+        "operational_pd_no_gravity", 9, (), "Operational-space PD without gravity compensation",
+        partial(OperationalPDConfig, gravity_compensation=False), _run_pd,
+    ),
+    ExperimentSpec(
+        "operational_inverse_dynamics", 10, (),
+        "Operational-space inverse dynamics, cubic-spline reference",
+        OperationalInverseDynamicsConfig, _run_inverse_dynamics,
+    ),
+)

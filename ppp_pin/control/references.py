@@ -1,0 +1,155 @@
+"""What a control law is asked to follow at one instant: small immutable reference types.
+
+Each is a named tuple checked when built (finite float vectors of one size): a law's
+``torque(state, reference)`` trusts it. A controller that follows a trajectory samples it once
+for every sample time of a run (:class:`SampledReference`) and hands the law the reference of
+each sample.
+
+- :class:`JointReference`: q_d, q̇_d, q̈_d [m or rad, /s, /s²], (nv,) each (report §6-8).
+- :class:`TaskReference`: x_d, ẋ_d, ẍ_d of an end-effector task, (m,) each (§9-13).
+- :class:`ForceReference`: the desired force f_d [N], the force loop's position reference x_F
+  [m] and, for parallel force/position control, x_d [m], (m,) each (§14-15).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ppp_pin import _validate
+from ppp_pin.errors import DimensionError
+from ppp_pin.trajectory import Trajectory
+
+__all__ = ["ForceReference", "JointReference", "SampledReference", "TaskReference"]
+
+
+def _vectors(kind: str, first: str, values: dict[str, Any]) -> list[np.ndarray | None]:
+    """``values`` as finite float vectors of the size of ``first`` (None stays None only for
+    optional entries the caller fills)."""
+    size = np.size(values[first])
+    out = []
+    for name, value in values.items():
+        if value is None:
+            out.append(None)
+            continue
+        array = _validate.vector(f"{kind}.{name}", value, size)
+        array = array.copy()
+        array.setflags(write=False)
+        out.append(array)
+    return out
+
+
+class _JointFields(NamedTuple):
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+
+class JointReference(_JointFields):
+    """A joint-space reference: q_d [m or rad], q̇_d [m/s or rad/s], q̈_d [m/s² or rad/s²].
+
+    ``JointReference(q_d)`` is a set point (zero rates). Checked when built: finite vectors of
+    one size; the arrays are read-only copies.
+    """
+
+    __slots__ = ()
+
+    def __new__(cls, q: Any, dq: Any | None = None, ddq: Any | None = None) -> JointReference:
+        q, dq, ddq = _vectors("JointReference", "q", {"q": q, "dq": dq, "ddq": ddq})
+        zero = np.zeros_like(q)
+        zero.setflags(write=False)
+        return super().__new__(cls, q, zero if dq is None else dq, zero if ddq is None else ddq)
+
+
+class _TaskFields(NamedTuple):
+    x: np.ndarray
+    dx: np.ndarray
+    ddx: np.ndarray
+
+
+class TaskReference(_TaskFields):
+    """A task-space reference: x_d, ẋ_d, ẍ_d, (m,) each (m = 3 position [m], m = 6 pose with
+    ZYZ angles [rad]). ``TaskReference(x_d)`` is a set point. Checked when built."""
+
+    __slots__ = ()
+
+    def __new__(cls, x: Any, dx: Any | None = None, ddx: Any | None = None) -> TaskReference:
+        x, dx, ddx = _vectors("TaskReference", "x", {"x": x, "dx": dx, "ddx": ddx})
+        zero = np.zeros_like(x)
+        zero.setflags(write=False)
+        return super().__new__(cls, x, zero if dx is None else dx, zero if ddx is None else ddx)
+
+
+class _ForceFields(NamedTuple):
+    f: np.ndarray
+    x_F: np.ndarray
+    x: np.ndarray | None
+
+
+class ForceReference(_ForceFields):
+    """The references of force control (report §14-15), (m,) each: the desired force f_d [N],
+    the force loop's output x_F = C_F (f_d − f_e) [m], and x_d [m] for the parallel scheme
+    (None for §14). Checked when built."""
+
+    __slots__ = ()
+
+    def __new__(cls, f: Any, x_F: Any, x: Any | None = None) -> ForceReference:
+        f, x_F, x = _vectors("ForceReference", "f", {"f": f, "x_F": x_F, "x": x})
+        return super().__new__(cls, f, x_F, x)
+
+
+class SampledReference:
+    """A trajectory sampled at a run's sample times, handing out one reference per sample.
+
+    Built by a controller's ``reset(sample_times)``: :meth:`Trajectory.sample` evaluates the
+    trajectory at every time at once; :meth:`at` gives the reference of one of those times
+    (any other time is evaluated on its own). ``table`` holds the sampled (position,
+    velocity, acceleration), (N, m) each, for the controller's logged signals.
+
+    Args:
+        trajectory: the reference trajectory, ``trajectory(t) -> (position, velocity,
+            acceleration)``.
+        kind: :class:`JointReference` or :class:`TaskReference`.
+        sample_times: the run's sample times [s], (N,).
+        size: the dimension the law needs (nv or m): a trajectory of another dimension is
+            refused.
+    """
+
+    def __init__(
+        self, trajectory: Trajectory, kind: type, sample_times: np.ndarray, size: int
+    ) -> None:
+        dim = getattr(trajectory, "dim", size)
+        if dim != size:
+            raise DimensionError(
+                f"the reference trajectory has {dim} components; the law needs {size}"
+            )
+        self.trajectory = trajectory
+        self.kind = kind
+        times = np.ravel(np.asarray(sample_times, dtype=float))
+        self.table = tuple(np.asarray(v, dtype=float) for v in trajectory.sample(times))
+        self._rows = {time: k for k, time in enumerate(times.tolist())}
+        constant = all(bool((column == column[:1]).all()) for column in self.table)
+        if constant and len(times):
+            first = kind(*(column[0] for column in self.table))
+            rows = self._rows
+            self._references: list[Any] | None = None
+            self._at: Callable[[float], Any] = lambda t: (
+                first if t in rows else kind(*trajectory(t))
+            )
+        else:
+            # Rows of a sampled trajectory are finite and of one size: built as they are
+            # (namedtuple's ``_make``), not checked again.
+            self._references = [kind._make(row) for row in zip(*self.table)]  # type: ignore[attr-defined]
+            self._at = self._lookup
+
+    def _lookup(self, t: float) -> Any:
+        row = self._rows.get(t)
+        if row is None:
+            return self.kind(*self.trajectory(t))
+        return self._references[row]  # type: ignore[index]
+
+    def at(self, t: float) -> Any:
+        """The reference at time t [s]."""
+        return self._at(t)
