@@ -93,11 +93,16 @@ class AdaptiveLaw:
     The experiment's own ``SlotineLi`` (its regressor: the closed-form link or Pinocchio's
     joint torque regressor) and reference, called as a MuJoCo user reusing ppp-pin's law
     would: θ̂ advanced by forward Euler over the time since the last sample, then
-    τ, θ̂̇ = law(q, q̇, q_d, q̇_d, q̈_d, θ̂).
+    τ, θ̂̇ = law.torque(state, reference, θ̂) on a RobotState updated with MuJoCo's qpos, qvel.
     """
 
-    def __init__(self, controller: Any) -> None:
-        self.kernel = controller.law._torque
+    def __init__(self, controller: Any, robot: Any) -> None:
+        from ppp_pin.control.references import JointReference
+        from ppp_pin.state import RobotState
+
+        self.law = controller.law
+        self.state = RobotState(robot, robot.neutral())
+        self.make_reference = JointReference._make
         self.reference = controller.reference
         self.theta0 = np.array(controller.theta0, dtype=float)
         self.reset()
@@ -109,8 +114,9 @@ class AdaptiveLaw:
         if self.t is not None:
             self.theta_hat = self.theta_hat + (t - self.t) * self.rate
         self.t = t
-        q_d, dq_d, ddq_d = self.reference(t)
-        tau, self.rate, _ = self.kernel(data.qpos, data.qvel, q_d, dq_d, ddq_d, self.theta_hat)
+        state = self.state.update(data.qpos, data.qvel, check=False)
+        reference = self.make_reference(self.reference(t))
+        tau, self.rate, _ = self.law.torque(state, reference, self.theta_hat)
         return tau
 
 
@@ -250,9 +256,8 @@ def for_experiment(name: str, config: Any) -> Reference | None:
         controller, q0 = args[1], np.asarray(args[2], dtype=float)
         path = LINK_MJCF if name == "adaptive_1dof" else MJCF
         record = config.joint_limits == "record"
-        return Reference(
-            f"mujoco[{name}]", _run(AdaptiveLaw(controller), q0, config, record, path), steps
-        )
+        law = AdaptiveLaw(controller, args[0])
+        return Reference(f"mujoco[{name}]", _run(law, q0, config, record, path), steps)
     return None
 
 

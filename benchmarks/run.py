@@ -221,31 +221,6 @@ def issue_cases(robot: Any) -> tuple[list[Case], Any]:
     return cases, (result, reference, closed_form, stripped)
 
 
-def fused_impedance() -> tuple[Case, Callable[[], str]]:
-    """impedance_contact's simulation with its law fused (floors.FusedImpedance), and the
-    check that it gives the experiment's arrays."""
-    args, kwargs = floors.captured_simulation("impedance_contact")
-    fused = floors.FusedImpedance(args[1])
-    steps = round(kwargs["duration"] / kwargs.get("dt", 1e-3))
-
-    def run() -> Any:
-        return simulate(args[0], fused, *args[2:], **kwargs)
-
-    def check() -> str:
-        ours, bare = simulate(*args, **kwargs), run()
-        keys = ("q", "dq", "tau", "tau_command", "x", "h_e", *ours.signals)
-        same = [
-            key
-            for key in keys
-            if np.asarray(getattr(ours, key, ours.signals.get(key))).tobytes()
-            == np.asarray(getattr(bare, key, bare.signals.get(key))).tobytes()
-        ]
-        count = f"{len(same)} of {len(keys)}"
-        return f"impedance_contact vs its fused law: identical bytes in {count} arrays"
-
-    return Case("fused-law[impedance_contact]", run, steps), check
-
-
 def time_rounds(cases: list[Case], rounds: int) -> None:
     """Round-robin: every case once per round, in the same order; gc collected before each."""
     for index in range(rounds):
@@ -421,8 +396,6 @@ def table(found: list[ExperimentCase], extra: list[Case], pd_reference: Case | N
         ratio_text = ""
         if case.label.startswith("stripped-loop") and mujoco_10s is not None:
             ratio_text = f"{case.us_per_step / mujoco_10s.us_per_step:.2f}"
-        elif case.label.startswith("fused-law") and pd_us is not None:
-            ratio_text = f"{case.us_per_step / pd_us:.2f} (vs joint PD ref)"
         rows.append(
             f"| {case.label} | {case.steps} | {case.us_per_step:.2f} | {ratio_text} | | | |"
         )
@@ -523,8 +496,6 @@ def main(argv: list[str] | None = None) -> int:
     found = discover(notes)
     issue, issue_objects = issue_cases(robot)
     os_refs = [Case(r.label, r.run, r.steps) for r in mujoco_reference.operational_references()]
-    fused_case, fused_check = fused_impedance()
-    os_refs.append(fused_case)
     cases = [c for item in found for c in (item.case, item.simulation)]
     cases += [c for item in found for c in (item.reference, item.floor) if c is not None]
     cases += issue + os_refs
@@ -544,7 +515,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"- {note}")
 
     print("\n## Correctness (same plant, same law)\n")
-    for line in [*correctness(found, issue_objects, robot), fused_check()]:
+    for line in correctness(found, issue_objects, robot):
         print(f"- {line}")
 
     load_times = []

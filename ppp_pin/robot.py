@@ -21,7 +21,15 @@ import pinocchio as pin
 
 from ppp_pin.errors import FrameNotFoundError, URDFError
 
-__all__ = ["Robot", "data_dir", "example_robot_data_dir", "load_robot", "urdf_path"]
+__all__ = [
+    "ROBOT_CACHE",
+    "Robot",
+    "RobotCache",
+    "data_dir",
+    "example_robot_data_dir",
+    "load_robot",
+    "urdf_path",
+]
 
 
 def data_dir() -> Path:
@@ -314,34 +322,56 @@ class _Built:
         return all(_file_stamp(mesh) == stamp for mesh, stamp in self.meshes)
 
 
-#: Built robots by (URDF path, SHA-256 of its text, absolute package dirs, locked joints):
-#: an experiment or a test loads the same robot many times, and parsing, checking and building
-#: it (and its meshes) costs 1 ms for the PPP, 0.35 s for a UR5. Bounded, least recent out.
-_BUILT: OrderedDict[tuple[str, str, tuple[str, ...], tuple[str, ...]], _Built] = OrderedDict()
-_BUILT_SIZE = 16
+class RobotCache:
+    """Checked, built robots by (URDF path, SHA-256 of its text, package dirs, locked joints).
+
+    An experiment or a test loads the same robot many times, and parsing, checking and
+    building it (and its meshes) costs about 1 ms for the PPP and 0.35 s for a UR5 with its
+    meshes. :func:`load_robot` asks its ``cache`` (by default :data:`ROBOT_CACHE`): an entry
+    is used only while the URDF's text and every mesh file are as when it was built; the
+    least recently used entry goes when more than ``size`` are held. A failed build is not
+    kept. Every loaded robot gets its own copies of the model and geometry.
+    """
+
+    def __init__(self, size: int = 16) -> None:
+        self.size = size
+        self._entries: OrderedDict[tuple[str, str, tuple[str, ...], tuple[str, ...]], _Built]
+        self._entries = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def clear(self) -> None:
+        """Forget every built robot."""
+        self._entries.clear()
+
+    def built(self, path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
+        """The build of the URDF at ``path``: the kept one if the file's text and meshes are
+        unchanged, else a new checked build (kept)."""
+        try:
+            text = path.read_bytes()
+        except OSError as exc:
+            raise URDFError(f"URDF file not found: {path}") from exc
+        key = (
+            str(path),
+            hashlib.sha256(text).hexdigest(),
+            tuple(str(Path(d).resolve()) for d in dirs),
+            locked,
+        )
+        entries = self._entries
+        built = entries.get(key)
+        if built is None or not built.current():
+            built = _build(path, dirs, locked)
+            entries[key] = built
+            while len(entries) > self.size:
+                entries.popitem(last=False)
+        entries.move_to_end(key)
+        return built
 
 
-def _built(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
-    """The cached build of the URDF at ``path`` if the file's text and its meshes are the same
-    as when it was built, else a new (checked) build. A failed build is not cached."""
-    try:
-        text = path.read_bytes()
-    except OSError as exc:
-        raise URDFError(f"URDF file not found: {path}") from exc
-    key = (
-        str(path),
-        hashlib.sha256(text).hexdigest(),
-        tuple(str(Path(d).resolve()) for d in dirs),
-        locked,
-    )
-    built = _BUILT.get(key)
-    if built is None or not built.current():
-        built = _build(path, dirs, locked)
-        _BUILT[key] = built
-        while len(_BUILT) > _BUILT_SIZE:
-            _BUILT.popitem(last=False)
-    _BUILT.move_to_end(key)
-    return built
+#: The cache :func:`load_robot` uses by default (``load_robot(..., cache=None)`` builds anew;
+#: ``ROBOT_CACHE.clear()`` empties it).
+ROBOT_CACHE = RobotCache()
 
 
 def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
@@ -378,6 +408,7 @@ def load_robot(
     ee_frame: str = "ee",
     package_dirs: Sequence[str | Path] | None = None,
     locked_joints: Sequence[str] | None = None,
+    cache: RobotCache | None = ROBOT_CACHE,
 ) -> Robot:
     """Load a URDF robot with a fixed base.
 
@@ -390,6 +421,7 @@ def load_robot(
             ``["panda_finger_joint1", "panda_finger_joint2"]``: the robot is Pinocchio's
             reduced model (``pin.buildReducedModel``, geometry included), whose bodies keep
             their inertias rigidly attached.
+        cache: where checked, built robots are kept (:class:`RobotCache`); None builds anew.
 
     Raises:
         URDFError: the file is missing or malformed, or a locked joint is not one of its
@@ -416,7 +448,7 @@ def load_robot(
             dirs.append(extra)
     if not path.is_file():
         raise URDFError(f"URDF file not found: {path}")
-    built = _built(path, dirs, locked)
+    built = _build(path, dirs, locked) if cache is None else cache.built(path, dirs, locked)
     # Copies: every robot owns its model and geometry (the cache keeps the originals).
     model, visual, collision = pin.Model(built.model), built.visual.copy(), built.collision.copy()
     if not model.existFrame(ee_frame):

@@ -12,6 +12,7 @@ from ppp_pin.control.adaptive import AdaptiveTracking, LinkRegressor, PinocchioR
 from ppp_pin.errors import DimensionError, GainError
 from ppp_pin.experiments.adaptive import excitation
 from ppp_pin.robot import urdf_path
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Sinusoid
 
 
@@ -137,18 +138,20 @@ def test_update_law_integrates_gamma_y_sigma(link):
         law=law, reference=Sinusoid(amplitude=(1.0,), omega=2.0), theta0=[0.2, 0.4, 5.0]
     )
     q, dq = np.array([0.1]), np.array([-0.3])
-    _, first = controller(0.0, q, dq, np.zeros(3))
-    _, second = controller(0.01, q, dq, np.zeros(3))
+    state = RobotState(link, q, dq)
+    controller.reset(np.array([0.0, 0.01]))
+    controller.command(0.0, state)
+    controller.command(0.01, state)
+    first, second = controller.signals()["theta_hat"]
     q_d, dq_d, ddq_d = Sinusoid(amplitude=(1.0,), omega=2.0)(0.0)
     dq_r, ddq_r = dq_d + 5 * (q_d - q), ddq_d + 5 * (dq_d - dq)
     sigma = dq_r - dq
     Y = np.array([[ddq_r[0], dq_r[0], np.sin(q[0])]])
-    np.testing.assert_allclose(first["theta_hat"], [0.2, 0.4, 5.0])
-    np.testing.assert_allclose(
-        second["theta_hat"] - first["theta_hat"], 0.01 * np.diag([2.0, 7.5, 35.0]) @ Y.T @ sigma
-    )
-    controller.reset()
-    np.testing.assert_allclose(controller(0.0, q, dq, np.zeros(3))[1]["theta_hat"], [0.2, 0.4, 5])
+    np.testing.assert_allclose(first, [0.2, 0.4, 5.0])
+    np.testing.assert_allclose(second - first, 0.01 * np.diag([2.0, 7.5, 35.0]) @ Y.T @ sigma)
+    controller.reset(np.array([0.0]))
+    controller.command(0.0, state)
+    np.testing.assert_allclose(controller.signals()["theta_hat"], [[0.2, 0.4, 5.0]])
 
 
 def test_bad_adaptive_input():

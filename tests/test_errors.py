@@ -264,63 +264,66 @@ def test_every_error_is_a_ppp_pin_error(ppp):
             call()
 
 
-def _laws(robot):
-    """Every public law method with valid arguments: (name, method, {argument: value})."""
-    from ppp_pin.control import adaptive, interaction, joint, operational
+def _boundary(robot):
+    """Every public entry that takes arrays, with valid arguments: (name, callable, {argument:
+    value}). Laws take a RobotState and a reference, checked when built; the helper methods of
+    the interaction laws take arrays."""
+    from ppp_pin.control import interaction
+    from ppp_pin.control.references import ForceReference, JointReference, TaskReference
+    from ppp_pin.state import RobotState
 
     x = ZERO + 0.1
     Md = np.eye(3)
-    impedance = interaction.Impedance(model=robot, Md=Md, Kd=10.0, Kp=100.0)
     admittance = interaction.Admittance(model=robot, Mt=Md, Kdt=1.0, Kpt=1.0, Kp=1.0, Kd=1.0)
     force = interaction.ForceControl(model=robot, Md=Md, Kd=1.0, Kp=1.0, Kf=1.0, Ki=1.0)
-    slotine = adaptive.SlotineLi(
-        regressor=adaptive.PinocchioRegressor(robot=robot, columns=(0, 10, 20)),
-        Lambda=1.0,
-        KD=1.0,
-        Gamma=1.0,
-    )
-    state = {"q": x, "dq": ZERO}
     return [
-        ("JointPD", joint.JointPD(model=robot, Kp=1.0, Kd=1.0).torque, {**state, "q_d": x}),
-        (
-            "JointInverseDynamics",
-            joint.JointInverseDynamics(model=robot, Kp=1.0, Kd=1.0).torque,
-            {**state, "q_d": x, "dq_d": ZERO, "ddq_d": ZERO},
-        ),
-        (
-            "SlotineLi",
-            slotine.torque,
-            {**state, "q_d": x, "dq_d": ZERO, "ddq_d": ZERO, "theta_hat": np.ones(3)},
-        ),
-        ("OperationalPD", operational.OperationalPD(model=robot, Kp=1.0, Kd=1.0).torque,
-         {**state, "x_d": x}),
-        (
-            "OperationalInverseDynamics",
-            operational.OperationalInverseDynamics(model=robot, Kp=1.0, Kd=1.0).torque,
-            {**state, "x_d": x, "dx_d": ZERO, "ddx_d": ZERO},
-        ),
-        ("Impedance", impedance.torque,
-         {**state, "x_d": x, "dx_d": ZERO, "ddx_d": ZERO, "h_e": ZERO}),
-        ("Admittance", admittance.torque,
-         {**state, "x_t": x, "dx_t": ZERO, "ddx_t": ZERO, "h_e": ZERO}),
+        ("RobotState", lambda **a: RobotState(robot, **a).q, {"q": x, "dq": ZERO, "h_e": ZERO}),
+        ("JointReference", lambda **a: JointReference(**a).q, {"q": x, "dq": ZERO, "ddq": ZERO}),
+        ("TaskReference", lambda **a: TaskReference(**a).x, {"x": x, "dx": ZERO, "ddx": ZERO}),
+        ("ForceReference", lambda **a: ForceReference(**a).f, {"f": x, "x_F": ZERO, "x": ZERO}),
         ("Admittance.frame", admittance.compliant_frame_acceleration,
          {"z": ZERO, "dz": ZERO, "h_A": ZERO}),
-        ("ForceControl", force.torque, {**state, "h_e": ZERO, "x_F": x}),
         ("ForceControl.x_F", force.position_reference, {"force_error": ZERO, "x_I": ZERO}),
         ("ForceControl.rate", force.integral_rate, {"force_error": ZERO}),
+        ("ForceControl.error", force.force_error, {"f_d": ZERO, "h_e": ZERO}),
     ]  # fmt: skip
 
 
-def test_every_law_argument_is_checked_and_named(ppp):
-    """Each argument of each public law method, made the wrong size or non-finite in turn,
-    is refused with its own name (never a numpy broadcast error or Pinocchio's own)."""
-    for label, method, arguments in _laws(ppp):
-        assert np.all(np.isfinite(np.concatenate([np.ravel(method(**arguments))]))), label
+def test_every_array_argument_is_checked_and_named(ppp):
+    """Each array argument at the public boundary (the robot state, the references, the
+    interaction laws' helpers), made the wrong size or non-finite in turn, is refused with its
+    own name (never a numpy broadcast error or Pinocchio's own)."""
+    for label, method, arguments in _boundary(ppp):
+        assert np.all(np.isfinite(np.ravel(method(**arguments)))), label
+        prefix = f"{label}." if label.endswith("Reference") else ""
         for name, value in arguments.items():
+            first = name == next(iter(arguments))
             short = dict(arguments, **{name: np.asarray(value)[:2]})
-            with pytest.raises(DimensionError, match=rf"^{name} must have shape"):
-                method(**short)
+            if not (prefix and first):  # a reference's size is that of its first field
+                with pytest.raises(DimensionError, match=rf"^{prefix}{name} must have shape"):
+                    method(**short)
             bad = np.array(value, dtype=float)
             bad[0] = np.nan
-            with pytest.raises(NonFiniteError, match=rf"^{name} must be finite"):
+            with pytest.raises(NonFiniteError, match=rf"^{prefix}{name} must be finite"):
                 method(**dict(arguments, **{name: bad}))
+
+
+def test_every_law_refuses_a_bad_old_style_call_by_name(ppp):
+    """The 0.1 signatures (deprecated shims) check their arguments through the state and the
+    references: a wrong-sized q is named."""
+    from ppp_pin.control import joint, operational
+
+    laws = [
+        (joint.JointPD(model=ppp, Kp=1.0, Kd=1.0), (ZERO, ZERO, ZERO)),
+        (operational.OperationalPD(model=ppp, Kp=1.0, Kd=1.0), (ZERO, ZERO, ZERO + 0.3)),
+    ]
+    for law, arguments in laws:
+        with pytest.warns(DeprecationWarning, match="torque"):
+            assert law.torque(*arguments).shape == (3,)
+        with (
+            pytest.warns(DeprecationWarning),
+            pytest.raises(DimensionError, match=r"^q must have shape"),
+        ):
+            law.torque(ZERO[:2], *arguments[1:])
+
+

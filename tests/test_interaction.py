@@ -19,6 +19,7 @@ from ppp_pin.control.interaction import (
     ForceController,
 )
 from ppp_pin.errors import GainError
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Constant
 
 NAMES = (
@@ -328,13 +329,16 @@ def test_laws_validate_masses_and_the_parallel_reference(ppp):
 def test_admittance_controller_reset_restarts_the_compliant_frame(ppp):
     law = Admittance(model=ppp, Mt=1.0, Kdt=10.0, Kpt=100.0, Kp=100.0, Kd=20.0)
     controller = AdmittanceController(law=law, reference=Constant((0.2, 0.2, 0.2502)))
-    q, dq, push = np.zeros(3), np.zeros(3), np.array([0.0, 5.0, 0.0])
-    first = controller(0.0, q, dq, push)[1]["x_t"]
-    controller(0.001, q, dq, push)
-    moved = controller(0.002, q, dq, push)[1]["x_t"]
+    state = RobotState(ppp, np.zeros(3), np.zeros(3), h_e=[0.0, 5.0, 0.0])
+    times = np.array([0.0, 0.001, 0.002])
+    controller.reset(times)
+    for t in times:
+        controller.command(float(t), state)
+    first, _, moved = controller.signals()["x_t"]
     assert moved[1] < first[1]  # pushed by the environment, Σ_t gives way
-    controller.reset()
-    np.testing.assert_array_equal(controller(0.0, q, dq, push)[1]["x_t"], first)
+    controller.reset(times[:1])
+    controller.command(0.0, state)
+    np.testing.assert_array_equal(controller.signals()["x_t"][0], first)
 
 
 def test_force_control_results_save_identity_arrays_and_plot(runs, tmp_path):

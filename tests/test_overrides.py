@@ -102,9 +102,9 @@ def test_every_default_configuration_is_valid_and_refuses_a_wrong_length_vector(
     ],
 )
 def test_a_config_of_the_wrong_type_is_an_experiment_error(module, config):
-    spec = experiments.get(next(s.name for s in experiments.specs() if s.module == module.__name__))
+    spec = module.EXPERIMENTS[0]
     with pytest.raises(ExperimentError, match=r"got a (JointPDConfig|OperationalPDConfig)"):
-        module.run(spec, config)
+        spec.run(config)
 
 
 def test_duration_must_be_a_whole_number_of_steps():

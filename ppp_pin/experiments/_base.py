@@ -50,7 +50,13 @@ class ExperimentSpec:
         return self.configure()
 
     def run(self, config: RunConfig) -> ExperimentResult:
-        """Run the experiment with ``config``."""
+        """Run the experiment with ``config`` (of the type its :meth:`config` gives)."""
+        expected = type(self.config())
+        if not isinstance(config, expected):
+            raise ExperimentError(
+                f"experiment {self.name!r} got a {type(config).__name__}; expected a "
+                f"{expected.__name__} (experiments.config({self.name!r}, ...) makes one)"
+            )
         return self.runner(self, config)
 
 

@@ -457,47 +457,46 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     return _result(robot, spec, config, sim, law.gains(), metrics, checked, notes, arrays)
 
 
-def _on_the_ppp(run: Callable[..., ExperimentResult]) -> Callable[..., ExperimentResult]:
-    """The runner ``run(robot, spec, config)`` on the packaged PPP."""
-
-    def runner(spec: ExperimentSpec, config: RunConfig) -> ExperimentResult:
-        return run(load_robot(), spec, config)
-
-    return runner
+def _on_the_ppp(
+    run: Callable[..., ExperimentResult], spec: ExperimentSpec, config: RunConfig
+) -> ExperimentResult:
+    """``run(robot, spec, config)`` on the packaged PPP (as a runner: ``partial(_on_the_ppp,
+    run)``, which pickles for the report's worker processes)."""
+    return run(load_robot(), spec, config)
 
 
 EXPERIMENTS = (
     ExperimentSpec(
         "compliance_free", 11, (18,),
         "Compliance control, environment out of reach (rest 0.51 m)",
-        partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)), _on_the_ppp(_compliance),
+        partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)), partial(_on_the_ppp, _compliance),
     ),
     ExperimentSpec(
         "compliance_contact", 11, (19,), "Compliance control in contact (rest 0.4 m)",
-        ComplianceConfig, _on_the_ppp(_compliance),
+        ComplianceConfig, partial(_on_the_ppp, _compliance),
     ),
     ExperimentSpec(
         "impedance_free", 12, (22,), "Impedance control, free motion",
-        partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)), _on_the_ppp(_impedance),
+        partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)), partial(_on_the_ppp, _impedance),
     ),
     ExperimentSpec(
         "impedance_contact", 12, (23,), "Impedance control in contact",
-        ImpedanceConfig, _on_the_ppp(_impedance),
+        ImpedanceConfig, partial(_on_the_ppp, _impedance),
     ),
     ExperimentSpec(
         "admittance_free", 13, (26,), "Admittance control, free motion",
-        partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)), _on_the_ppp(_admittance),
+        partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)), partial(_on_the_ppp, _admittance),
     ),
     ExperimentSpec(
         "admittance_contact", 13, (27,), "Admittance control in contact",
-        AdmittanceConfig, _on_the_ppp(_admittance),
+        AdmittanceConfig, partial(_on_the_ppp, _admittance),
     ),
     ExperimentSpec(
         "force_control", 14, (30, 31), "Force control with inner position loop",
-        ForceControlConfig, _on_the_ppp(_force),
+        ForceControlConfig, partial(_on_the_ppp, _force),
     ),
     ExperimentSpec(
         "parallel_force_position", 15, (34, 35), "Parallel force/position control",
-        ParallelForcePositionConfig, _on_the_ppp(_force),
+        ParallelForcePositionConfig, partial(_on_the_ppp, _force),
     ),
 )
