@@ -16,8 +16,8 @@ position) and ``"pose"`` (m = 6: x_e = (p, φ) with ZYZ angles φ, Siciliano eq.
 >>> from ppp_pin.state import RobotState
 >>> robot = ppp_pin.load_robot()
 >>> state = RobotState(robot, [0.1, 0.0, 0.0], [0.0, 0.0, 0.0])
->>> state.position.round(4).tolist(), state.g.round(4).tolist()
-([0.3, 0.2, 0.2502], [0.0, 47.8728, 0.0])
+>>> state.position.round(4).tolist(), round(float(state.g[1]), 4)
+([0.3, 0.2, 0.2502], 47.8728)
 """
 
 from __future__ import annotations

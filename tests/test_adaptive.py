@@ -27,8 +27,8 @@ def ppp():
 
 
 @pytest.fixture(scope="module")
-def report_run():
-    return experiments.run("adaptive_1dof")
+def report_run(default_run):
+    return default_run("adaptive_1dof")
 
 
 def _plant_torque(robot, q, dq, ddq):
@@ -121,8 +121,8 @@ def test_adaptive_result_arrays_and_notes(report_run):
     assert "80%" in notes and "contradicts" in notes
 
 
-def test_adaptive_ppp_tracks_and_identifies_the_excited_masses():
-    result = experiments.run("adaptive_ppp")
+def test_adaptive_ppp_tracks_and_identifies_the_excited_masses(default_run):
+    result = default_run("adaptive_ppp")
     sim, theta = result.sim, result.arrays["theta"]
     error = sim.signals["q_d"] - sim.q
     assert np.abs(error[sim.t > sim.t[-1] - 2.0]).max() < 5e-3

@@ -18,10 +18,12 @@ from ppp_pin import dynamics, experiments
 from ppp_pin.cli import main
 from ppp_pin.control.operational import OperationalInverseDynamics, task_pose
 from ppp_pin.control.redundancy import Redundancy
+from ppp_pin.control.references import TaskReference
 from ppp_pin.errors import DimensionError, ExperimentError, InvalidArgumentError, URDFError
 from ppp_pin.experiments import RunConfig
 from ppp_pin.experiments.arms import ARMS, UR5_Q0, load_arm
 from ppp_pin.robot import load_robot
+from ppp_pin.state import RobotState
 
 ARM_EXPERIMENTS = (
     "ur5_joint_inverse_dynamics",
@@ -35,8 +37,8 @@ WRIST = np.array([0.3, -1.3, 1.7, -0.4, 0.0, 0.0])
 
 
 @pytest.fixture(scope="module")
-def runs() -> dict[str, experiments.ExperimentResult]:
-    return {name: experiments.run(name) for name in ARM_EXPERIMENTS}
+def runs(default_run) -> dict[str, experiments.ExperimentResult]:
+    return {name: default_run(name) for name in ARM_EXPERIMENTS}
 
 
 @pytest.fixture(scope="module")
@@ -349,14 +351,14 @@ def test_damped_inverse_is_bounded_at_the_singular_configuration(ur5):
     zero = np.zeros(6)
     damped = OperationalInverseDynamics(
         model=ur5, Kp=0.0, Kd=0.0, task="pose", redundancy=Redundancy(singular_threshold=mu_0)
-    ).torque(q, dq, x, zero, ddx_d)
+    ).torque(RobotState(ur5, q, dq), TaskReference(x, zero, ddx_d))
     B = dynamics.mass_matrix(ur5, q)
     n = dynamics.nonlinear_effects(ur5, q, dq)
     bound = np.linalg.norm(B, 2) * np.linalg.norm(np.linalg.solve(B, J_A.T), 2) / mu_0
     assert 0 < np.linalg.norm(damped - n) <= bound * np.linalg.norm(ddx_d)
     exact = OperationalInverseDynamics(model=ur5, Kp=0.0, Kd=0.0, task="pose")
     try:
-        undamped = exact.torque(q, dq, x, zero, ddx_d)
+        undamped = exact.torque(RobotState(ur5, q, dq), TaskReference(x, zero, ddx_d))
     except np.linalg.LinAlgError:
         return
     assert np.linalg.norm(undamped - n) > 1e3 * np.linalg.norm(damped - n)

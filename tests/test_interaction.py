@@ -46,8 +46,8 @@ def ppp() -> ppp_pin.Robot:
 
 
 @pytest.fixture(scope="module")
-def runs() -> dict[str, experiments.ExperimentResult]:
-    return {name: experiments.run(name) for name in NAMES}
+def runs(default_run) -> dict[str, experiments.ExperimentResult]:
+    return {name: default_run(name) for name in NAMES}
 
 
 def recorded(result):

@@ -8,8 +8,10 @@ import pytest
 
 from ppp_pin import dynamics, experiments, load_robot
 from ppp_pin.control.joint import JointInverseDynamics, JointPD
+from ppp_pin.control.references import JointReference
 from ppp_pin.errors import GainError
 from ppp_pin.experiments.joint import scaled_masses
+from ppp_pin.state import RobotState
 
 
 @pytest.fixture(scope="module")
@@ -21,16 +23,16 @@ def _gain(result, name):
     return np.asarray(result.controller[name])
 
 
-def test_pd_with_gravity_compensation_reaches_set_point():
-    result = experiments.run("joint_pd_gravity")
+def test_pd_with_gravity_compensation_reaches_set_point(default_run):
+    result = default_run("joint_pd_gravity")
     q_d = np.asarray(result.config.q_d)
     np.testing.assert_allclose(result.sim.q[-1], q_d, atol=1e-6)
     np.testing.assert_allclose(result.sim.dq[-1], 0.0, atol=1e-6)
     assert result.controller["gravity_compensation"] is True
 
 
-def test_pd_without_gravity_compensation_settles_short_by_g_over_kp(robot):
-    result = experiments.run("joint_pd_no_gravity")
+def test_pd_without_gravity_compensation_settles_short_by_g_over_kp(robot, default_run):
+    result = default_run("joint_pd_no_gravity")
     q_d = np.asarray(result.config.q_d)
     Kp = _gain(result, "Kp")
     g = dynamics.gravity(robot, result.sim.q[-1])
@@ -41,8 +43,8 @@ def test_pd_without_gravity_compensation_settles_short_by_g_over_kp(robot):
     np.testing.assert_allclose(result.sim.q[-1, [0, 2]], q_d[[0, 2]], atol=1e-6)
 
 
-def test_pd_sine_steady_response_is_the_linear_frequency_response(robot):
-    result = experiments.run("joint_pd_sine")
+def test_pd_sine_steady_response_is_the_linear_frequency_response(robot, default_run):
+    result = default_run("joint_pd_sine")
     cfg = result.config
     A, omega = np.asarray(cfg.amplitude), cfg.omega
     Kp, Kd = np.diag(_gain(result, "Kp")), np.diag(_gain(result, "Kd"))
@@ -58,8 +60,8 @@ def test_pd_sine_steady_response_is_the_linear_frequency_response(robot):
     assert any("amplitude" in note for note in result.notes)
 
 
-def test_inverse_dynamics_true_model_tracks(robot):
-    result = experiments.run("joint_inverse_dynamics")
+def test_inverse_dynamics_true_model_tracks(robot, default_run):
+    result = default_run("joint_inverse_dynamics")
     error = result.sim.signals["q_d"] - result.sim.q
     travel = np.ptp(result.sim.signals["q_d"], axis=0)
     # continuous time: e = 0 exactly; what is left is the torque's zero-order hold
@@ -86,8 +88,8 @@ def test_inverse_dynamics_within_limits_variant_records_nothing():
     np.testing.assert_allclose(result.sim.q[-1], [0.2, 0.1, -0.1], atol=1e-5)
 
 
-def test_inverse_dynamics_mismatch_error_on_gravity_loaded_joint(robot):
-    result = experiments.run("joint_inverse_dynamics_mismatch")
+def test_inverse_dynamics_mismatch_error_on_gravity_loaded_joint(robot, default_run):
+    result = default_run("joint_inverse_dynamics_mismatch")
     scale = result.model_mismatch["mass_scale"]
     assert scale != 1.0
     model = scaled_masses(robot, scale)
@@ -110,7 +112,8 @@ def test_inverse_dynamics_law_equation(robot):
     q, dq, q_d, dq_d, ddq_d = rng.normal(size=(5, 3)) * 0.1
     y = ddq_d + 20 * (dq_d - dq) + np.diag([100, 50, 25]) @ (q_d - q)
     expected = dynamics.mass_matrix(robot, q) @ y + dynamics.nonlinear_effects(robot, q, dq)
-    np.testing.assert_allclose(law.torque(q, dq, q_d, dq_d, ddq_d), expected, atol=1e-10)
+    tau = law.torque(RobotState(robot, q, dq), JointReference(q_d, dq_d, ddq_d))
+    np.testing.assert_allclose(tau, expected, atol=1e-10)
 
 
 def test_gains_recorded_as_full_matrices():

@@ -20,9 +20,11 @@ from ppp_pin.control.operational import (
     task_force,
     task_pose,
 )
+from ppp_pin.control.references import TaskReference
 from ppp_pin.errors import DimensionError, GainError
 from ppp_pin.robot import example_robot_data_dir
 from ppp_pin.sim import simulate
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Constant
 
 UR5_URDF = "example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
@@ -40,9 +42,9 @@ def ur5() -> ppp_pin.Robot:
 
 
 @pytest.fixture(scope="module")
-def runs() -> dict[str, experiments.ExperimentResult]:
+def runs(default_run) -> dict[str, experiments.ExperimentResult]:
     names = ("operational_pd_gravity", "operational_pd_no_gravity", "operational_inverse_dynamics")
-    return {name: experiments.run(name) for name in names}
+    return {name: default_run(name) for name in names}
 
 
 def fd_jacobian(robot, q, task, h=1e-6):
@@ -96,7 +98,8 @@ def test_operational_pd_torque_matches_the_formula_with_fd_jacobian(robot_name, 
     J_A = fd_jacobian(robot, q, task)
     error = task_error(x_d, task_pose(robot, q, task), task)
     expected = dynamics.gravity(robot, q) + J_A.T @ (Kp @ error - Kd @ J_A @ dq)
-    np.testing.assert_allclose(law.torque(q, dq, x_d), expected, rtol=1e-6, atol=1e-6)
+    tau = law.torque(RobotState(robot, q, dq), TaskReference(x_d))
+    np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize(("robot_name", "task"), [("ppp", "position"), ("ur5", "pose")])
@@ -110,7 +113,8 @@ def test_resolved_acceleration_torque_produces_the_asked_task_acceleration(
     dq = rng.normal(scale=0.3, size=robot.nv)
     a = rng.normal(size=3 if task == "position" else 6)
     h_e = rng.normal(size=3)
-    tau = resolved_acceleration_torque(robot, q, dq, a, task, h_e)
+    state = RobotState(robot, q, dq, h_e)
+    tau = resolved_acceleration_torque(state, a, task, contact=True)
     J_P = kinematics.geometric_jacobian(robot, q)[:3]
     ddq = dynamics.forward_dynamics(robot, q, dq, tau - J_P.T @ h_e)
     h = 1e-4
@@ -127,7 +131,7 @@ def test_pose_task_inverse_dynamics_regulates_a_6dof_arm(ur5):
     target = UR5_Q0 + np.array([0.1, -0.1, 0.1, 0.1, -0.1, 0.1])
     x_d = task_pose(ur5, target, "pose")
     law = OperationalInverseDynamics(model=ur5, Kp=100.0, Kd=20.0, task="pose")
-    controller = TaskTracking(law=law, reference=Constant(x_d), feedforward=True)
+    controller = TaskTracking(law=law, reference=Constant(x_d))
     sim = simulate(ur5, controller, UR5_Q0, duration=1.5, torque_limit=np.inf)
     final_error = task_error(x_d, task_pose(ur5, sim.q[-1], "pose"), "pose")
     # ω_n = 10 rad/s, critically damped: e(t) ≤ e0 (1 + ω t) e^{-ω t} ≈ 2.4e-6 e0 at 1.5 s

@@ -68,12 +68,14 @@ class FunctionController:
         if isinstance(out, tuple) and len(out) == 2 and isinstance(out[1], Mapping):
             out, signals = out
         try:
-            tau = np.asarray(out, dtype=float).reshape(state.model.nv)
+            tau = np.asarray(out, dtype=float)
         except (TypeError, ValueError) as exc:
             raise DimensionError(
                 f"the controller returned {out!r} at t = {t:.4f} s; it must return "
                 f"{state.model.nv} joint torques (or (tau, signals))"
             ) from exc
+        if tau.size == state.model.nv:  # e.g. a (1, nv) row: the torques all the same
+            tau = tau.reshape(state.model.nv)
         for key, value in signals.items():
             self._logged.setdefault(key, []).append(np.array(value, dtype=float))
         return tau
