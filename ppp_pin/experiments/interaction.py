@@ -469,7 +469,8 @@ EXPERIMENTS = (
     ExperimentSpec(
         "compliance_free", 11, (18,),
         "Compliance control, environment out of reach (rest 0.51 m)",
-        partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)), partial(_on_the_ppp, _compliance),
+        partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)),
+        partial(_on_the_ppp, _compliance),
     ),
     ExperimentSpec(
         "compliance_contact", 11, (19,), "Compliance control in contact (rest 0.4 m)",
@@ -477,7 +478,8 @@ EXPERIMENTS = (
     ),
     ExperimentSpec(
         "impedance_free", 12, (22,), "Impedance control, free motion",
-        partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)), partial(_on_the_ppp, _impedance),
+        partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)),
+        partial(_on_the_ppp, _impedance),
     ),
     ExperimentSpec(
         "impedance_contact", 12, (23,), "Impedance control in contact",
@@ -485,7 +487,8 @@ EXPERIMENTS = (
     ),
     ExperimentSpec(
         "admittance_free", 13, (26,), "Admittance control, free motion",
-        partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)), partial(_on_the_ppp, _admittance),
+        partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)),
+        partial(_on_the_ppp, _admittance),
     ),
     ExperimentSpec(
         "admittance_contact", 13, (27,), "Admittance control in contact",
