@@ -10,16 +10,18 @@ import numpy as np
 
 from ppp_pin.errors import DimensionError, NonFiniteError
 
+_FLOAT64 = np.dtype(np.float64)
+
 
 def vector(name: str, value: Any, size: int) -> np.ndarray:
     """Return ``value`` as a finite float vector of ``size`` entries, or raise.
 
     A float64 array of the right shape is returned as it is (not copied); its finiteness is
-    checked through x·x, which is finite exactly when every entry is (short of an overflow,
-    which falls back to the entry-by-entry check).
+    checked through the sum of its entries, which is finite when every entry is (an overflow
+    of finite entries falls back to the entry-by-entry check).
     """
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
-        if math.isfinite(value.dot(value)) or np.all(np.isfinite(value)):
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (size,):
+        if math.isfinite(sum(value.tolist())) or np.all(np.isfinite(value)):
             return value
         raise NonFiniteError(f"{name} must be finite, got {value.tolist()}")
     try:
@@ -44,7 +46,7 @@ def vectors(size: int | Callable[[str], int], **named: Any) -> tuple[np.ndarray,
 
 def matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
     """Return ``value`` as a finite float matrix of ``shape``, or raise."""
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == shape:
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == shape:
         if math.isfinite(float(np.einsum("ij,ij->", value, value))) or np.all(np.isfinite(value)):
             return value
         raise NonFiniteError(f"{name} must be finite, got {value.tolist()}")

@@ -15,7 +15,15 @@ import numpy as np
 from ppp_pin import _validate
 from ppp_pin.errors import InvalidArgumentError
 
-__all__ = ["ROTATION_TOL", "T_zyz", "T_zyz_dot", "T_zyz_inverse", "euler_zyz", "rotation_zyz"]
+__all__ = [
+    "ROTATION_TOL",
+    "T_zyz",
+    "T_zyz_dot",
+    "T_zyz_inverse",
+    "euler_zyz",
+    "rotation_zyz",
+    "wrap_angles",
+]
 
 #: |RᵀR − I| accepted by :func:`euler_zyz` as a rotation matrix.
 ROTATION_TOL = 1e-6
@@ -118,3 +126,10 @@ def T_zyz_dot(angles: Any, rates: Any) -> np.ndarray:
             [0.0, 0.0, -st * dtheta],
         ]
     )
+
+
+def wrap_angles(error: np.ndarray) -> np.ndarray:
+    """A pose error (p̃, φ̃) (6,) with its ZYZ angle differences φ̃ wrapped into (−π, π] (in
+    place; returned): the analytical orientation error of Siciliano §3.7.3."""
+    error[3:] = -np.remainder(-error[3:] + np.pi, 2.0 * np.pi) + np.pi
+    return error

@@ -266,6 +266,7 @@ class _Plant:
     ) -> None:
         self.model = robot.model
         self.dt = settings.dt
+        self.dt_vector = np.full(robot.nv, settings.dt)  # the same products as the scalar
         self.environment = environment
         self.additive = _additive(robot.model)
         self.rk4 = settings.integrator == "rk4"
@@ -276,7 +277,7 @@ class _Plant:
         if self.rk4:
             q_next[:], dq_next[:] = self._rk4(state, tau)
             return
-        dt = self.dt  # semi-implicit Euler: q̇ + dt q̈, then q + dt q̇_next
+        dt = self.dt_vector  # semi-implicit Euler: q̇ + dt q̈, then q + dt q̇_next
         np.multiply(state.forward_dynamics(tau), dt, out=dq_next)
         dq_next += state.dq
         if self.additive:
@@ -560,13 +561,14 @@ def simulate(
     runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * robot.nv
     log.q[0], log.dq[0] = state.q, state.dq
     controller.reset(log.t)
-    rows, nv = len(log.t), robot.nv
+    rows, nv, dt, stops = len(log.t), robot.nv, settings.dt, monitor.bounds
     step = (nv,)
+    q, dq = log.q[0], log.dq[0]  # row views: the state of row k; step k writes row k + 1
     k = complete = 0  # the row in progress (its state logged); the rows with their torque too
     try:
         for k in range(rows):
-            t = float(log.t[k])
-            state.update(log.q[k], log.dq[k], check=False)
+            t = k * dt
+            state.update(q, dq, check=False)
             log.x[k] = x = state.position
             if environment is not None and (force := environment.contact_force(x)) is not None:
                 log.h_e[k] = force
@@ -578,13 +580,14 @@ def simulate(
             if saturation and not _within(tau, saturation):
                 tau = np.minimum(np.maximum(tau, -limit), limit)
             complete = k + 1
-            if k + 1 == rows:
+            if complete == rows:
                 break
-            plant.step(state, tau, log.q[k + 1], log.dq[k + 1])
-            if monitor.bounds and not _within(log.q[k + 1], monitor.bounds):  # "stop"
-                if not _within(log.dq[k + 1], runaway):
-                    checks.rows(k + 2, state_rows=k + 1)
-                monitor.check(t + settings.dt, log.q[k + 1], log.dq[k + 1])
+            q, dq = log.q[complete], log.dq[complete]
+            plant.step(state, tau, q, dq)
+            if stops and not _within(q, stops):  # "stop": a runaway first, else the end stop
+                if not _within(dq, runaway):
+                    checks.rows(complete + 1, state_rows=complete)
+                monitor.check(t + dt, q, dq)
             if complete % _CHECK_EVERY == 0:
                 checks.rows(complete)
         checks.rows(complete)

@@ -81,6 +81,7 @@ class RobotState:
         "_damping",
         "_friction",
         "_g",
+        "_in_contact",
         "_n",
         "_others",
         "_pose",
@@ -143,6 +144,7 @@ class RobotState:
         self.q = q
         self.dq = dq
         self.h_e = _NO_FORCE if h_e is None else h_e
+        self._in_contact = h_e is not None and any(h_e.tolist())
         self._x = self._T = self._J = self._J_dot = self._dJ_dq = None
         self._B = self._C = self._g = self._n = self._contact = self._pose = None
         self._version += 1
@@ -152,6 +154,7 @@ class RobotState:
         """Set the measured end-effector force h_e [N] (3,) of this instant (the sensor reads it
         after the pose is known); ``check=False`` as in :meth:`update`. Returns the state."""
         self.h_e = _validate.vector("h_e", h_e, 3) if check else h_e
+        self._in_contact = any(self.h_e.tolist())
         self._contact = None
         for other in self._others.values():
             if other._version == self._version:
@@ -244,6 +247,12 @@ class RobotState:
         task_dimension(task)
         return self._pose_task()[0]
 
+    def task_error(self, x_d: np.ndarray, task: str = "position") -> np.ndarray:
+        """x̃ = x_d − x_e of the task for a desired x_d (m,) of the right size (a reference's);
+        for the pose task its angle differences wrapped into (−π, π]."""
+        error = x_d - self.task_pose(task)
+        return error if task == "position" else rotations.wrap_angles(error)
+
     def task_jacobian(self, task: str = "position") -> np.ndarray:
         """J_A of the task, (m, nv): ẋ_e = J_A q̇ (for the pose task T_A⁻¹ J, eq. 3.66)."""
         if task == "position":
@@ -322,7 +331,7 @@ class RobotState:
     def contact_torque(self) -> np.ndarray:
         """J_Pᵀ(q) h_e [N or N m], (nv,): the joint torques that balance the measured force."""
         if self._contact is None:
-            if self.h_e is _NO_FORCE or not self.h_e.any():
+            if not self._in_contact:
                 self._contact = np.zeros(self.model.nv)
             else:
                 self._contact = self.J_P.T.dot(self.h_e)
@@ -331,7 +340,7 @@ class RobotState:
     @property
     def in_contact(self) -> bool:
         """Whether the measured force h_e is not zero."""
-        return self.h_e is not _NO_FORCE and bool(self.h_e.any())
+        return self._in_contact
 
     def forward_dynamics(self, tau: np.ndarray) -> np.ndarray:
         """q̈ under the joint torques τ, (nv,), by ABA (Siciliano eq. 7.82 with the contact):
@@ -343,7 +352,7 @@ class RobotState:
             tau = tau - self._damping * self.dq
         if self._friction is not None:
             tau = tau - self._friction * np.sign(self.dq)
-        if self.in_contact:
+        if self._in_contact:
             tau = tau - self.contact_torque
         return pin.aba(self.model, self.data, self.q, self.dq, tau)
 

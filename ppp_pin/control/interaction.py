@@ -121,7 +121,7 @@ class Impedance:
         own = state.of(self.model)
         task = self.task
         J_A = own.task_jacobian(task)
-        error = task_error(reference.x, own.task_pose(task), task)
+        error = own.task_error(reference.x, task)
         impedance = (
             self.Kd.dot(reference.dx - J_A.dot(own.dq))
             + self.Kp.dot(error)
@@ -340,7 +340,7 @@ class ForceControl:
         own = state.of(self.model)
         task = self.task
         target = reference.x_F if reference.x is None else reference.x + reference.x_F
-        error = task_error(target, own.task_pose(task), task)
+        error = own.task_error(target, task)
         J_A = own.task_jacobian(task)
         motion = self.Kp.dot(error) - self.Kd.dot(J_A.dot(own.dq))
         acceleration = self.Md_inv.dot(motion)  # type: ignore[attr-defined]

@@ -137,15 +137,17 @@ class JointTracking:
         self.law = law
         self.reference = reference
         self._sampled: SampledReference | None = None
+        self._reference_at: Any = None
 
     def reset(self, sample_times: np.ndarray) -> None:
         """Sample the reference at every time of the run."""
         size = self.law.model.nv
         self._sampled = SampledReference(self.reference, JointReference, sample_times, size)
+        self._reference_at = self._sampled.at
 
     def command(self, t: float, state: RobotState) -> np.ndarray:
         """τ of the law for the state at t [s]."""
-        return self.law.torque(state, self._sampled.at(t))  # type: ignore[union-attr]
+        return self.law.torque(state, self._reference_at(t))
 
     def signals(self) -> dict[str, np.ndarray]:
         """q_d, q̇_d, q̈_d at every sample time, (N, nv) each."""

@@ -67,7 +67,7 @@ def tracking_acceleration(
     track the reference x, ẋ, ẍ with the law's ``Kp``, ``Kd`` on its ``task``."""
     task = law.task
     J_A = state.task_jacobian(task)
-    error = task_error(reference.x, state.task_pose(task), task)
+    error = state.task_error(reference.x, task)
     return reference.ddx + law.Kd.dot(reference.dx - J_A.dot(state.dq)) + law.Kp.dot(error)
 
 
@@ -106,7 +106,7 @@ class OperationalPD:
             reference = TaskReference(given["x_d"])
         own = state.of(self.model)
         J_A = own.task_jacobian(self.task)
-        error = task_error(reference.x, own.task_pose(self.task), self.task)
+        error = own.task_error(reference.x, self.task)
         tau = J_A.T.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(own.dq)))
         return tau + own.g if self.gravity_compensation else tau
 
@@ -210,15 +210,17 @@ class TaskTracking:
         self.reference = reference
         self.task = getattr(law, "task", "position")
         self._sampled: SampledReference | None = None
+        self._reference_at: Any = None
 
     def reset(self, sample_times: np.ndarray) -> None:
         """Sample the reference at every time of the run."""
         size = task_dimension(self.task)
         self._sampled = SampledReference(self.reference, TaskReference, sample_times, size)
+        self._reference_at = self._sampled.at
 
     def command(self, t: float, state: RobotState) -> np.ndarray:
         """τ of the law for the state at t [s]."""
-        return self.law.torque(state, self._sampled.at(t))  # type: ignore[union-attr]
+        return self.law.torque(state, self._reference_at(t))
 
     def signals(self) -> dict[str, np.ndarray]:
         """x_d, ẋ_d, ẍ_d at every sample time (split into position and angles for a pose)."""

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin import _validate
+from ppp_pin import _validate, linalg
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.errors import DimensionError, InvalidArgumentError
 
@@ -108,15 +108,15 @@ class Redundancy:
 
     def inverse(self, J_A: np.ndarray, B: np.ndarray) -> TaskInverse:
         """J_A^# = B⁻¹ J_Aᵀ (J_A B⁻¹ J_Aᵀ + δ² I)⁻¹ for the task Jacobian J_A (m, nv)."""
-        B_inv_JT = np.linalg.solve(B, J_A.T)
+        B_inv_JT = linalg.solve(B, J_A.T)
         lambda_inv = J_A.dot(B_inv_JT)
         lambda_inv = 0.5 * (lambda_inv + lambda_inv.T)
-        mu_min = float(np.linalg.eigvalsh(lambda_inv)[0])
+        mu_min = linalg.smallest_eigenvalue(lambda_inv)
         mu_0 = self.singular_threshold
         damping = mu_0 * (1.0 - max(mu_min, 0.0) / mu_0) ** 2 if mu_min < mu_0 else 0.0
         if damping > 0.0:
             lambda_inv = lambda_inv + damping * np.eye(len(lambda_inv))
-        J_sharp = np.linalg.solve(lambda_inv, B_inv_JT.T).T
+        J_sharp = linalg.solve(lambda_inv, B_inv_JT.T).T
         return TaskInverse(J_sharp=J_sharp, mu_min=mu_min, damping=float(damping))
 
     def posture_torque(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:

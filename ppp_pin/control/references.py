@@ -104,7 +104,7 @@ class SampledReference:
     """A trajectory sampled at a run's sample times, handing out one reference per sample.
 
     Built by a controller's ``reset(sample_times)``: :meth:`Trajectory.sample` evaluates the
-    trajectory at every time at once; :meth:`at` gives the reference of one of those times
+    trajectory at every time at once; ``at(t)`` gives the reference of one of those times
     (any other time is evaluated on its own). ``table`` holds the sampled (position,
     velocity, acceleration), (N, m) each, for the controller's logged signals.
 
@@ -135,14 +135,14 @@ class SampledReference:
             first = kind(*(column[0] for column in self.table))
             rows = self._rows
             self._references: list[Any] | None = None
-            self._at: Callable[[float], Any] = lambda t: (
+            self.at: Callable[[float], Any] = lambda t: (
                 first if t in rows else kind(*trajectory(t))
             )
         else:
             # Rows of a sampled trajectory are finite and of one size: built as they are
             # (namedtuple's ``_make``), not checked again.
             self._references = [kind._make(row) for row in zip(*self.table)]  # type: ignore[attr-defined]
-            self._at = self._lookup
+            self.at = self._lookup
 
     def _lookup(self, t: float) -> Any:
         row = self._rows.get(t)
@@ -150,6 +150,3 @@ class SampledReference:
             return self.kind(*self.trajectory(t))
         return self._references[row]  # type: ignore[index]
 
-    def at(self, t: float) -> Any:
-        """The reference at time t [s]."""
-        return self._at(t)

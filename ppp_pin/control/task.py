@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin import _validate
+from ppp_pin import _validate, linalg
 from ppp_pin.control.deprecated import old_arguments
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.errors import DimensionError
 from ppp_pin.robot import Robot
+from ppp_pin.rotations import wrap_angles
 from ppp_pin.state import TASKS, RobotState, task_dimension
 
 __all__ = [
@@ -81,9 +82,7 @@ def task_error(x_d: Any, x: Any, task: str = "position") -> np.ndarray:
     """x̃ = x_d − x, (m,); for the pose task the angle differences are wrapped into (−π, π]."""
     m = task_dimension(task)
     error = _validate.vector("x_d", x_d, m) - _validate.vector("x", x, m)
-    if m == 6:
-        error[3:] = -np.remainder(-error[3:] + np.pi, 2.0 * np.pi) + np.pi
-    return error
+    return error if m == 3 else wrap_angles(error)
 
 
 def task_force(h_e: Any, task: str = "position") -> np.ndarray:
@@ -193,7 +192,7 @@ def resolved_acceleration_torque(
     J_A = state.task_jacobian(task)
     reduced = acceleration - state.task_bias(task)
     if redundancy is None:
-        tau = state.required_torque(np.linalg.solve(J_A, reduced))
+        tau = state.required_torque(linalg.solve(J_A, reduced))
     else:
         inverse = redundancy.inverse(J_A, state.B)
         tau = state.required_torque(inverse.J_sharp.dot(reduced))
