@@ -1,0 +1,615 @@
+"""Robot cards: a serial robot written from its DH table, and the URDF it stands for.
+
+A card is a small TOML file a student writes from the DH table of their robot: one
+``[[joints]]`` entry per row (standard DH, A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i); the joint
+variable adds to θ for a revolute joint, to d for a prismatic one), with its limits, effort
+and damping and the link it moves (a box or a cylinder, mass or density, centre of mass);
+an optional ``[base]`` offset (Σ_B to Σ_0), an optional ``[ee]`` offset (Σ_n to Σ_E) and the
+gravity. :func:`card_to_urdf` writes the URDF whose link frames *are* the DH frames, as the
+packaged ``urdf/ppp.urdf`` is built:
+
+- a prismatic joint, and a revolute joint with a_i = 0, has origin A_i(0) and axis
+  Rx(α_i)ᵀ z = (0, sin α_i, cos α_i) in the child frame (the z axis of Σ_{i-1});
+- a revolute joint with a_i ≠ 0 turns about z_{i-1}, whose line does not pass through the
+  origin of Σ_i: the joint's child is a massless link ``<link>_pivot`` at Rz(θ_i) Tz(d_i),
+  axis z, and the DH frame is fixed to it by Tx(a_i) Rx(α_i).
+
+So Pinocchio's frame ``link_i`` is B_T_i = A_B A_1(q_1) ... A_i(q_i) at every q, and ``ee`` is
+B_T_E. Inertias are those of the solid shapes about their centres (box
+I_xx = m (b² + c²)/12 …; cylinder of radius r and length h about its axis m r²/2, across it
+m (3 r² + h²)/12), placed at the centre of mass.
+
+Example (an RP robot)::
+
+    name = "rp"
+    gravity = [0, 0, -9.81]
+    [[joints]]
+    name = "q1"
+    type = "revolute"
+    theta = 0
+    alpha = "pi/2"
+    a = 0
+    d = 0.3
+    limits = [-3.0, 3.0]
+    effort = 20
+    link = { shape = "cylinder", radius = 0.03, length = 0.3, axis = "z",
+             center = [0, 0, -0.15], density = 2700 }
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from ppp_pin.errors import URDFError
+
+__all__ = [
+    "Card",
+    "CardError",
+    "CardJoint",
+    "CardLink",
+    "Offset",
+    "card_dh_chain",
+    "card_to_urdf",
+    "load_card",
+    "parse_card",
+    "shape_inertia",
+]
+
+
+class CardError(URDFError):
+    """A robot card that cannot be read: the message names the key and the valid values."""
+
+
+JOINT_TYPES = ("revolute", "prismatic")
+SHAPES = ("box", "cylinder")
+AXES = ("x", "y", "z")
+
+_TOP_KEYS = ("name", "description", "gravity", "base", "ee", "joints")
+_OFFSET_KEYS = ("theta", "alpha", "a", "d", "xyz", "rpy", "name")
+_JOINT_KEYS = (
+    "name", "type", "theta", "alpha", "a", "d", "limits", "effort", "velocity", "damping",
+    "friction", "link",
+)  # fmt: skip
+_LINK_KEYS = (
+    "name", "shape", "size", "radius", "length", "axis", "center", "mass", "density", "com",
+    "color",
+)  # fmt: skip
+_ANGLE = re.compile(
+    r"^\s*([+-])?\s*(\d+(?:\.\d*)?|\.\d+)?\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$"
+)
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_COLORS = ("0.18 0.42 0.78 1", "0.93 0.52 0.13 1", "0.25 0.7 0.3 1", "0.6 0.3 0.7 1")
+
+
+@dataclass(frozen=True)
+class Offset:
+    """A fixed transform of the chain, as a DH row (θ, α, a, d) or as ``xyz`` [m] + ``rpy``
+    [rad] (URDF order: roll about x, pitch about y, yaw about z, fixed axes)."""
+
+    matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+    dh: tuple[float, float, float, float] | None = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class CardLink:
+    """The solid moved by a joint, in the joint's DH frame Σ_i.
+
+    Attributes:
+        name: URDF link name (the DH frame Σ_i).
+        shape: ``"box"`` or ``"cylinder"``.
+        size: box edge lengths (x, y, z) [m] along the axes of Σ_i.
+        radius, length: cylinder dimensions [m]; ``axis`` the axis of Σ_i it lies along.
+        center: centre of the shape in Σ_i [m].
+        mass: m [kg] (given, or density × volume).
+        com: centre of mass in Σ_i [m] (default: ``center``).
+    """
+
+    name: str
+    shape: str
+    size: tuple[float, float, float]
+    radius: float
+    length: float
+    axis: str
+    center: tuple[float, float, float]
+    mass: float
+    com: tuple[float, float, float]
+    color: str
+
+
+@dataclass(frozen=True)
+class CardJoint:
+    """One DH row with its joint: A_i = Rz(θ) Tz(d) Tx(a) Rx(α), q added to θ or d.
+
+    Attributes:
+        name: URDF joint name (also the name of the joint variable).
+        type: ``"revolute"`` (q adds to θ [rad]) or ``"prismatic"`` (q adds to d [m]).
+        theta, alpha [rad], a, d [m]: the DH row at q = 0.
+        lower, upper: joint limits [rad or m].
+        effort: force/torque limit [N or N m]; 0 means no limit given (no saturation).
+        velocity: speed limit [rad/s or m/s] (informational).
+        damping: viscous friction [N s/m or N m s/rad]; friction: Coulomb [N or N m].
+        link: the link it moves.
+    """
+
+    name: str
+    type: str
+    theta: float
+    alpha: float
+    a: float
+    d: float
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    damping: float
+    friction: float
+    link: CardLink
+
+
+@dataclass(frozen=True)
+class Card:
+    """A parsed, validated robot card (see the module docstring for the file format)."""
+
+    name: str
+    description: str
+    gravity: tuple[float, float, float]
+    base: Offset
+    joints: tuple[CardJoint, ...]
+    ee: Offset
+    source: Path | None = None
+
+    @property
+    def joint_names(self) -> list[str]:
+        """The joint variables, base to tip."""
+        return [joint.name for joint in self.joints]
+
+
+# --- parsing ------------------------------------------------------------------------------
+
+
+def _where(card: str, key: str) -> str:
+    return f"robot card {card}: {key}"
+
+
+def _unknown(table: Mapping[str, Any], valid: Sequence[str], card: str, where: str) -> None:
+    unknown = sorted(set(table) - set(valid))
+    if unknown:
+        raise CardError(
+            f"{_where(card, where)} has unknown key(s) {unknown}; valid keys: {list(valid)}"
+        )
+
+
+def _number(value: Any, card: str, key: str, angle: bool = False) -> float:
+    """A finite number; for angles also a string such as ``"pi/2"``, ``"-3*pi/4"``."""
+    if isinstance(value, bool):
+        value = None
+    if angle and isinstance(value, str):
+        match = _ANGLE.match(value)
+        if match:
+            sign, factor, divisor = match.groups()
+            number = float(factor or 1.0) * math.pi / float(divisor or 1.0)
+            return -number if sign == "-" else number
+    if isinstance(value, (int, float)) and math.isfinite(float(value)):
+        return float(value)
+    kind = "a finite number or a multiple of pi such as \"pi/2\"" if angle else "a finite number"
+    raise CardError(f"{_where(card, key)} must be {kind}, got {value!r}")
+
+
+def _triple(value: Any, card: str, key: str, angle: bool = False) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise CardError(f"{_where(card, key)} must be a list of 3 numbers, got {value!r}")
+    x, y, z = (_number(v, card, f"{key}[{i}]", angle) for i, v in enumerate(value))
+    return x, y, z
+
+
+def _positive(value: Any, card: str, key: str) -> float:
+    number = _number(value, card, key)
+    if number <= 0.0:
+        raise CardError(f"{_where(card, key)} must be > 0, got {value!r}")
+    return number
+
+
+def _name(value: Any, card: str, key: str) -> str:
+    if not isinstance(value, str) or not _NAME.match(value):
+        raise CardError(
+            f"{_where(card, key)} must be a name of letters, digits and '_' "
+            f"(not starting with a digit), got {value!r}"
+        )
+    return value
+
+
+def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), URDF's fixed-axis roll-pitch-yaw."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y),
+                              math.sin(y))  # fmt: skip
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def matrix_rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """URDF roll-pitch-yaw of a rotation matrix (inverse of :func:`rpy_matrix`)."""
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:  # gimbal lock: put it all in roll
+        return math.atan2(-R[1, 2], R[1, 1]), pitch, 0.0
+    return math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])
+
+
+def dh_matrix(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
+    """A = Rz(θ) Tz(d) Tx(a) Rx(α) (standard DH)."""
+    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def _offset(table: Any, card: str, key: str, default_name: str) -> Offset:
+    if table is None:
+        return Offset(name=default_name)
+    if not isinstance(table, Mapping):
+        raise CardError(f"{_where(card, key)} must be a table, got {table!r}")
+    _unknown(table, _OFFSET_KEYS, card, key)
+    name = _name(table.get("name", default_name), card, f"{key}.name")
+    dh_keys = [k for k in ("theta", "alpha", "a", "d") if k in table]
+    pose_keys = [k for k in ("xyz", "rpy") if k in table]
+    if dh_keys and pose_keys:
+        raise CardError(
+            f"{_where(card, key)} is either a DH row (theta, alpha, a, d) or a pose (xyz, rpy), "
+            f"got both {dh_keys} and {pose_keys}"
+        )
+    if dh_keys:
+        theta, alpha, a, d = (
+            _number(table.get(k, 0.0), card, f"{key}.{k}", angle=k in ("theta", "alpha"))
+            for k in ("theta", "alpha", "a", "d")
+        )
+        return Offset(dh_matrix(theta, alpha, a, d), (theta, alpha, a, d), name)
+    matrix = np.eye(4)
+    matrix[:3, :3] = rpy_matrix(_triple(table.get("rpy", [0, 0, 0]), card, f"{key}.rpy", True))
+    matrix[:3, 3] = _triple(table.get("xyz", [0, 0, 0]), card, f"{key}.xyz")
+    return Offset(matrix, None, name)
+
+
+def _volume(shape: str, size: Sequence[float], radius: float, length: float) -> float:
+    return size[0] * size[1] * size[2] if shape == "box" else math.pi * radius**2 * length
+
+
+def _link(table: Any, card: str, key: str, default_name: str, index: int) -> CardLink:
+    if not isinstance(table, Mapping):
+        raise CardError(
+            f"{_where(card, key)} must be a table with shape, dimensions and mass or density, "
+            f"got {table!r}"
+        )
+    _unknown(table, _LINK_KEYS, card, key)
+    name = _name(table.get("name", default_name), card, f"{key}.name")
+    shape = table.get("shape")
+    if shape not in SHAPES:
+        raise CardError(f"{_where(card, key)}.shape must be one of {list(SHAPES)}, got {shape!r}")
+    size: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius = length = 0.0
+    axis = "z"
+    if shape == "box":
+        extra = sorted({"radius", "length", "axis"} & set(table))
+        if extra:
+            raise CardError(f"{_where(card, key)}: a box takes size = [x, y, z], not {extra}")
+        size = _triple(table.get("size"), card, f"{key}.size")
+        if min(size) <= 0.0:
+            raise CardError(f"{_where(card, key)}.size must be > 0 [m], got {list(size)}")
+    else:
+        if "size" in table:
+            raise CardError(f"{_where(card, key)}: a cylinder takes radius, length, axis; not size")
+        radius = _positive(table.get("radius"), card, f"{key}.radius")
+        length = _positive(table.get("length"), card, f"{key}.length")
+        axis = table.get("axis", "z")
+        if axis not in AXES:
+            raise CardError(f"{_where(card, key)}.axis must be one of {list(AXES)}, got {axis!r}")
+    center = _triple(table.get("center", [0, 0, 0]), card, f"{key}.center")
+    if ("mass" in table) == ("density" in table):
+        raise CardError(
+            f"{_where(card, key)} needs exactly one of mass [kg] or density [kg/m^3], "
+            f"got {sorted({'mass', 'density'} & set(table)) or 'neither'}"
+        )
+    if "mass" in table:
+        mass = _positive(table["mass"], card, f"{key}.mass")
+    else:
+        mass = _positive(table["density"], card, f"{key}.density") * _volume(
+            shape, size, radius, length
+        )
+    com = _triple(table.get("com", list(center)), card, f"{key}.com")
+    color = table.get("color", _COLORS[index % len(_COLORS)])
+    if not isinstance(color, str) or len(color.split()) != 4:
+        raise CardError(f"{_where(card, key)}.color must be 'r g b a' in [0, 1], got {color!r}")
+    return CardLink(name, shape, size, radius, length, axis, center, mass, com, color)
+
+
+def _joint(table: Any, card: str, index: int) -> CardJoint:
+    key = f"joints[{index}]"
+    if not isinstance(table, Mapping):
+        raise CardError(f"{_where(card, key)} must be a table, got {table!r}")
+    _unknown(table, _JOINT_KEYS, card, key)
+    for required in ("name", "type", "limits", "link"):
+        if required not in table:
+            raise CardError(f"{_where(card, key)} lacks the key {required!r}")
+    name = _name(table["name"], card, f"{key}.name")
+    kind = table["type"]
+    if kind not in JOINT_TYPES:
+        raise CardError(
+            f"{_where(card, key)}.type must be one of {list(JOINT_TYPES)}, got {kind!r}"
+        )
+    theta, alpha, a, d = (
+        _number(table.get(k, 0.0), card, f"{key}.{k}", angle=k in ("theta", "alpha"))
+        for k in ("theta", "alpha", "a", "d")
+    )
+    limits = table["limits"]
+    if not isinstance(limits, (list, tuple)) or len(limits) != 2:
+        raise CardError(f"{_where(card, key)}.limits must be [lower, upper], got {limits!r}")
+    lower, upper = (_number(v, card, f"{key}.limits", angle=kind == "revolute") for v in limits)
+    if not lower < upper:
+        raise CardError(f"{_where(card, key)}.limits must have lower < upper, got {limits!r}")
+    values = {}
+    for k in ("effort", "velocity", "damping", "friction"):
+        values[k] = _number(table.get(k, 0.0 if k != "velocity" else 1.0), card, f"{key}.{k}")
+        if values[k] < 0.0:
+            raise CardError(f"{_where(card, key)}.{k} must be >= 0, got {table[k]!r}")
+    link = _link(table["link"], card, f"{key}.link", f"link{index + 1}", index)
+    return CardJoint(name, kind, theta, alpha, a, d, lower, upper, values["effort"],
+                     values["velocity"], values["damping"], values["friction"], link)  # fmt: skip
+
+
+def parse_card(data: Mapping[str, Any], source: str | Path | None = None) -> Card:
+    """Validate the TOML data of a card; raises :class:`CardError` naming the key at fault."""
+    card = str(source) if source is not None else "<data>"
+    if not isinstance(data, Mapping):
+        raise CardError(f"robot card {card} must be a table, got {data!r}")
+    _unknown(data, _TOP_KEYS, card, "the top level")
+    name = _name(data.get("name", Path(card).stem if source else "robot"), card, "name")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise CardError(f"{_where(card, 'description')} must be a string, got {description!r}")
+    gravity = _triple(data.get("gravity", [0.0, 0.0, -9.81]), card, "gravity")
+    joints_data = data.get("joints")
+    if not isinstance(joints_data, list) or not joints_data:
+        raise CardError(
+            f"{_where(card, 'joints')} must be one or more [[joints]] tables (one per DH row), "
+            f"got {joints_data!r}"
+        )
+    joints = tuple(_joint(table, card, i) for i, table in enumerate(joints_data))
+    base = _offset(data.get("base"), card, "base", "link0")
+    ee = _offset(data.get("ee"), card, "ee", "ee")
+    names = ["base_link", base.name, ee.name]
+    for joint in joints:
+        names += [joint.link.name]
+        if joint.type == "revolute" and joint.a != 0.0:
+            names.append(f"{joint.link.name}_pivot")
+    duplicated = sorted({n for n in names if names.count(n) > 1})
+    joint_names = [joint.name for joint in joints]
+    duplicated_joints = sorted({n for n in joint_names if joint_names.count(n) > 1})
+    if duplicated or duplicated_joints:
+        raise CardError(
+            f"robot card {card}: link and joint names must be unique, repeated: "
+            f"{duplicated + duplicated_joints} (link names: {names})"
+        )
+    return Card(name, description, gravity, base, joints, ee,
+                Path(source) if source is not None else None)  # fmt: skip
+
+
+def _toml() -> Any:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+    return tomllib
+
+
+def load_card(path: str | Path) -> Card:
+    """Read and validate the robot card at ``path`` (a ``.toml`` file)."""
+    try:
+        file = Path(path).expanduser()
+        text = file.read_text(encoding="utf-8")
+    except (OSError, ValueError, TypeError) as exc:
+        raise CardError(f"cannot read robot card {path!r}: {exc}") from exc
+    toml = _toml()
+    try:
+        data = toml.loads(text)
+    except toml.TOMLDecodeError as exc:
+        raise CardError(f"robot card {file} is not valid TOML: {exc}") from exc
+    return parse_card(data, file.resolve())
+
+
+# --- kinematics and inertia ---------------------------------------------------------------
+
+
+def joint_dh(joint: CardJoint, q: float) -> np.ndarray:
+    """A_i(q): the joint variable added to θ (revolute) or to d (prismatic)."""
+    if joint.type == "revolute":
+        return dh_matrix(joint.theta + q, joint.alpha, joint.a, joint.d)
+    return dh_matrix(joint.theta, joint.alpha, joint.a, joint.d + q)
+
+
+def card_dh_chain(card: Card, q: Sequence[float]) -> dict[str, np.ndarray]:
+    """B_T_i of every DH frame (by link name) at q: the product of the card's DH matrices.
+
+    Written with numpy only (no URDF, no Pinocchio): the reference a card's URDF is tested
+    against.
+    """
+    if len(q) != len(card.joints):
+        raise CardError(f"q must have {len(card.joints)} entries (one per joint), got {len(q)}")
+    current = card.base.matrix.copy()
+    frames = {card.base.name: current}
+    for joint, value in zip(card.joints, q):
+        current = current @ joint_dh(joint, float(value))
+        frames[joint.link.name] = current
+    frames[card.ee.name] = current @ card.ee.matrix
+    return frames
+
+
+def shape_inertia(link: CardLink) -> np.ndarray:
+    """Rotational inertia of the solid shape about its centre [kg m²], axes of Σ_i, (3, 3).
+
+    Box of edges (a, b, c): diag(b² + c², a² + c², a² + b²) m / 12. Cylinder of radius r,
+    length h along ``axis``: m r² / 2 about the axis, m (3 r² + h²) / 12 across it.
+    """
+    m = link.mass
+    if link.shape == "box":
+        a, b, c = link.size
+        return np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0
+    across = m * (3.0 * link.radius**2 + link.length**2) / 12.0
+    moments = [across, across, across]
+    moments[AXES.index(link.axis)] = m * link.radius**2 / 2.0
+    return np.diag(moments)
+
+
+# --- URDF ---------------------------------------------------------------------------------
+
+
+def _f(value: float) -> str:
+    """A number for the URDF: the shortest text that reads back as the same float (so that
+    π/2 keeps all its digits), round-off below 1e-15 (cos π/2) written as 0."""
+    value = float(value)
+    if abs(value) < 1e-15:
+        return "0"
+    text = repr(value)
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _xyz(values: Sequence[float]) -> str:
+    return " ".join(_f(v) for v in values)
+
+
+def _origin(matrix: np.ndarray) -> str:
+    return f'<origin xyz="{_xyz(matrix[:3, 3])}" rpy="{_xyz(matrix_rpy(matrix[:3, :3]))}"/>'
+
+
+def _geometry(link: CardLink) -> tuple[str, str]:
+    """(URDF geometry, rpy of the visual) of the link's shape."""
+    if link.shape == "box":
+        return f'<box size="{_xyz(link.size)}"/>', "0 0 0"
+    rpy = {"x": f"0 {_f(math.pi / 2)} 0", "y": f"{_f(math.pi / 2)} 0 0", "z": "0 0 0"}[link.axis]
+    return f'<cylinder radius="{_f(link.radius)}" length="{_f(link.length)}"/>', rpy
+
+
+def _link_xml(link: CardLink) -> list[str]:
+    inertia = shape_inertia(link)
+    geometry, rpy = _geometry(link)
+    center = _xyz(link.center)
+    return [
+        f"  <link name={quoteattr(link.name)}>",
+        "    <inertial>",
+        f'      <origin xyz="{_xyz(link.com)}" rpy="0 0 0"/>',
+        f'      <mass value="{_f(link.mass)}"/>',
+        f'      <inertia ixx="{_f(inertia[0, 0])}" ixy="0" ixz="0" iyy="{_f(inertia[1, 1])}" '
+        f'iyz="0" izz="{_f(inertia[2, 2])}"/>',
+        "    </inertial>",
+        "    <visual>",
+        f'      <origin xyz="{center}" rpy="{rpy}"/>',
+        f"      <geometry>{geometry}</geometry>",
+        f'      <material name="{link.name}_color"><color rgba="{link.color}"/></material>',
+        "    </visual>",
+        "    <collision>",
+        f'      <origin xyz="{center}" rpy="{rpy}"/>',
+        f"      <geometry>{geometry}</geometry>",
+        "    </collision>",
+        "  </link>",
+    ]
+
+
+def _fixed(name: str, parent: str, child: str, matrix: np.ndarray) -> list[str]:
+    return [
+        f'  <joint name={quoteattr(name)} type="fixed">',
+        f"    <parent link={quoteattr(parent)}/>",
+        f"    <child link={quoteattr(child)}/>",
+        f"    {_origin(matrix)}",
+        "  </joint>",
+    ]
+
+
+def _dh_text(joint: CardJoint) -> str:
+    variable = "theta" if joint.type == "revolute" else "d"
+    return (
+        f"theta = {_f(joint.theta)}, alpha = {_f(joint.alpha)}, a = {_f(joint.a)}, "
+        f"d = {_f(joint.d)}; {joint.name} adds to {variable}"
+    )
+
+
+def card_to_urdf(card: Card) -> str:
+    """The URDF of ``card``: link frames are the DH frames, inertias from the shapes.
+
+    Frames: ``base_link`` = Σ_B, ``card.base.name`` (``link0``) = Σ_0, each joint's link = Σ_i,
+    ``card.ee.name`` (``ee``) = Σ_E. A joint's ``effort`` 0 is written as 0 (no limit given:
+    ppp-pin does not saturate it).
+    """
+    source = card.source.name if card.source is not None else "a robot card"
+    lines = [
+        '<?xml version="1.0"?>',
+        "<!--",
+        f"  Generated by ppp-pin from {source} (ppp-pin urdf); edit the card, not this file.",
+        "  Every link frame is a DH frame (standard DH, A = Rz(theta) Tz(d) Tx(a) Rx(alpha)):",
+        f"  base_link = Sigma_B, {card.base.name} = Sigma_0, "
+        + ", ".join(f"{j.link.name} = Sigma_{i + 1}" for i, j in enumerate(card.joints))
+        + f", {card.ee.name} = Sigma_E.",
+        "  Inertias: solid shapes about their centres, at the centre of mass.",
+        *([f"  {card.description.replace('--', '-')}"] if card.description else []),
+        f"  Gravity of the card: {list(card.gravity)} m/s^2.",
+        "-->",
+        f"<robot name={quoteattr(card.name)}>",
+        '  <link name="base_link"/>',
+        f"  <link name={quoteattr(card.base.name)}/>",
+        *_fixed(f"base_to_{card.base.name}", "base_link", card.base.name, card.base.matrix),
+    ]
+    parent = card.base.name
+    for joint in card.joints:
+        link = joint.link
+        A0 = joint_dh(joint, 0.0)
+        lines.append(f"  <!-- joint {joint.name} ({joint.type}): {_dh_text(joint)} -->")
+        pivot = joint.type == "revolute" and joint.a != 0.0
+        if pivot:
+            origin = dh_matrix(joint.theta, 0.0, 0.0, joint.d)
+            axis = (0.0, 0.0, 1.0)
+            child = f"{link.name}_pivot"
+        else:
+            origin = A0
+            axis = (0.0, math.sin(joint.alpha), math.cos(joint.alpha))
+            child = link.name
+        lines += [
+            f"  <joint name={quoteattr(joint.name)} type={quoteattr(joint.type)}>",
+            f"    <parent link={quoteattr(parent)}/>",
+            f"    <child link={quoteattr(child)}/>",
+            f"    {_origin(origin)}",
+            f'    <axis xyz="{_xyz(axis)}"/>',
+            f'    <limit lower="{_f(joint.lower)}" upper="{_f(joint.upper)}" '
+            f'effort="{_f(joint.effort)}" velocity="{_f(joint.velocity)}"/>',
+            f'    <dynamics damping="{_f(joint.damping)}" friction="{_f(joint.friction)}"/>',
+            "  </joint>",
+        ]
+        if pivot:
+            lines.append(f"  <link name={quoteattr(child)}/>")
+            offset = dh_matrix(0.0, joint.alpha, joint.a, 0.0)  # Tx(a) Rx(α)
+            lines += _fixed(f"{child}_to_{link.name}", child, link.name, offset)
+        lines += _link_xml(link)
+        parent = link.name
+    lines += [
+        f"  <link name={quoteattr(card.ee.name)}/>",
+        *_fixed(f"{parent}_to_{card.ee.name}", parent, card.ee.name, card.ee.matrix),
+        "</robot>",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,240 @@
+"""Choosing a robot: a URDF path, a robot card (``.toml``) or a built-in name.
+
+:func:`resolve_robot` is what ``--robot ROBOT --ee FRAME`` of the command line calls:
+
+- a built-in name (:func:`builtin_robots`): ``ppp`` (the report's robot, the default),
+  ``link1dof`` (section 8), ``rrp`` and ``rpr`` (3-DoF robots shipped as cards with their
+  generated URDFs), ``ur5`` and ``panda`` (example-robot-data arms, the Panda's fingers locked);
+- a robot card, a ``.toml`` file (:mod:`ppp_pin.cards`): its URDF is generated into a cache
+  folder (one file per card text) and loaded with the card's gravity;
+- a URDF file.
+
+The end-effector frame is ``ee`` when the model has a frame named so (or the built-in's own
+tool frame), otherwise the last frame of the serial chain (:func:`default_ee_frame`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin.cards import Card, card_to_urdf, load_card
+from ppp_pin.errors import InvalidArgumentError, URDFError
+from ppp_pin.robot import Robot, data_dir, example_robot_data_dir, load_robot
+
+__all__ = [
+    "BuiltinRobot",
+    "builtin_robots",
+    "card_urdf_path",
+    "default_ee_frame",
+    "resolve_robot",
+    "robot_card",
+]
+
+_ERD = "example-robot-data/robots"
+
+
+@dataclass(frozen=True)
+class BuiltinRobot:
+    """A robot that ships with ppp-pin (or with example-robot-data).
+
+    Attributes:
+        name: the ``--robot`` name.
+        description: one line for ``ppp-pin robots``.
+        urdf: file name under ``urdf/`` (packaged) or path under example-robot-data's
+            ``share`` folder (``example_robot_data`` True).
+        ee_frame: the end-effector frame.
+        card: file name of its robot card under ``urdf/``, or "" when it has none.
+        locked_joints: joints fixed at 0 (the Panda's fingers).
+    """
+
+    name: str
+    description: str
+    urdf: str
+    ee_frame: str
+    card: str = ""
+    locked_joints: tuple[str, ...] = ()
+    example_robot_data: bool = False
+
+    def urdf_path(self) -> Path:
+        """Where its URDF is on this machine."""
+        if self.example_robot_data:
+            return example_robot_data_dir() / self.urdf
+        return data_dir() / self.urdf
+
+    def card_path(self) -> Path | None:
+        """Where its robot card is, or None."""
+        return data_dir() / self.card if self.card else None
+
+
+_BUILTINS = (
+    BuiltinRobot("ppp", "the report's PPP manipulator (3 prismatic joints)", "ppp.urdf", "ee",
+                 "ppp.toml"),
+    BuiltinRobot("link1dof", "one revolute link of report section 8 (adaptive control)",
+                 "link1dof.urdf", "ee"),
+    BuiltinRobot("rrp", "RRP SCARA-type arm: shoulder and elbow about vertical axes, quill",
+                 "rrp.urdf", "ee", "rrp.toml"),
+    BuiltinRobot("rpr", "RPR: turning column, vertical lift, arm about a horizontal axis",
+                 "rpr.urdf", "ee", "rpr.toml"),
+    BuiltinRobot("ur5", "Universal Robots UR5, 6-DoF (example-robot-data)",
+                 f"{_ERD}/ur_description/urdf/ur5_robot.urdf", "tool0", example_robot_data=True),
+    BuiltinRobot("panda", "Franka Emika Panda, 7-DoF, fingers locked (example-robot-data)",
+                 f"{_ERD}/panda_description/urdf/panda.urdf", "panda_hand_tcp",
+                 locked_joints=("panda_finger_joint1", "panda_finger_joint2"),
+                 example_robot_data=True),
+)  # fmt: skip
+
+
+def builtin_robots() -> dict[str, BuiltinRobot]:
+    """The built-in robots by name, in the order ``ppp-pin robots`` lists them."""
+    return {robot.name: robot for robot in _BUILTINS}
+
+
+def default_ee_frame(model: pin.Model) -> str:
+    """``ee`` if the model has a frame named so, else the last frame of the serial chain: the
+    last body frame in ``model.frames`` carried by the deepest joint."""
+    if model.existFrame("ee"):
+        return "ee"
+    deepest = max(range(model.njoints), key=lambda j: (len(model.supports[j]), j))
+    carried = [f for f in model.frames if f.parentJoint == deepest]
+    bodies = [f for f in carried if f.type == pin.FrameType.BODY]
+    return (bodies or carried or list(model.frames))[-1].name
+
+
+def card_urdf_path(card: Card) -> Path:
+    """The URDF file of ``card``, written (once per card text) into a cache folder.
+
+    The folder is ``~/.cache/ppp-pin/cards`` (or the system's temporary folder when the home
+    folder is not writable); the file name carries a hash of the URDF text, so an edited card
+    gets a new file and a file is never half-written (written beside, then renamed).
+    """
+    text = card_to_urdf(card)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    for folder in (Path.home() / ".cache" / "ppp-pin" / "cards",
+                   Path(tempfile.gettempdir()) / f"ppp-pin-cards-{os.getuid()}"):  # fmt: skip
+        path = folder / f"{card.name}-{digest}.urdf"
+        try:
+            if path.is_file() and path.read_text(encoding="utf-8") == text:
+                return path
+            folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+            with tempfile.NamedTemporaryFile(
+                "w", encoding="utf-8", dir=folder, suffix=".tmp", delete=False
+            ) as handle:
+                handle.write(text)
+            os.replace(handle.name, path)
+            return path
+        except OSError:
+            continue
+    raise URDFError(f"cannot write the URDF of robot card {card.name!r} to a cache folder")
+
+
+def _is_name(spec: str) -> bool:
+    return os.sep not in spec and "/" not in spec and "." not in spec
+
+
+def _checked_path(spec: str | os.PathLike[str]) -> Path:
+    text = os.fspath(spec)
+    if "\0" in text:
+        raise URDFError(f"robot path {text!r} contains a NUL byte")
+    try:
+        path = Path(text).expanduser()
+        exists = path.is_file()
+    except (OSError, ValueError) as exc:
+        raise URDFError(f"robot path {text[:80]!r}... is not a usable path: {exc}") from exc
+    if not exists:
+        raise URDFError(
+            f"no robot {text!r}: not a built-in robot ({', '.join(builtin_robots())}) "
+            "and not a URDF or robot card (.toml) file"
+        )
+    return path
+
+
+def robot_card(spec: str | os.PathLike[str] | Robot | None) -> Card | None:
+    """The robot card ``spec`` comes from (a ``.toml`` path or a built-in with a card), or None.
+
+    Raises:
+        CardError: the card cannot be read or is invalid.
+    """
+    if spec is None:
+        spec = "ppp"
+    if isinstance(spec, Robot):
+        return None
+    text = os.fspath(spec)
+    builtins = builtin_robots()
+    if text in builtins:
+        path = builtins[text].card_path()
+        return load_card(path) if path is not None else None
+    if text.lower().endswith(".toml"):
+        return load_card(_checked_path(text))
+    return None
+
+
+def _with_gravity(robot: Robot, card: Card) -> Robot:
+    """The robot (its own model copy) with the card's gravity g0 [m/s²], base frame."""
+    robot.model.gravity = pin.Motion(np.array(card.gravity, dtype=float), np.zeros(3))
+    return robot
+
+
+def _with_ee(robot: Robot, ee: str | None) -> Robot:
+    frame = default_ee_frame(robot.model) if ee is None else ee
+    if frame == robot.ee_frame:
+        return robot
+    return dataclasses.replace(robot, ee_frame=frame, ee_frame_id=robot.frame_id(frame))
+
+
+def resolve_robot(
+    spec: str | os.PathLike[str] | Robot | None = None, ee: str | None = None
+) -> Robot:
+    """The robot ``spec`` names: a built-in name, a robot card (``.toml``) or a URDF path.
+
+    Args:
+        spec: ``None`` or ``"ppp"`` for the report's robot; a name of :func:`builtin_robots`;
+            a path to a ``.toml`` robot card or to a URDF file; or a loaded :class:`Robot`.
+        ee: the end-effector frame; ``None`` takes the built-in's tool frame, else ``ee`` if
+            the model has a frame named so, else the last frame of the serial chain.
+
+    Raises:
+        URDFError: not a built-in name and not a readable URDF or card file (the message lists
+            the built-ins); the URDF or card is invalid (:class:`~ppp_pin.cards.CardError`).
+        FrameNotFoundError: ``ee`` is not a frame of the robot (the message lists them).
+        InvalidArgumentError: ``spec`` or ``ee`` is not a string or path.
+    """
+    if ee is not None and not isinstance(ee, str):
+        raise InvalidArgumentError(f"ee must be a frame name (a string) or None, got {ee!r}")
+    if spec is None:
+        spec = "ppp"
+    if isinstance(spec, Robot):
+        return spec if ee is None else _with_ee(spec, ee)
+    if not isinstance(spec, (str, os.PathLike)):
+        raise InvalidArgumentError(
+            f"robot must be a built-in name ({', '.join(builtin_robots())}), a URDF or robot "
+            f"card path, or a Robot; got {spec!r}"
+        )
+    text = os.fspath(spec)
+    builtins = builtin_robots()
+    if text in builtins:
+        builtin = builtins[text]
+        robot = load_robot(
+            builtin.urdf_path(), ee_frame=ee or builtin.ee_frame,
+            locked_joints=list(builtin.locked_joints),
+        )  # fmt: skip
+        card = robot_card(text)
+        return robot if card is None else _with_gravity(robot, card)
+    if _is_name(text) and not Path(text).exists():
+        raise URDFError(
+            f"unknown robot {text!r}; built-in robots: {', '.join(builtins)} "
+            "(or give a URDF path or a robot card .toml)"
+        )
+    path = _checked_path(text)
+    if path.suffix.lower() == ".toml":
+        card = load_card(path)
+        robot = _with_ee(load_robot(card_urdf_path(card), ee_frame="universe"), ee)
+        return _with_gravity(robot, card)
+    return _with_ee(load_robot(path, ee_frame="universe"), ee)
