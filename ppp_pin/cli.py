@@ -29,11 +29,27 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    commands.add_parser("list", help="names, report section and figure of every experiment")
+    listing = commands.add_parser(
+        "list", help="names, report section and figure of every experiment"
+    )
+    _robot_options(listing)
     model = commands.add_parser(
         "model", help="report sections 1-5: kinematics, energies, B, C, g, tau, B_A, g_A"
     )
     model.add_argument("--json", action="store_true", help="print the same as JSON data")
+    _robot_options(model)
+    model.add_argument(
+        "--q",
+        metavar="V1,V2,...",
+        help="joint values [m or rad] of the numeric quantities (default: 0 where it is inside "
+        "each joint's range, else the middle of the range)",
+    )
+    commands.add_parser("robots", help="the built-in robots (names for --robot)")
+    urdf = commands.add_parser(
+        "urdf", help="write a robot card (TOML) as a URDF whose link frames are the DH frames"
+    )
+    urdf.add_argument("card", metavar="CARD", help="robot card (.toml)")
+    urdf.add_argument("-o", "--output", metavar="FILE", help="URDF file to write (default: stdout)")
     run = commands.add_parser("run", help="run experiments and write their result files")
     run.add_argument("names", nargs="+", metavar="NAME", help="experiment names (see 'list')")
     run.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
@@ -59,6 +75,49 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _robot_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--robot",
+        metavar="ROBOT",
+        help="a built-in robot name (see 'ppp-pin robots'), a URDF file or a robot card (.toml); "
+        "default: ppp",
+    )
+    parser.add_argument(
+        "--ee",
+        metavar="FRAME",
+        help="end-effector frame (default: 'ee' where the robot has one, else the last frame "
+        "of its chain)",
+    )
+
+
+def _resolve(args: argparse.Namespace):  # -> Robot (imported lazily: nothing heavy at start)
+    from ppp_pin import robots
+    from ppp_pin.errors import FrameNotFoundError
+
+    spec = args.robot
+    known = spec is None or spec in robots.builtin_robots() or any(c in spec for c in "/.\0")
+    if not known:
+        raise UsageError(
+            f"unknown robot {spec!r}; built-in robots: {', '.join(robots.builtin_robots())} "
+            "(or a URDF file or a robot card .toml)"
+        )
+    try:
+        return robots.resolve_robot(spec, ee=args.ee)
+    except FrameNotFoundError as exc:
+        raise UsageError(str(exc)) from exc
+
+
+def _parse_q(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(value) for value in text.split(",")]
+    except ValueError as exc:
+        raise UsageError(
+            f"--q takes comma-separated numbers, e.g. --q 0.1,0,0.2; got {text!r}"
+        ) from exc
+
+
 def _parse_overrides(items: Sequence[str]) -> dict[str, object]:
     overrides: dict[str, object] = {}
     for item in items:
@@ -80,8 +139,11 @@ def _check_names(names: Sequence[str]) -> None:
         )
 
 
-def _cmd_list() -> int:
+def _cmd_list(args: argparse.Namespace) -> int:
     from ppp_pin import experiments
+
+    if args.robot is not None or args.ee is not None:
+        _resolve(args)  # the experiments are the same for every robot: only check it
 
     for spec in experiments.specs():
         figures = ", ".join(str(f) for f in spec.figures) or "-"
@@ -89,11 +151,43 @@ def _cmd_list() -> int:
     return 0
 
 
-def _cmd_model(as_json: bool) -> int:
-    from ppp_pin import modelinfo
+def _cmd_model(args: argparse.Namespace) -> int:
+    from ppp_pin import modelinfo, robots
+    from ppp_pin.errors import DimensionError, NonFiniteError
 
-    sections = modelinfo.model_sections()
-    print(json.dumps(sections, indent=2) if as_json else modelinfo.render_text(sections))
+    q = _parse_q(args.q)
+    if args.robot is None and args.ee is None and q is None:
+        sections = modelinfo.model_sections()
+    else:
+        robot = _resolve(args)
+        card = robots.robot_card(args.robot)
+        try:
+            sections = modelinfo.model_sections(robot, q=q, card=card)
+        except (DimensionError, NonFiniteError) as exc:
+            raise UsageError(f"--q: {exc}") from exc
+    print(json.dumps(sections, indent=2) if args.json else modelinfo.render_text(sections))
+    return 0
+
+
+def _cmd_robots() -> int:
+    from ppp_pin import robots
+
+    for robot in robots.builtin_robots().values():
+        source = f"card urdf/{robot.card}" if robot.card else Path(robot.urdf).name
+        print(f"{robot.name:9s} ee {robot.ee_frame:15s} {source:22s} {robot.description}")
+    return 0
+
+
+def _cmd_urdf(card_path: str, output: str | None) -> int:
+    from ppp_pin import cards
+    from ppp_pin._files import write_text
+
+    text = cards.card_to_urdf(cards.load_card(card_path))
+    if output is None:
+        sys.stdout.write(text)
+        return 0
+    write_text(Path(output), text)
+    print(f"wrote {output}")
     return 0
 
 
@@ -139,9 +233,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
-            return _cmd_list()
+            return _cmd_list(args)
         if args.command == "model":
-            return _cmd_model(args.json)
+            return _cmd_model(args)
+        if args.command == "robots":
+            return _cmd_robots()
+        if args.command == "urdf":
+            return _cmd_urdf(args.card, args.output)
         if args.command == "run":
             return _cmd_run(args.names, args.out, _parse_overrides(args.set), not args.no_plot)
         if args.command == "report":
