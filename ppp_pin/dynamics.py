@@ -36,7 +36,7 @@ __all__ = [
 
 
 def _q(robot: Robot, q: Any) -> np.ndarray:
-    return _validate.vector("q", q, robot.nq)
+    return _validate.configuration(robot, q)
 
 
 def _v(robot: Robot, name: str, v: Any) -> np.ndarray:

@@ -125,7 +125,7 @@ def dh_chain(q: Any, table: Sequence[DHRow] | None = None) -> dict[str, np.ndarr
 
 
 def _configuration(robot: Robot, q: Any) -> np.ndarray:
-    return _validate.vector("q", q, robot.nq)
+    return _validate.configuration(robot, q)
 
 
 def _velocity(robot: Robot, name: str, v: Any) -> np.ndarray:

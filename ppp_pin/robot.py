@@ -15,13 +15,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin.errors import FrameNotFoundError, URDFError
+from ppp_pin.errors import DimensionError, FrameNotFoundError, InvalidArgumentError, URDFError
 
-__all__ = ["Robot", "data_dir", "example_robot_data_dir", "load_robot", "urdf_path"]
+__all__ = [
+    "Robot",
+    "angles_from_q",
+    "configuration",
+    "data_dir",
+    "example_robot_data_dir",
+    "load_robot",
+    "q_from_angles",
+    "urdf_path",
+]
 
 
 def data_dir() -> Path:
@@ -116,8 +126,20 @@ class Robot:
 
     @property
     def effort_limit(self) -> np.ndarray:
-        """Joint effort limits [N or N m], (nv,)."""
-        return np.array(self.model.effortLimit, dtype=float)
+        """Joint effort limits [N or N m], (nv,); ``inf`` where the URDF gives none.
+
+        A URDF ``effort="0"`` or a ``<limit>`` without ``effort`` (hand-written files often
+        have them) means "no limit given", not a zero torque limit: such a joint is not
+        saturated.
+        """
+        limit = np.array(self.model.effortLimit, dtype=float)
+        return np.where(limit > 0.0, limit, np.inf)
+
+    @property
+    def unlimited_effort_joints(self) -> list[str]:
+        """Joints whose URDF gives no effort limit (0 or absent): they are not saturated."""
+        names = _velocity_names(self.model)
+        return [name for name, limit in zip(names, self.model.effortLimit) if not limit > 0.0]
 
     @property
     def joint_names(self) -> list[str]:
@@ -147,6 +169,100 @@ class Robot:
 
 
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+_MOVING = ("revolute", "continuous", "prismatic")
+
+
+def _velocity_names(model: pin.Model) -> list[str]:
+    """The joint name of each velocity coordinate."""
+    names: list[str] = []
+    for name, joint in zip(model.names[1:], model.joints[1:]):
+        names.extend([name] * joint.nv)
+    return names
+
+
+def configuration(robot: Robot, q: Any, name: str = "q") -> np.ndarray:
+    """The Pinocchio configuration (nq,) of joint values ``q`` [m or rad].
+
+    ``q`` holds one value per degree of freedom (nv): a continuous joint takes its angle θ
+    [rad], stored internally as the pair (cos θ, sin θ). A configuration of nq entries is
+    accepted too, if each continuous joint's pair has unit norm (within 1e-6): ``[0, 0]`` is
+    refused rather than read as a degenerate rotation. For a robot without continuous joints
+    nq = nv and this is the plain finite-vector check.
+
+    Raises:
+        DimensionError: ``q`` has neither nv nor nq entries.
+        NonFiniteError: ``q`` holds NaN or infinity.
+        InvalidArgumentError: a continuous joint's (cos, sin) pair is not of unit norm.
+    """
+    from ppp_pin import _validate
+
+    model = robot.model
+    if model.nq == model.nv:
+        return _validate.vector(name, q, model.nq)
+    array = np.asarray(q, dtype=float) if _sized(q, model.nv) else None
+    if array is not None:
+        return q_from_angles(robot, _validate.vector(name, array, model.nv))
+    values = _validate.vector(name, q, model.nq) if _sized(q, model.nq) else None
+    if values is None:
+        raise DimensionError(
+            f"{name} must hold {model.nv} joint values (angles [rad] for continuous joints) "
+            f"or a configuration of {model.nq} entries; got {np.shape(q)}"
+        )
+    for joint_name, joint in zip(model.names[1:], model.joints[1:]):
+        if joint.nq == 2 and joint.nv == 1:
+            pair = values[joint.idx_q : joint.idx_q + 2]
+            if abs(np.hypot(*pair) - 1.0) > 1e-6:
+                raise InvalidArgumentError(
+                    f"{name}: continuous joint {joint_name!r} takes an angle [rad]; its "
+                    f"(cos, sin) pair {pair.tolist()} does not have unit norm (give the "
+                    f"{model.nv} joint angles instead)"
+                )
+    return values
+
+
+def _sized(value: Any, size: int) -> bool:
+    try:
+        return int(np.size(value)) == size
+    except (TypeError, ValueError):
+        return False
+
+
+def q_from_angles(robot: Robot, angles: Any) -> np.ndarray:
+    """Joint values (nv,) [m or rad] to Pinocchio's configuration (nq,): each continuous
+    joint's angle θ becomes (cos θ, sin θ); other joints are copied."""
+    from ppp_pin import _validate
+
+    model = robot.model
+    angles = _validate.vector("angles", angles, model.nv)
+    q = np.empty(model.nq)
+    for joint in model.joints[1:]:
+        value = angles[joint.idx_v : joint.idx_v + joint.nv]
+        if joint.nq == 2 and joint.nv == 1:
+            q[joint.idx_q : joint.idx_q + 2] = np.cos(value[0]), np.sin(value[0])
+        elif joint.nq == joint.nv:
+            q[joint.idx_q : joint.idx_q + joint.nq] = value
+        else:
+            raise InvalidArgumentError(
+                f"joint {model.names[joint.id]!r} ({joint.shortname()}) has no angle form"
+            )
+    return q
+
+
+def angles_from_q(robot: Robot, q: Any) -> np.ndarray:
+    """Pinocchio's configuration (nq,) to joint values (nv,): θ = atan2(sin, cos) for each
+    continuous joint (the inverse of :func:`q_from_angles`)."""
+    from ppp_pin import _validate
+
+    model = robot.model
+    q = _validate.vector("q", q, model.nq)
+    angles = np.empty(model.nv)
+    for joint in model.joints[1:]:
+        value = q[joint.idx_q : joint.idx_q + joint.nq]
+        if joint.nq == 2 and joint.nv == 1:
+            angles[joint.idx_v] = np.arctan2(value[1], value[0])
+        else:
+            angles[joint.idx_v : joint.idx_v + joint.nv] = value
+    return angles
 
 
 def _numbers(text: str | None, count: int, what: str, path: Path) -> None:
@@ -252,7 +368,7 @@ def _check_tree(root: ET.Element, links: set[str | None], path: Path) -> None:
         if child in parent_of:
             raise URDFError(
                 f"URDF file {path}: link {child!r} is the child of two joints; "
-                "a URDF must be a tree"
+                "a URDF must be a tree (closed kinematic loops are not supported)"
             )
         parent_of[child] = parent
     roots = sorted(str(link) for link in links if link not in parent_of)
@@ -267,6 +383,121 @@ def _check_tree(root: ET.Element, links: set[str | None], path: Path) -> None:
             chain.append(parent_of[chain[-1]])
             if chain[-1] in chain[:-1]:
                 raise URDFError(f"URDF file {path}: the joints form a loop through {chain}")
+
+
+def _inertia_matrix(inertia: ET.Element | None) -> np.ndarray:
+    if inertia is None:
+        return np.zeros((3, 3))
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    value = {key: float(inertia.get(key, "0")) for key in keys}
+    return np.array(
+        [
+            [value["ixx"], value["ixy"], value["ixz"]],
+            [value["ixy"], value["iyy"], value["iyz"]],
+            [value["ixz"], value["iyz"], value["izz"]],
+        ]
+    )
+
+
+def _link_mass(link: ET.Element) -> float:
+    mass = link.find("inertial/mass")
+    return 0.0 if mass is None else float(mass.get("value", "0"))
+
+
+def _check_inertia(link: ET.Element, path: Path) -> None:
+    """The rotational inertia must be physical: principal moments λ ≥ 0 and, for a rigid body,
+    each at most the sum of the other two (λ1 ≤ λ2 + λ3, the triangle inequality)."""
+    name = link.get("name")
+    moments = np.linalg.eigvalsh(_inertia_matrix(link.find("inertial/inertia")))
+    tol = 1e-6 * max(float(np.abs(moments).max()), 1e-12)
+    problem = None
+    if moments.min() < -tol:
+        problem = "has a negative principal moment"
+    elif moments[2] > moments[0] + moments[1] + tol:
+        problem = "violates the triangle inequality (largest > sum of the other two)"
+    if problem:
+        raise URDFError(
+            f"URDF file {path}: link {name!r} has a non-physical inertia: its principal moments "
+            f"{[float(f'{m:.6g}') for m in moments]} kg m^2 {problem}; give the <inertia> "
+            "(ixx ... izz) of a rigid body about its centre of mass, e.g. a box's "
+            "m/12 (b^2 + c^2), ..."
+        )
+
+
+def _with_default_limits(path: Path) -> str | None:
+    """The URDF text with ``effort="0"`` / ``velocity="0"`` added where a joint's ``<limit>``
+    lacks them (urdfdom refuses such a file; hand-written ones often are so), or None when
+    nothing is missing. Effort 0 then means "no limit given" (:attr:`Robot.effort_limit`)."""
+    tree = ET.parse(path)
+    changed = False
+    for limit in tree.getroot().iter("limit"):
+        for key in ("effort", "velocity"):
+            if limit.get(key) is None:
+                limit.set(key, "0")
+                changed = True
+    return ET.tostring(tree.getroot(), encoding="unicode") if changed else None
+
+
+def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
+    """What the dynamics need beyond a well-formed file: a fixed base, one serial chain of
+    moving joints (fixed branches such as sensor frames are fine), at least one moving joint,
+    mass on everything a joint moves and physical inertias. ``locked`` joints count as fixed."""
+    root = ET.parse(path).getroot()
+    links = {str(link.get("name")): link for link in root.findall("link")}
+    children: dict[str, list[ET.Element]] = {}
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name"), joint.get("type")
+        if kind in ("floating", "planar"):
+            raise URDFError(
+                f"URDF file {path}: joint {name!r} is {kind!r}: a {kind} base is not supported "
+                "(ppp-pin simulates fixed-base robots); make it a 'fixed' joint or remove it"
+            )
+        children.setdefault(str(joint.find("parent").get("link")), []).append(joint)  # type: ignore[union-attr]
+
+    def moving(joint: ET.Element) -> bool:
+        return joint.get("type") in _MOVING and joint.get("name") not in locked
+
+    def child(joint: ET.Element) -> str:
+        return str(joint.find("child").get("link"))  # type: ignore[union-attr]
+
+    def subtree(link: str) -> list[str]:
+        found, stack = [], [link]
+        while stack:
+            found.append(stack.pop())
+            stack.extend(child(j) for j in children.get(found[-1], []))
+        return found
+
+    def has_moving(link: str) -> bool:
+        return any(moving(j) for other in subtree(link) for j in children.get(other, []))
+
+    moving_joints = [j for js in children.values() for j in js if moving(j)]
+    if not moving_joints:
+        raise URDFError(
+            f"URDF file {path} has no moving joint (revolute, continuous or prismatic"
+            + (f", after locking {list(locked)}" if locked else "")
+            + "): there is nothing to move or control"
+        )
+    for parent, joints in children.items():
+        branches = [j for j in joints if moving(j) or has_moving(child(j))]
+        if len(branches) > 1:
+            raise URDFError(
+                f"URDF file {path}: link {parent!r} branches into {len(branches)} chains of moving "
+                f"joints (through joints {[j.get('name') for j in branches]}), so the robot has "
+                "several end effectors; ppp-pin needs one serial chain: lock the joints of the "
+                "other branches (locked_joints=[...]) or remove them (branches of fixed joints, "
+                "such as sensor frames, are fine)"
+            )
+    for link in links.values():
+        if link.find("inertial") is not None:
+            _check_inertia(link, path)
+    for joint in moving_joints:
+        moved = subtree(child(joint))
+        if sum(_link_mass(links[name]) for name in moved) <= 0.0:
+            raise URDFError(
+                f"URDF file {path}: joint {joint.get('name')!r} moves links {moved} and none has "
+                f"mass, so its dynamics are undefined (B(q) is singular); add an <inertial> with "
+                f"<mass value='...'/> > 0 and an <inertia> to link {child(joint)!r}"
+            )
 
 
 def _lock_joints(
@@ -347,13 +578,19 @@ def _built(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
 def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
     """The checked URDF's model and visual and collision geometry, ``locked`` joints fixed."""
     _check_urdf_file(path)
+    patched = _with_default_limits(path)
     try:
-        model = pin.buildModelFromUrdf(str(path))
+        if patched is None:
+            model = pin.buildModelFromUrdf(str(path))
+        else:
+            model = pin.buildModelFromXML(patched)
     except (RuntimeError, ValueError) as exc:
         raise URDFError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
     try:
         visual, collision = (
             pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=list(dirs))
+            if patched is None
+            else pin.buildGeomFromUrdfString(model, patched, kind, package_dirs=list(dirs))
             for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
         )
     except (RuntimeError, ValueError) as exc:
@@ -362,6 +599,7 @@ def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
         ) from exc
     if locked:
         model, (visual, collision) = _lock_joints(model, [visual, collision], locked, path)
+    _check_mechanics(path, locked)
     meshes = sorted(
         {
             os.path.abspath(obj.meshPath)
@@ -371,6 +609,43 @@ def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
         }
     )
     return _Built(model, visual, collision, tuple((m, _file_stamp(m)) for m in meshes))
+
+
+def _urdf_file(urdf: str | os.PathLike[str]) -> Path:
+    """``urdf`` as an absolute path, or URDFError (NUL bytes, a name too long for the OS)."""
+    text = os.fspath(urdf)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if "\0" in text:
+        raise URDFError(f"URDF path {text!r} contains a NUL byte")
+    try:
+        path = Path(text).expanduser().resolve()
+        path.is_file()
+    except (OSError, ValueError, RuntimeError) as exc:
+        shown = text if len(text) <= 120 else f"{text[:60]}...{text[-40:]} ({len(text)} characters)"
+        raise URDFError(f"URDF path {shown!r} cannot be used: {exc.__class__.__name__}: "
+                        f"{getattr(exc, 'strerror', None) or exc}") from exc  # fmt: skip
+    return path
+
+
+def _locked(locked_joints: Any) -> tuple[str, ...]:
+    """``locked_joints`` as a tuple of distinct joint names, or InvalidArgumentError."""
+    if locked_joints is None:
+        return ()
+    if isinstance(locked_joints, str):
+        locked_joints = [locked_joints]
+    try:
+        names = tuple(locked_joints)
+    except TypeError:
+        names = None
+    if names is None or not all(isinstance(name, str) for name in names):
+        raise InvalidArgumentError(
+            f"locked_joints must be a list of joint names (strings), got {locked_joints!r}"
+        )
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise InvalidArgumentError(f"locked_joints lists joint(s) {repeated} more than once")
+    return names
 
 
 def load_robot(
@@ -393,20 +668,22 @@ def load_robot(
 
     Raises:
         URDFError: the file is missing or malformed, or a locked joint is not one of its
-            moving joints (the message lists them).
+            moving joints (the message lists them); or the robot is not a fixed-base serial
+            chain with mass (a floating or planar joint, several chains of moving joints, a
+            closed loop, no moving joint, a moving subtree without mass, a non-physical
+            inertia): the message names the joint or link and what to change.
+        InvalidArgumentError: ``locked_joints`` is not a list of distinct joint names.
         FrameNotFoundError: ``ee_frame`` is not a frame of the model (the message lists them).
     """
     if urdf is not None and not isinstance(urdf, (str, os.PathLike)):
         raise URDFError(f"urdf must be a path to a URDF file or None, got {urdf!r}")
     if not isinstance(ee_frame, str):
         raise FrameNotFoundError(f"ee_frame must be a frame name (a string), got {ee_frame!r}")
-    path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
+    path = urdf_path("ppp") if urdf is None else _urdf_file(urdf)
     if isinstance(package_dirs, (str, os.PathLike)):
         package_dirs = [package_dirs]
-    if isinstance(locked_joints, str):
-        locked_joints = [locked_joints]
     dirs = [str(Path(p)) for p in (package_dirs or [])]
-    locked = tuple(locked_joints or ())
+    locked = _locked(locked_joints)
     if "example-robot-data" in str(path):
         try:
             extra = str(example_robot_data_dir())
@@ -414,7 +691,11 @@ def load_robot(
             extra = None
         if extra is not None and extra not in dirs:
             dirs.append(extra)
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError:
+        found = False
+    if not found:
         raise URDFError(f"URDF file not found: {path}")
     built = _built(path, dirs, locked)
     # Copies: every robot owns its model and geometry (the cache keeps the originals).

@@ -385,7 +385,7 @@ def write_modified_copy(tmp_path: Path, change: str) -> Path:
     for inertial in tree.getroot().iter("inertial"):
         if change == "inertia":
             inertial.find("inertia").attrib.update(
-                ixx="0.7", iyy="1.3", izz="0.2", ixy="0.05", ixz="-0.02", iyz="0.01"
+                ixx="0.7", iyy="1.3", izz="0.9", ixy="0.05", ixz="-0.02", iyz="0.01"
             )
         else:
             mass = inertial.find("mass")
