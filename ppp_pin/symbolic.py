@@ -48,12 +48,16 @@ from ppp_pin import kinematics
 from ppp_pin.errors import URDFError
 
 __all__ = [
+    "MAX_SYMBOLIC_JOINTS",
+    "ChainModel",
     "LinkInertia",
     "SymbolicModel",
     "christoffel_symbols",
     "coriolis_from_christoffel",
     "derive",
+    "derive_chain",
     "read_link_inertias",
+    "symbolic_skip_reason",
     "to_text",
 ]
 
@@ -434,3 +438,313 @@ def to_text(expr: Any, unicode: bool = True) -> str:
     text = re.sub(r"\b([a-z])(\d)_(ddot|dot)\b", rate, text)
     text = text.replace("**2", "²").replace("*", " ")
     return unicodedata.normalize("NFC", text)  # d + combining dot -> ḋ (U+1E0B)
+
+
+# --- any serial robot ----------------------------------------------------------------------
+
+#: Above this many moving joints the symbolic derivation is skipped (sympy's expressions and
+#: their simplification grow too fast); the numeric quantities remain.
+MAX_SYMBOLIC_JOINTS = 4
+
+_SQRT_CONSTANTS = (sp.sqrt(2) / 2, sp.sqrt(3) / 2, sp.sqrt(2), sp.sqrt(3))
+
+
+def _exact_entry(value: float) -> sp.Expr:
+    """A float of a placement as an exact number: 0, ±1/2, ±√2/2, ±√3/2 ... when it is one
+    (within 1e-12, what cos π/4 = 0.7071067811865476 is), else the decimal it writes."""
+    value = float(value)
+    for constant in _SQRT_CONSTANTS:
+        for signed in (constant, -constant):
+            if abs(value - float(signed)) < 1e-12:
+                return signed
+    return _exact(value)
+
+
+def _exact_placement(placement: Any) -> sp.Matrix:
+    """A Pinocchio SE3 as an exact 4x4 sympy matrix."""
+    H = np.asarray(placement.homogeneous, dtype=float)
+    return sp.Matrix(4, 4, [_exact_entry(v) for v in H.flat])
+
+
+def _axis_rotation(axis: sp.Matrix, angle: sp.Symbol) -> sp.Matrix:
+    """Rodrigues: the rotation by ``angle`` about the unit ``axis``."""
+    ux, uy, uz = axis
+    K = sp.Matrix([[0, -uz, uy], [uz, 0, -ux], [-uy, ux, 0]])
+    return sp.eye(3) + sp.sin(angle) * K + (1 - sp.cos(angle)) * (K @ K)
+
+
+class _TrigReducer:
+    """Simplify polynomials and rational functions of cos q_i, sin q_i exactly and fast.
+
+    Each revolute angle's cos and sin become symbols c, s; polynomials are expanded and every
+    s^k (k ≥ 2) is rewritten with s² = 1 − c², so a polynomial has one normal form (degree
+    ≤ 1 in each s); rational functions are normalised in numerator and denominator and
+    cancelled. (sympy's trigsimp gives nicer text but takes ~30 s for a 3-DoF robot.)
+    """
+
+    def __init__(self, angles: Sequence[sp.Symbol]) -> None:
+        self.cos = {a: sp.Symbol(f"_c_{a}", real=True) for a in angles}
+        self.sin = {a: sp.Symbol(f"_s_{a}", real=True) for a in angles}
+        self.forward = {**{sp.cos(a): c for a, c in self.cos.items()},
+                        **{sp.sin(a): s for a, s in self.sin.items()}}  # fmt: skip
+        self.back = {symbol: trig for trig, symbol in self.forward.items()}
+        self.pairs = [(self.sin[a], self.cos[a]) for a in angles]
+
+    def _polynomial(self, expr: sp.Expr) -> sp.Expr:
+        expr = sp.expand(expr)
+        for s_, c_ in self.pairs:
+            if not expr.has(s_):
+                continue
+            poly = sp.Poly(expr, s_)
+            expr = sp.expand(
+                sum(
+                    coeff * s_ ** (k % 2) * (1 - c_**2) ** (k // 2)
+                    for (k,), coeff in poly.terms()
+                )
+            )
+        return expr
+
+    def __call__(self, expr: sp.Expr) -> sp.Expr:
+        expr = sp.sympify(expr).subs(self.forward)
+        numerator, denominator = sp.fraction(sp.together(expr))
+        numerator, denominator = self._polynomial(numerator), self._polynomial(denominator)
+        if denominator != 1:
+            expr = sp.cancel(numerator / denominator)
+            numerator, denominator = sp.fraction(expr)
+            expr = self._polynomial(numerator) / self._polynomial(denominator)
+        else:
+            expr = numerator
+        return expr.subs(self.back)
+
+    def matrix(self, M: sp.Matrix) -> sp.Matrix:
+        return sp.Matrix(M).applyfunc(self)
+
+
+@dataclass(frozen=True)
+class ChainModel:
+    """The model of report sections 1-5 of any serial robot, as sympy expressions.
+
+    Symbols are the URDF's joint names (``q1``), rates ``q1_dot``, accelerations ``q1_ddot``
+    [m or rad, /s, /s²]. Fields as :class:`SymbolicModel`; ``transforms`` by the frame keys
+    given to :func:`derive_chain`; ``links`` the names of the bodies with mass (a body is a
+    joint's moving link with its fixed children merged, as Pinocchio builds it) and
+    ``masses`` theirs. ``B_A``, ``C_A_xdot``, ``g_A``, ``u`` are None (with ``notes`` saying
+    why) when the position task's Jacobian is not square.
+    """
+
+    joint_names: tuple[str, ...]
+    q: sp.ImmutableMatrix
+    dq: sp.ImmutableMatrix
+    ddq: sp.ImmutableMatrix
+    transforms: Mapping[str, sp.ImmutableMatrix]
+    inverse_kinematics: Mapping[str, sp.Expr]
+    links: tuple[str, ...]
+    masses: tuple[sp.Expr, ...]
+    com_positions: tuple[sp.ImmutableMatrix, ...]
+    J_P: tuple[sp.ImmutableMatrix, ...]
+    J_O: tuple[sp.ImmutableMatrix, ...]
+    B_rotational: sp.ImmutableMatrix
+    B: sp.ImmutableMatrix
+    christoffel: sp.Array
+    C: sp.ImmutableMatrix
+    g: sp.ImmutableMatrix
+    tau: sp.ImmutableMatrix
+    T: sp.Expr
+    U: sp.Expr
+    J_A: sp.ImmutableMatrix
+    B_A: sp.ImmutableMatrix | None
+    C_A_xdot: sp.ImmutableMatrix | None
+    g_A: sp.ImmutableMatrix | None
+    u: sp.ImmutableMatrix | None
+    gravity: sp.ImmutableMatrix
+    notes: tuple[str, ...]
+
+
+def _motion_subspace(joint: Any) -> np.ndarray:
+    """The 1-DoF joint's axis twist S (6,), linear part first, in the joint frame."""
+    joint_data = joint.createData()
+    joint.calc(joint_data, np.zeros(joint.nq))
+    return np.asarray(joint_data.S, dtype=float).reshape(6)
+
+
+def _is_revolute(joint: Any) -> bool:
+    return bool(np.linalg.norm(_motion_subspace(joint)[3:]) > 0.5)
+
+
+def symbolic_skip_reason(model: Any) -> str | None:
+    """Why :func:`derive_chain` cannot derive ``model`` (a Pinocchio model), or None."""
+    moving = [(name, joint) for name, joint in zip(model.names[1:], model.joints[1:])]
+    if len(moving) > MAX_SYMBOLIC_JOINTS:
+        return (
+            f"skipped: the symbolic derivation is done for up to {MAX_SYMBOLIC_JOINTS} moving "
+            f"joints, this robot has {len(moving)} (the numeric quantities are given)"
+        )
+    odd = [name for name, joint in moving if joint.nv != 1 or joint.nq != 1]
+    if odd:
+        return (
+            f"skipped: joint(s) {odd} are not revolute or prismatic (continuous joints are "
+            "not derived symbolically; the numeric quantities are given)"
+        )
+    return None
+
+
+def derive_chain(
+    robot: Any, frames: Mapping[str, str], ee_frame: str | None = None
+) -> ChainModel:
+    """Derive B, C, g, the energies and the operational-space model of a serial robot.
+
+    The chain is Pinocchio's (the URDF as loaded): each joint's constant placement, written
+    with exact numbers, times its motion (Rodrigues' rotation about the joint axis, or a
+    translation along it), so B_T_frame(q) is exact; each body's mass, centre of mass and
+    rotational inertia about it (merged fixed children included). Then, as for the PPP
+    (Siciliano et al., *Robotics*, ch. 7):
+
+    .. math::
+        B = \\sum_i m_i J_{P_i}^T J_{P_i} + J_{O_i}^T R_i I_i R_i^T J_{O_i}, \\quad
+        U = -\\sum_i m_i g_0^T p_{l_i}, \\quad g = \\partial U / \\partial q
+
+    with J_O column k the world axis of revolute joint k when it carries body i; C from the
+    Christoffel symbols; the position task x = p_E(q) with, for a square J_A,
+    B_A = J_A^{-T} B J_A^{-1}, g_A = J_A^{-T} g, C_A ẋ = J_A^{-T} C q̇ − B_A J̇_A q̇ (q̇ = J_A⁻¹ ẋ).
+
+    Args:
+        robot: a :class:`ppp_pin.robot.Robot` with revolute and prismatic joints only and at
+            most :data:`MAX_SYMBOLIC_JOINTS` of them (:func:`symbolic_skip_reason`).
+        frames: output key (``"B_T_1"``) to frame name, for ``transforms``.
+        ee_frame: the task frame (default the robot's end effector).
+    """
+    import pinocchio as pin
+
+    BODY = pin.FrameType.BODY
+    model = robot.model
+    reason = symbolic_skip_reason(model)
+    if reason is not None:
+        raise URDFError(reason)
+    names = tuple(model.names[1:])
+    q = sp.Matrix([sp.Symbol(name, real=True) for name in names])
+    dq = sp.Matrix([sp.Symbol(f"{name}_dot", real=True) for name in names])
+    ddq = sp.Matrix([sp.Symbol(f"{name}_ddot", real=True) for name in names])
+
+    joint_T: list[sp.Matrix] = [sp.eye(4)]
+    angles = [q[j - 1] for j in range(1, model.njoints) if _is_revolute(model.joints[j])]
+    simplify = _TrigReducer(angles)
+    _simplify = simplify.matrix
+    axes_world: list[sp.Matrix | None] = [None]
+    revolute: list[bool] = [False]
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        S = _motion_subspace(joint)
+        is_revolute = _is_revolute(joint)
+        axis = sp.Matrix([_exact_entry(v) for v in (S[3:] if is_revolute else S[:3])])
+        motion = sp.eye(4)
+        if is_revolute:
+            motion[:3, :3] = _axis_rotation(axis, q[j - 1])
+        else:
+            motion[:3, 3] = axis * q[j - 1]
+        parent = joint_T[model.parents[j]]
+        before_motion = parent @ _exact_placement(model.jointPlacements[j])
+        joint_T.append(_simplify(before_motion @ motion))
+        axes_world.append(before_motion[:3, :3] @ axis)
+        revolute.append(is_revolute)
+
+    def frame_T(name: str) -> sp.Matrix:
+        frame = model.frames[model.getFrameId(name)]
+        return _simplify(joint_T[frame.parentJoint] @ _exact_placement(frame.placement))
+
+    transforms = {key: sp.ImmutableMatrix(frame_T(name)) for key, name in frames.items()}
+    n = len(names)
+    g0 = sp.Matrix([_exact(v) for v in np.asarray(model.gravity.linear, dtype=float)])
+    links, masses, com_positions, J_P, J_O = [], [], [], [], []
+    B_translational, B_rotational, U = sp.zeros(n, n), sp.zeros(n, n), sp.Integer(0)
+    for j in range(1, model.njoints):
+        body = model.inertias[j]
+        if body.mass <= 0.0:
+            continue
+        mass = _exact(body.mass)
+        T_j = joint_T[j]
+        lever = sp.Matrix([_exact(v) for v in body.lever])
+        inertia = sp.Matrix(3, 3, [_exact(v) for v in np.asarray(body.inertia).flat])
+        p = _simplify(T_j[:3, :3] @ lever + T_j[:3, 3])
+        J_p = _simplify(p.jacobian(q))
+        J_o = sp.zeros(3, n)
+        for k in model.supports[j][1:]:
+            if revolute[k]:
+                J_o[:, k - 1] = axes_world[k]
+        R = T_j[:3, :3]
+        B_translational += mass * J_p.T @ J_p
+        B_rotational += J_o.T @ R @ inertia @ R.T @ J_o
+        U += -mass * (g0.T @ p)[0, 0]
+        body_frames = [f.name for f in model.frames if f.parentJoint == j and f.type == BODY]
+        links.append(body_frames[0] if body_frames else names[j - 1])
+        masses.append(mass)
+        com_positions.append(sp.ImmutableMatrix(p))
+        J_P.append(sp.ImmutableMatrix(J_p))
+        J_O.append(sp.ImmutableMatrix(_simplify(J_o)))
+    B_rotational = _simplify(B_rotational)
+    B = _simplify(B_translational + B_rotational)
+    christoffel = christoffel_symbols(B, list(q))
+    C = _simplify(coriolis_from_christoffel(christoffel, list(dq)))
+    U = simplify(U)
+    g = _simplify(sp.Matrix([sp.diff(U, qi) for qi in q]))
+    tau = _simplify(B @ ddq + C @ dq + g)
+    T = simplify((dq.T @ B @ dq)[0, 0] / 2)
+
+    position = frame_T(ee_frame or robot.ee_frame)[:3, 3]
+    J_A = _simplify(position.jacobian(q))
+    inverse_kinematics: dict[str, sp.Expr] = {}
+    if not any(revolute[1:]):  # affine in q: solve exactly
+        task = sp.Matrix(sp.symbols("x y z", real=True))
+        solution = sp.solve(list(position - task), list(q), dict=True)
+        if len(solution) == 1 and all(qi in solution[0] for qi in q):
+            inverse_kinematics = {str(qi): solution[0][qi] for qi in q}
+    notes: list[str] = []
+    B_A = C_A_xdot = g_A = u = None
+    if J_A.shape == (3, 3) and simplify(J_A.det()) != 0:
+        J_A_inv = _simplify(J_A.inv())
+        B_A = _simplify(J_A_inv.T @ B @ J_A_inv)
+        g_A = _simplify(J_A_inv.T @ g)
+        J_A_dot = sp.zeros(3, n)
+        for k in range(n):
+            J_A_dot += sp.diff(J_A, q[k]) * dq[k]
+        dx = sp.Matrix(sp.symbols("x1_dot x2_dot x3_dot", real=True))
+        ddx = sp.Matrix(sp.symbols("x1_ddot x2_ddot x3_ddot", real=True))
+        u_e = sp.Matrix(sp.symbols("u_e1 u_e2 u_e3", real=True))
+        C_A_xdot = J_A_inv.T @ C @ dq - B_A @ J_A_dot @ dq
+        C_A_xdot = _simplify(C_A_xdot.subs(dict(zip(dq, J_A_inv @ dx)), simultaneous=True))
+        u = sp.expand(B_A @ ddx + C_A_xdot + g_A + u_e)
+        notes.append("operational space in q (x = p_E(q) has no closed-form inverse in general)")
+    else:
+        notes.append(
+            f"symbolic operational space skipped: the position task's Jacobian is "
+            f"{J_A.shape[0]}x{J_A.shape[1]}"
+            + (" and singular" if J_A.shape == (3, 3) else " (not square)")
+            + "; B_A = (J_A B^-1 J_A^T)^-1 is given numerically"
+        )
+    return ChainModel(
+        joint_names=names,
+        q=sp.ImmutableMatrix(q),
+        dq=sp.ImmutableMatrix(dq),
+        ddq=sp.ImmutableMatrix(ddq),
+        transforms=MappingProxyType(transforms),
+        inverse_kinematics=MappingProxyType(inverse_kinematics),
+        links=tuple(links),
+        masses=tuple(masses),
+        com_positions=tuple(com_positions),
+        J_P=tuple(J_P),
+        J_O=tuple(J_O),
+        B_rotational=sp.ImmutableMatrix(B_rotational),
+        B=sp.ImmutableMatrix(B),
+        christoffel=christoffel,
+        C=sp.ImmutableMatrix(C),
+        g=sp.ImmutableMatrix(g),
+        tau=sp.ImmutableMatrix(tau),
+        T=T,
+        U=U,
+        J_A=sp.ImmutableMatrix(J_A),
+        B_A=None if B_A is None else sp.ImmutableMatrix(B_A),
+        C_A_xdot=None if C_A_xdot is None else sp.ImmutableMatrix(C_A_xdot),
+        g_A=None if g_A is None else sp.ImmutableMatrix(g_A),
+        u=None if u is None else sp.ImmutableMatrix(u),
+        gravity=sp.ImmutableMatrix(g0),
+        notes=tuple(notes),
+    )
