@@ -99,7 +99,7 @@ def inverse_all(
     starts: int = 48,
     seed: int = 0,
     tol: float = 1e-10,
-    merge_tol: float = 1e-6,
+    merge_tol: float = 1e-3,
     iterations: int = 200,
 ) -> list[np.ndarray]:
     """All distinct joint values q (nv,) [m or rad] inside the joint box with p(q) = target.
@@ -111,7 +111,8 @@ def inverse_all(
         starts: random starts of the numeric solve (plus the box's middle).
         seed: seed of the starts (the result is reproducible).
         tol: position error accepted [m]; merge_tol: two solutions closer than this (max
-            norm, [m or rad]) are one.
+            norm, [m or rad]) are one (near a singularity the solve stops up to ~1e-5 from
+            the exact solution, where the error is already below ``tol``).
 
     Returns:
         The solutions, sorted; empty when the target is out of reach inside the box.

@@ -17,10 +17,38 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin import dynamics, kinematics
-from ppp_pin.robot import Robot, load_robot
+from ppp_pin import _validate, dynamics, kinematics
+from ppp_pin.cards import Card
+from ppp_pin.robot import Robot, configuration, load_robot
 
-__all__ = ["model_sections", "render_text"]
+__all__ = ["default_q", "model_sections", "render_text"]
+
+
+def default_q(robot: Robot) -> np.ndarray:
+    """Where ``ppp-pin model`` evaluates the numbers: per joint 0 if it is strictly inside the
+    joint's range, else the middle of the range (continuous joints: 0), (nv,)."""
+    lower, upper = robot.q_lower, robot.q_upper
+    values = np.zeros(robot.nv)
+    for joint in robot.model.joints[1:]:
+        if joint.nq != joint.nv:
+            continue
+        for k in range(joint.nq):
+            low, high = lower[joint.idx_q + k], upper[joint.idx_q + k]
+            if np.isfinite(low) and np.isfinite(high) and not low < 0.0 < high:
+                values[joint.idx_v + k] = (low + high) / 2.0
+    return values
+
+
+def _is_report_ppp(robot: Robot) -> bool:
+    """The report's PPP (or a copy with other inertias): its DH frames and joints d1, d2, d3."""
+    frames = kinematics.PPP_DH_FRAMES.values()
+    prismatic = all(j.shortname().startswith("JointModelP") for j in robot.model.joints[1:])
+    return (
+        robot.joint_names == ["d1", "d2", "d3"]
+        and prismatic
+        and all(robot.model.existFrame(frame) for frame in frames)
+        and robot.ee_frame == "ee"
+    )
 
 
 def _number(value: float) -> float:
@@ -59,13 +87,16 @@ def _angle_text(value: float) -> str:
     return f"{value:.6g}"
 
 
-def _tau_text(B: np.ndarray, C_dq: np.ndarray, g: np.ndarray) -> list[str]:
+def _tau_text(
+    B: np.ndarray, C_dq: np.ndarray, g: np.ndarray, names: Sequence[str] | None = None
+) -> list[str]:
     """τ_i = Σ_j B_ij d̈_j + (C q̇)_i + g_i as text, from numbers (report §4.2)."""
     import sympy as sp
 
     from ppp_pin.symbolic import to_text
 
-    ddq = sp.symbols(" ".join(f"d{i + 1}_ddot" for i in range(len(g))), real=True)
+    names = [f"d{i + 1}" for i in range(len(g))] if names is None else list(names)
+    ddq = [sp.Symbol(f"{name}_ddot", real=True) for name in names]
     out = []
     for i in range(len(g)):
         expr = sum(sp.Rational(repr(_number(B[i, j]))) * ddq[j] for j in range(len(g)))
@@ -74,26 +105,42 @@ def _tau_text(B: np.ndarray, C_dq: np.ndarray, g: np.ndarray) -> list[str]:
     return out
 
 
-def model_sections(robot: Robot | None = None) -> dict[str, Any]:
-    """Every result of report sections 1-5 as JSON-serialisable data.
+def model_sections(
+    robot: Robot | None = None, *, q: Any = None, card: Card | None = None
+) -> dict[str, Any]:
+    """Every result of report sections 1-5 as JSON-serialisable data, for any serial robot.
 
     Args:
-        robot: the PPP (the packaged ``urdf/ppp.urdf`` when ``None``), or a copy of its URDF
-            with other inertial data; it must carry the report's DH frames.
+        robot: the PPP (the packaged ``urdf/ppp.urdf`` when ``None``) or a copy of its URDF
+            with other inertial data (the report's derivation from Table 1); or any serial
+            robot (:func:`ppp_pin.robots.resolve_robot`), derived from its URDF chain.
+        q: joint values [m or rad] (nv,) at which every numeric quantity is evaluated
+            (default :func:`default_q`: 0 where 0 is inside a joint's range, else the middle);
+            the keys keep their report names (``at_q0``...), top-level ``q`` says where.
+        card: the robot card the robot came from: its DH table is section 1.2 (otherwise
+            the URDF's joint table is).
 
     Returns:
         A dict with one entry per report section: ``dh_table`` (1.2), ``direct_kinematics``
         (1.3), ``inverse_kinematics`` (1.4), ``differential_kinematics`` (1.5),
         ``kinetic_energy`` (2.1), ``potential_energy`` (2.2), ``lagrangian`` (3.2), ``rne``
-        (4.2), ``operational_space`` (5.2), plus ``robot``. Matrices are nested lists; an entry
-        is a float where it is a number and a sympy string (``"d1 + 0.2"``,
-        ``"7.76*d1_ddot"``) where it depends on the state.
+        (4.2), ``operational_space`` (5.2), plus ``robot`` and ``q``. Matrices are nested
+        lists; an entry is a float where it is a number and a sympy string (``"d1 + 0.2"``,
+        ``"7.76*d1_ddot"``) where it depends on the state. Above
+        :data:`~ppp_pin.symbolic.MAX_SYMBOLIC_JOINTS` moving joints each symbolic entry is a
+        string saying why it is skipped.
+
+    Raises:
+        DimensionError, NonFiniteError: ``q`` is not nv finite numbers.
     """
+    robot = load_robot() if robot is None else robot
+    values = default_q(robot) if q is None else _validate.vector("q", q, robot.nv)
+    if not _is_report_ppp(robot):
+        return _any_robot_sections(robot, values, card)
     from ppp_pin import symbolic
 
-    robot = load_robot() if robot is None else robot
     model = symbolic.derive(robot.urdf)
-    q0 = np.zeros(robot.nq)
+    q0 = values
     zero = np.zeros(robot.nv)
 
     table = kinematics.dh_table()
@@ -142,6 +189,7 @@ def model_sections(robot: Robot | None = None) -> dict[str, Any]:
             "joints": robot.joint_names,
             "gravity": _numeric(gravity),
         },
+        "q": _numeric(q0),
         "dh_table": {
             "section": "1.2",
             "convention": "standard DH, A = Rz(theta) Tz(d) Tx(a) Rx(alpha); angles rad, m",
@@ -265,6 +313,8 @@ def _heading(number: str, title: str) -> list[str]:
 
 def render_text(sections: dict[str, Any]) -> str:
     """The data of :func:`model_sections` as text, in the report's order and notation."""
+    if "symbolic" in sections["robot"]:
+        return _render_any(sections)
     lines = [
         f"Model of {sections['robot']['name']!r} (report sections 1-5)",
         f"URDF {sections['robot']['urdf']}, gravity g0 = {sections['robot']['gravity']} m/s^2",
@@ -364,4 +414,425 @@ def render_text(sections: dict[str, Any]) -> str:
     lines.append("")
     lines += _matrix_lines("u", ops["u"])
     lines.append(f"  ({ops['note']})")
+    return "\n".join(lines)
+
+
+# --- any serial robot ---------------------------------------------------------------------
+
+
+def _card_rows(card: Card) -> list[dict[str, Any]]:
+    """The card's DH table, rows as the PPP's (``frames``, θ, α, a, d and their texts)."""
+
+    def row(frames: str, theta: float, alpha: float, a: float, d: float, joint: str | None,
+            kind: str | None) -> dict[str, Any]:  # fmt: skip
+        theta_text, d_text = _angle_text(theta), f"{d:g}"
+        if kind == "revolute":
+            theta_text = joint if theta == 0 else f"{joint} + {_angle_text(theta)}"
+        elif kind == "prismatic":
+            d_text = joint if d == 0 else f"{joint} {'+' if d >= 0 else '-'} {abs(d):g}"
+        return {
+            "frames": frames,
+            "theta": float(theta),
+            "theta_text": theta_text,
+            "alpha": float(alpha),
+            "alpha_text": _angle_text(alpha),
+            "a": _number(a),
+            "d": _number(d),
+            "d_text": d_text,
+            "joint": joint,
+            "type": kind or "fixed",
+        }
+
+    rows = []
+    if card.base.dh is not None:
+        rows.append(row("B-0", *card.base.dh, None, None))
+    n = len(card.joints)
+    for index, joint in enumerate(card.joints):
+        rows.append(row(f"{index}-{index + 1}", joint.theta, joint.alpha, joint.a, joint.d,
+                        joint.name, joint.type))  # fmt: skip
+    if card.ee.dh is not None:
+        rows.append(row(f"{n}-E", *card.ee.dh, None, None))
+    return rows
+
+
+def _urdf_rows(robot: Robot) -> list[dict[str, Any]]:
+    """The URDF's joint table: each joint's type, parent and child, origin and axis."""
+    import xml.etree.ElementTree as ET
+
+    rows = []
+    for joint in ET.parse(robot.urdf).getroot().findall("joint"):
+        origin = joint.find("origin")
+        axis = joint.find("axis")
+        rows.append(
+            {
+                "joint": joint.get("name"),
+                "type": joint.get("type"),
+                "parent": joint.find("parent").get("link"),  # type: ignore[union-attr]
+                "child": joint.find("child").get("link"),  # type: ignore[union-attr]
+                "xyz": origin.get("xyz", "0 0 0") if origin is not None else "0 0 0",
+                "rpy": origin.get("rpy", "0 0 0") if origin is not None else "0 0 0",
+                "axis": axis.get("xyz", "1 0 0") if axis is not None else "",
+            }
+        )
+    return rows
+
+
+def _frame_keys(robot: Robot, card: Card | None) -> dict[str, str]:
+    """Output key to frame: B_T_0 ... B_T_n, B_T_E for a card's DH frames; for a URDF the
+    body frame of each moving joint (B_T_<link>) and the end effector (B_T_E)."""
+    model = robot.model
+    if card is not None and all(model.existFrame(j.link.name) for j in card.joints):
+        keys = {"B_T_0": card.base.name}
+        keys.update({f"B_T_{i + 1}": j.link.name for i, j in enumerate(card.joints)})
+        keys["B_T_E"] = robot.ee_frame
+        return {key: frame for key, frame in keys.items() if model.existFrame(frame)}
+    keys = {}
+    for j in range(1, model.njoints):
+        body = _body_frame(robot, j)
+        if body is not None:
+            keys[f"B_T_{body}"] = body
+    keys["B_T_E"] = robot.ee_frame
+    return keys
+
+
+def _body_frame(robot: Robot, joint_id: int) -> str | None:
+    """The URDF link (BODY frame) carried by joint ``joint_id``: the first with mass in the
+    URDF (a card's DH frame rather than its massless pivot), else the first; None if none."""
+    import xml.etree.ElementTree as ET
+
+    import pinocchio as pin
+
+    bodies = [
+        frame.name
+        for frame in robot.model.frames
+        if frame.parentJoint == joint_id and frame.type == pin.FrameType.BODY
+    ]
+    massive = set()
+    for link in ET.parse(robot.urdf).getroot().findall("link"):
+        mass = link.find("inertial/mass")
+        if mass is not None and float(mass.get("value", "0")) > 0.0:
+            massive.add(link.get("name"))
+    return next((name for name in bodies if name in massive), bodies[0] if bodies else None)
+
+
+def _operational_numbers(robot: Robot, q: np.ndarray) -> tuple[Any, str | None]:
+    """B_A, C_A ẋ, g_A at q (q̇ = 0), or a reason where the position task has no model."""
+    zero = np.zeros(robot.nv)
+    J = kinematics.geometric_jacobian(robot, q)[:3]
+    rank = int(np.linalg.matrix_rank(J, tol=1e-9))
+    if rank < 3:
+        where = "a singular configuration: give another --q" if robot.nv >= 3 else (
+            f"the robot has {robot.nv} joint(s) for a 3-coordinate task"
+        )
+        return None, (
+            f"B_A = (J_A B^-1 J_A^T)^-1 does not exist: the position Jacobian has rank "
+            f"{rank} < 3 at this q ({where})"
+        )
+    operational = dynamics.operational_space(robot, q, zero)
+    numbers = {
+        "B_A": _numeric(operational.B_A),
+        "C_A_xdot": _numeric(operational.C_A_xdot),
+        "g_A": _numeric(operational.g_A),
+    }
+    return numbers, None
+
+
+def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> dict[str, Any]:
+    """:func:`model_sections` of a robot other than the report's PPP."""
+    from ppp_pin import ik, symbolic
+
+    q = configuration(robot, values)
+    zero = np.zeros(robot.nv)
+    frames = _frame_keys(robot, card)
+    skip = symbolic.symbolic_skip_reason(robot.model)
+    chain = None if skip else symbolic.derive_chain(robot, frames)
+
+    def sym(get: Any) -> Any:
+        if chain is None:
+            return skip
+        value = get(chain)
+        return skip_note if value is None else _symbolic(value)
+
+    skip_note = chain.notes[-1] if chain is not None and chain.B_A is None else None
+    T_base_ee = kinematics.forward(robot, q)
+    R_E = T_base_ee[:3, :3]
+    branches = {}
+    for branch in (1, -1):
+        try:
+            angles = kinematics.euler_zyz(R_E, branch=branch)
+        except ValueError as exc:  # the ZYZ representation singularity, sin θ = 0
+            branches["theta_positive" if branch == 1 else "theta_negative"] = {"error": str(exc)}
+            continue
+        branches["theta_positive" if branch == 1 else "theta_negative"] = {
+            "branch": branch,
+            "angles": _numeric(angles),
+            "angles_over_pi": _numeric(angles / np.pi),
+            "rebuild_error": float(np.abs(kinematics.rotation_zyz(angles) - R_E).max()),
+        }
+    target = T_base_ee[:3, 3]
+    solutions = ik.inverse_all(robot, target)
+    prismatic = ik.is_all_prismatic(robot)
+    try:
+        analytical = _numeric(kinematics.analytical_jacobian(robot, q))
+    except ValueError as exc:
+        analytical = f"not defined at this q: {exc}"
+    rne = dynamics.rne_model(robot, q, zero)
+    operational, operational_reason = _operational_numbers(robot, q)
+    masses = [
+        _number(robot.model.inertias[j].mass)
+        for j in range(1, robot.model.njoints)
+        if robot.model.inertias[j].mass > 0
+    ]
+    body_names = [
+        _body_frame(robot, j) or robot.model.names[j]
+        for j in range(1, robot.model.njoints)
+        if robot.model.inertias[j].mass > 0
+    ]
+    if card is not None:
+        dh = {
+            "section": "1.2",
+            "convention": "standard DH, A = Rz(theta) Tz(d) Tx(a) Rx(alpha); angles rad, m; "
+            "the joint variable adds to theta (revolute) or to d (prismatic)",
+            "source": f"robot card {card.source}" if card.source else "robot card",
+            "rows": _card_rows(card),
+        }
+    else:
+        dh = {
+            "section": "1.2",
+            "convention": "URDF joint table (no DH table: the robot did not come from a card): "
+            "origin xyz [m] / rpy [rad] from the parent link, axis in the child frame",
+            "source": "urdf",
+            "rows": _urdf_rows(robot),
+        }
+    dh["joint_limits"] = {
+        name: [_number(low) if np.isfinite(low) else None,
+               _number(high) if np.isfinite(high) else None]
+        for name, low, high in zip(robot.joint_names, *_limits(robot))
+    }  # fmt: skip
+    return {
+        "robot": {
+            "name": robot.name,
+            "urdf": str(robot.urdf),
+            "ee_frame": robot.ee_frame,
+            "joints": robot.joint_names,
+            "gravity": _numeric(robot.model.gravity.linear),
+            "card": None if card is None or card.source is None else str(card.source),
+            "symbolic": skip or "derived with sympy from the URDF chain",
+            "effort_limits": [
+                None if not np.isfinite(e) else _number(e) for e in robot.effort_limit
+            ],
+        },
+        "q": _numeric(values),
+        "dh_table": dh,
+        "direct_kinematics": {
+            "section": "1.3",
+            "symbolic": skip if chain is None else {
+                key: _symbolic(value) for key, value in chain.transforms.items()
+            },
+            "at_q0_pinocchio": {
+                key: _numeric(kinematics.forward(robot, q, frame)) for key, frame in frames.items()
+            },
+        },
+        "inverse_kinematics": {
+            "section": "1.4",
+            "closed_form": {}
+            if chain is None
+            else {
+                key: symbolic.to_text(value, unicode=False)
+                for key, value in chain.inverse_kinematics.items()
+            },
+            "method": "closed form (all joints prismatic: p is affine in q)"
+            if prismatic
+            else "multi-start damped Gauss-Newton in the joint box (ppp_pin.ik.inverse_all)",
+            "target": _numeric(target),
+            "solutions": [_numeric(solution) for solution in solutions],
+            "ee_position_at_q0": _numeric(target),
+            "ee_rotation": _numeric(R_E),
+            "ee_zyz": branches,
+            "note": "every distinct solution inside the joint box of the position target "
+            "p_E(q); for more than 3 joints they are a sample of a continuum",
+        },
+        "differential_kinematics": {
+            "section": "1.5",
+            "euler_angles": "ZYZ",
+            "position_jacobian": sym(lambda m: m.J_A),
+            "geometric_jacobian_at_q0": _numeric(kinematics.geometric_jacobian(robot, q)),
+            "analytical_jacobian_at_q0": analytical,
+        },
+        "kinetic_energy": {
+            "section": "2.1",
+            "links": body_names,
+            "masses": masses,
+            "com_positions": skip if chain is None else [_symbolic(p) for p in chain.com_positions],
+            "partial_jacobians": skip if chain is None else [_symbolic(J) for J in chain.J_P],
+            "angular_jacobians": skip if chain is None else [_symbolic(J) for J in chain.J_O],
+            "B_rotational": sym(lambda m: m.B_rotational),
+            "B": sym(lambda m: m.B),
+            "T": skip if chain is None else symbolic.to_text(chain.T, unicode=False),
+            "T_at_q0": "T = 1/2 dq^T B(q) dq: B at q in section 4.2",
+        },
+        "potential_energy": {
+            "section": "2.2",
+            "g0": _numeric(robot.model.gravity.linear),
+            "U": skip if chain is None else symbolic.to_text(chain.U, unicode=False),
+            "U_at_q0": _number(dynamics.potential_energy(robot, q)),
+        },
+        "lagrangian": {
+            "section": "3.2",
+            "B": sym(lambda m: m.B),
+            "C": sym(lambda m: m.C),
+            "g": sym(lambda m: m.g),
+            "tau": sym(lambda m: m.tau),
+            "christoffel_nonzero": None if chain is None else sum(
+                1 for c in np.array(chain.christoffel.tolist(), dtype=object).flat if c != 0
+            ),
+        },
+        "rne": {
+            "section": "4.2",
+            "source": "Pinocchio RNEA at q (top-level 'q'), dq = 0: g = tau(q,0,0), "
+            "C dq = tau(q,dq,0) - g, B e_i = tau(q,0,e_i) - g",
+            "B": _numeric(rne.B),
+            "C_dq": _numeric(rne.C_dq),
+            "g": _numeric(rne.g),
+            "tau": _tau_text(rne.B, rne.C_dq, rne.g, robot.joint_names),
+        },
+        "operational_space": {
+            "section": "5.2",
+            "task": "position x = (x1, x2, x3) of the end effector, base frame",
+            "J_A": sym(lambda m: m.J_A),
+            "B_A": sym(lambda m: m.B_A),
+            "C_A_xdot": sym(lambda m: m.C_A_xdot),
+            "g_A": sym(lambda m: m.g_A),
+            "u": sym(lambda m: m.u),
+            "pinocchio_at_q0": operational if operational is not None else operational_reason,
+            "note": "symbolic B_A, C_A xdot, g_A in q (x = p_E(q)); numbers at q, dq = 0",
+        },
+    }
+
+
+def _limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits per velocity coordinate (continuous joints: -inf, inf)."""
+    lower, upper = np.full(robot.nv, -np.inf), np.full(robot.nv, np.inf)
+    for joint in robot.model.joints[1:]:
+        if joint.nq == joint.nv:
+            v = slice(joint.idx_v, joint.idx_v + joint.nv)
+            q = slice(joint.idx_q, joint.idx_q + joint.nq)
+            lower[v], upper[v] = robot.q_lower[q], robot.q_upper[q]
+    return lower, upper
+
+
+def _block(label: str, value: Any) -> list[str]:
+    """A matrix, a vector or a note (a string: a skipped symbolic part) as text lines."""
+    if isinstance(value, str):
+        return [f"  {label}: {value}"]
+    if value is None:
+        return [f"  {label}: -"]
+    return _matrix_lines(label, value)
+
+
+def _bound(value: float | None, infinite: str) -> str:
+    return infinite if value is None else f"{value:g}"
+
+
+def _render_any(sections: dict[str, Any]) -> str:
+    """:func:`render_text` of a robot other than the PPP."""
+    robot = sections["robot"]
+    q_text = ", ".join(f"{n} = {v:g}" for n, v in zip(robot["joints"], sections["q"]))
+    lines = [
+        f"Model of {robot['name']!r} (report sections 1-5)",
+        f"URDF {robot['urdf']}" + (f", card {robot['card']}" if robot["card"] else ""),
+        f"end effector {robot['ee_frame']!r}, gravity g0 = {robot['gravity']} m/s^2",
+        f"numbers at q: {q_text} (dq = 0)",
+        f"symbolic: {robot['symbolic']}",
+    ]
+    dh = sections["dh_table"]
+    if dh["source"] == "urdf":
+        lines += _heading("1.2", "Joint table of the URDF (no DH table: not from a robot card)")
+        for row in dh["rows"]:
+            lines.append(
+                f"  {row['joint']:24s} {row['type']:10s} {row['parent']} -> {row['child']}: "
+                f"xyz ({row['xyz']}) rpy ({row['rpy']})"
+                + (f" axis ({row['axis']})" if row["axis"] else "")
+            )
+    else:
+        lines += _heading("1.2", "DH table (standard convention, m and rad)")
+        lines.append(f"  {'':5}{'theta':>14}{'alpha':>10}{'a':>8}  d")
+        for row in dh["rows"]:
+            lines.append(
+                f"  {row['frames']:5}{row['theta_text']:>14}{row['alpha_text']:>10}"
+                f"{_cell(row['a']):>8}  {row['d_text']}"
+            )
+    limits = ", ".join(
+        f"{name} in [{_bound(low, '-inf')}, {_bound(high, 'inf')}]"
+        for name, (low, high) in dh["joint_limits"].items()
+    )
+    lines.append(f"  joint limits [m or rad]: {limits}")
+
+    kin = sections["direct_kinematics"]
+    lines += _heading("1.3", "Direct kinematics (frames in the base frame)")
+    if isinstance(kin["symbolic"], str):
+        lines.append(f"  symbolic: {kin['symbolic']}")
+        matrices = kin["at_q0_pinocchio"]
+    else:
+        matrices = kin["symbolic"]
+    for key, matrix in matrices.items():
+        lines += [*_matrix_lines(key, matrix), ""]
+    lines.pop()
+
+    ik = sections["inverse_kinematics"]
+    lines += _heading("1.4", "Inverse kinematics of the end-effector position")
+    for key, value in ik["closed_form"].items():
+        lines.append(f"  {key} = {value}")
+    lines.append(f"  method: {ik['method']}")
+    count = len(ik["solutions"])
+    lines.append(f"  target p_E(q) = {ik['target']}: {count} solution(s) in the box")
+    for solution in ik["solutions"]:
+        pairs = zip(robot["joints"], solution)
+        lines.append("    " + ", ".join(f"{n} = {v:.6g}" for n, v in pairs))
+    lines += _matrix_lines("R_E", ik["ee_rotation"])
+
+    diff = sections["differential_kinematics"]
+    lines += _heading("1.5", "Differential kinematics at q")
+    lines += _block("J_P (symbolic)", diff["position_jacobian"])
+    lines.append("")
+    lines += _block("J", diff["geometric_jacobian_at_q0"])
+    lines.append("")
+    lines += _block("J_A", diff["analytical_jacobian_at_q0"])
+
+    kinetic = sections["kinetic_energy"]
+    lines += _heading("2.1", "Kinetic energy")
+    lines.append(
+        "  masses [kg]: "
+        + ", ".join(f"{link} {m:g}" for link, m in zip(kinetic["links"], kinetic["masses"]))
+    )
+    lines += _block("B", kinetic["B"])
+    lines.append(f"  T = {_cell(kinetic['T'])}")
+
+    potential = sections["potential_energy"]
+    lines += _heading("2.2", "Potential energy")
+    lines.append(f"  g0 = {potential['g0']} m/s^2")
+    lines.append(f"  U = {_cell(potential['U'])}   (at q: {potential['U_at_q0']:g} J)")
+
+    lagrangian = sections["lagrangian"]
+    lines += _heading("3.2", "Lagrangian formulation")
+    for key in ("B", "C", "g", "tau"):
+        lines += [*_block(key, lagrangian[key]), ""]
+    lines.pop()
+
+    rne = sections["rne"]
+    lines += _heading("4.2", "RNE formulation (Pinocchio RNEA) at q")
+    for key, label in (("B", "B"), ("C_dq", "C dq"), ("g", "g"), ("tau", "tau")):
+        lines += [*_block(label, rne[key]), ""]
+    lines.pop()
+
+    ops = sections["operational_space"]
+    lines += _heading("5.2", "Operational space dynamic model (position task)")
+    lines.append("  B_A(x) x'' + C_A(x, x') x' + g_A(x) = u - u_e")
+    for key, label in (("B_A", "B_A"), ("g_A", "g_A")):
+        lines += [*_block(label, ops[key]), ""]
+    numbers = ops["pinocchio_at_q0"]
+    if isinstance(numbers, str):
+        lines.append(f"  at q: {numbers}")
+    else:
+        lines += [*_block("B_A(q)", numbers["B_A"]), "", *_block("g_A(q)", numbers["g_A"])]
     return "\n".join(lines)

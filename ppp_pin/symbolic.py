@@ -436,7 +436,9 @@ def to_text(expr: Any, unicode: bool = True) -> str:
         return f"{letter}{mark}{index}"
 
     text = re.sub(r"\b([a-z])(\d)_(ddot|dot)\b", rate, text)
-    text = text.replace("**2", "²").replace("*", " ")
+    superscripts = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+    text = re.sub(r"\*\*(\d+)", lambda m: m.group(1).translate(superscripts), text)
+    text = text.replace("*", " ")
     return unicodedata.normalize("NFC", text)  # d + combining dot -> ḋ (U+1E0B)
 
 
@@ -511,7 +513,11 @@ class _TrigReducer:
         if denominator != 1:
             expr = sp.cancel(numerator / denominator)
             numerator, denominator = sp.fraction(expr)
-            expr = self._polynomial(numerator) / self._polynomial(denominator)
+            numerator, denominator = self._polynomial(numerator), self._polynomial(denominator)
+            # Scale so that the denominator's leading coefficient is 1 (decimals in the text).
+            symbols = sorted(denominator.free_symbols, key=str)
+            lead = sp.Poly(denominator, *symbols).LC() if symbols else denominator
+            expr = sp.expand(numerator / lead) / sp.expand(denominator / lead)
         else:
             expr = numerator
         return expr.subs(self.back)
