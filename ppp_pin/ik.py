@@ -4,8 +4,9 @@ for any serial robot).
 :func:`inverse_all` gives the closed form for an all-prismatic robot (the position is affine
 in q, p(q) = p(0) + J q with a constant J, so q = J⁻¹ (x − p(0)) when J is square and
 invertible) and otherwise a multi-start numeric solve: damped Gauss-Newton (Levenberg-
-Marquardt) steps Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ (x − p(q)), projected on the joint box, from the box's
-middle and seeded random starts; the converged configurations are merged when they are
+Marquardt) steps Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ (x − p(q)) from the box's
+middle and seeded random starts, each revolute angle of a converged configuration then shifted
+by a multiple of 2π into the box (or the configuration dropped); they are merged when they are
 within ``merge_tol`` of each other. For a redundant robot (more joints than 3) the solutions
 form a continuum: the distinct ones found are returned, a sample of it.
 """
@@ -66,11 +67,9 @@ def _solve(
     target: np.ndarray,
     start: np.ndarray,
     frame_id: int,
-    box: tuple[np.ndarray, np.ndarray],
     tol: float,
     iterations: int,
 ) -> np.ndarray | None:
-    lower, upper = box
     angles = start.copy()
     damping = 1e-3
     error = target - _position(robot, angles, frame_id)
@@ -79,7 +78,7 @@ def _solve(
             return angles
         J = _jacobian(robot, angles, frame_id)
         step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(3), error)
-        trial = np.clip(angles + step, lower, upper)
+        trial = angles + step
         trial_error = target - _position(robot, trial, frame_id)
         if np.linalg.norm(trial_error) < np.linalg.norm(error):
             angles, error = trial, trial_error
@@ -89,6 +88,20 @@ def _solve(
             if damping > 1e3:
                 return None
     return angles if np.linalg.norm(error) < tol else None
+
+
+def _into_box(
+    angles: np.ndarray, revolute: np.ndarray, box: tuple[np.ndarray, np.ndarray], tol: float
+) -> np.ndarray | None:
+    """The solution with each revolute angle shifted by a multiple of 2π into the box, or
+    None where a joint cannot be brought inside."""
+    lower, upper = box
+    shifted = angles.copy()
+    turns = np.ceil((lower[revolute] - tol - angles[revolute]) / (2 * np.pi))
+    shifted[revolute] = angles[revolute] + 2 * np.pi * turns
+    if np.all(shifted >= lower - tol) and np.all(shifted <= upper + tol):
+        return shifted
+    return None
 
 
 def inverse_all(
@@ -132,11 +145,17 @@ def inverse_all(
                 for q in closed
                 if np.all(q >= lower - inside_tol) and np.all(q <= upper + inside_tol)
             ]
+    revolute = np.zeros(robot.nv, dtype=bool)
+    for joint in robot.model.joints[1:]:
+        if not joint.shortname().startswith("JointModelP"):
+            revolute[joint.idx_v : joint.idx_v + joint.nv] = True
     rng = np.random.default_rng(seed)
     seeds = [(lower + upper) / 2.0, *rng.uniform(lower, upper, size=(starts, robot.nv))]
     found: list[np.ndarray] = []
     for start in seeds:
-        solution = _solve(robot, target, start, frame_id, box, tol, iterations)
+        solution = _solve(robot, target, start, frame_id, tol, iterations)
+        if solution is not None:
+            solution = _into_box(solution, revolute, box, inside_tol)
         if solution is None:
             continue
         if any(np.max(np.abs(solution - other)) < merge_tol for other in found):

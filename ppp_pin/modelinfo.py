@@ -466,7 +466,7 @@ def _urdf_rows(robot: Robot) -> list[dict[str, Any]]:
         rows.append(
             {
                 "joint": joint.get("name"),
-                "type": joint.get("type"),
+                "type": "locked" if joint.get("name") in robot.locked_joints else joint.get("type"),
                 "parent": joint.find("parent").get("link"),  # type: ignore[union-attr]
                 "child": joint.find("child").get("link"),  # type: ignore[union-attr]
                 "xyz": origin.get("xyz", "0 0 0") if origin is not None else "0 0 0",
@@ -730,6 +730,11 @@ def _block(label: str, value: Any) -> list[str]:
     return _matrix_lines(label, value)
 
 
+def _expression(value: str) -> str:
+    """An expression as the report prints it, or the note of a skipped derivation as is."""
+    return value if value.startswith("skipped") else _cell(value)
+
+
 def _bound(value: float | None, infinite: str) -> str:
     return infinite if value is None else f"{value:g}"
 
@@ -806,12 +811,12 @@ def _render_any(sections: dict[str, Any]) -> str:
         + ", ".join(f"{link} {m:g}" for link, m in zip(kinetic["links"], kinetic["masses"]))
     )
     lines += _block("B", kinetic["B"])
-    lines.append(f"  T = {_cell(kinetic['T'])}")
+    lines.append(f"  T = {_expression(kinetic['T'])}")
 
     potential = sections["potential_energy"]
     lines += _heading("2.2", "Potential energy")
     lines.append(f"  g0 = {potential['g0']} m/s^2")
-    lines.append(f"  U = {_cell(potential['U'])}   (at q: {potential['U_at_q0']:g} J)")
+    lines.append(f"  U = {_expression(potential['U'])}   (at q: {potential['U_at_q0']:g} J)")
 
     lagrangian = sections["lagrangian"]
     lines += _heading("3.2", "Lagrangian formulation")
