@@ -318,3 +318,20 @@ def test_bad_robot_specs():
         robots.resolve_robot("rrp", ee="tool9")
     with pytest.raises(ValueError, match="built-in name"):
         robots.resolve_robot(5)
+
+
+def test_readme_card_works(tmp_path):
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", readme, flags=re.S)
+    assert blocks, "the README shows a robot card"
+    path = tmp_path / "rp.toml"
+    path.write_text(blocks[0])
+    card = cards.load_card(path)
+    robot = robots.resolve_robot(path)
+    assert robot.joint_names == ["q1", "d2"] and robot.effort_limit.tolist() == [20.0, 100.0]
+    q = np.array([0.7, 0.25])
+    np.testing.assert_allclose(
+        kinematics.forward(robot, q), cards.card_dh_chain(card, q)["ee"], atol=1e-12
+    )
