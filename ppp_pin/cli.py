@@ -90,16 +90,22 @@ def _robot_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _is_file(path: str) -> bool:
+    try:
+        return "\0" not in path and Path(path).expanduser().is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _resolve(args: argparse.Namespace):  # -> Robot (imported lazily: nothing heavy at start)
     from ppp_pin import robots
     from ppp_pin.errors import FrameNotFoundError
 
     spec = args.robot
-    known = spec is None or spec in robots.builtin_robots() or any(c in spec for c in "/.\0")
-    if not known:
+    if spec is not None and spec not in robots.builtin_robots() and not _is_file(spec):
         raise UsageError(
-            f"unknown robot {spec!r}; built-in robots: {', '.join(robots.builtin_robots())} "
-            "(or a URDF file or a robot card .toml)"
+            f"unknown robot {spec!r}: not a built-in robot "
+            f"({', '.join(robots.builtin_robots())}) and not a URDF or robot card (.toml) file"
         )
     try:
         return robots.resolve_robot(spec, ee=args.ee)
@@ -182,6 +188,8 @@ def _cmd_urdf(card_path: str, output: str | None) -> int:
     from ppp_pin import cards
     from ppp_pin._files import write_text
 
+    if not _is_file(card_path):
+        raise UsageError(f"no robot card {card_path!r} (a .toml file)")
     text = cards.card_to_urdf(cards.load_card(card_path))
     if output is None:
         sys.stdout.write(text)

@@ -39,6 +39,14 @@ def default_q(robot: Robot) -> np.ndarray:
     return values
 
 
+def _q_text(q: Any) -> str:
+    """``0`` for the zero configuration (as the report writes it), else ``(0.1, 0, 0.05)``."""
+    values = [float(v) for v in q]
+    if not any(values):
+        return "0"
+    return "(" + ", ".join(f"{v:g}" for v in values) + ")"
+
+
 def _is_report_ppp(robot: Robot) -> bool:
     """The report's PPP (or a copy with other inertias): its DH frames and joints d1, d2, d3."""
     frames = kinematics.PPP_DH_FRAMES.values()
@@ -250,7 +258,8 @@ def model_sections(
         },
         "rne": {
             "section": "4.2",
-            "source": "Pinocchio RNEA at q = 0: g = tau(q,0,0), C dq = tau(q,dq,0) - g, "
+            "source": f"Pinocchio RNEA at q = {_q_text(q0)}: g = tau(q,0,0), "
+            "C dq = tau(q,dq,0) - g, "
             "B e_i = tau(q,0,e_i) - g",
             "B": _numeric(rne.B),
             "C_dq": _numeric(rne.C_dq),
@@ -356,7 +365,9 @@ def render_text(sections: dict[str, Any]) -> str:
     lines.append(f"  ({ik['note']})")
 
     diff = sections["differential_kinematics"]
-    lines += _heading("1.5", "Differential kinematics at q = 0 (J_A = T_A(phi)^-1 J, ZYZ angles)")
+    at = _q_text(sections.get("q", [0.0]))
+    title = f"Differential kinematics at q = {at} (J_A = T_A(phi)^-1 J, ZYZ angles)"
+    lines += _heading("1.5", title)
     lines += _matrix_lines("J", diff["geometric_jacobian_at_q0"])
     lines.append("")
     lines += _matrix_lines("J_A", diff["analytical_jacobian_at_q0"])

@@ -194,11 +194,32 @@ def test_model_of_the_ppp_by_name_is_the_report(capsys, ppp_sections):
     assert json.loads(out) == json.loads(json.dumps(ppp_sections))
 
 
+def test_model_of_the_ppp_at_q(capsys):
+    q = [0.1, 0.0, 0.05]
+    status, out, _ = _run(capsys, "model", "--robot", "ppp", "--q", "0.1,0,0.05", "--json")
+    assert status == 0
+    sections = json.loads(out)
+    assert sections["q"] == q
+    robot = robots.resolve_robot("ppp")
+    T = kinematics.forward(robot, q)
+    np.testing.assert_allclose(
+        sections["inverse_kinematics"]["ee_position_at_q0"], T[:3, 3], atol=1e-12
+    )
+    # B and g of the PPP are constant, the frames move with q: B_T_E at q is FK at q.
+    np.testing.assert_allclose(
+        sections["direct_kinematics"]["at_q0_pinocchio"]["B_T_E"], T, atol=1e-12
+    )
+    assert "at q = (0.1, 0, 0.05)" in sections["rne"]["source"]
+
+
 def test_model_bad_usage(capsys):
     assert _run(capsys, "model", "--robot", "rrp", "--q", "1,2")[0] == 2
     assert _run(capsys, "model", "--robot", "rrp", "--q", "a,b,c")[0] == 2
     status, _, err = _run(capsys, "model", "--robot", "scara")
-    assert status == 2 and "built-in robots: ppp, link1dof, rrp, rpr, ur5, panda" in err
+    assert status == 2 and "not a built-in robot (ppp, link1dof, rrp, rpr, ur5, panda)" in err
+    status, _, err = _run(capsys, "list", "--robot", "no/such.urdf")
+    assert status == 2 and "'no/such.urdf'" in err
+    assert _run(capsys, "urdf", "no/such.toml")[0] == 2
     status, _, err = _run(capsys, "model", "--robot", "rrp", "--ee", "tool9")
     assert status == 2 and "frames are" in err
 
