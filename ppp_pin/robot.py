@@ -27,6 +27,7 @@ __all__ = [
     "angles_from_q",
     "configuration",
     "data_dir",
+    "effort_limit_notes",
     "example_robot_data_dir",
     "load_robot",
     "q_from_angles",
@@ -178,6 +179,18 @@ def _velocity_names(model: pin.Model) -> list[str]:
     for name, joint in zip(model.names[1:], model.joints[1:]):
         names.extend([name] * joint.nv)
     return names
+
+
+def effort_limit_notes(robot: Robot) -> list[str]:
+    """A note for a result's notes when some joints have no effort limit in the URDF (0 or
+    absent): they are not saturated, rather than held at a zero torque."""
+    names = robot.unlimited_effort_joints
+    if not names:
+        return []
+    return [
+        f"effort limits: the URDF gives none for joint(s) {', '.join(names)} (effort 0 or "
+        "absent): their torques are not saturated"
+    ]
 
 
 def configuration(robot: Robot, q: Any, name: str = "q") -> np.ndarray:

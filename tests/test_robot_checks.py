@@ -9,7 +9,13 @@ import pytest
 
 from ppp_pin import dynamics, kinematics, load_robot
 from ppp_pin.errors import DimensionError, InvalidArgumentError, URDFError
-from ppp_pin.robot import angles_from_q, configuration, q_from_angles, urdf_path
+from ppp_pin.robot import (
+    angles_from_q,
+    configuration,
+    effort_limit_notes,
+    q_from_angles,
+    urdf_path,
+)
 from ppp_pin.sim import simulate
 
 PPP = urdf_path("ppp").read_text()
@@ -38,6 +44,11 @@ def test_effort_zero_or_absent_is_no_limit(tmp_path):
     robot = load_robot(_write(tmp_path, text))
     assert robot.effort_limit.tolist() == [np.inf, np.inf, 50.0]
     assert robot.unlimited_effort_joints == ["d1", "d2"]
+    assert effort_limit_notes(robot) == [
+        "effort limits: the URDF gives none for joint(s) d1, d2 (effort 0 or absent): their "
+        "torques are not saturated"
+    ]
+    assert effort_limit_notes(load_robot()) == []
 
     class Push:
         def reset(self):
