@@ -569,7 +569,8 @@ class ChainModel:
 def _motion_subspace(joint: Any) -> np.ndarray:
     """The 1-DoF joint's axis twist S (6,), linear part first, in the joint frame."""
     joint_data = joint.createData()
-    joint.calc(joint_data, np.zeros(joint.nq))
+    neutral = np.array([1.0, 0.0]) if joint.nq == 2 else np.zeros(joint.nq)  # continuous: θ = 0
+    joint.calc(joint_data, neutral)
     return np.asarray(joint_data.S, dtype=float).reshape(6)
 
 
@@ -585,11 +586,11 @@ def symbolic_skip_reason(model: Any) -> str | None:
             f"skipped: the symbolic derivation is done for up to {MAX_SYMBOLIC_JOINTS} moving "
             f"joints, this robot has {len(moving)} (the numeric quantities are given)"
         )
-    odd = [name for name, joint in moving if joint.nv != 1 or joint.nq != 1]
+    odd = [name for name, joint in moving if joint.nv != 1]
     if odd:
         return (
-            f"skipped: joint(s) {odd} are not revolute or prismatic (continuous joints are "
-            "not derived symbolically; the numeric quantities are given)"
+            f"skipped: joint(s) {odd} are not revolute, continuous or prismatic "
+            "(the numeric quantities are given)"
         )
     return None
 

@@ -236,3 +236,17 @@ def test_robots_and_urdf_commands(capsys, tmp_path):
     bad.write_text("name = 'x'\n[[joints]]\nname = 'j'\ntype = 'screw'\n")
     status, _, err = _run(capsys, "urdf", str(bad))
     assert status == 1 and "joints[0] lacks the key 'limits'" in err
+
+
+def test_continuous_joint_is_derived_in_its_angle(tmp_path):
+    path = tmp_path / "continuous.urdf"
+    text = (data_dir() / "link1dof.urdf").read_text()
+    path.write_text(text.replace('type="revolute"', 'type="continuous"', 1))
+    robot = robots.resolve_robot(path)
+    assert (robot.nq, robot.nv) == (2, 1)
+    chain = symbolic.derive_chain(robot, {"B_T_E": "ee"})
+    B, g = _numeric(chain.B, chain), _numeric(chain.g, chain)
+    for theta in RNG.uniform(-np.pi, np.pi, 5):
+        np.testing.assert_allclose(B(theta, 0.0), dynamics.mass_matrix(robot, [theta]), atol=1e-9)
+        g_rnea = dynamics.gravity(robot, [theta])
+        np.testing.assert_allclose(np.ravel(g(theta, 0.0)), g_rnea, atol=1e-9)
