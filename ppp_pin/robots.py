@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ppp_pin._files import write_text
 from ppp_pin.cards import Card, card_to_urdf, load_card
 from ppp_pin.errors import InvalidArgumentError, URDFError
 from ppp_pin.robot import Robot, data_dir, example_robot_data_dir, load_robot
@@ -124,11 +125,7 @@ def card_urdf_path(card: Card) -> Path:
             if path.is_file() and path.read_text(encoding="utf-8") == text:
                 return path
             folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-            with tempfile.NamedTemporaryFile(
-                "w", encoding="utf-8", dir=folder, suffix=".tmp", delete=False
-            ) as handle:
-                handle.write(text)
-            os.replace(handle.name, path)
+            write_text(path, text)  # beside, then renamed: never a half-written file
             return path
         except OSError:
             continue
