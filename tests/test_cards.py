@@ -335,3 +335,12 @@ def test_readme_card_works(tmp_path):
     np.testing.assert_allclose(
         kinematics.forward(robot, q), cards.card_dh_chain(card, q)["ee"], atol=1e-12
     )
+
+
+def test_ppp_card_gives_the_report_sections():
+    from ppp_pin import modelinfo
+
+    from_card = modelinfo.model_sections(robots.resolve_robot(data_dir() / "ppp.toml"))
+    reference = modelinfo.model_sections()
+    assert from_card["robot"].pop("urdf") != reference["robot"].pop("urdf")
+    assert from_card == reference
