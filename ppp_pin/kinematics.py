@@ -127,7 +127,7 @@ def frame_transforms(robot: Robot, q: Any) -> dict[str, np.ndarray]:
 
     Only for a robot that carries the report's DH frames (the packaged PPP).
     """
-    q = _validate.vector("q", q, robot.nq)
+    q = _validate.configuration(robot, q)
     missing = [frame for frame in PPP_DH_FRAMES.values() if not robot.model.existFrame(frame)]
     if missing:
         raise FrameNotFoundError(
@@ -286,7 +286,7 @@ def inverse_numeric(
             (the message gives the remaining error).
     """
     position, rotation = _target(target)
-    q = robot.neutral() if q0 is None else _validate.vector("q0", q0, robot.nq)
+    q = robot.neutral() if q0 is None else _validate.configuration(robot, q0)
     max_step = _validate.positive_scalar("max_step", max_step)
     lower, upper = robot.q_lower, robot.q_upper
     state = RobotState(robot, q, frame=frame)

@@ -64,7 +64,9 @@ class RobotState:
         robot: the robot (model, data, end-effector frame).
         frame_id: the frame the end-effector members refer to (the robot's ``ee_frame``
             unless another ``frame`` name was given).
-        q: joint positions [m or rad], (nq,).
+        q: joint positions [m or rad], Pinocchio's configuration (nq,): built from nv joint
+            values (a continuous joint's angle [rad]) or a valid nq-configuration
+            (:func:`ppp_pin.robot.configuration`).
         dq: joint velocities [m/s or rad/s], (nv,).
         h_e: the force the end effector exerts on the environment [N], (3,), as its sensor
             measures it (zeros in free motion).
@@ -138,7 +140,7 @@ class RobotState:
         """
         if check:
             robot = self.robot
-            q = _validate.vector("q", q, robot.nq)
+            q = _validate.configuration(robot, q)
             dq = np.zeros(robot.nv) if dq is None else _validate.vector("dq", dq, robot.nv)
             h_e = _NO_FORCE if h_e is None else _validate.vector("h_e", h_e, 3)
         self.q = q
