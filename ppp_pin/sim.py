@@ -483,7 +483,7 @@ class _Checks:
         )
 
 
-def _checked_torque(tau: Any, nv: int, t: float) -> np.ndarray:
+def _checked_command(tau: Any, nv: int, t: float) -> np.ndarray:
     """The controller's τ as a float (nv,) array, or a DimensionError naming what it gave."""
     try:
         array = np.asarray(tau, dtype=float)
@@ -575,7 +575,7 @@ def simulate(
                 state.set_force(force, check=False)
             tau = controller.command(t, state)
             if type(tau) is not np.ndarray or tau.shape != step:
-                tau = _checked_torque(tau, nv, t)
+                tau = _checked_command(tau, nv, t)
             log.cmd[k] = tau
             if saturation and not _within(tau, saturation):
                 tau = np.minimum(np.maximum(tau, -limit), limit)
