@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin import _validate
+from ppp_pin import _validate, linalg
 from ppp_pin.errors import InvalidArgumentError
 
 __all__ = [
@@ -27,6 +27,9 @@ __all__ = [
 
 #: |RᵀR − I| accepted by :func:`euler_zyz` as a rotation matrix.
 ROTATION_TOL = 1e-6
+
+_IDENTITY = np.eye(3)
+_IDENTITY.setflags(write=False)
 
 
 def rotation_zyz(angles: Any) -> np.ndarray:
@@ -51,7 +54,7 @@ def rotation_zyz(angles: Any) -> np.ndarray:
 
 def _check_rotation(R: np.ndarray) -> None:
     """Raise unless R (3, 3) is a rotation matrix: RᵀR = I within :data:`ROTATION_TOL`, det +1."""
-    orthogonality = float(np.abs(R.T.dot(R) - np.eye(3)).max())
+    orthogonality = float(np.abs(R.T.dot(R) - _IDENTITY).max())
     (a, b, c), (d, e, f), (g, h, i) = R.tolist()
     determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     if orthogonality > ROTATION_TOL or determinant < 0.0:
@@ -111,7 +114,7 @@ def T_zyz(angles: Any) -> np.ndarray:
 def T_zyz_inverse(angles: Any, damping: float) -> np.ndarray:
     """T(φ)⁺ = Tᵀ (T Tᵀ + λ² I)⁻¹, λ = ``damping``: T(φ)⁻¹ away from sin θ = 0, bounded at it."""
     T = T_zyz(angles)
-    return T.T.dot(np.linalg.inv(T.dot(T.T) + damping**2 * np.eye(3)))
+    return linalg.solve(T.dot(T.T) + damping**2 * _IDENTITY, T).T  # (T Tᵀ + λ² I) is symmetric
 
 
 def T_zyz_dot(angles: Any, rates: Any) -> np.ndarray:

@@ -269,14 +269,19 @@ class _Plant:
         self.dt_vector = np.full(robot.nv, settings.dt)  # the same products as the scalar
         self.environment = environment
         self.additive = _additive(robot.model)
-        self.rk4 = settings.integrator == "rk4"
         self.stage = RobotState(robot, robot.neutral())  # RK4's intermediate states
+        #: ``step(state, tau, q_next, dq_next)``: (q, q̇) at t + dt from ``state`` under the
+        #: held τ, written into the log's rows ``q_next``, ``dq_next``.
+        self.step = self._rk4_step if settings.integrator == "rk4" else self._euler_step
 
-    def step(self, state: RobotState, tau: np.ndarray, q_next: np.ndarray, dq_next: np.ndarray):
-        """(q, q̇) at t + dt from ``state`` under τ, into the rows ``q_next``, ``dq_next``."""
-        if self.rk4:
-            q_next[:], dq_next[:] = self._rk4(state, tau)
-            return
+    def _rk4_step(
+        self, state: RobotState, tau: np.ndarray, q_next: np.ndarray, dq_next: np.ndarray
+    ) -> None:
+        q_next[:], dq_next[:] = self._rk4(state, tau)
+
+    def _euler_step(
+        self, state: RobotState, tau: np.ndarray, q_next: np.ndarray, dq_next: np.ndarray
+    ) -> None:
         dt = self.dt_vector  # semi-implicit Euler: q̇ + dt q̈, then q + dt q̇_next
         np.multiply(state.forward_dynamics(tau), dt, out=dq_next)
         dq_next += state.dq
