@@ -286,7 +286,8 @@ class _Plant:
         np.multiply(state.forward_dynamics(tau), dt, out=dq_next)
         dq_next += state.dq
         if self.additive:
-            np.add(state.q, dq_next * dt, out=q_next)
+            np.multiply(dq_next, dt, out=q_next)
+            q_next += state.q
         else:
             q_next[:] = pin.integrate(self.model, state.q, dq_next * dt)
 
@@ -567,27 +568,27 @@ def simulate(
     log.q[0], log.dq[0] = state.q, state.dq
     controller.reset(log.t)
     rows, nv, dt, stops = len(log.t), robot.nv, settings.dt, monitor.bounds
-    step = (nv,)
-    q, dq = log.q[0], log.dq[0]  # row views: the state of row k; step k writes row k + 1
+    step, q_log, dq_log, x_log, cmd_log = (nv,), log.q, log.dq, log.x, log.cmd
+    q, dq = q_log[0], dq_log[0]  # row views: the state of row k; step k writes row k + 1
     k = complete = 0  # the row in progress (its state logged); the rows with their torque too
     try:
         for k in range(rows):
             t = k * dt
             state.update(q, dq, check=False)
-            log.x[k] = x = state.position
+            x_log[k] = x = state.position
             if environment is not None and (force := environment.contact_force(x)) is not None:
                 log.h_e[k] = force
                 state.set_force(force, check=False)
             tau = controller.command(t, state)
             if type(tau) is not np.ndarray or tau.shape != step:
                 tau = _checked_command(tau, nv, t)
-            log.cmd[k] = tau
+            cmd_log[k] = tau
             if saturation and not _within(tau, saturation):
                 tau = np.minimum(np.maximum(tau, -limit), limit)
             complete = k + 1
             if complete == rows:
                 break
-            q, dq = log.q[complete], log.dq[complete]
+            q, dq = q_log[complete], dq_log[complete]
             plant.step(state, tau, q, dq)
             if stops and not _within(q, stops):  # "stop": a runaway first, else the end stop
                 if not _within(dq, runaway):
