@@ -28,8 +28,13 @@ def _parser() -> argparse.ArgumentParser:
         description="Kinematics, dynamics and control of the report's PPP robot on Pinocchio.",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
+    parser.add_argument("--version", action="version", version=f"ppp-pin {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     commands.add_parser("list", help="names, report section and figure of every experiment")
+    show = commands.add_parser(
+        "show", help="every settable key of an experiment, its default, unit and meaning"
+    )
+    show.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
     model = commands.add_parser(
         "model", help="report sections 1-5: kinematics, energies, B, C, g, tau, B_A, g_A"
     )
@@ -59,6 +64,18 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _version() -> str:
+    """The installed distribution's version (the source tree's when not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ppp-pin")
+    except PackageNotFoundError:
+        from ppp_pin import __version__
+
+        return f"{__version__} (not installed)"
+
+
 def _parse_overrides(items: Sequence[str]) -> dict[str, object]:
     overrides: dict[str, object] = {}
     for item in items:
@@ -82,10 +99,20 @@ def _check_names(names: Sequence[str]) -> None:
 
 def _cmd_list() -> int:
     from ppp_pin import experiments
+    from ppp_pin.plotting import LAST_REPORT_SECTION
 
     for spec in experiments.specs():
         figures = ", ".join(str(f) for f in spec.figures) or "-"
-        print(f"{spec.name:34s} §{spec.section:<3d} fig. {figures:8s} {spec.title}")
+        section = f"§{spec.section}" if spec.section <= LAST_REPORT_SECTION else "extra"
+        print(f"{spec.name:34s} {section:5s} fig. {figures:8s} {spec.title}")
+    return 0
+
+
+def _cmd_show(name: str) -> int:
+    from ppp_pin import experiments_help
+
+    _check_names([name])
+    print(experiments_help.render(name))
     return 0
 
 
@@ -107,7 +134,19 @@ def _cmd_run(names: Sequence[str], out: str, overrides: dict[str, object], plot:
         result = experiments.run(name, **overrides)
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
+        _print_summary(result)
     return 0
+
+
+def _print_summary(result: object) -> None:
+    """The run's summary line on stdout, its warnings on stderr."""
+    from ppp_pin import run_summary
+
+    summary = run_summary.summarize(result)  # type: ignore[arg-type]
+    for line in summary.lines():
+        print(f"  {line}")
+    for warning in summary.warnings():
+        print(f"ppp-pin: warning: {warning}", file=sys.stderr)
 
 
 def _cmd_report(out: str, progress: bool) -> int:
@@ -140,6 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "list":
             return _cmd_list()
+        if args.command == "show":
+            return _cmd_show(args.name)
         if args.command == "model":
             return _cmd_model(args.json)
         if args.command == "run":

@@ -1,0 +1,195 @@
+"""What each settable key of an experiment means: unit and meaning, for ``ppp-pin show``.
+
+:func:`describe` lists every field of ``experiments.config(name)`` (the keys ``--set`` and the
+keyword overrides of :func:`ppp_pin.experiments.run` accept) with its default, its unit and
+its meaning. Units follow the report's notation; where a key's unit depends on the law (a
+gain K_P is a stiffness [N/m] in a PD law but a squared frequency [1/s²] in an inverse-dynamics
+law, which multiplies it by the model's inertia), :data:`BY_CONFIG` gives it per configuration
+class.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from ppp_pin.errors import ExperimentError
+
+__all__ = ["BY_CONFIG", "FIELDS", "FieldHelp", "describe", "render"]
+
+#: field name -> (unit, meaning), for every field of every experiment's configuration.
+FIELDS: dict[str, tuple[str, str]] = {
+    "duration": ("s", "simulated time"),
+    "dt": ("s", "fixed step of the simulation and of the digital controller"),
+    "integrator": ("-", '"euler" (semi-implicit Euler) or "rk4"'),
+    "joint_limits": (
+        "-",
+        '"stop" (rigid end stops), "record" (run through, record the excursion) or "error"',
+    ),
+    "torque_limit": ("N or N m", "saturation of every joint; null: each joint's URDF effort"),
+    "q_d": ("m", "joint set point (d1, d2, d3)"),
+    "Kp": ("N/m", "proportional gain K_P"),
+    "Kd": ("N s/m", "derivative gain K_D"),
+    "gravity_compensation": ("-", "true: the law adds g(q)"),
+    "amplitude": ("m", "amplitude A of the reference q_d = A sin(ω t), per joint"),
+    "omega": ("rad/s", "angular frequency ω of the sinusoidal reference"),
+    "times": ("s", "instants of the waypoints, strictly increasing"),
+    "qk1": ("m", "waypoints of joint d1 at `times`"),
+    "qk2": ("m", "waypoints of joint d2 at `times`"),
+    "qk3": ("m", "waypoints of joint d3 at `times`"),
+    "velocities": (
+        "-",
+        'spline velocities at the via points: "continuous" (continuous accelerations) or '
+        '"heuristic" (zero where the slope changes sign)',
+    ),
+    "mass_scale": ("-", "factor on every link's mass and inertia in the law's model (1: exact)"),
+    "offset": ("rad", "mean of the reference q_d = offset + A sin(ω t)"),
+    "Lambda": ("1/s", "Λ of the sliding surface σ = ė + Λ e"),
+    "KD": ("N m s/rad", "gain K_D on the sliding variable σ"),
+    "Gamma": ("θ²/(N m s)", "adaptation gains Γ = diag(γ1, γ2, γ3)"),
+    "theta0_fraction": ("-", "initial estimates θ̂(0) = fraction × true θ"),
+    "columns": ("-", "columns of Pinocchio's joint-torque regressor that are estimated"),
+    "x_0": ("m", "initial end-effector position"),
+    "x_d": ("m", "desired end-effector position"),
+    "x_waypoints": ("m", "waypoints of x_d,x at `times`"),
+    "y_waypoints": ("m", "waypoints of x_d,y at `times`"),
+    "z_waypoints": ("m", "waypoints of x_d,z at `times`"),
+    "stiffness": ("N/m", "stiffness K of the elastic contact plane"),
+    "normal": ("-", "unit normal n of the plane, pointing into it"),
+    "rest_position": ("m", "a point x_r of the undeformed plane"),
+    "Md": ("kg", "desired inertia M_d"),
+    "Mt": ("kg", "inertia M_t of the compliant frame Σ_t"),
+    "Kdt": ("N s/m", "damping K_Dt of the compliant frame"),
+    "Kpt": ("N/m", "stiffness K_Pt of the compliant frame"),
+    "f_d": ("N", "desired contact force f_d"),
+    "Kf": ("m/N", "proportional force gain K_F of C_F = K_F + K_I/s"),
+    "Ki": ("m/(N s)", "integral force gain K_I of C_F"),
+    "x_I0": ("m", "initial state x_I(0) of the force integrator; null: bumpless start"),
+    "x_d_ramp": ("s", "duration of the rest-to-rest cubic from x_0 to x_d (0: a step)"),
+    "arm": ("-", '"ur5" or "panda"'),
+    "q0": ("rad", "start configuration, one angle per joint"),
+    "singular_threshold": ("-", "μ_0: below μ_min = λ_min(J_A B⁻¹ J_Aᵀ) the inverse is damped"),
+    "min_sin_theta": ("-", "smallest |sin θ| of the ZYZ angles a pose reference may reach"),
+    "waypoints": ("m, rad", "pose waypoints (x, y, z [m], φ, θ, ψ [rad]) at `times`"),
+    "q_posture": ("rad", "null-space posture; null: no posture term"),
+    "K_null": ("N m/rad", "stiffness of the null-space posture term"),
+    "D_null": ("N m s/rad", "damping of the null-space posture term"),
+}
+
+_ACCELERATION = {
+    "Kp": ("1/s²", "proportional gain K_P (the law multiplies it by the model's inertia)"),
+    "Kd": ("1/s", "derivative gain K_D (the law multiplies it by the model's inertia)"),
+}
+_INNER_LOOP = {
+    "Kp": ("N/m", "stiffness K_P of the inner position loop (with M_d)"),
+    "Kd": ("N s/m", "damping K_D of the inner position loop (with M_d)"),
+}
+
+#: Configuration class name -> {field: (unit, meaning)} where it differs from :data:`FIELDS`.
+BY_CONFIG: dict[str, dict[str, tuple[str, str]]] = {
+    "JointInverseDynamicsConfig": _ACCELERATION,
+    "OperationalInverseDynamicsConfig": _ACCELERATION,
+    "ArmPoseConfig": _ACCELERATION,
+    "ArmJointInverseDynamicsConfig": {
+        **_ACCELERATION,
+        "waypoints": ("rad", "joint waypoints, one configuration per time after q0"),
+    },
+    "AdmittanceConfig": {
+        "Kp": ("1/s²", "proportional gain K_P of the inner motion loop"),
+        "Kd": ("1/s", "derivative gain K_D of the inner motion loop"),
+    },
+    "ImpedanceConfig": {
+        "Kp": ("N/m", "desired stiffness K_P of the impedance"),
+        "Kd": ("N s/m", "desired damping K_D of the impedance"),
+    },
+    "ArmImpedanceConfig": {
+        "Kp": ("N/m, N m/rad", "desired stiffness K_P (positions, angles)"),
+        "Kd": ("N s/m, N m s/rad", "desired damping K_D (positions, angles)"),
+        "Md": ("kg, kg m²", "desired inertia M_d (positions, angles)"),
+    },
+    "ForceControlConfig": _INNER_LOOP,
+    "ParallelForcePositionConfig": _INNER_LOOP,
+    "ArmForceConfig": {
+        **_INNER_LOOP,
+        "Md": ("kg, kg m²", "desired inertia M_d of the inner loop (positions, angles)"),
+        "f_d": ("N", "desired force along the table's normal"),
+    },
+    "AdaptivePPPConfig": {
+        "KD": ("N s/m", "gain K_D on the sliding variable σ"),
+        "Gamma": ("kg²/(N s)", "adaptation gains Γ = diag(γ1, γ2, γ3) of the three masses"),
+    },
+    "Adaptive1DoFConfig": {"amplitude": ("rad", "amplitude A of q_d = offset + A sin(ω t)")},
+}
+
+
+@dataclass(frozen=True)
+class FieldHelp:
+    """One settable key: its name, default (JSON text), unit and meaning."""
+
+    name: str
+    default: str
+    unit: str
+    meaning: str
+
+
+def _lookup(config_class: str, name: str) -> tuple[str, str]:
+    specific = BY_CONFIG.get(config_class, {})
+    if name in specific:
+        return specific[name]
+    if name not in FIELDS:
+        raise KeyError(f"{config_class}.{name} has no unit and meaning in ppp_pin.experiments_help")
+    return FIELDS[name]
+
+
+def _json(value: Any) -> str:
+    try:
+        return json.dumps(value)
+    except TypeError:
+        return repr(value)
+
+
+def describe(name: str) -> list[FieldHelp]:
+    """Every settable key of experiment ``name`` with its default, unit and meaning.
+
+    Raises:
+        ExperimentError: an unknown experiment (the message lists the valid names).
+    """
+    from ppp_pin import experiments
+
+    config = experiments.config(name)
+    cls = type(config).__name__
+    out = []
+    for field in dataclasses.fields(config):
+        unit, meaning = _lookup(cls, field.name)
+        out.append(FieldHelp(field.name, _json(getattr(config, field.name)), unit, meaning))
+    return out
+
+
+def render(name: str) -> str:
+    """:func:`describe` as an aligned text table, headed by the experiment's title."""
+    from ppp_pin import experiments
+    from ppp_pin.plotting import LAST_REPORT_SECTION
+
+    spec = experiments.get(name)
+    rows = describe(name)
+    if not rows:
+        raise ExperimentError(f"experiment {name!r} has no settable keys")
+    key_width = max(len(r.name) for r in rows)
+    default_width = min(40, max(len(r.default) for r in rows))
+    unit_width = max(len(r.unit) for r in rows)
+    lines = [
+        f"{name}: " + (f"§{spec.section} " if spec.section <= LAST_REPORT_SECTION else "")
+        + spec.title,
+        "set with --set KEY=VALUE; values as JSON (2.0, [0, 0.1, 0.2], null, true), strings"
+        " bare (integrator=rk4)",
+        "",
+        f"{'key':{key_width}s}  {'default':{default_width}s}  {'unit':{unit_width}s}  meaning",
+    ]
+    for r in rows:
+        lines.append(
+            f"{r.name:{key_width}s}  {r.default:{default_width}s}  {r.unit:{unit_width}s}  "
+            f"{r.meaning}"
+        )
+    return "\n".join(lines)
