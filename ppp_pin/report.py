@@ -12,6 +12,7 @@ from __future__ import annotations
 import html
 import json
 import os
+import re
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -23,6 +24,7 @@ import numpy as np
 
 from ppp_pin._files import output_directory, write_text
 from ppp_pin.errors import ResultFileError
+from ppp_pin.plotting import LAST_REPORT_SECTION
 
 __all__ = ["ReportOutcome", "build_report"]
 
@@ -97,6 +99,36 @@ def _e(value: Any) -> str:
     return html.escape(str(value))
 
 
+_LONG_NUMBER = re.compile(
+    r"(?<![\w.])-?\d+\.\d+(?:[eE][-+]?\d+)?(?![\w.])|(?<![\w.])-?\d+[eE][-+]?\d+"
+)
+
+_NEGATIVE_ZERO = re.compile(r"(?<![\w.])-0(?![\w.])")
+
+
+def _numbers(value: Any) -> str:
+    """Any value for a table cell, every number in it to 6 significant digits.
+
+    Numbers, numpy arrays and (nested) lists or tuples as ``(a, b)`` / ``((a, b), (c, d))``;
+    in a string, every decimal number it contains is rewritten to 6 significant digits.
+    """
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (bool, np.bool_)) or value is None:
+        return str(value)
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value) + 0.0:.6g}"  # + 0.0: -0.0 reads 0
+    if isinstance(value, (list, tuple)):
+        return "(" + ", ".join(_numbers(v) for v in value) + ")"
+    if isinstance(value, dict):
+        return ", ".join(f"{k}: {_numbers(v)}" for k, v in value.items())
+    return _NEGATIVE_ZERO.sub(
+        "0", _LONG_NUMBER.sub(lambda m: f"{float(m.group(0)) + 0.0:.6g}", str(value))
+    )
+
+
 def _format(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
@@ -146,7 +178,7 @@ def _table(header: Sequence[str], rows: Iterable[Sequence[Any]], cls: str = "") 
 def _model_html(sections: dict[str, Any]) -> str:
     dh = sections["dh_table"]
     parts = ['<section id="model"><h2>Sections 1-5: the model</h2>']
-    parts.append("<h3>1.2 DH table</h3>")
+    parts.append('<h3 id="s1-2">1.2 DH table</h3>')
     parts.append(
         _table(
             ["frames", "θ", "α", "a [m]", "d [m]"],
@@ -164,11 +196,11 @@ def _model_html(sections: dict[str, Any]) -> str:
     )
     limits = ", ".join(f"{k} ∈ [{v[0]}, {v[1]}]" for k, v in dh["joint_limits"].items())
     parts.append(f"<p>Joint limits [m]: {_e(limits)}</p>")
-    parts.append("<h3>1.3 Direct kinematics</h3>")
+    parts.append('<h3 id="s1-3">1.3 Direct kinematics</h3>')
     for key, matrix in sections["direct_kinematics"]["symbolic"].items():
         parts.append(_math_matrix(key, matrix))
     ik = sections["inverse_kinematics"]
-    parts.append("<h3>1.4 Inverse kinematics</h3>")
+    parts.append('<h3 id="s1-4">1.4 Inverse kinematics</h3>')
     for key, expression in ik["closed_form"].items():
         parts.append(_math_line(key, expression))
     parts.append(_math_matrix("R_E", ik["ee_rotation"]))
@@ -180,24 +212,24 @@ def _model_html(sections: dict[str, Any]) -> str:
         )
     parts.append(f"<p>{_e(ik['note'])}</p>")
     dk = sections["differential_kinematics"]
-    parts.append("<h3>1.5 Differential kinematics</h3>")
+    parts.append('<h3 id="s1-5">1.5 Differential kinematics</h3>')
     parts.append(_math_matrix("J (q = 0)", dk["geometric_jacobian_at_q0"]))
     parts.append(_math_matrix("J_A (q = 0)", dk["analytical_jacobian_at_q0"]))
     ke = sections["kinetic_energy"]
-    parts.append("<h3>2.1 Kinetic energy</h3>")
+    parts.append('<h3 id="s2-1">2.1 Kinetic energy</h3>')
     parts.append(f"<p>Link masses [kg]: {_e(', '.join(_format(m) for m in ke['masses']))}</p>")
     for i, (p, J) in enumerate(zip(ke["com_positions"], ke["partial_jacobians"]), start=1):
         parts.append(_math_matrix(f"p_l{i}", p) + _math_matrix(f"J_P{i}", J))
     parts.append(_math_matrix("B", ke["B"]))
     parts.append(_math_line("T", ke["T"]))
-    parts.append("<h3>2.2 Potential energy</h3>")
+    parts.append('<h3 id="s2-2">2.2 Potential energy</h3>')
     parts.append(_math_line("U", sections["potential_energy"]["U"]))
     lag = sections["lagrangian"]
-    parts.append("<h3>3.2 Lagrangian formulation</h3>")
+    parts.append('<h3 id="s3-2">3.2 Lagrangian formulation</h3>')
     for key in ("B", "C", "g", "tau"):
         parts.append(_math_matrix("τ" if key == "tau" else key, lag[key]))
     rne = sections["rne"]
-    parts.append("<h3>4.2 RNE formulation</h3>")
+    parts.append('<h3 id="s4-2">4.2 RNE formulation</h3>')
     parts.append(f"<p>{_e(rne['source'])}</p>")
     parts.append(
         _math_matrix("B", rne["B"])
@@ -206,23 +238,12 @@ def _model_html(sections: dict[str, Any]) -> str:
         + _math_matrix("τ", rne["tau"])
     )
     op = sections["operational_space"]
-    parts.append("<h3>5.2 Operational-space model</h3>")
+    parts.append('<h3 id="s5-2">5.2 Operational-space model</h3>')
     parts.append(f"<p>{_e(op['task'])}</p>")
     for key in ("J_A", "B_A", "C_A_xdot", "g_A", "u"):
         parts.append(_math_matrix({"C_A_xdot": "C_A ẋ"}.get(key, key), op[key]))
     parts.append(f"<p>{_e(op['note'])}</p></section>")
     return "\n".join(parts)
-
-
-def _short(value: Any) -> str:
-    """A metric for reading: numbers to 6 significant digits, lists as (a, b, c)."""
-    if isinstance(value, bool) or value is None:
-        return str(value)
-    if isinstance(value, (int, float)):
-        return f"{value:.6g}"
-    if isinstance(value, list):
-        return "(" + ", ".join(_short(v) for v in value) + ")"
-    return str(value)
 
 
 def _limits(values: Sequence[Any]) -> str:
@@ -232,15 +253,38 @@ def _limits(values: Sequence[Any]) -> str:
     return "(" + ", ".join(_format(v) for v in values) + ")"
 
 
+def _figures_text(section: int, figures: Sequence[int]) -> str:
+    """What the report shows of an experiment: its figure numbers, or why there are none."""
+    if section > LAST_REPORT_SECTION:
+        return "Beyond the report: the report has no such experiment and no figure of it"
+    if figures:
+        return "Report figure" + ("s " if len(figures) > 1 else " ") + ", ".join(
+            str(f) for f in figures
+        )
+    return f"Report figure: none numbered (the scopes of §{section} are described in its text)"
+
+
+def _caption_html(section: int, figures: Sequence[int]) -> str:
+    from ppp_pin import captions
+
+    return "".join(
+        f'<blockquote class="report-caption"><b>Report, {_e(source)}:</b> '
+        f"“{_e(text)}”</blockquote>"
+        for source, text in captions.captions_for(section, tuple(figures))
+    )
+
+
 def _experiment_html(result: Any, animate: bool) -> str:
     summary = result.summary()
     name = result.name
-    figures = ", ".join(str(f) for f in result.spec.figures) or "—"
+    section = result.spec.section
+    heading = f"§{section} " if section <= LAST_REPORT_SECTION else ""
     parts = [
         f'<section class="experiment" id="{_e(name)}">',
-        f"<h3>§{result.spec.section} {_e(result.spec.title)} <code>{_e(name)}</code></h3>",
-        f"<p>Report figure(s): {_e(figures)}. Integrator {_e(summary['integrator'])}, "
-        f"dt = {summary['dt']} s, duration {summary['duration']} s, torque limit "
+        f"<h4>{heading}{_e(result.spec.title)} <code>{_e(name)}</code></h4>",
+        f"<p>{_e(_figures_text(section, result.spec.figures))}. Integrator "
+        f"{_e(summary['integrator'])}, dt = {_e(_numbers(summary['dt']))} s, duration "
+        f"{_e(_numbers(summary['duration']))} s, torque limit "
         f"±{_e(_limits(summary['torque_limit']))}, joint limits policy "
         f"<code>{_e(summary['joint_limits'])}</code>.</p>",
     ]
@@ -259,7 +303,7 @@ def _experiment_html(result: Any, animate: bool) -> str:
     parts.append('<div class="gains">' + "".join(gains) + "</div>")
     if scalars:
         parts.append(_table(["controller", "value"], ([_e(k), _e(_format(v))] for k, v in scalars)))
-    config_rows = [[_e(k), _e(json.dumps(v))] for k, v in summary["config"].items()]
+    config_rows = [[_e(k), _e(_numbers(v))] for k, v in summary["config"].items()]
     parts.append(
         "<details><summary>configuration</summary>"
         + _table(["field", "value"], config_rows)
@@ -268,20 +312,22 @@ def _experiment_html(result: Any, animate: bool) -> str:
     if summary["environment"]:
         env = summary["environment"]
         parts.append(
-            f"<p>Environment: stiffness {env['stiffness']} N/m, normal "
-            f"{env['normal']}, rest position {env['rest_position']} m.</p>"
+            f"<p>Environment: stiffness {_e(_numbers(env['stiffness']))} N/m, normal "
+            f"{_e(_numbers(env['normal']))}, rest position "
+            f"{_e(_numbers(env['rest_position']))} m.</p>"
         )
     if summary["model_mismatch"]:
         parts.append(
-            f"<p>Model mismatch: <code>{_e(json.dumps(summary['model_mismatch']))}</code></p>"
+            f"<p>Model mismatch: <code>{_e(_numbers(summary['model_mismatch']))}</code></p>"
         )
     parts.append(
-        f'<figure><img src="{_e(name)}.png" alt="scope of {_e(name)}">'
+        f'<figure><a href="{_e(name)}.png"><img src="{_e(name)}.png" alt="scope of {_e(name)}">'
+        "</a>"
         f"<figcaption>Scope of <code>{_e(name)}</code> (files: "
         f'<a href="{_e(name)}.npz">npz</a>, <a href="{_e(name)}.json">json</a>)'
-        "</figcaption></figure>"
+        f"{_caption_html(section, result.spec.figures)}</figcaption></figure>"
     )
-    metric_rows = [[_e(k), _e(_short(v))] for k, v in summary["metrics"].items()]
+    metric_rows = [[_e(k), _e(_numbers(v))] for k, v in summary["metrics"].items()]
     parts.append(_table(["metric", "value"], metric_rows, "metrics"))
     for note in summary["notes"]:
         parts.append(f'<p class="note">{_e(note)}</p>')
@@ -307,8 +353,13 @@ def _experiment_html(result: Any, animate: bool) -> str:
             f'<iframe class="animation" data-src="{ANIMATIONS_DIR}/{_e(name)}.html" '
             f'title="meshcat animation of {_e(name)}"></iframe>'
         )
-    parts.append("</section>")
+    parts.append(f"{_BACK_TO_TOP}</section>")
     return "\n".join(parts)
+
+
+def _section_key(section: str) -> tuple[int, ...]:
+    """``"6.1"`` -> (6, 1), for sorting checks in the report's order (6.1 before 8.2)."""
+    return tuple(int(part) if part.isdigit() else 0 for part in str(section).split("."))
 
 
 def _verification_html(checks: Sequence[Any]) -> str:
@@ -317,20 +368,22 @@ def _verification_html(checks: Sequence[Any]) -> str:
             _e(c.section),
             f"<code>{_e(c.id)}</code>",
             _e(c.quantity),
-            _e(c.printed),
-            _e(c.computed),
+            _e(_numbers(c.printed)),
+            _e(_numbers(c.computed)),
             f"{c.deviation:.2e}",
             f"{c.tolerance:.0e}",
-            f'<span class="{c.status}">{_e(c.status)}</span>',
-            _e(c.evidence),
+            f'<span class="{c.status}">{_e(c.status)}</span>'
+            + (f' <a href="#{_e(c.erratum.lower())}">{_e(c.erratum)}</a>' if c.erratum else ""),
+            _e(_numbers(c.evidence)),
         ]
-        for c in checks
+        for c in sorted(checks, key=lambda c: _section_key(c.section))
     )
     return (
         '<section id="verification"><h2>Verification: every printed number</h2>'
-        "<p><b>pass</b>: the report is right; <b>erratum</b>: the report is wrong, as "
-        "documented below, and our value is confirmed by the independent reference named; "
-        "<b>fail</b>: not as expected.</p>"
+        "<p>In the report's section order. <b>pass</b>: the report is right; <b>erratum</b>: "
+        "the report is wrong, as documented in the errata below (the link names the entry), "
+        "and our value is confirmed by the independent reference named; <b>fail</b>: not as "
+        "expected.</p>"
         + _table(
             [
                 "§",
@@ -346,7 +399,7 @@ def _verification_html(checks: Sequence[Any]) -> str:
             rows,
             "verification",
         )
-        + "</section>"
+        + f"{_BACK_TO_TOP}</section>"
     )
 
 
@@ -364,7 +417,10 @@ def _errata_html() -> str:
             body = markdown.markdown(
                 path.read_text(encoding="utf-8"), extensions=["tables", "fenced_code"]
             )
-            return f'<section id="errata"><h2>Errata</h2>{body}</section>'
+            # an anchor per entry ("### E12. ..." -> id="e12"), for the verification's links
+            body = re.sub(r"<h3>(E\d+)\.", lambda m: f'<h3 id="{m.group(1).lower()}">'
+                          f"{m.group(1)}.", body)
+            return f'<section id="errata"><h2>Errata</h2>{body}{_BACK_TO_TOP}</section>'
     raise ResultFileError("docs/errata.md is missing from the installation")
 
 
@@ -373,9 +429,10 @@ body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; 
        color: #1d1d1f; line-height: 1.45; }
 table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.88em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; vertical-align: top; }
-table.verification td:nth-child(4), table.verification td:nth-child(5),
 table.verification td:nth-child(2) { overflow-wrap: anywhere; min-width: 6em; }
-table.verification td:nth-child(1), table.verification td:nth-child(8) { white-space: nowrap; }
+table.verification td:nth-child(4), table.verification td:nth-child(5) { min-width: 8em; }
+table.verification td:nth-child(1), table.verification td:nth-child(6),
+table.verification td:nth-child(7), table.verification td:nth-child(8) { white-space: nowrap; }
 mtable.bracket { padding: 0.1em 0.45em; margin: 0 0.2em;
   border-left: 1.5px solid; border-right: 1.5px solid;
   background: linear-gradient(currentColor, currentColor) left top / 0.35em 1.5px no-repeat,
@@ -391,8 +448,18 @@ figure img { max-width: 100%; border: 1px solid #ddd; }
 iframe.animation { width: 100%; height: 480px; border: 1px solid #ccc; }
 .pass { color: #137333; font-weight: bold; } .erratum { color: #b06000; font-weight: bold; }
 .fail { color: #c5221f; font-weight: bold; } .note { background: #fff8e1; padding: 0.3em; }
-nav a { margin-right: 0.8em; }
+.none-failed { color: #137333; }
+nav#toc { background: #f7f7f9; border: 1px solid #ddd; padding: 0.4em 1em; margin: 1em 0; }
+nav#toc ol { margin: 0.2em 0; padding-left: 1.4em; } nav#toc li { margin: 0.1em 0; }
+blockquote.report-caption { margin: 0.4em 0 0 0; padding: 0.3em 0.8em; border-left: 3px solid #999;
+  background: #fafafa; font-style: italic; }
+p.top { text-align: right; margin: 0.3em 0; font-size: 0.9em; }
+a#to-top { position: fixed; right: 1em; bottom: 1em; background: #fff; border: 1px solid #ccc;
+  border-radius: 4px; padding: 0.2em 0.6em; text-decoration: none; font-size: 0.9em; }
 """
+
+_BACK_TO_TOP = '<p class="top"><a href="#top">↑ back to top</a></p>'
+
 
 
 # A browser keeps about 16 WebGL contexts per page: an animation is loaded only while its frame is
@@ -421,11 +488,77 @@ def _page(
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
         "<title>ppp-pin: the PPP report reproduced and verified</title>"
         f"<style>{_STYLE}</style></head><body>"
-        "<h1>The PPP manipulator: report reproduced and verified by ppp-pin</h1>"
-        f"{summary}<nav>{toc}</nav>{model}"
+        '<h1 id="top">The PPP manipulator: report reproduced and verified by ppp-pin</h1>'
+        f'{summary}<nav id="toc"><b>Contents</b>{toc}</nav>{model}'
         '<section id="experiments"><h2>Sections 6-15: control experiments '
-        f"(and §16: the same code on a UR5 and a Panda, beyond the report)</h2>{experiments}"
-        f"</section>{verification}{errata}<script>{_LOAD_NEAR_VIEW}</script></body></html>\n"
+        f"(and, beyond the report, the same code on a UR5 and a Panda)</h2>{experiments}"
+        f"</section>{verification}{errata}"
+        '<a id="to-top" href="#top" title="back to the top">↑ top</a>'
+        f"<script>{_LOAD_NEAR_VIEW}</script></body></html>\n"
+    )
+
+
+def _section_group(section: int) -> tuple[str, str]:
+    """(anchor, heading) of the group of experiments of a report section."""
+    from ppp_pin import captions
+
+    if section > LAST_REPORT_SECTION:
+        return "extra", "Beyond the report: the same laws on other robots"
+    return f"s{section}", f"§{section} {captions.SECTION_TITLES.get(section, '')}".strip()
+
+
+def _experiments_html(results: dict[str, Any], animate: bool) -> tuple[str, str]:
+    """The experiments grouped by report section, and their table of contents (HTML)."""
+    groups: dict[tuple[str, str], list[Any]] = {}
+    for result in results.values():
+        groups.setdefault(_section_group(result.spec.section), []).append(result)
+    body, toc = [], []
+    for (anchor, heading), members in groups.items():
+        body.append(f'<h3 class="report-section" id="{anchor}">{_e(heading)}</h3>')
+        body.extend(_experiment_html(result, animate) for result in members)
+        links = ", ".join(f'<a href="#{_e(r.name)}">{_e(r.name)}</a>' for r in members)
+        toc.append(f'<li><a href="#{anchor}">{_e(heading)}</a>: {links}</li>')
+    return "\n".join(body), "<ol>" + "".join(toc) + "</ol>"
+
+
+def _toc_html(model: str, experiments_toc: str, errata: str) -> str:
+    """Links to every model subsection, experiment section and experiment, the verification
+    and every erratum."""
+    headings = re.findall(r'<h3 id="(s\d+-\d+)">([^<]+)</h3>', model)
+    model_links = ", ".join(f'<a href="#{anchor}">{_e(text)}</a>' for anchor, text in headings)
+    entries = re.findall(r'<h3 id="(e\d+)">(E\d+)\.', errata)
+    errata_links = " ".join(f'<a href="#{anchor}">{label}</a>' for anchor, label in entries)
+    return (
+        "<ol>"
+        f'<li><a href="#model">Sections 1-5: the model</a>: {model_links}</li>'
+        f'<li><a href="#experiments">Sections 6-15: control experiments</a>{experiments_toc}</li>'
+        '<li><a href="#verification">Verification: every printed number</a></li>'
+        f'<li><a href="#errata">Errata</a>: {errata_links}</li>'
+        "</ol>"
+    )
+
+
+def _summary_html(
+    checks: Sequence[Any], counts: dict[str, int], errata: str, experiments: int, seconds: float
+) -> str:
+    """The header line: the checks' verdicts and how they relate to the list of errata."""
+    listed = re.findall(r'<h3 id="e\d+">(E\d+)\.', errata)
+    confirmed = sorted(
+        {c.erratum for c in checks if c.status == "erratum" and c.erratum},
+        key=lambda label: int(label[1:]) if label[1:].isdigit() else 0,
+    )
+    failed = counts.get("fail", 0)
+    span = f" ({listed[0]}-{listed[-1]})" if listed else ""
+    return (
+        f'<p id="summary">{len(checks)} checks of the numbers the report prints: '
+        f'<span class="pass">{counts.get("pass", 0)} pass</span>, '
+        f'<span class="erratum">{counts.get("erratum", 0)} confirm an erratum</span>, '
+        f'<span class="{"fail" if failed else "none-failed"}">{failed} fail</span>. '
+        f"The errata section lists {len(listed)} errata{span}: the "
+        f"{counts.get('erratum', 0)} erratum checks confirm {len(confirmed)} of them "
+        f"({', '.join(confirmed) or 'none'}); the others are errors in equations, labels or "
+        "set-ups that no printed number shows, each with the test that shows it. "
+        f"{experiments} experiments, built in {seconds:.1f} s.</p>"
     )
 
 
@@ -462,28 +595,16 @@ def build_report(
     checks = [*verification.model_checks(), *verification.experiment_checks(results)]
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
-    summary = (
-        f'<p id="summary">{len(checks)} checks: <span class="pass">{counts["pass"]} pass</span>, '
-        f'<span class="erratum">{counts["erratum"]} errata</span>, '
-        f'<span class="fail">{counts["fail"]} fail</span>. {len(results)} experiments, '
-        f"built in {seconds:.1f} s.</p>"
-    )
-    toc = "".join(
-        f'<a href="#{anchor}">{label}</a>'
-        for anchor, label in (
-            ("model", "§1-5 model"),
-            ("experiments", "§6-15 experiments"),
-            ("verification", "verification"),
-            ("errata", "errata"),
-        )
-    )
+    errata = _errata_html()
+    model = _model_html(sections)
+    experiments_body, experiments_toc = _experiments_html(results, animate)
     page = _page(
-        _model_html(sections),
-        "\n".join(_experiment_html(result, animate) for result in results.values()),
+        model,
+        experiments_body,
         _verification_html(checks),
-        _errata_html(),
-        summary,
-        toc,
+        errata,
+        _summary_html(checks, counts, errata, len(results), seconds),
+        _toc_html(model, experiments_toc, errata),
     )
     # both files are written only once the whole page is built, so that a failure (the
     # errata missing, say) leaves neither a new verification.json beside an old page nor half
