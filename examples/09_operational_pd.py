@@ -4,7 +4,7 @@ From x_0 = (0.2, 0.2, 0.2502) m to x_d = (0.3, 0.3, 0.3) m, torques saturated at
 Without g(q) the end effector settles g_A,z / K_P,z below x_d along z.
 
 Run: python examples/09_operational_pd.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -14,7 +14,7 @@ import numpy as np
 from ppp_pin import dynamics, experiments, load_robot
 
 np.set_printoptions(precision=5, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 robot = load_robot()
 
 for name in ("operational_pd_gravity", "operational_pd_no_gravity"):

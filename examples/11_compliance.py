@@ -5,7 +5,7 @@ The report's set-up drives d3 beyond its 0.2 m limit: the runs record the excurs
 (joint_limits='record'); a variant moved inside the limits shows the same balance.
 
 Run: python examples/11_compliance.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -15,7 +15,7 @@ import numpy as np
 from ppp_pin import experiments
 
 np.set_printoptions(precision=5, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 
 runs = {
     "compliance_free": experiments.run("compliance_free"),

@@ -4,7 +4,7 @@ y waypoints (0.2, 0.22, 0.3, ...) m; plane at y_r = 0.31 m (free) and 0.26 m (co
 At rest the compliant frame x_t and the end effector coincide.
 
 Run: python examples/13_admittance.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -14,7 +14,7 @@ import numpy as np
 from ppp_pin import experiments
 
 np.set_printoptions(precision=5, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 
 for name in ("admittance_free", "admittance_contact"):
     result = experiments.run(name)

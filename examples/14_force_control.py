@@ -4,7 +4,7 @@ f_d = 1 N along y against the plane y_r = 0.3 m: at rest f_e = f_d and K x_e = K
 (figure 31, drawn component by component in the PNG).
 
 Run: python examples/14_force_control.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -14,7 +14,7 @@ import numpy as np
 from ppp_pin import experiments
 
 np.set_printoptions(precision=5, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 
 result = experiments.run("force_control")
 result.save(out)

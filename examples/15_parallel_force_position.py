@@ -4,7 +4,7 @@ f_d = 1 N along y (plane y_r = 0.3 m), x_d = 0.3 m along x and 0.1 m along z: th
 regulated along the constrained direction, the position along the free ones (figure 35).
 
 Run: python examples/15_parallel_force_position.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -14,7 +14,7 @@ import numpy as np
 from ppp_pin import experiments
 
 np.set_printoptions(precision=5, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 
 result = experiments.run("parallel_force_position")
 result.save(out)

@@ -6,7 +6,7 @@ tracking errors and, for the wall, the contact balance K_P (x_d - x_e) = K (x_e 
 along the normal, from the gains recorded in the result.
 
 Run: python examples/16_ur5.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -16,7 +16,7 @@ import numpy as np
 from ppp_pin import experiments
 
 np.set_printoptions(precision=6, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 
 joint = experiments.run("ur5_joint_inverse_dynamics")
 joint.save(out)

@@ -6,7 +6,7 @@ J_A# = B^-1 J_A^T (J_A B^-1 J_A^T)^-1, tau_0 = -K_null (q - q_posture) - D_null 
 then force control with an inner position loop pressing on a table: f_e -> f_d.
 
 Run: python examples/17_panda.py [OUT_DIR]
-It writes NAME.npz, .json and .png into OUT_DIR (default ./ppp-pin-out).
+It writes NAME.npz, .json and .png into OUT_DIR (default ./examples-out).
 """
 
 import sys
@@ -16,7 +16,7 @@ import numpy as np
 from ppp_pin import experiments
 
 np.set_printoptions(precision=6, suppress=True)
-out = sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out"
+out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"
 
 pose = experiments.run("panda_operational_inverse_dynamics")
 pose.save(out)

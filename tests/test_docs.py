@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -63,3 +65,51 @@ def test_every_erratum_names_a_test_and_every_named_test_exists():
     assert len(cited) > 30
     for file, name in cited:
         assert name in _test_names(ROOT / file), f"{file}::{name} does not exist"
+
+
+def _readme() -> str:
+    return (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def test_readme_example_prints_rounded_values():
+    block = re.findall(r"```python\n(.*?)```", _readme(), flags=re.S)[0]
+    completed = subprocess.run(
+        [sys.executable, "-c", block], capture_output=True, text=True, timeout=120
+    )
+    assert completed.returncode == 0, completed.stderr
+    lines = completed.stdout.strip().splitlines()
+    assert len(lines) == 4
+    for line in lines:
+        assert not re.search(r"\de[-+]?\d", line), line  # no 4.36e-15 round-off
+        assert "-0." not in line
+        for token in re.findall(r"\d+\.\d+", line):
+            assert len(token.split(".")[1]) <= 6
+
+
+def test_readme_lists_every_example():
+    text = _readme()
+    for script in sorted((ROOT / "examples").glob("*.py")):
+        assert f"`{script.name}`" in text, script.name
+
+
+def test_examples_write_into_their_own_folder():
+    """Every example that saves results writes to argv[1] or ./examples-out, never to the
+    report's ppp-pin-out (running it would overwrite the report's files)."""
+    savers = 0
+    for script in sorted((ROOT / "examples").glob("*.py")):
+        source = script.read_text(encoding="utf-8")
+        assert "ppp-pin-out" not in source, script.name
+        if ".save(" in source:
+            savers += 1
+            assert 'out = sys.argv[1] if len(sys.argv) > 1 else "examples-out"' in source
+            assert ".save(out" in source, script.name
+    assert savers >= 12
+
+
+def test_readme_states_the_python_requirement_and_the_install_cost():
+    text = _readme()
+    pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    version = re.search(r'^requires-python = ">=([\d.]+)"', pyproject, re.M).group(1)
+    assert f"Python {version} or newer" in text
+    assert re.search(r"`pip install \.` .* \d+(\.\d+)? [MG]B", text)
+    assert re.search(r'`pip install "\.\[test\]"` .* \d+(\.\d+)? [MG]B', text)

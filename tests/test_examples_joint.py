@@ -60,7 +60,7 @@ def test_08_prints_true_and_estimated_parameters(outputs):
 
 
 def test_scopes_written(outputs):
-    folder = outputs[0] / "ppp-pin-out"
+    folder = outputs[0] / "examples-out"  # the default: a folder of their own
     names = (
         "joint_pd_gravity",
         "joint_pd_no_gravity",
