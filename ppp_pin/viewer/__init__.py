@@ -38,7 +38,7 @@ from ppp_pin.robot import Robot
 from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
 from ppp_pin.viewer._page import scene_fragment as _scene_fragment
-from ppp_pin.viewer._scene import Motion, Scene, frame_indices, node_path
+from ppp_pin.viewer._scene import Framing, Motion, Scene, frame_indices, framing, node_path
 from ppp_pin.viewer._server import LOOPBACK, LoopbackServer
 
 if TYPE_CHECKING:
@@ -46,6 +46,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LOOPBACK",
+    "Framing",
     "LoopbackServer",
     "Motion",
     "Scene",
@@ -58,6 +59,7 @@ __all__ = [
     "export_experiment_html",
     "export_html",
     "frame_indices",
+    "framing",
     "live_scene",
     "meshcat_script",
     "node_path",

@@ -21,7 +21,7 @@ from ppp_pin.errors import DimensionError, InvalidArgumentError, NonFiniteError,
 from ppp_pin.robot import Robot
 from ppp_pin.viewer import _meshcat
 
-__all__ = ["Motion", "Pose", "Scene", "frame_indices", "node_path"]
+__all__ = ["Framing", "Motion", "Pose", "Scene", "frame_indices", "framing", "node_path"]
 
 ROBOT_ROOT = "pinocchio"
 MARKERS_ROOT = "ppp_pin"
@@ -34,6 +34,17 @@ DESIRED_COLOR = 0xE6194B
 PLANE_COLOR = 0x4363D8
 FORCE_COLOR = 0xF58231
 MIN_ARROW_LENGTH = 1e-6  # [m]: a zero scale would make the arrow's matrix singular
+
+#: meshcat's default camera: three.js perspective, vertical field of view [deg].
+CAMERA_FOV = 75.0
+#: Direction the camera looks from (base frame, towards the robot): front right, above.
+VIEW_DIRECTION = np.array([1.0, 0.75, 0.7]) / np.linalg.norm([1.0, 0.75, 0.7])
+#: Extra room around the framed sphere (1: the sphere touches the view's edges).
+FRAME_MARGIN = 1.0
+#: meshcat's grid: a 20 m square of 20 cells (three.js GridHelper), scaled to the scene.
+GRID_SIZE = 20.0
+#: Motion samples whose geometry placements bound the scene.
+FRAMING_SAMPLES = 24
 
 
 def node_path(name: str) -> list[str]:
@@ -143,6 +154,83 @@ def _placement(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     transform[:3, :3] = rotation
     transform[:3, 3] = translation
     return transform
+
+
+@dataclass(frozen=True)
+class Framing:
+    """What the camera frames: a box in the base frame, the camera and the floor.
+
+    Attributes:
+        lower, upper: corners of the box [m], (3,): the robot's visual geometry at every
+            framed sample of the motion, the desired points and the contact plane's rest point.
+        camera: camera position [m], (3,), base frame; it looks at the box's centre.
+        floor: height of the floor grid [m] (the base's, or the box's bottom if lower).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    camera: np.ndarray
+    floor: float
+
+    @property
+    def center(self) -> np.ndarray:
+        """The point the camera looks at [m], (3,)."""
+        return 0.5 * (self.lower + self.upper)
+
+    @property
+    def radius(self) -> float:
+        """Half the box's diagonal [m]: the sphere the view holds."""
+        return float(0.5 * np.linalg.norm(self.upper - self.lower))
+
+
+def _geometry_corners(robot: Robot, data: Any, visual_data: Any, q: np.ndarray) -> np.ndarray:
+    """The 8 corners of every visual geometry's bounding box at q, base frame, (8 g, 3)."""
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, robot.visual_model, visual_data)
+    corners = []
+    signs = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=float)
+    for geometry_id, obj in enumerate(robot.visual_model.geometryObjects):
+        placement = visual_data.oMg[geometry_id]
+        try:
+            obj.geometry.computeLocalAABB()
+            box = obj.geometry.aabb_local
+            low, high = np.asarray(box.min_), np.asarray(box.max_)
+        except (AttributeError, RuntimeError):  # a geometry without a bounding box
+            low = high = np.zeros(3)
+        scale = np.asarray(obj.meshScale, dtype=float)
+        local = (low + signs * (high - low)) * scale
+        corners.append(local @ np.asarray(placement.rotation).T + np.asarray(placement.translation))
+    return np.vstack(corners) if corners else np.zeros((1, 3))
+
+
+def framing(robot: Robot, motion: Motion) -> Framing:
+    """The box holding the robot and its task over ``motion``, and a camera that frames it.
+
+    The camera looks at the box's centre along :data:`VIEW_DIRECTION` (mirrored through the
+    contact plane when that direction would put it behind the plane), from the distance at
+    which the sphere around the box fills the vertical field of view :data:`CAMERA_FOV` with
+    the margin :data:`FRAME_MARGIN`: d = margin · r / sin(fov / 2).
+    """
+    data = robot.model.createData()
+    visual_data = pin.GeometryData(robot.visual_model)
+    count = min(FRAMING_SAMPLES, len(motion.q))
+    samples = np.unique(np.linspace(0, len(motion.q) - 1, count).round().astype(int))
+    points = [_geometry_corners(robot, data, visual_data, motion.q[k]) for k in samples]
+    if motion.x_d is not None:
+        points.append(motion.x_d)
+    if motion.environment is not None:
+        points.append(np.asarray(motion.environment.rest_position, dtype=float)[None, :])
+    cloud = np.vstack(points)
+    lower, upper = cloud.min(axis=0), cloud.max(axis=0)
+    center = 0.5 * (lower + upper)
+    radius = max(0.05, float(0.5 * np.linalg.norm(upper - lower)))
+    direction = VIEW_DIRECTION.copy()
+    if motion.environment is not None:
+        n = np.asarray(motion.environment.n, dtype=float)
+        if direction @ n > 0:  # the camera would look through the plane from behind it
+            direction = direction - 2.0 * (direction @ n) * n
+    distance = FRAME_MARGIN * radius / np.sin(np.radians(CAMERA_FOV) / 2)
+    return Framing(lower, upper, center + distance * direction, float(min(0.0, lower[2])))
 
 
 class Scene:
@@ -256,18 +344,28 @@ class Scene:
             vis[f"{FORCE_ARROW}/head"].set_transform(_placement(np.eye(3), [0.0, 0.9, 0.0]))
 
     def _set_camera(self) -> None:
-        """Look at the base from the front right, above, on the robot's side of the plane.
+        """Frame the robot and its task (:func:`framing`) and lay the grid as its floor.
 
-        meshcat's camera node ``rotated`` turns three.js's y-up frame to the z-up base frame:
-        a base-frame point (x, y, z) is (x, z, -y) in the camera's coordinates.
+        meshcat's orbit controls always look at the scene's origin (and its
+        ``set_cam_target`` does not work in meshcat 0.3.2), so the scene is moved instead:
+        ``/meshcat`` (the robot and the markers) and the ``/Axes`` of the base frame are
+        translated by −centre, the camera ``/Cameras/default/rotated/<object>`` is put at
+        camera − centre, and ``/Grid`` (meshcat's 20 m grid of 1 m cells) is scaled to four
+        times the framed radius and laid at the floor's height under the robot. The camera node
+        ``rotated`` turns three.js's y-up frame to the z-up base frame: a base-frame vector
+        (x, y, z) is (x, z, −y) in the camera's coordinates.
         """
-        position = self.size * np.array([1.6, 1.2, 0.9])
-        if self.motion.environment is not None:
-            n = self.motion.environment.n
-            if n @ position > 0:  # behind the plane: mirror the view through it
-                position = position - 2.0 * (n @ position) * n
-        x, y, z = position
-        self.visualizer["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+        self.framing = framing(self.robot, self.motion)
+        center = self.framing.center
+        vis = self.visualizer
+        shift = _placement(np.eye(3), -center)
+        vis.set_transform(shift)
+        vis["/Axes"].set_transform(shift)
+        scale = 4.0 * self.framing.radius / GRID_SIZE
+        floor = np.array([0.0, 0.0, self.framing.floor]) - center
+        vis["/Grid"].set_transform(_placement(scale * np.eye(3), floor))
+        x, y, z = self.framing.camera - center
+        vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
     def poses(self, index: int) -> dict[str, Pose]:
         """Pose of every moving node at sample ``index`` of the motion, by node name."""
