@@ -121,6 +121,8 @@ def _numbers(value: Any) -> str:
     if isinstance(value, (float, np.floating)):
         return f"{float(value) + 0.0:.6g}"  # + 0.0: -0.0 reads 0
     if isinstance(value, (list, tuple)):
+        if len(value) == 1 and not isinstance(value[0], (list, tuple)):
+            return _numbers(value[0])  # a one-joint robot's (x,) reads as x
         return "(" + ", ".join(_numbers(v) for v in value) + ")"
     if isinstance(value, dict):
         return ", ".join(f"{k}: {_numbers(v)}" for k, v in value.items())
@@ -264,12 +266,18 @@ def _figures_text(section: int, figures: Sequence[int]) -> str:
     return f"Report figure: none numbered (the scopes of §{section} are described in its text)"
 
 
+def _readable(text: str) -> str:
+    """The report's inline LaTeX as plain text: ``$x_r = 0.4$`` -> ``x_r = 0.4``,
+    ``$\\hat{\\theta}$`` -> θ̂."""
+    return text.replace("\\hat{\\theta}", "θ\u0302").replace("$", "")
+
+
 def _caption_html(section: int, figures: Sequence[int]) -> str:
     from ppp_pin import captions
 
     return "".join(
         f'<blockquote class="report-caption"><b>Report, {_e(source)}:</b> '
-        f"“{_e(text)}”</blockquote>"
+        f"“{_e(_readable(text))}”</blockquote>"
         for source, text in captions.captions_for(section, tuple(figures))
     )
 

@@ -9,6 +9,7 @@ explains the errata count and "0 fail" is not styled as an alarm.
 
 from __future__ import annotations
 
+import html
 import re
 from html.parser import HTMLParser
 from pathlib import Path
@@ -128,7 +129,9 @@ def test_the_reports_captions_are_quoted_beside_the_figures(built):
         assert len(quoted) == len(expected), name
         for (source, caption), html_quote in zip(expected, quoted):
             assert source in html_quote
-            assert caption.replace('"', "&quot;") in html_quote
+            # verbatim, the report's inline LaTeX read as text ($x_r$ -> x_r, \hat{\theta} -> θ̂)
+            assert html.escape(report._readable(caption)) in html_quote
+            assert "$" not in html_quote
     # §10 has no numbered figure: its text is quoted, not "Report figure(s): —"
     assert "Report figure(s): —" not in text
     assert "§10, text" in text
