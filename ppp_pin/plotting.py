@@ -4,7 +4,8 @@ One figure per experiment (:func:`scope` returns it, :func:`save_scope` writes i
 
 - left, positions against their references, one panel per coordinate: joint values, or
   end-effector coordinates for operational-space experiments, with the environment's rest
-  position; a joint's limit is drawn (dashed) where the joint comes within 10 % of its range;
+  position; a joint's limit is drawn (dashed) where the joint comes within 10 % of its range
+  (on the task axis it moves, for a Cartesian robot such as the PPP);
 - for the report's figures of positions and velocities (§7, figures 9-10, and the scopes of
   §10) a middle column of velocities against the reference velocities;
 - right, the joint torques with the saturation;
@@ -60,8 +61,8 @@ def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[st
     return "q", result.sim.q, references
 
 
-def _joint_range(result: ExperimentResult) -> tuple[np.ndarray, np.ndarray] | None:
-    """The simulated robot's joint limits (lower, upper) [m or rad], or None if unknown."""
+def _robot(result: ExperimentResult) -> Any:
+    """The simulated robot, or None where it cannot be rebuilt."""
     from ppp_pin.robot import load_robot, urdf_path
 
     if result.robot_load is not None:
@@ -73,9 +74,41 @@ def _joint_range(result: ExperimentResult) -> tuple[np.ndarray, np.ndarray] | No
             robot = load_robot(urdf_path(result.robot))
         except (OSError, ValueError):
             return None
-    if robot.nq != result.sim.q.shape[1]:
-        return None
+    return robot if robot.nq == result.sim.q.shape[1] else None
+
+
+def _joint_range(robot: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The robot's joint limits (lower, upper) [m or rad]."""
     return np.asarray(robot.q_lower, dtype=float), np.asarray(robot.q_upper, dtype=float)
+
+
+def task_axes_of_joints(robot: Any, q: np.ndarray, x: np.ndarray) -> list[tuple[int, float,
+                                                                               float]] | None:
+    """For a Cartesian robot (the PPP), ``[(joint j, sign s, offset c)]`` per task axis with
+    x_i = s q_j + c, so a joint limit is a line on the task axis; None for any other robot.
+
+    The position Jacobian must be a signed permutation and the same at the first and last
+    configuration (J_P of the PPP is constant, E5 of the errata).
+    """
+    from ppp_pin import kinematics
+
+    if robot.nv != 3 or x.shape[1] != 3:
+        return None
+    first = kinematics.geometric_jacobian(robot, q[0])[:3]
+    last = kinematics.geometric_jacobian(robot, q[-1])[:3]
+    if not np.allclose(first, last, atol=1e-12):
+        return None
+    rounded = np.round(first)
+    if not np.allclose(first, rounded, atol=1e-12) or not np.array_equal(
+        np.abs(rounded).sum(axis=0), np.ones(3)
+    ) or not np.array_equal(np.abs(rounded).sum(axis=1), np.ones(3)):
+        return None
+    out = []
+    for i in range(3):
+        j = int(np.argmax(np.abs(rounded[i])))
+        sign = float(rounded[i, j])
+        out.append((j, sign, float(x[0, i] - sign * q[0, j])))
+    return out
 
 
 def limits_to_draw(values: np.ndarray, lower: float, upper: float) -> list[tuple[str, float]]:
@@ -122,7 +155,11 @@ def _coordinate(kind: str, result: ExperimentResult, i: int) -> tuple[str, str, 
 def _positions(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None:
     sim = result.sim
     kind, actual, references = _position_panels(result)
-    joint_range = _joint_range(result) if kind == "q" else None
+    robot = _robot(result)
+    joint_range = None if robot is None else _joint_range(robot)
+    mapping = None
+    if kind == "x" and robot is not None:
+        mapping = task_axes_of_joints(robot, sim.q, sim.x)
     for i, cell in enumerate(cells):
         axis = figure.add_subplot(cell)
         name, unit, sub = _coordinate(kind, result, i)
@@ -135,10 +172,17 @@ def _positions(result: ExperimentResult, figure: Figure, cells: list[Any]) -> No
         if kind == "x" and env is not None and abs(env.normal[i]) > 0.5:
             axis.axhline(env.rest_position[i], color="k", ls=":", lw=1,
                          label=f"$x_{{r,{sub}}}$ (rest)")
-        if joint_range is not None:
+        if joint_range is not None and kind == "q":
             for side, value in limits_to_draw(actual[:, i], *(r[i] for r in joint_range)):
                 axis.axhline(value, color="C3", ls="--", lw=1.2, gid=f"joint-limit-{side}",
                              label=f"{side} limit {value:g} {unit}")
+        elif joint_range is not None and mapping is not None:
+            j, sign, offset = mapping[i]
+            joint = sim.joint_names[j] if j < len(sim.joint_names) else f"q{j + 1}"
+            for side, value in limits_to_draw(sim.q[:, j], *(r[j] for r in joint_range)):
+                axis.axhline(sign * value + offset, color="C3", ls="--", lw=1.2,
+                             gid=f"joint-limit-{side}",
+                             label=f"{joint} {side} limit ({joint} = {value:g} m)")
         _hold_scale(axis, _MIN_POSITION_SPAN)
         _finish(axis, f"{name} [{unit}]")
 

@@ -171,3 +171,35 @@ def test_extra_experiments_are_not_given_a_report_section(runs):
     assert "§" not in figure.get_suptitle()
     assert plotting.section_label(16) == "beyond the report"
     assert plotting.section_label(7) == "§7"
+
+
+def test_joint_limits_on_the_task_axis_of_the_ppp(ppp_compliance):
+    """§11: x_d,y = 0.5 m needs d3 = 0.3 m, past its 0.2 m limit; y = d3 + 0.2 (errata E3),
+    so the limit line sits at y = 0.4 m on the y panel, and nowhere else."""
+    robot = ppp_pin.load_robot()
+    figure = plotting.scope(ppp_compliance)
+    lines = {axis.get_ylabel(): [ln for ln in axis.get_lines()
+                                 if str(ln.get_gid()).startswith("joint-limit")]
+             for axis in figure.axes}
+    (upper,) = lines["y [m]"]
+    assert upper.get_gid() == "joint-limit-upper"
+    assert upper.get_ydata()[0] == pytest.approx(robot.q_upper[2] + 0.2)
+    assert "d3" in upper.get_label()
+    assert lines["x [m]"] == [] and lines["z [m]"] == []
+
+
+def test_task_axes_of_joints_only_for_a_cartesian_robot(runs):
+    ppp = ppp_pin.load_robot()
+    sim = runs["operational_pd_gravity"].sim
+    mapping = plotting.task_axes_of_joints(ppp, sim.q, sim.x)
+    assert [(j, s) for j, s, _ in mapping] == [(0, 1.0), (2, 1.0), (1, 1.0)]
+    np.testing.assert_allclose([c for *_, c in mapping], [0.2, 0.2, 0.2502], atol=1e-12)
+    arm = runs["ur5_impedance_contact"]
+    from ppp_pin.viewer import robot_of
+
+    assert plotting.task_axes_of_joints(robot_of(arm), arm.sim.q, arm.sim.x) is None
+
+
+@pytest.fixture(scope="module")
+def ppp_compliance():
+    return experiments.run("compliance_contact")
