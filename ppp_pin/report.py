@@ -370,19 +370,27 @@ def _section_key(section: str) -> tuple[int, ...]:
     return tuple(int(part) if part.isdigit() else 0 for part in str(section).split("."))
 
 
+def _breakable(text: str) -> str:
+    """``text`` escaped, with a line-break opportunity after each comma and slash and inside
+    dotted names: a long matrix such as ``[[0,1,0,d1+0.2],...]`` wraps between its entries,
+    never inside a number."""
+    escaped = _e(text).replace(",", ",<wbr>").replace("/", "/<wbr>")
+    return re.sub(r"([._])(?=[A-Za-z])", r"\1<wbr>", escaped)  # dynamics.<wbr>rnea, not 0.5
+
+
 def _verification_html(checks: Sequence[Any]) -> str:
     rows = (
         [
             _e(c.section),
             f"<code>{_e(c.id)}</code>",
             _e(c.quantity),
-            _e(_numbers(c.printed)),
-            _e(_numbers(c.computed)),
+            _breakable(_numbers(c.printed)),
+            _breakable(_numbers(c.computed)),
             f"{c.deviation:.2e}",
             f"{c.tolerance:.0e}",
             f'<span class="{c.status}">{_e(c.status)}</span>'
             + (f' <a href="#{_e(c.erratum.lower())}">{_e(c.erratum)}</a>' if c.erratum else ""),
-            _e(_numbers(c.evidence)),
+            _breakable(_numbers(c.evidence)),
         ]
         for c in sorted(checks, key=lambda c: _section_key(c.section))
     )
@@ -438,7 +446,6 @@ body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; 
 table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.88em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; vertical-align: top; }
 table.verification td:nth-child(2) { overflow-wrap: anywhere; min-width: 6em; }
-table.verification td:nth-child(4), table.verification td:nth-child(5) { min-width: 8em; }
 table.verification td:nth-child(1), table.verification td:nth-child(6),
 table.verification td:nth-child(7), table.verification td:nth-child(8) { white-space: nowrap; }
 mtable.bracket { padding: 0.1em 0.45em; margin: 0 0.2em;
