@@ -1,4 +1,4 @@
-"""Beyond the report: the toolkit on a 6-DoF UR5 of example-robot-data (issue 8).
+"""Beyond the report: the toolkit on a 6-DoF UR5 of example-robot-data.
 
 Joint-space inverse dynamics, operational inverse dynamics on a pose task (position and ZYZ
 angles), and impedance control against a wall, all with the URDF effort limits. Prints the

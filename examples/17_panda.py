@@ -1,4 +1,4 @@
-"""Beyond the report: the toolkit on a 7-DoF Panda of example-robot-data (issue 8).
+"""Beyond the report: the toolkit on a 7-DoF Panda of example-robot-data.
 
 Operational inverse dynamics on a pose task with the null-space posture term
 tau = B J_A# (a - dJ_A dq) + n + (I - J_A^T J_A#^T) tau_0,

@@ -255,9 +255,15 @@ def _limits(values: Sequence[Any]) -> str:
     return "(" + ", ".join(_format(v) for v in values) + ")"
 
 
-def _figures_text(section: int, figures: Sequence[int]) -> str:
+def _beyond_the_report(spec: Any) -> bool:
+    """An experiment of ppp-pin's own: past the report's sections, or a report law run on a
+    set-up the report does not have (``adaptive_ppp``: §8's law on the PPP)."""
+    return spec.section > LAST_REPORT_SECTION or "beyond the report" in spec.title.lower()
+
+
+def _figures_text(section: int, figures: Sequence[int], extra: bool = False) -> str:
     """What the report shows of an experiment: its figure numbers, or why there are none."""
-    if section > LAST_REPORT_SECTION:
+    if extra:
         return "Beyond the report: the report has no such experiment and no figure of it"
     if figures:
         return "Report figure" + ("s " if len(figures) > 1 else " ") + ", ".join(
@@ -272,9 +278,11 @@ def _readable(text: str) -> str:
     return text.replace("\\hat{\\theta}", "θ\u0302").replace("$", "")
 
 
-def _caption_html(section: int, figures: Sequence[int]) -> str:
+def _caption_html(section: int, figures: Sequence[int], extra: bool = False) -> str:
     from ppp_pin import captions
 
+    if extra:
+        return ""
     return "".join(
         f'<blockquote class="report-caption"><b>Report, {_e(source)}:</b> '
         f"“{_e(_readable(text))}”</blockquote>"
@@ -286,11 +294,12 @@ def _experiment_html(result: Any, animate: bool) -> str:
     summary = result.summary()
     name = result.name
     section = result.spec.section
+    extra = _beyond_the_report(result.spec)
     heading = f"§{section} " if section <= LAST_REPORT_SECTION else ""
     parts = [
         f'<section class="experiment" id="{_e(name)}">',
         f"<h4>{heading}{_e(result.spec.title)} <code>{_e(name)}</code></h4>",
-        f"<p>{_e(_figures_text(section, result.spec.figures))}. Integrator "
+        f"<p>{_e(_figures_text(section, result.spec.figures, extra))}. Integrator "
         f"{_e(summary['integrator'])}, dt = {_e(_numbers(summary['dt']))} s, duration "
         f"{_e(_numbers(summary['duration']))} s, torque limit "
         f"±{_e(_limits(summary['torque_limit']))}, joint limits policy "
@@ -333,7 +342,7 @@ def _experiment_html(result: Any, animate: bool) -> str:
         "</a>"
         f"<figcaption>Scope of <code>{_e(name)}</code> (files: "
         f'<a href="{_e(name)}.npz">npz</a>, <a href="{_e(name)}.json">json</a>)'
-        f"{_caption_html(section, result.spec.figures)}</figcaption></figure>"
+        f"{_caption_html(section, result.spec.figures, extra)}</figcaption></figure>"
     )
     metric_rows = [[_e(k), _e(_numbers(v))] for k, v in summary["metrics"].items()]
     parts.append(_table(["metric", "value"], metric_rows, "metrics"))

@@ -48,11 +48,17 @@ def test_errata_cite_the_report_by_title_and_course_not_by_a_path():
     assert not re.search(r"[\w.]*/seed/|\.txt`|\.\./", text)
 
 
-@pytest.mark.parametrize("path", ["docs/errata.md", "docs/interface.md", "README.md"])
+USER_FACING = ["docs/errata.md", "docs/interface.md", "docs/index.md", "README.md",
+               *sorted(f"examples/{p.name}" for p in (ROOT / "examples").glob("*.py"))]
+
+
+@pytest.mark.parametrize("path", USER_FACING)
 def test_no_in_house_wording_or_open_todo(path):
     text = (ROOT / path).read_text(encoding="utf-8")
-    for phrase in ("TODO", "owner to confirm", "owned by", "control engineers", "candidate"):
+    for phrase in ("TODO", "owner to confirm", "owned by", "control engineers", "candidate",
+                   "the lead"):
         assert phrase not in text, f"{path} still says {phrase!r}"
+    assert not re.search(r"\(issue \d+\)", text), f"{path} cites an in-house issue number"
 
 
 def test_every_erratum_names_a_test_and_every_named_test_exists():

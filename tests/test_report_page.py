@@ -18,7 +18,7 @@ import pytest
 
 from ppp_pin import captions, experiments, report
 
-NAMES = ("joint_pd_gravity", "joint_inverse_dynamics", "adaptive_1dof",
+NAMES = ("joint_pd_gravity", "joint_inverse_dynamics", "adaptive_1dof", "adaptive_ppp",
          "operational_inverse_dynamics", "force_control", "ur5_impedance_contact")
 REPORT_TEXT = Path("/work/shared/seed/000_6dbe09d49357f273.txt")
 
@@ -125,7 +125,10 @@ def test_the_reports_captions_are_quoted_beside_the_figures(built):
                             text, re.S).group(1)
         spec = experiments.get(name)
         quoted = re.findall(r'<blockquote class="report-caption">(.*?)</blockquote>', section)
-        expected = captions.captions_for(spec.section, spec.figures)
+        extra = spec.section > 15 or "beyond the report" in spec.title
+        expected = [] if extra else captions.captions_for(spec.section, spec.figures)
+        if extra:
+            assert "Beyond the report" in section
         assert len(quoted) == len(expected), name
         for (source, caption), html_quote in zip(expected, quoted):
             assert source in html_quote
