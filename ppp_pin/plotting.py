@@ -314,7 +314,8 @@ def scope(result: ExperimentResult) -> Figure:
     rows = max(coords, nv)
     extra = int(show_force) + int(show_theta) + int(show_identity)
     columns = 3 if show_velocity else 2
-    figure = Figure(figsize=(5.5 * columns, 2.2 * (rows + extra) + 0.8), layout="constrained")
+    width = 14.0 if columns == 3 else 11.0  # [in]; the report page shows it about 1100 px wide
+    figure = Figure(figsize=(width, 2.2 * (rows + extra) + 0.8), layout="constrained")
     grid = figure.add_gridspec(rows + extra, columns)
     title = f"{result.spec.title} ({result.name})"
     if result.spec.section <= LAST_REPORT_SECTION:
