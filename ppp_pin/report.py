@@ -264,7 +264,7 @@ def _beyond_the_report(spec: Any) -> bool:
 def _figures_text(section: int, figures: Sequence[int], extra: bool = False) -> str:
     """What the report shows of an experiment: its figure numbers, or why there are none."""
     if extra:
-        return "Beyond the report: the report has no such experiment and no figure of it"
+        return "Beyond the report: no figure of the report shows this experiment"
     if figures:
         return "Report figure" + ("s " if len(figures) > 1 else " ") + ", ".join(
             str(f) for f in figures
