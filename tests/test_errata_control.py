@@ -14,6 +14,8 @@ import ppp_pin
 from ppp_pin import dynamics, experiments, kinematics
 from ppp_pin.control.interaction import Compliance, Impedance
 from ppp_pin.control.operational import OperationalInverseDynamics
+from ppp_pin.control.references import TaskReference
+from ppp_pin.state import RobotState
 
 KD = np.diag([10.0, 20.0, 30.0])
 KP = np.diag([300.0, 400.0, 500.0])
@@ -53,7 +55,7 @@ def test_e16_operational_inverse_dynamics_damps_the_error_rate(ppp):
         a = ddx_d + KD @ (dx_d - J @ dq) + KP @ (x_d - x_e)  # J̇ = 0 for the PPP
         B, n = dynamics.mass_matrix(ppp, q), dynamics.nonlinear_effects(ppp, q, dq)
         expected = B @ np.linalg.solve(J, a) + n
-        tau = law.torque(q, dq, x_d, dx_d, ddx_d)
+        tau = law.torque(RobotState(ppp, q, dq), TaskReference(x_d, dx_d, ddx_d))
         np.testing.assert_allclose(tau, expected, atol=1e-6)
         printed = B @ np.linalg.solve(J, ddx_d + KD @ dx_d + KP @ (x_d - x_e)) + n
         assert not np.allclose(tau, printed, atol=1e-3)
@@ -69,7 +71,7 @@ def test_e17_compliance_damping_acts_on_the_task_velocity(ppp):
         x_tilde = x_d - kinematics.forward(ppp, q)[:3, 3]
         g = dynamics.gravity(ppp, q)
         expected = g + J.T @ (KP @ x_tilde - KD @ J @ dq)
-        tau = law.torque(q, dq, x_d)
+        tau = law.torque(RobotState(ppp, q, dq), TaskReference(x_d))
         np.testing.assert_allclose(tau, expected, atol=1e-6)
         printed = g + J.T @ (KP @ x_tilde - KD @ dq)  # K_D(q, x̃) q̇ read as K_D q̇
         assert not np.allclose(tau, printed, atol=1e-3)
@@ -85,7 +87,7 @@ def test_e18_impedance_closed_loop_is_the_impedance(ppp):
         x_d, dx_d, ddx_d = rng.normal(scale=0.1, size=(3, 3))
         h_e = rng.normal(scale=5.0, size=3)
         J = fd_jacobian(ppp, q)
-        tau = law.torque(q, dq, x_d, dx_d, ddx_d, h_e)
+        tau = law.torque(RobotState(ppp, q, dq, h_e), TaskReference(x_d, dx_d, ddx_d))
         ddq = dynamics.forward_dynamics(ppp, q, dq, tau - J.T @ h_e)
         ddx = J @ ddq  # J̇ = 0 for the PPP
         x_tilde = x_d - kinematics.forward(ppp, q)[:3, 3]
@@ -93,8 +95,8 @@ def test_e18_impedance_closed_loop_is_the_impedance(ppp):
         np.testing.assert_allclose(lhs, h_e, atol=1e-6)
 
 
-def test_e19_admittance_inner_loop_tracks_the_compliant_frame():
-    sim = experiments.run("admittance_contact").sim
+def test_e19_admittance_inner_loop_tracks_the_compliant_frame(default_run):
+    sim = default_run("admittance_contact").sim
     x_e, x_t, x_d = sim.x[-1], sim.signals["x_t"][-1], sim.signals["x_d"][-1]
     assert sim.h_e[-1, 1] > 1.0  # at rest in contact
     np.testing.assert_allclose(x_e, x_t, atol=1e-5)
