@@ -13,6 +13,8 @@ nav:
   - API reference:
       - ppp_pin: api/package.md
       - robot: api/robot.md
+      - robots and cards: api/robots.md
+      - state: api/state.md
       - kinematics: api/kinematics.md
       - dynamics: api/dynamics.md
       - symbolic: api/symbolic.md
