@@ -1,4 +1,4 @@
-"""Cost floors of a ppp-pin run (issue 7).
+"""Cost floors of a ppp-pin run.
 
 - :class:`PinocchioCalls`: records every call of a ``pinocchio`` function made while an
   experiment runs (setup and every step, with copies of its array arguments), then replays
@@ -146,7 +146,7 @@ def stripped_loop_pd(
     ``joint_limits="stop"`` screen kept, no block checks, no branches, no result object.
 
     The fastest this architecture can run the experiment while keeping its results and its
-    logged quantities: what issue 7's ratio of a joint experiment can reach at best.
+    logged quantities: what the ratio of a joint experiment can reach at best.
     """
     model, data, frame = robot.model, robot.data, robot.ee_frame_id
     nv = robot.nv

@@ -1,4 +1,4 @@
-"""MuJoCo references of the PPP under the same laws as ppp-pin's experiments (issue 7).
+"""MuJoCo references of the PPP under the same laws as ppp-pin's experiments.
 
 Each reference is the loop a MuJoCo user would write with the controller in Python:
 
@@ -141,7 +141,7 @@ class OperationalInverseDynamicsLaw:
     """τ = B J⁻¹ [ẍ_d + Kd (ẋ_d − J q̇) + Kp (x_d − x) − J̇ q̇] + n (report §10).
 
     Every step evaluates FK, J, J̇ (hence J̇ q̇), the full B (CRBA) and n: the operational
-    step of issue 7.
+    step of the 10 s set-up.
     """
 
     def __init__(self, Kp: float, Kd: float, reference: Trajectory) -> None:

@@ -1,4 +1,4 @@
-"""Where a ppp-pin step spends its time: cProfile and line_profiler of experiments (issue 7).
+"""Where a ppp-pin step spends its time: cProfile and line_profiler of experiments.
 
     /work/venv/bin/python benchmarks/profile_sim.py                       # joint_pd_gravity + OS ID
     /work/venv/bin/python benchmarks/profile_sim.py impedance_contact    # any experiments

@@ -1,4 +1,4 @@
-"""Record every experiment's arrays and compare them with a recorded baseline (issue 7).
+"""Record every experiment's arrays and compare them with a recorded baseline.
 
     python benchmarks/results.py --save DIR      # baseline, before a change
     python benchmarks/results.py --compare DIR   # after it: bits or rounding?

@@ -1,7 +1,7 @@
-"""Simulation speed of ppp-pin against MuJoCo and the cost floors (issue 7).
+"""Simulation speed of ppp-pin against MuJoCo and the cost floors.
 
-    /work/venv/bin/python benchmarks/run.py            # full run (about 2-3 minutes)
-    /work/venv/bin/python benchmarks/run.py --quick    # 3 rounds, no `ppp-pin report`
+    python benchmarks/run.py            # full run (about 9 minutes)
+    python benchmarks/run.py --quick    # 3 rounds, no `ppp-pin report`
 
 In one process, interleaved (round-robin rounds; per case the best round, the one least
 disturbed by the shared machine's other load, as timeit advises), it times:
@@ -14,12 +14,15 @@ disturbed by the shared machine's other load, as timeit advises), it times:
   experiments (mj_step1 -> Python law -> mj_step2), and two operational laws;
 - the Pinocchio-calls-only floor of each experiment (its recorded Pinocchio calls replayed);
 - the pure-Python closed form of the PPP under joint PD (constant B and g);
-- issue 7's own set-up: joint PD + gravity compensation for 10 s at 1 ms.
+- the 10 s set-up: joint PD + gravity compensation for 10 s at 1 ms.
 
 Then ``ppp-pin report`` end to end and ``import ppp_pin`` in subprocesses, the correctness
-checks (MuJoCo and ppp-pin reach the same state), the targets of issue 7 (PASS/FAIL, printed,
-never asserted) and the result digests against benchmarks/digests.json (``--write-digests``
-records them: the "no change of results" check for optimisations).
+checks (MuJoCo and ppp-pin reach the same state), the targets (PASS/FAIL, printed, never
+asserted: joint laws ≤ 0.8x MuJoCo, interaction laws ≤ 2x the MuJoCo joint PD reference, the
+arms' pose-task laws ≤ 3x their Pinocchio floor, no experiment more than 5 % slower than the
+table before the issue-12 redesign, the report, the import) and the result digests against
+benchmarks/digests.json (``--write-digests`` records them; ``results.py --compare`` compares the
+arrays themselves within a tolerance).
 """
 
 from __future__ import annotations
@@ -61,6 +64,36 @@ OPERATIONAL_SECTIONS = tuple(range(9, 16))
 ISSUE_DURATION = 10.0
 TARGET_JOINT_RATIO = 0.8
 TARGET_OPERATIONAL_RATIO = 2.0
+TARGET_ARM_FLOOR_RATIO = 3.0  # the arms' pose-task laws against their own Pinocchio-calls floor
+TARGET_NO_SLOWER = 1.05  # against the table measured before the issue-12 redesign (below)
+
+#: Simulation µs/step of every experiment before the issue-12 redesign (benchmarks/README.md,
+#: "Measured — 2026-12-14 (phase 4)", best of 7 rounds): the "no slower by more than 5 %" check.
+BEFORE_REDESIGN = {
+    "joint_pd_gravity": 8.34,
+    "joint_pd_no_gravity": 7.33,
+    "joint_pd_sine": 8.85,
+    "joint_inverse_dynamics": 10.06,
+    "joint_inverse_dynamics_mismatch": 10.28,
+    "adaptive_1dof": 15.85,
+    "adaptive_ppp": 19.01,
+    "operational_pd_gravity": 10.34,
+    "operational_pd_no_gravity": 9.37,
+    "operational_inverse_dynamics": 18.54,
+    "compliance_free": 10.82,
+    "compliance_contact": 12.38,
+    "impedance_free": 20.44,
+    "impedance_contact": 22.04,
+    "admittance_free": 24.98,
+    "admittance_contact": 26.40,
+    "force_control": 22.52,
+    "parallel_force_position": 24.27,
+    "ur5_joint_inverse_dynamics": 12.57,
+    "ur5_operational_inverse_dynamics": 81.94,
+    "ur5_impedance_contact": 89.07,
+    "panda_operational_inverse_dynamics": 87.52,
+    "panda_force_control": 96.77,
+}
 TARGET_REPORT_S = 20.0
 TARGET_IMPORT_S = 0.5
 
@@ -424,7 +457,15 @@ def targets(
                 f"whole run {whole:.2f}x)"
             )
         elif item.section not in OPERATIONAL_SECTIONS:
-            lines.append(f"n/a   {item.name}: another robot (section {item.section}), no reference")
+            ratio = item.simulation.us_per_step / item.floor.us_per_step
+            if "joint" in item.name:
+                lines.append(f"n/a   {item.name}: {ratio:.2f}x its Pinocchio floor (joint law)")
+                continue
+            verdict = "PASS" if ratio <= TARGET_ARM_FLOOR_RATIO else "FAIL"
+            lines.append(
+                f"{verdict}  {item.name}: {ratio:.2f}x its Pinocchio-calls floor "
+                f"(target <= {TARGET_ARM_FLOOR_RATIO})"
+            )
         elif pd_reference is not None:
             ratio = item.simulation.us_per_step / pd_reference.us_per_step
             whole = item.case.us_per_step / pd_reference.us_per_step
@@ -433,10 +474,20 @@ def targets(
                 f"{verdict}  {item.name}: {ratio:.2f}x the MuJoCo joint PD reference "
                 f"(target <= {TARGET_OPERATIONAL_RATIO}; whole run {whole:.2f}x)"
             )
+    for item in found:
+        before = BEFORE_REDESIGN.get(item.name)
+        if before is None:
+            continue
+        ratio = item.simulation.us_per_step / before
+        verdict = "PASS" if ratio <= TARGET_NO_SLOWER else "FAIL"
+        lines.append(
+            f"{verdict}  {item.name}: {item.simulation.us_per_step:.2f} us/step, {ratio:.2f}x the "
+            f"table before the redesign ({before:.2f}; target <= {TARGET_NO_SLOWER})"
+        )
     ours, theirs = issue[0], issue[1]
     ratio = ours.us_per_step / theirs.us_per_step
     verdict = "PASS" if ratio <= TARGET_JOINT_RATIO else "FAIL"
-    lines.append(f"{verdict}  joint_pd_gravity@10s: {ratio:.2f}x MuJoCo (issue 7's set-up)")
+    lines.append(f"{verdict}  joint_pd_gravity@10s: {ratio:.2f}x MuJoCo (the 10 s set-up)")
     missing = [s.name for s in experiments.specs() if s.name not in {i.name for i in found}]
     if missing:
         lines.append(f"n/a   not yet measurable (not written or failing): {', '.join(missing)}")
@@ -547,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     digests = check_digests(found, args.write_digests)
-    print("\n## Targets of issue 7\n")
+    print("\n## Targets\n")
     for line in targets(found, pd_reference, issue, report, imports, digests):
         print(f"    {line}")
     print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
