@@ -257,6 +257,36 @@ class _Log:
             h_e=np.zeros((rows, 3)),
         )
 
+    def result(
+        self,
+        robot: Robot,
+        settings: SimulationSettings,
+        limit: np.ndarray,
+        saturated: bool,
+        environment: ElasticPlane | None,
+        monitor: _LimitMonitor,
+        signals: dict[str, np.ndarray],
+    ) -> SimulationResult:
+        """The run's result: the log, τ applied (the command clipped to ±``limit`` where the
+        run saturates), the settings and the limit events."""
+        tau = np.minimum(np.maximum(self.cmd, -limit), limit) if saturated else self.cmd.copy()
+        return SimulationResult(
+            t=self.t,
+            q=self.q,
+            dq=self.dq,
+            tau=tau,
+            tau_command=self.cmd,
+            x=self.x,
+            h_e=self.h_e,
+            signals=signals,
+            settings=settings,
+            torque_limit=limit,
+            environment=environment,
+            limit_events=monitor.result(),
+            joint_names=tuple(robot.joint_names),
+            joint_units=tuple(robot.joint_units),
+        )
+
 
 class _Plant:
     """One integration step of the plant under a held torque, written into the log's next row."""
@@ -601,19 +631,5 @@ def simulate(
         checks.report_runaway_first(error, k, complete)
         raise
     monitor.record(log.t, log.q, settings.dt)
-    return SimulationResult(
-        t=log.t,
-        q=log.q,
-        dq=log.dq,
-        tau=np.minimum(np.maximum(log.cmd, -limit), limit) if saturation else log.cmd.copy(),
-        tau_command=log.cmd,
-        x=log.x,
-        h_e=log.h_e,
-        signals=_signals(controller, rows),
-        settings=settings,
-        torque_limit=limit,
-        environment=environment,
-        limit_events=monitor.result(),
-        joint_names=tuple(robot.joint_names),
-        joint_units=tuple(robot.joint_units),
-    )
+    signals = _signals(controller, rows)
+    return log.result(robot, settings, limit, bool(saturation), environment, monitor, signals)
