@@ -1,0 +1,1335 @@
+"""Closed-loop analysis: the linear theory of an experiment beside its simulation (issue 15).
+
+For a robot under one of the report's laws at a set point this module gives
+
+1. the **equilibrium** the theory predicts: q* = q_d (joint laws), x_e* = x_d (task laws),
+   K_p (q_d − q*) = g(q*) without gravity compensation, the springs in series
+   K_P (x_d − x_e) = K n nᵀ (x_e − x_r) in contact (compliance §11, impedance §12, admittance
+   §13 with K_Pt), f_e = f_d along the contact normal for the force laws (§14-15); for a
+   tracking law its error dynamics (ë + K_d ė + K_p e = 0 for inverse dynamics), the loop then
+   being analysed at the reference's final set point. The prediction is refined by Newton's
+   method on the closed-loop vector field (the refinement and its residual are reported);
+2. the **closed loop linearised** there, state X = (q − q*, q̇[, controller states]):
+
+   .. math:: \\dot X = f(X), \\qquad f = \\big(\\dot q,\\;
+             \\mathrm{ABA}(q, \\dot q, \\tau_{law}(q, \\dot q, c) - F_v \\dot q
+             - J_P^T h_e(q)),\\; \\dot c\\big), \\qquad A = \\partial f / \\partial X
+
+   twice: analytically (Pinocchio's ``computeABADerivatives`` for the plant, the law's
+   derivative in closed form per law family, ``computeRNEADerivatives`` and
+   ``computeGeneralizedGravityDerivatives`` for its model terms, ∂J/∂q_k from
+   ``getFrameJacobianTimeVariation`` at q̇ = e_k, the contact stiffness K n nᵀ) and by central
+   finite differences of f computed by calling the real ``law.torque(RobotState(...), ref)``;
+   ``jacobian_check`` gives their difference. Controller states c: the admittance's compliant
+   frame (z̃, ż̃) with z̃ = x_d − x_t [m, m/s], the force integrator's x_I [m] along the
+   directions its rate K_I (f_d − f_e) can take (the others are constant), none otherwise; the
+   adaptive estimate θ̂ is frozen at the true θ (the ideal-adaptation loop; said in the notes);
+3. the continuous **eigenvalues** λ and **modes**: ω_n = |λ| [rad/s], ζ = −Re λ / |λ|, time
+   constant −1/Re λ [s]; the 2 % settling time and overshoot predicted from the linear loop's
+   response (rule of :func:`settling_time` and :func:`overshoot`);
+4. the **sampled loop** as :func:`ppp_pin.sim.simulate` runs it: the torque held over each
+   step dt (zero-order hold) and semi-implicit Euler, q̇_{k+1} = q̇_k + dt q̈_k,
+   q_{k+1} = q_k + dt q̇_{k+1} (the admittance's Σ_t the same way, the force integrator by
+   forward Euler), whose exact map for the linear loop is
+
+   .. math:: X_{k+1} = \\Phi X_k, \\qquad \\Phi = (I + dt\\, S_P A)(I + dt\\, S_V A)
+
+   with S_V selecting the velocity rows (q̇, ż̃, x_I) and S_P the position rows (q, z̃); its
+   eigenvalues, spectral radius ρ(Φ) and the largest dt with ρ < 1 (bisection);
+5. a python-control ``StateSpace`` (:meth:`Analysis.state_space`: input δ of the set point
+   q_d, x_d or f_d, output q, x_e) and, for the force laws, the margins of the outer force loop
+   L(s) = C_F(s) P(s) along the normal, C_F = K_F + K_I / s.
+
+``valid`` says whether the linear prediction of settling and overshoot should hold for the
+run; ``notes`` say why not (torque saturation, joint limits, contact switching, a time-varying
+reference, the frozen adaptive estimate).
+
+>>> from ppp_pin import analysis
+>>> result = analysis.analyze("joint_pd_gravity")
+>>> [round(mode["zeta"], 3) for mode in result.modes][:1]
+[0.718]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin.control.adaptive import SlotineLi
+from ppp_pin.control.interaction import Admittance, Compliance, ForceControl, Impedance
+from ppp_pin.control.joint import JointInverseDynamics, JointPD
+from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
+from ppp_pin.control.references import ForceReference, JointReference, TaskReference
+from ppp_pin.environment import ElasticPlane
+from ppp_pin.errors import InvalidArgumentError
+from ppp_pin.robot import Robot
+from ppp_pin.state import RobotState, task_dimension
+
+__all__ = [
+    "SETTLING_BAND",
+    "Analysis",
+    "ClosedLoop",
+    "Comparison",
+    "Gains",
+    "analytical_jacobian",
+    "analyze",
+    "analyze_loop",
+    "compare",
+    "discrete_map",
+    "experiment_loop",
+    "max_stable_dt",
+    "numerical_jacobian",
+    "overshoot",
+    "pd_gains",
+    "settling_time",
+    "task_pd_gains",
+]
+
+#: The settling band: 2 % of the initial error's norm.
+SETTLING_BAND = 0.02
+#: Relative tolerance on the settling time in :func:`compare` (plus two steps dt).
+SETTLING_TOLERANCE = 0.05
+#: Overshoot tolerance in :func:`compare` [percentage points].
+OVERSHOOT_TOLERANCE = 2.0
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class AnalyticalUnavailable(Exception):  # noqa: N818 (a signal, not an error the user sees)
+    """The law's derivative has no closed form here (pose task, redundancy, q̇ ≠ 0)."""
+
+
+# --- the loop --------------------------------------------------------------------------------
+
+
+@dataclass(eq=False)
+class ClosedLoop:
+    """A robot under a law at one set point: the closed-loop vector field f(X) and what it needs.
+
+    State X = (q [m or rad] (nv), q̇ (nv), c) with the controller states c of the law: none for
+    joint, adaptive and motion/impedance laws; for :class:`Admittance` c = (z̃, ż̃) (m each),
+    z̃ = x_d − x_t; for :class:`ForceControl` c = ξ with x_I = x_I0 + U ξ [m], U an
+    orthonormal basis of the directions K_I (f_d − f_e) can take.
+
+    Attributes:
+        robot: the plant.
+        law: the control law (its ``torque(state, reference)`` is called as it is).
+        set_point: q_d (joint laws) or x_d (task laws; for parallel force control x_d, else
+            None) [m or rad].
+        environment: the contact plane or None.
+        f_d: desired force [N] (m,), force laws only.
+        x_I0: the force integrator's initial value [m] (m,), force laws only.
+        theta_hat: the frozen estimate θ̂ of an adaptive law.
+        q_start: initial q of the run (its X0 has q̇ = 0, z̃ = 0, ξ = 0).
+        dt, duration, integrator, joint_limits: the run's settings.
+        torque_limit: saturation per joint [N or N m] (nv,), inf for none.
+        time_varying: a note when the experiment's reference moves (the loop is then its
+            final set point), else None.
+        notes: notes of the set-up.
+    """
+
+    robot: Robot
+    law: Any
+    set_point: np.ndarray | None
+    q_start: np.ndarray
+    environment: ElasticPlane | None = None
+    f_d: np.ndarray | None = None
+    x_I0: np.ndarray | None = None
+    theta_hat: np.ndarray | None = None
+    dt: float = 1e-3
+    duration: float = 1.0
+    integrator: str = "euler"
+    joint_limits: str = "stop"
+    torque_limit: np.ndarray | None = None
+    time_varying: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        nv = self.robot.nv
+        if self.torque_limit is None:
+            self.torque_limit = np.full(nv, np.inf)
+        self.torque_limit = np.broadcast_to(np.asarray(self.torque_limit, float), (nv,)).copy()
+        self.q_start = np.asarray(self.q_start, dtype=float)
+        law = self.law
+        self.kind = _kind(law)
+        self.task = getattr(law, "task", None)
+        self.m = task_dimension(self.task) if self.task else nv
+        self.U = np.zeros((self.m, 0))
+        if self.kind == "force":
+            if self.f_d is None or self.x_I0 is None:
+                raise InvalidArgumentError("a force-control loop needs f_d and x_I0")
+            self.f_d = np.asarray(self.f_d, float)
+            self.x_I0 = np.asarray(self.x_I0, float)
+            directions = [law.Ki @ self.f_d]
+            if self.environment is not None:
+                directions.append(law.Ki @ _task_vector(self.environment.n, self.m))
+            basis, values, _ = np.linalg.svd(np.column_stack(directions), full_matrices=False)
+            self.U = basis[:, values > 1e-12 * max(1.0, values.max(initial=0.0))]
+        self.nc = {"admittance": 2 * self.m, "force": self.U.shape[1]}.get(self.kind, 0)
+        self.n = 2 * nv + self.nc
+
+    # --- state layout ---
+
+    @property
+    def position_rows(self) -> np.ndarray:
+        """Rows integrated with the new velocity (q, z̃): the mask S_P of the discrete map."""
+        nv, mask = self.robot.nv, np.zeros(self.n, bool)
+        mask[:nv] = True
+        if self.kind == "admittance":
+            mask[2 * nv : 2 * nv + self.m] = True
+        return mask
+
+    @property
+    def velocity_rows(self) -> np.ndarray:
+        """Rows advanced by forward Euler from X_k (q̇, ż̃, ξ): the mask S_V."""
+        return ~self.position_rows
+
+    def state_names(self) -> list[str]:
+        """A name per state coordinate."""
+        joints = list(self.robot.joint_names)
+        names = [f"q:{j}" for j in joints] + [f"dq:{j}" for j in joints]
+        if self.kind == "admittance":
+            names += [f"z{i}" for i in range(self.m)] + [f"dz{i}" for i in range(self.m)]
+        names += [f"xi{i}" for i in range(self.nc if self.kind == "force" else 0)]
+        return names
+
+    def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        nv = self.robot.nv
+        return X[:nv], X[nv : 2 * nv], X[2 * nv :]
+
+    # --- the loop's pieces ---
+
+    def contact_force(self, q: np.ndarray) -> np.ndarray:
+        """h_e(q) [N] (3,): the plane's force at the end effector of q (zeros out of contact)."""
+        if self.environment is None:
+            return np.zeros(3)
+        return self.environment.force(RobotState(self.robot, q).position)
+
+    def _reference(self, state: RobotState, c: np.ndarray, extra: np.ndarray | None) -> Any:
+        law, kind = self.law, self.kind
+        if kind in ("joint", "adaptive"):
+            return JointReference(self.set_point)
+        if kind == "admittance":
+            z, dz = c[: self.m], c[self.m :]
+            ddz = law.compliant_frame_acceleration(z, dz, _task_vector(state.h_e, self.m))
+            return TaskReference(self.set_point - z, -dz, -ddz)
+        if kind == "force":
+            x_F = law.Kf @ (self.f_d - _task_vector(state.h_e, self.m)) + self.x_I0 + self.U @ c
+            if extra is not None:
+                x_F = x_F + extra
+            return ForceReference(self.f_d, x_F, self.set_point if law.parallel else None)
+        return TaskReference(self.set_point)
+
+    def torque(self, X: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """τ_law [N or N m] (nv,) at X, from the law itself; ``extra`` [m] is added to the force
+        loop's x_F (the input of the force loop's plant, :func:`force_loop_margin`)."""
+        q, dq, c = self.split(X)
+        state = RobotState(self.robot, q, dq, self.contact_force(q))
+        reference = self._reference(state, c, extra)
+        if self.kind == "adaptive":
+            return np.asarray(self.law.torque(state, reference, self.theta_hat).tau)
+        return np.asarray(self.law.torque(state, reference))
+
+    def field(self, X: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """f(X) = (q̇, q̈, ċ): the closed loop's vector field (module docstring)."""
+        q, dq, c = self.split(X)
+        h_e = self.contact_force(q)
+        state = RobotState(self.robot, q, dq, h_e)
+        tau = self.torque(X, extra)
+        out = [dq, state.forward_dynamics(tau)]
+        if self.kind == "admittance":
+            z, dz = c[: self.m], c[self.m :]
+            out += [dz, self.law.compliant_frame_acceleration(z, dz, _task_vector(h_e, self.m))]
+        elif self.kind == "force":
+            out.append(self.U.T @ self.law.Ki @ (self.f_d - _task_vector(h_e, self.m)))
+        return np.concatenate(out)
+
+    def output(self, X: np.ndarray) -> np.ndarray:
+        """y: q for joint laws, the end-effector position x_e [m] for task laws."""
+        q = self.split(X)[0]
+        if self.kind in ("joint", "adaptive"):
+            return q.copy()
+        return RobotState(self.robot, q).position.copy()
+
+    def start(self, X_star: np.ndarray) -> np.ndarray:
+        """X0 of the run: (q_start, 0, c0) with z̃ = 0, ξ = 0 (x_I = x_I0)."""
+        X0 = np.zeros(self.n)
+        X0[: self.robot.nv] = self.q_start
+        return X0
+
+
+def _kind(law: Any) -> str:
+    if isinstance(law, (JointPD, JointInverseDynamics)):
+        return "joint"
+    if isinstance(law, SlotineLi):
+        return "adaptive"
+    if isinstance(law, Admittance):
+        return "admittance"
+    if isinstance(law, ForceControl):
+        return "force"
+    if isinstance(law, (OperationalPD, OperationalInverseDynamics, Impedance)):
+        return "task"
+    raise InvalidArgumentError(
+        f"no analysis for a {type(law).__name__}; analysed laws: JointPD, JointInverseDynamics, "
+        "SlotineLi, OperationalPD, Compliance, OperationalInverseDynamics, Impedance, "
+        "Admittance, ForceControl"
+    )
+
+
+def _task_vector(force: np.ndarray, m: int) -> np.ndarray:
+    """h_A of a 3-vector: itself (m = 3) or padded with zero moments (m = 6)."""
+    return force if m == 3 else np.concatenate([force, np.zeros(m - 3)])
+
+
+# --- Jacobians -------------------------------------------------------------------------------
+
+
+def numerical_jacobian(
+    function: Callable[[np.ndarray], np.ndarray], X: np.ndarray, step: float = 1e-6
+) -> np.ndarray:
+    """∂function/∂X by central differences, step ``step`` · max(1, |X_i|) per coordinate."""
+    X = np.asarray(X, dtype=float)
+    columns = []
+    for i in range(X.size):
+        h = step * max(1.0, abs(X[i]))
+        plus, minus = X.copy(), X.copy()
+        plus[i] += h
+        minus[i] -= h
+        columns.append((function(plus) - function(minus)) / (2 * h))
+    return np.column_stack(columns)
+
+
+def _frame_jacobian_derivatives(robot: Robot, q: np.ndarray) -> list[np.ndarray]:
+    """∂J_P/∂q_k (3, nv) for each k: J̇_P at q̇ = e_k (J̇ = Σ_k ∂J/∂q_k q̇_k, additive joints)."""
+    model, data, frame = robot.model, robot.data, robot.ee_frame_id
+    out = []
+    for k in range(model.nv):
+        e_k = np.zeros(model.nv)
+        e_k[k] = 1.0
+        pin.computeJointJacobiansTimeVariation(model, data, q, e_k)
+        pin.updateFramePlacements(model, data)
+        J_dot = pin.getFrameJacobianTimeVariation(model, data, frame, _LWA)
+        out.append(np.array(J_dot).reshape(6, model.nv)[:3])
+    return out
+
+
+def _transpose_product(dJ: list[np.ndarray], force: np.ndarray) -> np.ndarray:
+    """∂(J_Pᵀ f)/∂q at a fixed f: column k is (∂J_P/∂q_k)ᵀ f."""
+    return np.column_stack([d.T @ force for d in dJ])
+
+
+def _law_derivatives(loop: ClosedLoop, X: np.ndarray, H: np.ndarray) -> dict[str, np.ndarray]:
+    """∂τ_law/∂q, ∂τ_law/∂q̇, ∂τ_law/∂c and the controller rows ∂ċ/∂(q, q̇, c), in closed form.
+
+    ``H`` = ∂h_e/∂q = K n nᵀ J_P in contact (3, nv), else zeros. Task laws: position task, no
+    redundancy, at q̇ = 0 (where C q̇ and J̇ q̇, quadratic in q̇, have no first-order part).
+    """
+    law, kind, robot = loop.law, loop.kind, loop.robot
+    q, dq, c = loop.split(X)
+    nv, nc, m = robot.nv, loop.nc, loop.m
+    zeros_c = np.zeros((nv, nc))
+    if kind == "joint":
+        model = law.model
+        if isinstance(law, JointPD):
+            Tq = -law.Kp
+            if law.gravity_compensation:
+                Tq = Tq + pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
+            return {"q": Tq, "v": -law.Kd, "c": zeros_c}
+        y = law.Kp @ (loop.set_point - q) - law.Kd @ dq
+        dRq, dRv, B = pin.computeRNEADerivatives(model.model, model.data, q, dq, y)
+        B = np.triu(B) + np.triu(B, 1).T
+        damping = np.diag(np.asarray(model.model.damping, float))
+        return {"q": dRq - B @ law.Kp, "v": dRv + damping - B @ law.Kd, "c": zeros_c}
+    if np.any(dq != 0.0):
+        raise AnalyticalUnavailable("the closed-form law derivative is taken at q̇ = 0")
+    if kind == "adaptive":
+        if not np.allclose(q, loop.set_point):
+            raise AnalyticalUnavailable("the adaptive law's closed form is taken at q = q_d")
+        model = law.regressor.robot if hasattr(law.regressor, "robot") else robot
+        dG = pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
+        B = pin.crba(model.model, model.data, q)
+        F = np.diag(np.asarray(model.model.damping, float))
+        return {"q": dG - (F + law.KD) @ law.Lambda, "v": -B @ law.Lambda - law.KD, "c": zeros_c}
+    if loop.task != "position" or getattr(law, "redundancy", None) is not None:
+        raise AnalyticalUnavailable(
+            "the closed-form law derivative covers the position task without redundancy"
+        )
+    model = law.model
+    state = RobotState(model, q, dq, loop.contact_force(q))
+    J = state.J_P
+    dJ = _frame_jacobian_derivatives(model, q)
+    dG = pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
+    x_e = state.position
+    if isinstance(law, OperationalPD):  # also Compliance
+        f = law.Kp @ (loop.set_point - x_e) - law.Kd @ J @ dq
+        Tq = _transpose_product(dJ, f) - J.T @ law.Kp @ J
+        if law.gravity_compensation:
+            Tq = Tq + dG
+        return {"q": Tq, "v": -J.T @ law.Kd @ J, "c": zeros_c}
+    # Resolved acceleration: tau = RNEA(q, 0, y) + F q̇ [+ J_Pᵀ h_e], y = J⁻¹ (a − J̇ q̇).
+    h_e = state.h_e
+    rows: dict[str, np.ndarray] = {}
+    if isinstance(law, OperationalInverseDynamics):
+        a = law.Kp @ (loop.set_point - x_e)
+        a_q, a_v, a_c = -law.Kp @ J, -law.Kd @ J, np.zeros((m, nc))
+    elif isinstance(law, Impedance):
+        a = law.Md_inv @ (law.Kp @ (loop.set_point - x_e) - h_e)
+        a_q, a_v, a_c = -law.Md_inv @ (law.Kp @ J + H), -law.Md_inv @ law.Kd @ J, np.zeros((m, 0))
+    elif isinstance(law, Admittance):
+        z, dz = c[:m], c[m:]
+        ddz = law.Mt_inv @ (h_e - law.Kdt @ dz - law.Kpt @ z)
+        a = -ddz + law.Kd @ (-dz) + law.Kp @ (loop.set_point - z - x_e)
+        a_q = -law.Mt_inv @ H - law.Kp @ J
+        a_v = -law.Kd @ J
+        a_c = np.hstack([law.Mt_inv @ law.Kpt - law.Kp, law.Mt_inv @ law.Kdt - law.Kd])
+        zero = np.zeros((m, nv))
+        rows = {
+            "cq": np.vstack([zero, law.Mt_inv @ H]),
+            "cv": np.vstack([zero, zero]),
+            "cc": np.block(
+                [[np.zeros((m, m)), np.eye(m)], [-law.Mt_inv @ law.Kpt, -law.Mt_inv @ law.Kdt]]
+            ),
+        }
+    else:  # ForceControl
+        x_F = law.Kf @ (loop.f_d - h_e) + loop.x_I0 + loop.U @ c
+        target = x_F + (loop.set_point if law.parallel else 0.0)
+        a = law.Md_inv @ law.Kp @ (target - x_e)
+        a_q = law.Md_inv @ law.Kp @ (-law.Kf @ H - J)
+        a_v = -law.Md_inv @ law.Kd @ J
+        a_c = law.Md_inv @ law.Kp @ loop.U
+        rows = {
+            "cq": -loop.U.T @ law.Ki @ H,
+            "cv": np.zeros((nc, nv)),
+            "cc": np.zeros((nc, nc)),
+        }
+    J_inv = np.linalg.inv(J)
+    y = J_inv @ a
+    dRq, _, B = pin.computeRNEADerivatives(model.model, model.data, q, dq, y)
+    B = np.triu(B) + np.triu(B, 1).T
+    y_q = J_inv @ (a_q - np.column_stack([d @ y for d in dJ]))
+    damping = np.diag(np.asarray(model.model.damping, float))
+    Tq = dRq + B @ y_q
+    if not isinstance(law, OperationalInverseDynamics):  # contact=True: + J_Pᵀ h_e(q)
+        Tq = Tq + J.T @ H + _transpose_product(dJ, h_e)
+    return {"q": Tq, "v": damping + B @ J_inv @ a_v, "c": B @ J_inv @ a_c, **rows}
+
+
+def analytical_jacobian(loop: ClosedLoop, X: np.ndarray) -> np.ndarray:
+    """A = ∂f/∂X at X in closed form: the plant by ``computeABADerivatives`` (with the URDF
+    damping F_v and the contact stiffness), the law by :func:`_law_derivatives`.
+
+    .. math:: \\frac{\\partial \\ddot q}{\\partial q} = \\frac{\\partial\\,\\mathrm{ABA}}{\\partial q}
+              + B^{-1}\\Big(\\frac{\\partial \\tau_{law}}{\\partial q}
+              - J_P^T K n n^T J_P - \\sum_k \\frac{\\partial J_P^T}{\\partial q_k} h_e\\Big),
+              \\quad \\frac{\\partial \\ddot q}{\\partial \\dot q}
+              = \\frac{\\partial\\,\\mathrm{ABA}}{\\partial \\dot q}
+              + B^{-1}\\Big(\\frac{\\partial \\tau_{law}}{\\partial \\dot q} - F_v\\Big)
+
+    Raises:
+        AnalyticalUnavailable: for a pose task, a redundant law or q̇ ≠ 0 (task laws).
+    """
+    robot, nv, n = loop.robot, loop.robot.nv, loop.n
+    q, dq, _ = loop.split(X)
+    h_e = loop.contact_force(q)
+    state = RobotState(robot, q, dq, h_e)
+    H = np.zeros((3, nv))
+    contact = np.zeros((nv, nv))
+    if state.in_contact:
+        env = loop.environment
+        H = env.stiffness * np.outer(env.n, env.n) @ state.J_P
+        contact = state.J_P.T @ H + _transpose_product(_frame_jacobian_derivatives(robot, q), h_e)
+    T = _law_derivatives(loop, X, H)
+    damping = np.diag(np.asarray(robot.model.damping, float))
+    tau_net = loop.torque(X) - damping @ dq - state.contact_torque
+    ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(robot.model, robot.data, q, dq, tau_net)
+    Minv = np.triu(Minv) + np.triu(Minv, 1).T
+    A = np.zeros((n, n))
+    A[:nv, nv : 2 * nv] = np.eye(nv)
+    A[nv : 2 * nv, :nv] = ddq_dq + Minv @ (T["q"] - contact)
+    A[nv : 2 * nv, nv : 2 * nv] = ddq_dv + Minv @ (T["v"] - damping)
+    A[nv : 2 * nv, 2 * nv :] = Minv @ T["c"]
+    if loop.nc:
+        A[2 * nv :, :nv] = T["cq"]
+        A[2 * nv :, nv : 2 * nv] = T["cv"]
+        A[2 * nv :, 2 * nv :] = T["cc"]
+    return A
+
+
+# --- equilibrium -----------------------------------------------------------------------------
+
+
+def _balance(K_P: np.ndarray, x_d: np.ndarray, env: ElasticPlane | None) -> np.ndarray:
+    """x_e at rest of a spring K_P [N/m] to x_d in series with the plane:
+    (K_P + K n nᵀ) x_e = K_P x_d + K n nᵀ x_r in contact, else x_e = x_d."""
+    if env is None or env.penetration(x_d) <= 0.0:
+        return x_d
+    n, K = env.n, env.stiffness
+    x_r = np.asarray(env.rest_position)
+    return np.linalg.solve(K_P + K * np.outer(n, n), K_P @ x_d + K * np.outer(n, n) @ x_r)
+
+
+def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
+    """The theory's equilibrium: q* (by IK for task laws), the rule's text, x_e* (or None)."""
+    law, robot, kind = loop.law, loop.robot, loop.kind
+    if kind in ("joint", "adaptive"):
+        q_d = np.asarray(loop.set_point, float)
+        if isinstance(law, JointPD) and not law.gravity_compensation:
+            g = RobotState(robot, q_d).g
+            return q_d - np.linalg.solve(law.Kp, g), "Kp (q_d - q*) = g(q*)", None
+        if isinstance(law, JointInverseDynamics) and law.model is not robot:
+            own, plant = RobotState(law.model, q_d), RobotState(robot, q_d)
+            sag = np.linalg.solve(own.B @ law.Kp, plant.g - own.g)
+            return q_d - sag, "B_hat Kp (q_d - q*) = g(q*) - g_hat(q*) (model mismatch)", None
+        if kind == "adaptive":
+            return q_d, "q* = q_d (theta_hat frozen at theta)", None
+        return q_d, "q* = q_d", None
+    env = loop.environment
+    if kind == "force":
+        n, K = env.n, env.stiffness
+        held = loop.x_I0[:3] + (loop.set_point[:3] if law.parallel else 0.0)
+        x_r_n = n @ np.asarray(env.rest_position)
+        x_star = held + (x_r_n + (n @ loop.f_d[:3]) / K - n @ held) * n
+        rule = "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
+    elif isinstance(law, OperationalPD) and not law.gravity_compensation:
+        J = RobotState(robot, loop.q_start).J_P
+        g_A = np.linalg.solve(J.T, RobotState(robot, loop.q_start).g)
+        x_star = loop.set_point - np.linalg.solve(law.Kp, g_A)
+        rule = "Kp (x_d - x_e*) = g_A"
+    else:
+        K_P = law.Kpt if kind == "admittance" else law.Kp
+        x_star = _balance(K_P, np.asarray(loop.set_point, float)[:3], env)
+        rule = (
+            "x_e* = x_d"
+            if env is None or env.penetration(loop.set_point[:3]) <= 0
+            else "K_P (x_d - x_e) = K n n^T (x_e - x_r): x_e = (K_P x_d + K x_r)/(K_P + K) along n"
+        )
+    if loop.task == "position":
+        return _position_ik(robot, x_star, loop.q_start), rule, x_star
+    return loop.q_start.copy(), rule + " (pose task: q* found by Newton from q0)", x_star
+
+
+def _position_ik(robot: Robot, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """q with the end effector at x [m], by Gauss-Newton from q (joint limits not enforced:
+    an equilibrium beyond them is reported, not hidden)."""
+    q = np.array(q, dtype=float)
+    for _ in range(50):
+        state = RobotState(robot, q)
+        error = x - state.position
+        if np.abs(error).max() < 1e-13:
+            break
+        q = q + np.linalg.lstsq(state.J_P, error, rcond=None)[0]
+    return q
+
+
+def _controller_equilibrium(loop: ClosedLoop, q: np.ndarray) -> np.ndarray:
+    """c* for q*: z̃* = x_d − x_e* (admittance), ξ* = Uᵀ(x_e* [− x_d] − x_I0) (force)."""
+    if loop.kind == "admittance":
+        x_e = RobotState(loop.robot, q).task_pose(loop.task)
+        return np.concatenate([loop.set_point - x_e, np.zeros(loop.m)])
+    if loop.kind == "force":
+        x_e = RobotState(loop.robot, q).task_pose(loop.task)
+        x_I = x_e - (loop.set_point if loop.law.parallel else 0.0)
+        return loop.U.T @ (x_I - loop.x_I0)
+    return np.zeros(0)
+
+
+def _refine(loop: ClosedLoop, X: np.ndarray) -> tuple[np.ndarray, float]:
+    """Newton on f(X) = 0 over (q, z̃, ξ) with q̇ = ż̃ = 0; returns X* and |f(X*)|_inf."""
+    velocity = np.zeros(loop.n, bool)
+    velocity[loop.robot.nv : 2 * loop.robot.nv] = True
+    if loop.kind == "admittance":
+        velocity[2 * loop.robot.nv + loop.m :] = True
+    unknown = ~velocity
+    residual_rows = ~loop.position_rows
+
+    def residual(u: np.ndarray) -> np.ndarray:
+        Y = np.zeros(loop.n)
+        Y[unknown] = u
+        return loop.field(Y)[residual_rows]
+
+    u = X[unknown].copy()
+    r = residual(u)
+    for _ in range(20):
+        if np.abs(r).max() < 1e-11:
+            break
+        step = np.linalg.lstsq(numerical_jacobian(residual, u), -r, rcond=None)[0]
+        u = u + step
+        r = residual(u)
+    Y = np.zeros(loop.n)
+    Y[unknown] = u
+    return Y, float(np.abs(r).max())
+
+
+# --- sampled loop ----------------------------------------------------------------------------
+
+
+def discrete_map(loop: ClosedLoop, A: np.ndarray, dt: float) -> np.ndarray:
+    """Φ of the linear loop as simulated with step dt [s]: Φ = (I + dt S_P A)(I + dt S_V A)."""
+    identity = np.eye(loop.n)
+    S_V = np.diag(loop.velocity_rows.astype(float))
+    S_P = np.diag(loop.position_rows.astype(float))
+    return (identity + dt * S_P @ A) @ (identity + dt * S_V @ A)
+
+
+def _spectral_radius(loop: ClosedLoop, A: np.ndarray, dt: float) -> float:
+    return float(np.abs(np.linalg.eigvals(discrete_map(loop, A, dt))).max())
+
+
+def max_stable_dt(loop: ClosedLoop, A: np.ndarray) -> float | None:
+    """The largest step dt [s] with ρ(Φ(dt)) < 1, by doubling from 10 µs then bisection
+    (relative precision 1e-6); None if the continuous loop is not asymptotically stable."""
+    if np.linalg.eigvals(A).real.max() >= -1e-9:
+        return None
+    low, high = 0.0, 1e-5
+    while _spectral_radius(loop, A, high) < 1.0:
+        low, high = high, 2.0 * high
+        if high > 1e3:
+            return math.inf
+    while high - low > 1e-6 * high:
+        middle = 0.5 * (low + high)
+        if _spectral_radius(loop, A, middle) < 1.0:
+            low = middle
+        else:
+            high = middle
+    return low
+
+
+# --- responses: the rules of settling and overshoot ------------------------------------------
+
+
+def settling_time(t: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float | None:
+    """The 2 % settling time [s] of an error signal e(t) (N, k): the first sample time after
+    the last one where |e(t)| > band · |e(0)| (Euclidean norms over the k components); 0 if
+    it never leaves the band, None if it is still outside at the end."""
+    norms = np.linalg.norm(np.asarray(error, float).reshape(len(t), -1), axis=1)
+    if norms[0] == 0.0:
+        return 0.0
+    outside = np.nonzero(norms > band * norms[0])[0]
+    last = int(outside[-1])
+    if last == len(t) - 1:
+        return None
+    return float(t[last + 1]) if last > 0 or outside.size else 0.0
+
+
+def overshoot(error: np.ndarray) -> float:
+    """The overshoot [%]: the largest excursion of a component of e(t) beyond zero, opposite to
+    its initial sign, over |e_i(0)|, among the components with |e_i(0)| ≥ 1 % of max |e_j(0)|."""
+    error = np.asarray(error, float).reshape(len(error), -1)
+    first = error[0]
+    scale = np.abs(first).max()
+    if scale == 0.0:
+        return 0.0
+    worst = 0.0
+    for i in np.nonzero(np.abs(first) >= 0.01 * scale)[0]:
+        beyond = -np.sign(first[i]) * error[:, i]
+        worst = max(worst, float(beyond.max()) / abs(first[i]))
+    return 100.0 * worst
+
+
+# --- the analysis ----------------------------------------------------------------------------
+
+
+@dataclass
+class Analysis:
+    """What :func:`analyze_loop` finds. :meth:`to_dict` gives the JSON of ``ppp-pin analyze``.
+
+    Attributes:
+        name: the experiment (or "loop").
+        equilibrium: {"q", "x_e", "controller_state", "rule", "theory_q", "residual", ...}.
+        A: the state matrix (n, n), state X − X* = (q − q*, q̇[, c − c*]) (analytical where
+            available, else finite differences).
+        B: input matrix (n, k) of δ set point (q_d, x_d or f_d) by central differences.
+        C: output matrix (k', n), output q (joint laws) or x_e [m].
+        eigenvalues: continuous-time eigenvalues [1/s].
+        modes: one per real eigenvalue or complex pair: ω_n [rad/s], ζ, time constant [s].
+        settling_time_2pct: predicted 2 % settling time [s] of the output, from the sampled
+            linear loop's response from the run's start (None: not settled in the run).
+        overshoot: predicted overshoot of the output [%], same response.
+        discrete_eigenvalues: eigenvalues of Φ(dt); spectral_radius: their largest modulus.
+        max_stable_dt: the largest dt [s] with ρ(Φ) < 1.
+        jacobian_check: {"max_abs_difference", "relative_difference", "analytical"}.
+        valid: whether the linear prediction should hold for the run; notes: why not.
+        force_loop_margin: the outer force loop's margins (force laws), else None.
+    """
+
+    name: str
+    loop: ClosedLoop
+    equilibrium: dict[str, Any]
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    eigenvalues: np.ndarray
+    modes: list[dict[str, float]]
+    settling_time_2pct: float | None
+    overshoot: float
+    discrete_eigenvalues: np.ndarray | None
+    spectral_radius: float | None
+    max_stable_dt: float | None
+    jacobian_check: dict[str, Any]
+    valid: bool
+    notes: list[str]
+    force_loop_margin: dict[str, float] | None = None
+    predicted: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def state_space(self) -> Any:
+        """The loop as ``control.StateSpace(A, B, C, 0)``: input δ set point, output δy."""
+        import control
+
+        return control.ss(self.A, self.B, self.C, np.zeros((self.C.shape[0], self.B.shape[1])))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the keys of issue 15, plus ``experiment``, ``state``, ``dt`` and
+        ``force_loop_margin``."""
+        return {
+            "experiment": self.name,
+            "state": self.loop.state_names(),
+            "dt": self.loop.dt,
+            "equilibrium": _jsonable(self.equilibrium),
+            "A": self.A.tolist(),
+            "eigenvalues": _complex_list(self.eigenvalues),
+            "modes": self.modes,
+            "settling_time_2pct": self.settling_time_2pct,
+            "overshoot": self.overshoot,
+            "discrete_eigenvalues": None
+            if self.discrete_eigenvalues is None
+            else _complex_list(self.discrete_eigenvalues),
+            "spectral_radius": self.spectral_radius,
+            "max_stable_dt": self.max_stable_dt,
+            "jacobian_check": _jsonable(self.jacobian_check),
+            "valid": self.valid,
+            "notes": list(self.notes),
+            "force_loop_margin": self.force_loop_margin,
+        }
+
+    def summary(self) -> str:
+        """A few readable lines."""
+        eq = self.equilibrium
+        lines = [
+            f"{self.name}: equilibrium ({eq['rule']})",
+            f"  q* = {np.round(eq['q'], 6).tolist()}"
+            + (f", x_e* = {np.round(eq['x_e'], 6).tolist()} m" if eq.get("x_e") is not None else ""),
+            "  modes:",
+        ]
+        for mode in self.modes:
+            lines.append(
+                f"    omega_n = {mode['omega_n']:.4g} rad/s, zeta = {mode['zeta']:.4g}, "
+                f"time constant = {mode['time_constant']:.4g} s"
+            )
+        settle = self.settling_time_2pct
+        lines.append(
+            f"  predicted 2% settling time {('%.4g s' % settle) if settle is not None else 'none'}"
+            f", overshoot {self.overshoot:.3g} %"
+        )
+        if self.spectral_radius is not None:
+            lines.append(
+                f"  sampled at dt = {self.loop.dt:g} s: spectral radius {self.spectral_radius:.6f}"
+                f", max stable dt = {_fmt(self.max_stable_dt)} s"
+            )
+        check = self.jacobian_check
+        lines.append(
+            f"  Jacobian check (analytical vs finite differences): "
+            + (
+                f"relative difference {check['relative_difference']:.2e}"
+                if check["analytical"]
+                else check["reason"]
+            )
+        )
+        if self.force_loop_margin:
+            margin = self.force_loop_margin
+            lines.append(
+                f"  force loop: gain margin {_fmt(margin['gain_margin'])}, phase margin "
+                f"{_fmt(margin['phase_margin_deg'])} deg"
+            )
+        lines.append(f"  valid: {self.valid}")
+        lines += [f"  note: {note}" for note in self.notes]
+        return "\n".join(lines)
+
+
+def _fmt(value: float | None) -> str:
+    return "none" if value is None else f"{value:.4g}"
+
+
+def _complex_list(values: np.ndarray) -> list[list[float]]:
+    return [[float(v.real), float(v.imag)] for v in values]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def _modes(eigenvalues: np.ndarray) -> list[dict[str, float]]:
+    """ω_n = |λ|, ζ = −Re λ/|λ|, time constant −1/Re λ, one per real λ or complex pair."""
+    modes = []
+    for value in sorted(eigenvalues, key=lambda v: (-v.real, abs(v.imag))):
+        if value.imag < -1e-9 * max(1.0, abs(value)):
+            continue
+        magnitude = abs(value)
+        modes.append(
+            {
+                "omega_n": float(magnitude),
+                "zeta": float(-value.real / magnitude) if magnitude > 0 else 1.0,
+                "time_constant": float(-1.0 / value.real) if value.real < 0 else math.inf,
+            }
+        )
+    return modes
+
+
+def _input_matrix(loop: ClosedLoop, X_star: np.ndarray) -> np.ndarray:
+    """∂f/∂(set point) at X* by central differences: q_d, x_d, or (force laws) f_d."""
+    name = "f_d" if loop.kind == "force" else "set_point"
+    base = np.array(getattr(loop, name), dtype=float)
+
+    def shifted(value: np.ndarray) -> np.ndarray:
+        original = getattr(loop, name)
+        setattr(loop, name, value)
+        try:
+            return loop.field(X_star)
+        finally:
+            setattr(loop, name, original)
+
+    return numerical_jacobian(shifted, base)
+
+
+def force_loop_margin(loop: ClosedLoop, X_star: np.ndarray) -> dict[str, float]:
+    """Margins of the outer force loop L(s) = C_F(s) P(s) along the normal n (force laws);
+    None for a margin that is infinite (no crossing).
+
+    P: from x_F (an input added to the law's x_F, with its force feedback frozen) to
+    f_e,n = K nᵀ J_P δq, the inner position loop closed; C_F = nᵀK_F n + nᵀK_I n / s.
+    """
+    import control
+
+    nv, n = loop.robot.nv, _task_vector(loop.environment.n, loop.m)
+    X = X_star.copy()
+    law = loop.law
+    x_F_star = law.Kf @ (loop.f_d - _task_vector(loop.contact_force(X[:nv]), loop.m)) + (
+        loop.x_I0 + loop.U @ X[2 * nv :]
+    )
+
+    def plant(Y: np.ndarray, u: float = 0.0) -> np.ndarray:
+        q, dq = Y[:nv], Y[nv:]
+        state = RobotState(loop.robot, q, dq, loop.contact_force(q))
+        reference = ForceReference(
+            loop.f_d, x_F_star + u * n, loop.set_point if law.parallel else None
+        )
+        tau = law.torque(state, reference)
+        return np.concatenate([dq, state.forward_dynamics(tau)])
+
+    Y = X[: 2 * nv]
+    A = numerical_jacobian(plant, Y)
+    B = numerical_jacobian(lambda u: plant(Y, float(u[0])), np.zeros(1))
+    J_P = RobotState(loop.robot, Y[:nv]).J_P
+    C = np.hstack([loop.environment.stiffness * (loop.environment.n @ J_P), np.zeros(nv)])[None]
+    P = control.ss(A, B, C, np.zeros((1, 1)))
+    C_F = control.tf([float(n @ law.Kf @ n), float(n @ law.Ki @ n)], [1.0, 0.0])
+    gm, pm, wcg, wcp = control.margin(control.series(C_F, P))
+
+    def finite(value: float) -> float | None:  # no crossing: an infinite margin (JSON null)
+        return float(value) if math.isfinite(value) and abs(value) < 1e10 else None
+
+    return {
+        "gain_margin": finite(gm),
+        "phase_margin_deg": finite(pm),
+        "phase_crossover_rad_s": finite(wcg),
+        "gain_crossover_rad_s": finite(wcp),
+    }
+
+
+def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
+    """Equilibrium, linearisation (analytical and finite differences), modes, the sampled
+    loop and the validity of the linear prediction of ``loop`` (module docstring)."""
+    notes = list(loop.notes)
+    q_theory, rule, x_theory = _theory(loop)
+    X_theory = np.zeros(loop.n)
+    X_theory[: loop.robot.nv] = q_theory
+    X_theory[2 * loop.robot.nv :] = _controller_equilibrium(loop, q_theory)
+    X_star, residual = _refine(loop, X_theory)
+    nv = loop.robot.nv
+    q_star = X_star[:nv]
+    x_star = None if loop.kind in ("joint", "adaptive") else loop.output(X_star)
+    equilibrium = {
+        "rule": rule,
+        "q": q_star,
+        "x_e": x_star,
+        "controller_state": X_star[2 * nv :],
+        "theory_q": q_theory,
+        "theory_x_e": x_theory,
+        "theory_gap": float(np.abs(q_star - q_theory).max()),
+        "residual": residual,
+        "torque": loop.torque(X_star),
+        "force": loop.contact_force(q_star),
+    }
+    if residual > 1e-6:
+        notes.append(f"no equilibrium found near the theory's (residual {residual:.3g})")
+    A_fd = numerical_jacobian(loop.field, X_star)
+    try:
+        A_an = analytical_jacobian(loop, X_star)
+        difference = float(np.abs(A_an - A_fd).max())
+        check: dict[str, Any] = {
+            "analytical": True,
+            "max_abs_difference": difference,
+            "relative_difference": difference / max(1.0, float(np.abs(A_an).max())),
+        }
+        A = A_an
+    except AnalyticalUnavailable as exc:
+        check = {"analytical": False, "reason": f"finite differences only: {exc}"}
+        A = A_fd
+    eigenvalues = np.linalg.eigvals(A)
+    eigenvalues = eigenvalues[np.lexsort((eigenvalues.imag, eigenvalues.real))]
+    valid = True
+    if loop.time_varying:
+        notes.append(loop.time_varying)
+        valid = False
+    if loop.kind == "adaptive":
+        notes.append(
+            "adaptive law: theta_hat is frozen at the true theta (the ideal-adaptation loop); "
+            "in the run it moves, so the prediction is indicative only"
+        )
+        valid = False
+    if eigenvalues.real.max() >= -1e-9:
+        notes.append("the linearised loop is not asymptotically stable")
+        valid = False
+    discrete = radius = max_dt = None
+    if loop.integrator == "euler":
+        Phi = discrete_map(loop, A, loop.dt)
+        discrete = np.linalg.eigvals(Phi)
+        discrete = discrete[np.argsort(-np.abs(discrete))]
+        radius = float(np.abs(discrete).max())
+        max_dt = max_stable_dt(loop, A)
+    else:
+        Phi = None
+        notes.append(f"integrator {loop.integrator!r}: the discrete map is derived for 'euler'")
+    # The sampled linear response from the run's start, the run's rule applied to it.
+    X0 = loop.start(X_star)
+    steps = round(loop.duration / loop.dt)
+    T_tau = numerical_jacobian(loop.torque, X_star)
+    C = numerical_jacobian(loop.output, X_star)
+    B = _input_matrix(loop, X_star)
+    step_map = Phi if Phi is not None else _expm(A * loop.dt)
+    delta = np.empty((steps + 1, loop.n))
+    delta[0] = X0 - X_star
+    for k in range(steps):
+        delta[k + 1] = step_map @ delta[k]
+    t = np.arange(steps + 1) * loop.dt
+    error = delta @ C.T
+    settle = settling_time(t, error)
+    over = overshoot(error)
+    if settle is None:
+        notes.append(f"the linear response is not within 2 % by the end of the run ({loop.duration} s)")
+    tau = equilibrium["torque"] + delta @ T_tau.T
+    over_limit = np.abs(tau) > loop.torque_limit
+    if over_limit.any():
+        joints = [loop.robot.joint_names[j] for j in np.nonzero(over_limit.any(axis=0))[0]]
+        first = float(t[np.nonzero(over_limit.any(axis=1))[0][0]])
+        notes.append(
+            f"torque saturation: the linear loop asks more than the limit on {joints} "
+            f"from t = {first:.3f} s"
+        )
+        valid = False
+    q_path = delta[:, :nv] + q_star
+    outside = (q_path < loop.robot.q_lower - 1e-9) | (q_path > loop.robot.q_upper + 1e-9)
+    if outside.any():
+        joints = [loop.robot.joint_names[j] for j in np.nonzero(outside.any(axis=0))[0]]
+        if loop.joint_limits == "record":
+            notes.append(f"joint limits: {joints} leave their range (recorded, not stopped)")
+        else:
+            notes.append(f"joint limits: {joints} leave their range (joint_limits={loop.joint_limits!r})")
+            valid = False
+    if loop.environment is not None:
+        env = loop.environment
+        x_path = np.array([RobotState(loop.robot, q).position for q in q_path[:: max(1, steps // 200)]])
+        depth = (x_path - np.asarray(env.rest_position)) @ env.n
+        inside = depth > 0.0
+        if inside.any() != inside.all():
+            notes.append("contact switching: the response crosses the contact plane")
+            valid = False
+        elif inside.all():
+            notes.append("in contact throughout: the linear model includes the plane's stiffness K")
+    margin = force_loop_margin(loop, X_star) if loop.kind == "force" else None
+    return Analysis(
+        name=name,
+        loop=loop,
+        equilibrium=equilibrium,
+        A=A,
+        B=B,
+        C=C,
+        eigenvalues=eigenvalues,
+        modes=_modes(eigenvalues),
+        settling_time_2pct=settle,
+        overshoot=over,
+        discrete_eigenvalues=discrete,
+        spectral_radius=radius,
+        max_stable_dt=max_dt,
+        jacobian_check=check,
+        valid=valid,
+        notes=notes,
+        force_loop_margin=margin,
+        predicted={"t": t, "error": error, "state": delta, "torque": tau},
+    )
+
+
+def _expm(M: np.ndarray) -> np.ndarray:
+    from scipy.linalg import expm
+
+    return expm(M)
+
+
+# --- experiments -----------------------------------------------------------------------------
+
+
+def experiment_loop(name: str, **overrides: Any) -> ClosedLoop:
+    """The :class:`ClosedLoop` of experiment ``name`` (its configuration with ``overrides``),
+    built from the configuration's fields as the experiment's runner builds its law."""
+    from ppp_pin import experiments
+
+    config = experiments.config(name, **overrides)
+    builder = _BUILDERS.get(type(config).__name__)
+    if builder is None:
+        raise InvalidArgumentError(
+            f"no analysis for experiment {name!r} ({type(config).__name__}); analysed: "
+            f"{', '.join(analysable())}"
+        )
+    loop = builder(config)
+    loop.dt, loop.duration = config.dt, config.duration
+    loop.integrator, loop.joint_limits = config.integrator, config.joint_limits
+    from ppp_pin.sim import _torque_limit
+
+    loop.torque_limit = _torque_limit(loop.robot, config.simulation_settings())
+    return loop
+
+
+def analysable() -> tuple[str, ...]:
+    """The experiments :func:`analyze` covers."""
+    from ppp_pin import experiments
+
+    return tuple(
+        name for name in experiments.names()
+        if type(experiments.get(name).config()).__name__ in _BUILDERS
+    )
+
+
+def analyze(name: str, **overrides: Any) -> Analysis:
+    """:func:`analyze_loop` of experiment ``name`` with its configuration's ``overrides``."""
+    return analyze_loop(experiment_loop(name, **overrides), name)
+
+
+def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str | None]:
+    from ppp_pin.trajectory import Constant, CubicSpline
+
+    if isinstance(reference, Constant):
+        return np.atleast_1d(np.asarray(reference.value, float)), None
+    if isinstance(reference, CubicSpline):
+        end = float(np.asarray(reference.times)[-1])
+        value = np.asarray(reference(end)[0], float)
+        return value, (
+            f"time-varying reference (a spline until t = {end:g} s): the loop is analysed at "
+            "its final set point; along the reference the error dynamics hold"
+        )
+    value = np.asarray(reference(duration)[0], float)
+    return value, (
+        "time-varying reference (not constant to the end): the loop is analysed at the "
+        f"reference's value at t = {duration:g} s with zero rates; the error dynamics hold along it"
+    )
+
+
+def _joint_loop(config: Any) -> ClosedLoop:
+    from ppp_pin.experiments.joint import JointInverseDynamicsConfig, JointPDSineConfig, scaled_masses
+    from ppp_pin.robot import load_robot
+    from ppp_pin.trajectory import CubicSpline
+
+    robot = load_robot()
+    notes: list[str] = []
+    if isinstance(config, JointInverseDynamicsConfig):
+        model = robot if config.mass_scale == 1.0 else scaled_masses(robot, config.mass_scale)
+        law = JointInverseDynamics(model=model, Kp=config.Kp, Kd=config.Kd)
+        reference = CubicSpline.per_axis(
+            config.times, config.qk1, config.qk2, config.qk3, velocities=config.velocities
+        )
+        q_d, moving = _final_set_point(reference, config.duration)
+        notes.append("error dynamics (exact model): e'' + Kd e' + Kp e = 0, e = q_d - q")
+        q0 = reference(config.times[0])[0]
+    else:
+        law = JointPD(
+            model=robot, Kp=config.Kp, Kd=config.Kd,
+            gravity_compensation=config.gravity_compensation,
+        )
+        if isinstance(config, JointPDSineConfig):
+            q_d = np.zeros(robot.nv)
+            moving = (
+                "time-varying reference q_d = A sin(wt): the loop is analysed at q_d = 0; "
+                "its steady response is q_d filtered by the loop's transfer function"
+            )
+        else:
+            q_d, moving = np.asarray(config.q_d, float), None
+        q0 = np.zeros(robot.nq)
+    return ClosedLoop(robot, law, q_d, np.asarray(q0, float), time_varying=moving, notes=notes)
+
+
+def _adaptive_loop(config: Any) -> ClosedLoop:
+    from ppp_pin.control.adaptive import LinkRegressor, PinocchioRegressor
+    from ppp_pin.experiments.adaptive import Adaptive1DoFConfig
+    from ppp_pin.robot import load_robot, urdf_path
+    from ppp_pin.trajectory import Sinusoid
+
+    if isinstance(config, Adaptive1DoFConfig):
+        robot = load_robot(urdf_path("link1dof"))
+        regressor: Any = LinkRegressor()
+        reference = Sinusoid(amplitude=(config.amplitude,), omega=config.omega, offset=config.offset)
+    else:
+        robot = load_robot()
+        regressor = PinocchioRegressor(robot=robot, columns=config.columns)
+        reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
+    law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
+    q_d = np.full(robot.nv, float(getattr(config, "offset", 0.0)))
+    theta = regressor.true_parameters(robot)
+    moving = (
+        "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"
+    )
+    return ClosedLoop(
+        robot, law, q_d, np.asarray(reference(0.0)[0], float), theta_hat=theta,
+        time_varying=moving,
+    )
+
+
+def _operational_loop(config: Any) -> ClosedLoop:
+    from ppp_pin.experiments.operational import OperationalPDConfig, start_configuration
+    from ppp_pin.robot import load_robot
+    from ppp_pin.trajectory import CubicSpline
+
+    robot = load_robot()
+    if isinstance(config, OperationalPDConfig):
+        law: Any = OperationalPD(
+            model=robot, Kp=config.Kp, Kd=config.Kd,
+            gravity_compensation=config.gravity_compensation,
+        )
+        x_d, moving, x_0 = np.asarray(config.x_d, float), None, config.x_0
+    else:
+        law = OperationalInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+        reference = CubicSpline.per_axis(
+            config.times, config.x_waypoints, config.y_waypoints, config.z_waypoints,
+            velocities=config.velocities,
+        )
+        x_d, moving = _final_set_point(reference, config.duration)
+        x_0 = reference(0.0)[0]
+    q0 = start_configuration(robot, x_0)
+    return ClosedLoop(robot, law, x_d, q0, time_varying=moving)
+
+
+def _interaction_loop(config: Any) -> ClosedLoop:
+    from ppp_pin.experiments import interaction as module
+    from ppp_pin.experiments.operational import start_configuration
+    from ppp_pin.robot import load_robot
+    from ppp_pin.trajectory import Constant
+
+    robot = load_robot()
+    environment = config.environment()
+    q0 = start_configuration(robot, config.x_0)
+    if isinstance(config, module.ComplianceConfig):
+        law: Any = Compliance(model=robot, Kp=config.Kp, Kd=config.Kd)
+        return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
+    if isinstance(config, module.ForceControlConfig):
+        parallel = isinstance(config, module.ParallelForcePositionConfig)
+        law = ForceControl(
+            model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp, Kf=config.Kf, Ki=config.Ki,
+            parallel=parallel,
+        )
+        f_d = np.asarray(config.f_d, float)
+        x_e0 = RobotState(robot, q0).position
+        h0 = environment.force(x_e0)
+        moving = None
+        if parallel:
+            reference = config.x_d_reference()
+            x_d = (
+                np.asarray(config.x_d, float)
+                if isinstance(reference, Constant)
+                else _final_set_point(reference, config.duration)[0]
+            )
+            if not isinstance(reference, Constant):
+                moving = (
+                    f"time-varying reference: x_d ramps for {config.x_d_ramp:g} s; the loop is "
+                    "analysed at its final set point"
+                )
+            x_d0 = np.asarray(reference(0.0)[0], float)
+            x_I0 = (
+                np.asarray(config.x_I0, float)
+                if config.x_I0 is not None
+                else x_e0 - x_d0 - law.Kf @ (f_d - h0)
+            )
+        else:
+            x_d = None
+            x_I0 = (
+                np.asarray(config.x_I0, float)
+                if config.x_I0 is not None
+                else x_e0 - law.Kf @ (f_d - h0)
+            )
+        return ClosedLoop(
+            robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0, time_varying=moving
+        )
+    reference = config.reference()
+    x_d, moving = _final_set_point(reference, config.duration)
+    if isinstance(config, module.AdmittanceConfig):
+        law = Admittance(
+            model=robot, Mt=config.Mt, Kdt=config.Kdt, Kpt=config.Kpt, Kp=config.Kp, Kd=config.Kd
+        )
+    else:
+        law = Impedance(model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp)
+    return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
+
+
+def _arm_joint_loop(config: Any) -> ClosedLoop:
+    from ppp_pin.experiments.arms import load_arm
+
+    robot = load_arm(config.arm)
+    law = JointInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+    q_d = np.asarray(config.waypoints[-1], float)
+    moving = (
+        f"time-varying reference (a joint spline until t = {config.times[-1]:g} s): the loop is "
+        "analysed at its final set point; along it e'' + Kd e' + Kp e = 0"
+    )
+    return ClosedLoop(robot, law, q_d, np.asarray(config.q0, float), time_varying=moving)
+
+
+_BUILDERS: dict[str, Callable[[Any], ClosedLoop]] = {
+    "JointPDConfig": _joint_loop,
+    "JointPDSineConfig": _joint_loop,
+    "JointInverseDynamicsConfig": _joint_loop,
+    "Adaptive1DoFConfig": _adaptive_loop,
+    "AdaptivePPPConfig": _adaptive_loop,
+    "OperationalPDConfig": _operational_loop,
+    "OperationalInverseDynamicsConfig": _operational_loop,
+    "ComplianceConfig": _interaction_loop,
+    "ImpedanceConfig": _interaction_loop,
+    "AdmittanceConfig": _interaction_loop,
+    "ForceControlConfig": _interaction_loop,
+    "ParallelForcePositionConfig": _interaction_loop,
+    "ArmJointInverseDynamicsConfig": _arm_joint_loop,
+}
+
+
+# --- predicted vs measured -------------------------------------------------------------------
+
+
+class Comparison(NamedTuple):
+    """Predicted vs measured settling time [s], overshoot [%] and equilibrium, with a verdict."""
+
+    predicted_settling_time: float | None
+    measured_settling_time: float | None
+    predicted_overshoot: float
+    measured_overshoot: float
+    equilibrium: np.ndarray
+    final: np.ndarray
+    equilibrium_gap: float
+    verdict: str
+    agrees: bool
+
+    def summary(self) -> str:
+        return (
+            f"settling (2 %): predicted {_fmt(self.predicted_settling_time)} s, measured "
+            f"{_fmt(self.measured_settling_time)} s; overshoot: predicted "
+            f"{self.predicted_overshoot:.3g} %, measured {self.measured_overshoot:.3g} %; "
+            f"final vs equilibrium {self.equilibrium_gap:.3g}; verdict: {self.verdict}"
+        )
+
+
+def compare(analysis: Analysis, result: Any) -> Comparison:
+    """The analysis beside a run of the same experiment (an ExperimentResult or
+    SimulationResult): the measured output error e(t) = y(t) − y* (y = q or x_e) by the rules of
+    :func:`settling_time` and :func:`overshoot`, the final y vs y*.
+
+    Verdict ``"agrees"`` when the settling times differ by at most 5 % of the prediction plus
+    two steps, the overshoots by at most 2 percentage points and the final output lies within
+    2 % of the initial error of y*; ``"not comparable"`` when the analysis is not ``valid``
+    (the reasons are its notes); else ``"disagrees"``.
+    """
+    sim = getattr(result, "sim", result)
+    loop = analysis.loop
+    y_star = analysis.loop.output(np.concatenate([analysis.equilibrium["q"], np.zeros(loop.n - loop.robot.nv)]))
+    y = sim.q if loop.kind in ("joint", "adaptive") else sim.x
+    error = y - y_star
+    measured = settling_time(sim.t, error)
+    measured_over = overshoot(error)
+    gap = float(np.linalg.norm(error[-1]))
+    scale = float(np.linalg.norm(error[0])) or 1.0
+    predicted = analysis.settling_time_2pct
+    settle_ok = (predicted is None and measured is None) or (
+        predicted is not None
+        and measured is not None
+        and abs(measured - predicted) <= SETTLING_TOLERANCE * predicted + 2 * sim.settings.dt
+    )
+    over_ok = abs(measured_over - analysis.overshoot) <= OVERSHOOT_TOLERANCE
+    final_ok = gap <= SETTLING_BAND * scale
+    agrees = bool(settle_ok and over_ok and final_ok)
+    if not analysis.valid:
+        verdict = "not comparable (" + "; ".join(analysis.notes[-1:]) + ")"
+    else:
+        verdict = "agrees" if agrees else "disagrees"
+    return Comparison(
+        predicted, measured, analysis.overshoot, measured_over, y_star, y[-1], gap, verdict, agrees
+    )
+
+
+# --- gain design -----------------------------------------------------------------------------
+
+
+class Gains(NamedTuple):
+    """Kp, Kd (nv, nv) or (m, m)."""
+
+    Kp: np.ndarray
+    Kd: np.ndarray
+
+
+def pd_gains(
+    robot: Robot, q: Any, zeta: float, omega_n: float, *, diagonal: bool = True
+) -> Gains:
+    """Joint-space PD gains for damping ζ and natural frequency ω_n [rad/s] at q.
+
+    .. math:: K_p = B(q)\\,\\omega_n^2, \\qquad K_d = 2 \\zeta \\omega_n B(q)
+
+    With ``diagonal`` (default) B is replaced by its diagonal: each joint i of a decoupled
+    inertia (the PPP's) gets B_ii s² + K_d,ii s + K_p,ii with exactly ω_n and ζ; with the full
+    B the closed loop B q̈ + K_d q̇ + K_p q = 0 (gravity compensated) has every mode at ω_n, ζ
+    (B⁻¹K_p = ω_n² I). Units: K_p [N/m or N m/rad], K_d [N s/m or N m s/rad].
+    """
+    zeta, omega_n = _spec(zeta, omega_n)
+    B = RobotState(robot, q).B
+    B = np.diag(np.diag(B)) if diagonal else np.array(B)
+    return Gains(B * omega_n**2, 2.0 * zeta * omega_n * B)
+
+
+def task_pd_gains(
+    robot: Robot, q: Any, zeta: float, omega_n: float, *, diagonal: bool = True
+) -> Gains:
+    """Task-space (position) PD gains from the operational inertia B_A = (J_P B⁻¹ J_Pᵀ)⁻¹ at q:
+
+    .. math:: K_P = B_A(q)\\,\\omega_n^2, \\qquad K_D = 2 \\zeta \\omega_n B_A(q)
+
+    [N/m, N s/m]; ``diagonal`` as in :func:`pd_gains`. Needs J_P of full row rank.
+    """
+    zeta, omega_n = _spec(zeta, omega_n)
+    state = RobotState(robot, q)
+    J = state.J_P
+    B_A = np.linalg.inv(J @ np.linalg.solve(state.B, J.T))
+    B_A = 0.5 * (B_A + B_A.T)
+    B_A = np.diag(np.diag(B_A)) if diagonal else B_A
+    return Gains(B_A * omega_n**2, 2.0 * zeta * omega_n * B_A)
+
+
+def _spec(zeta: float, omega_n: float) -> tuple[float, float]:
+    for label, value in (("zeta", zeta), ("omega_n", omega_n)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise InvalidArgumentError(f"{label} must be a finite number, got {value!r}")
+    if zeta < 0 or omega_n <= 0:
+        raise InvalidArgumentError(
+            f"need zeta >= 0 and omega_n > 0 [rad/s], got zeta = {zeta}, omega_n = {omega_n}"
+        )
+    return float(zeta), float(omega_n)
