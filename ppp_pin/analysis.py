@@ -422,7 +422,8 @@ def analytical_jacobian(loop: ClosedLoop, X: np.ndarray) -> np.ndarray:
     """A = ∂f/∂X at X in closed form: the plant by ``computeABADerivatives`` (with the URDF
     damping F_v and the contact stiffness), the law by :func:`_law_derivatives`.
 
-    .. math:: \\frac{\\partial \\ddot q}{\\partial q} = \\frac{\\partial\\,\\mathrm{ABA}}{\\partial q}
+    .. math:: \\frac{\\partial \\ddot q}{\\partial q}
+              = \\frac{\\partial\\,\\mathrm{ABA}}{\\partial q}
               + B^{-1}\\Big(\\frac{\\partial \\tau_{law}}{\\partial q}
               - J_P^T K n n^T J_P - \\sum_k \\frac{\\partial J_P^T}{\\partial q_k} h_e\\Big),
               \\quad \\frac{\\partial \\ddot q}{\\partial \\dot q}
@@ -652,7 +653,8 @@ class Analysis:
         discrete_eigenvalues: eigenvalues of Φ(dt); spectral_radius: their largest modulus.
         max_stable_dt: the largest dt [s] with ρ(Φ) < 1.
         jacobian_check: {"max_abs_difference", "relative_difference", "analytical"}.
-        valid: whether the linear prediction should hold for the run; notes: why not.
+        valid: whether the linear prediction should hold for the run; notes: why not
+            (``reasons``, first) and what else to know.
         force_loop_margin: the outer force loop's margins (force laws), else None.
     """
 
@@ -672,7 +674,8 @@ class Analysis:
     jacobian_check: dict[str, Any]
     valid: bool
     notes: list[str]
-    force_loop_margin: dict[str, float] | None = None
+    force_loop_margin: dict[str, float | None] | None = None
+    reasons: list[str] = field(default_factory=list)
     predicted: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def state_space(self) -> Any:
@@ -711,7 +714,9 @@ class Analysis:
         lines = [
             f"{self.name}: equilibrium ({eq['rule']})",
             f"  q* = {np.round(eq['q'], 6).tolist()}"
-            + (f", x_e* = {np.round(eq['x_e'], 6).tolist()} m" if eq.get("x_e") is not None else ""),
+            + (
+                f", x_e* = {np.round(eq['x_e'], 6).tolist()} m" if eq.get("x_e") is not None else ""
+            ),
             "  modes:",
         ]
         for mode in self.modes:
@@ -721,8 +726,7 @@ class Analysis:
             )
         settle = self.settling_time_2pct
         lines.append(
-            f"  predicted 2% settling time {('%.4g s' % settle) if settle is not None else 'none'}"
-            f", overshoot {self.overshoot:.3g} %"
+            f"  predicted 2% settling time {_fmt(settle)} s, overshoot {self.overshoot:.3g} %"
         )
         if self.spectral_radius is not None:
             lines.append(
@@ -731,7 +735,7 @@ class Analysis:
             )
         check = self.jacobian_check
         lines.append(
-            f"  Jacobian check (analytical vs finite differences): "
+            "  Jacobian check (analytical vs finite differences): "
             + (
                 f"relative difference {check['relative_difference']:.2e}"
                 if check["analytical"]
@@ -886,19 +890,16 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         A = A_fd
     eigenvalues = np.linalg.eigvals(A)
     eigenvalues = eigenvalues[np.lexsort((eigenvalues.imag, eigenvalues.real))]
-    valid = True
+    reasons: list[str] = []  # why the linear prediction does not hold for the run
     if loop.time_varying:
-        notes.append(loop.time_varying)
-        valid = False
+        reasons.append(loop.time_varying)
     if loop.kind == "adaptive":
-        notes.append(
+        reasons.append(
             "adaptive law: theta_hat is frozen at the true theta (the ideal-adaptation loop); "
             "in the run it moves, so the prediction is indicative only"
         )
-        valid = False
     if eigenvalues.real.max() >= -1e-9:
-        notes.append("the linearised loop is not asymptotically stable")
-        valid = False
+        reasons.append("the linearised loop is not asymptotically stable")
     discrete = radius = max_dt = None
     if loop.integrator == "euler":
         Phi = discrete_map(loop, A, loop.dt)
@@ -925,17 +926,18 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
     settle = settling_time(t, error)
     over = overshoot(error)
     if settle is None:
-        notes.append(f"the linear response is not within 2 % by the end of the run ({loop.duration} s)")
+        notes.append(
+            f"the linear response is not within 2 % by the end of the run ({loop.duration} s)"
+        )
     tau = equilibrium["torque"] + delta @ T_tau.T
     over_limit = np.abs(tau) > loop.torque_limit
     if over_limit.any():
         joints = [loop.robot.joint_names[j] for j in np.nonzero(over_limit.any(axis=0))[0]]
         first = float(t[np.nonzero(over_limit.any(axis=1))[0][0]])
-        notes.append(
+        reasons.append(
             f"torque saturation: the linear loop asks more than the limit on {joints} "
             f"from t = {first:.3f} s"
         )
-        valid = False
     q_path = delta[:, :nv] + q_star
     outside = (q_path < loop.robot.q_lower - 1e-9) | (q_path > loop.robot.q_upper + 1e-9)
     if outside.any():
@@ -943,16 +945,18 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         if loop.joint_limits == "record":
             notes.append(f"joint limits: {joints} leave their range (recorded, not stopped)")
         else:
-            notes.append(f"joint limits: {joints} leave their range (joint_limits={loop.joint_limits!r})")
-            valid = False
+            reasons.append(
+                f"joint limits: {joints} leave their range (joint_limits={loop.joint_limits!r})"
+            )
     if loop.environment is not None:
         env = loop.environment
-        x_path = np.array([RobotState(loop.robot, q).position for q in q_path[:: max(1, steps // 200)]])
+        x_path = np.array(
+            [RobotState(loop.robot, q).position for q in q_path[:: max(1, steps // 200)]]
+        )
         depth = (x_path - np.asarray(env.rest_position)) @ env.n
         inside = depth > 0.0
         if inside.any() != inside.all():
-            notes.append("contact switching: the response crosses the contact plane")
-            valid = False
+            reasons.append("contact switching: the response crosses the contact plane")
         elif inside.all():
             notes.append("in contact throughout: the linear model includes the plane's stiffness K")
     margin = force_loop_margin(loop, X_star) if loop.kind == "force" else None
@@ -971,8 +975,9 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         spectral_radius=radius,
         max_stable_dt=max_dt,
         jacobian_check=check,
-        valid=valid,
-        notes=notes,
+        valid=not reasons,
+        notes=reasons + notes,
+        reasons=reasons,
         force_loop_margin=margin,
         predicted={"t": t, "error": error, "state": delta, "torque": tau},
     )
@@ -1013,7 +1018,8 @@ def analysable() -> tuple[str, ...]:
     from ppp_pin import experiments
 
     return tuple(
-        name for name in experiments.names()
+        name
+        for name in experiments.names()
         if type(experiments.get(name).config()).__name__ in _BUILDERS
     )
 
@@ -1028,6 +1034,9 @@ def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str |
 
     if isinstance(reference, Constant):
         return np.atleast_1d(np.asarray(reference.value, float)), None
+    positions = np.asarray(reference.sample(np.linspace(0.0, duration, 101))[0], float)
+    if np.all(positions == positions[:1]):  # e.g. a spline through equal waypoints
+        return positions[0], None
     if isinstance(reference, CubicSpline):
         end = float(np.asarray(reference.times)[-1])
         value = np.asarray(reference(end)[0], float)
@@ -1043,7 +1052,11 @@ def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str |
 
 
 def _joint_loop(config: Any) -> ClosedLoop:
-    from ppp_pin.experiments.joint import JointInverseDynamicsConfig, JointPDSineConfig, scaled_masses
+    from ppp_pin.experiments.joint import (
+        JointInverseDynamicsConfig,
+        JointPDSineConfig,
+        scaled_masses,
+    )
     from ppp_pin.robot import load_robot
     from ppp_pin.trajectory import CubicSpline
 
@@ -1060,7 +1073,9 @@ def _joint_loop(config: Any) -> ClosedLoop:
         q0 = reference(config.times[0])[0]
     else:
         law = JointPD(
-            model=robot, Kp=config.Kp, Kd=config.Kd,
+            model=robot,
+            Kp=config.Kp,
+            Kd=config.Kd,
             gravity_compensation=config.gravity_compensation,
         )
         if isinstance(config, JointPDSineConfig):
@@ -1084,7 +1099,9 @@ def _adaptive_loop(config: Any) -> ClosedLoop:
     if isinstance(config, Adaptive1DoFConfig):
         robot = load_robot(urdf_path("link1dof"))
         regressor: Any = LinkRegressor()
-        reference = Sinusoid(amplitude=(config.amplitude,), omega=config.omega, offset=config.offset)
+        reference = Sinusoid(
+            amplitude=(config.amplitude,), omega=config.omega, offset=config.offset
+        )
     else:
         robot = load_robot()
         regressor = PinocchioRegressor(robot=robot, columns=config.columns)
@@ -1092,11 +1109,13 @@ def _adaptive_loop(config: Any) -> ClosedLoop:
     law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
     q_d = np.full(robot.nv, float(getattr(config, "offset", 0.0)))
     theta = regressor.true_parameters(robot)
-    moving = (
-        "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"
-    )
+    moving = "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"
     return ClosedLoop(
-        robot, law, q_d, np.asarray(reference(0.0)[0], float), theta_hat=theta,
+        robot,
+        law,
+        q_d,
+        np.asarray(reference(0.0)[0], float),
+        theta_hat=theta,
         time_varying=moving,
     )
 
@@ -1109,14 +1128,19 @@ def _operational_loop(config: Any) -> ClosedLoop:
     robot = load_robot()
     if isinstance(config, OperationalPDConfig):
         law: Any = OperationalPD(
-            model=robot, Kp=config.Kp, Kd=config.Kd,
+            model=robot,
+            Kp=config.Kp,
+            Kd=config.Kd,
             gravity_compensation=config.gravity_compensation,
         )
         x_d, moving, x_0 = np.asarray(config.x_d, float), None, config.x_0
     else:
         law = OperationalInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
         reference = CubicSpline.per_axis(
-            config.times, config.x_waypoints, config.y_waypoints, config.z_waypoints,
+            config.times,
+            config.x_waypoints,
+            config.y_waypoints,
+            config.z_waypoints,
             velocities=config.velocities,
         )
         x_d, moving = _final_set_point(reference, config.duration)
@@ -1140,7 +1164,12 @@ def _interaction_loop(config: Any) -> ClosedLoop:
     if isinstance(config, module.ForceControlConfig):
         parallel = isinstance(config, module.ParallelForcePositionConfig)
         law = ForceControl(
-            model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp, Kf=config.Kf, Ki=config.Ki,
+            model=robot,
+            Md=config.Md,
+            Kd=config.Kd,
+            Kp=config.Kp,
+            Kf=config.Kf,
+            Ki=config.Ki,
             parallel=parallel,
         )
         f_d = np.asarray(config.f_d, float)
@@ -1172,9 +1201,7 @@ def _interaction_loop(config: Any) -> ClosedLoop:
                 if config.x_I0 is not None
                 else x_e0 - law.Kf @ (f_d - h0)
             )
-        return ClosedLoop(
-            robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0, time_varying=moving
-        )
+        return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0, time_varying=moving)
     reference = config.reference()
     x_d, moving = _final_set_point(reference, config.duration)
     if isinstance(config, module.AdmittanceConfig):
@@ -1253,7 +1280,9 @@ def compare(analysis: Analysis, result: Any) -> Comparison:
     """
     sim = getattr(result, "sim", result)
     loop = analysis.loop
-    y_star = analysis.loop.output(np.concatenate([analysis.equilibrium["q"], np.zeros(loop.n - loop.robot.nv)]))
+    y_star = analysis.loop.output(
+        np.concatenate([analysis.equilibrium["q"], np.zeros(loop.n - loop.robot.nv)])
+    )
     y = sim.q if loop.kind in ("joint", "adaptive") else sim.x
     error = y - y_star
     measured = settling_time(sim.t, error)
@@ -1270,7 +1299,7 @@ def compare(analysis: Analysis, result: Any) -> Comparison:
     final_ok = gap <= SETTLING_BAND * scale
     agrees = bool(settle_ok and over_ok and final_ok)
     if not analysis.valid:
-        verdict = "not comparable (" + "; ".join(analysis.notes[-1:]) + ")"
+        verdict = "not comparable (" + "; ".join(analysis.reasons) + ")"
     else:
         verdict = "agrees" if agrees else "disagrees"
     return Comparison(
@@ -1288,9 +1317,7 @@ class Gains(NamedTuple):
     Kd: np.ndarray
 
 
-def pd_gains(
-    robot: Robot, q: Any, zeta: float, omega_n: float, *, diagonal: bool = True
-) -> Gains:
+def pd_gains(robot: Robot, q: Any, zeta: float, omega_n: float, *, diagonal: bool = True) -> Gains:
     """Joint-space PD gains for damping ζ and natural frequency ω_n [rad/s] at q.
 
     .. math:: K_p = B(q)\\,\\omega_n^2, \\qquad K_d = 2 \\zeta \\omega_n B(q)
@@ -1326,7 +1353,11 @@ def task_pd_gains(
 
 def _spec(zeta: float, omega_n: float) -> tuple[float, float]:
     for label, value in (("zeta", zeta), ("omega_n", omega_n)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             raise InvalidArgumentError(f"{label} must be a finite number, got {value!r}")
     if zeta < 0 or omega_n <= 0:
         raise InvalidArgumentError(

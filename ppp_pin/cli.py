@@ -72,7 +72,55 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("--fps", type=float, default=30.0, help="frame rate [1/s] (default 30)")
     view.add_argument("--port", type=int, default=7000, help="first port to try (default 7000)")
     view.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    _analyze_parser(commands)
     return parser
+
+
+def _analyze_parser(commands: argparse._SubParsersAction) -> None:
+    analyze = commands.add_parser(
+        "analyze",
+        help="equilibrium, linearised closed loop, eigenvalues, modes, max stable dt",
+    )
+    analyze.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    analyze.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration field, e.g. --set torque_limit=inf (repeatable)",
+    )
+    analyze.add_argument("--json", action="store_true", help="print the analysis as JSON data")
+    analyze.add_argument(
+        "--compare", action="store_true", help="also run the experiment: predicted vs measured"
+    )
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from ppp_pin import analysis, experiments
+
+    _check_names([args.name])
+    if args.name not in analysis.analysable():
+        raise UsageError(
+            f"no analysis for {args.name!r} yet; analysable: {', '.join(analysis.analysable())}"
+        )
+    overrides = _parse_overrides(args.set)
+    result = analysis.analyze(args.name, **overrides)
+    comparison = None
+    if args.compare:
+        comparison = analysis.compare(result, experiments.run(args.name, **overrides))
+    if args.json:
+        data = result.to_dict()
+        if comparison is not None:
+            data["comparison"] = {
+                key: value.tolist() if hasattr(value, "tolist") else value
+                for key, value in comparison._asdict().items()
+            }
+        print(json.dumps(data, indent=2))
+    else:
+        print(result.summary())
+        if comparison is not None:
+            print(f"  vs run: {comparison.summary()}")
+    return 0
 
 
 def _robot_options(parser: argparse.ArgumentParser) -> None:
@@ -254,6 +302,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_report(args.out, not args.no_progress)
         if args.command == "view":
             return _cmd_view(args)
+        if args.command == "analyze":
+            return _cmd_analyze(args)
     except UsageError as exc:
         parser.print_usage(sys.stderr)
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
