@@ -489,40 +489,43 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
             return q_d, "q* = q_d (theta_hat frozen at theta)", None
         return q_d, "q* = q_d", None
     env = loop.environment
+    set_point = None if loop.set_point is None else np.asarray(loop.set_point, float)
     if kind == "force":
         n, K = env.n, env.stiffness
-        held = loop.x_I0[:3] + (loop.set_point[:3] if law.parallel else 0.0)
+        held = loop.x_I0 + (set_point if law.parallel else 0.0)
         x_r_n = n @ np.asarray(env.rest_position)
-        x_star = held + (x_r_n + (n @ loop.f_d[:3]) / K - n @ held) * n
+        x_star = held.copy()
+        x_star[:3] += (x_r_n + (n @ loop.f_d[:3]) / K - n @ held[:3]) * n
         rule = "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
     elif isinstance(law, OperationalPD) and not law.gravity_compensation:
-        J = RobotState(robot, loop.q_start).J_P
-        g_A = np.linalg.solve(J.T, RobotState(robot, loop.q_start).g)
-        x_star = loop.set_point - np.linalg.solve(law.Kp, g_A)
+        start = RobotState(robot, loop.q_start)
+        g_A = np.linalg.lstsq(start.J_P.T, start.g, rcond=None)[0]
+        x_star = set_point - np.linalg.solve(law.Kp, g_A)
         rule = "Kp (x_d - x_e*) = g_A"
     else:
         K_P = law.Kpt if kind == "admittance" else law.Kp
-        x_star = _balance(K_P, np.asarray(loop.set_point, float)[:3], env)
+        x_star = set_point.copy()
+        x_star[:3] = _balance(K_P[:3, :3], set_point[:3], env)
+        free = env is None or env.penetration(set_point[:3]) <= 0
         rule = (
             "x_e* = x_d"
-            if env is None or env.penetration(loop.set_point[:3]) <= 0
+            if free
             else "K_P (x_d - x_e) = K n n^T (x_e - x_r): x_e = (K_P x_d + K x_r)/(K_P + K) along n"
         )
-    if loop.task == "position":
-        return _position_ik(robot, x_star, loop.q_start), rule, x_star
-    return loop.q_start.copy(), rule + " (pose task: q* found by Newton from q0)", x_star
+    return _task_ik(robot, x_star, loop.task, loop.q_start), rule, x_star
 
 
-def _position_ik(robot: Robot, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """q with the end effector at x [m], by Gauss-Newton from q (joint limits not enforced:
-    an equilibrium beyond them is reported, not hidden)."""
+def _task_ik(robot: Robot, x: np.ndarray, task: str, q: np.ndarray) -> np.ndarray:
+    """q with the task pose x_e = x (position [m], ZYZ angles [rad]), by Gauss-Newton from q
+    (the least-squares step: the nearest solution of a redundant arm; joint limits not
+    enforced: an equilibrium beyond them is reported, not hidden)."""
     q = np.array(q, dtype=float)
-    for _ in range(50):
+    for _ in range(100):
         state = RobotState(robot, q)
-        error = x - state.position
+        error = state.task_error(x, task)
         if np.abs(error).max() < 1e-13:
             break
-        q = q + np.linalg.lstsq(state.J_P, error, rcond=None)[0]
+        q = q + np.linalg.lstsq(state.task_jacobian(task), error, rcond=None)[0]
     return q
 
 
@@ -788,6 +791,25 @@ def _modes(eigenvalues: np.ndarray) -> list[dict[str, float]]:
     return modes
 
 
+def _error_dynamics(law: Any) -> dict[str, Any] | None:
+    """The tracking error's linear dynamics of the inverse-dynamics laws with their own model
+    as the plant: ë + K_d ė + K_p e = 0 (§7, §10), M_d ẍ̃ + K_D ẋ̃ + K_P x̃ = h_A (§12), as
+    the equation and the eigenvalues of [[0, I], [−K_p, −K_d]] (M_d⁻¹ K_P, M_d⁻¹ K_D)."""
+    if isinstance(law, (JointInverseDynamics, OperationalInverseDynamics)):
+        Kp, Kd = law.Kp, law.Kd
+        equation = "e'' + Kd e' + Kp e = 0, e = reference - output (exact model)"
+    elif isinstance(law, Impedance):
+        Kp, Kd = law.Md_inv @ law.Kp, law.Md_inv @ law.Kd
+        equation = "Md e'' + Kd e' + Kp e = h_A, e = x_d - x_e (exact model)"
+    else:
+        return None
+    size = Kp.shape[0]
+    E = np.block([[np.zeros((size, size)), np.eye(size)], [-Kp, -Kd]])
+    values = np.linalg.eigvals(E)
+    values = values[np.lexsort((values.imag, values.real))]
+    return {"equation": equation, "eigenvalues": _complex_list(values)}
+
+
 def _input_matrix(loop: ClosedLoop, X_star: np.ndarray) -> np.ndarray:
     """∂f/∂(set point) at X* by central differences: q_d, x_d, or (force laws) f_d."""
     name = "f_d" if loop.kind == "force" else "set_point"
@@ -873,6 +895,9 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         "torque": loop.torque(X_star),
         "force": loop.contact_force(q_star),
     }
+    error_dynamics = _error_dynamics(loop.law)
+    if error_dynamics is not None:
+        equilibrium["error_dynamics"] = error_dynamics
     if residual > 1e-6:
         notes.append(f"no equilibrium found near the theory's (residual {residual:.3g})")
     A_fd = numerical_jacobian(loop.field, X_star)
@@ -1226,6 +1251,64 @@ def _arm_joint_loop(config: Any) -> ClosedLoop:
     return ClosedLoop(robot, law, q_d, np.asarray(config.q0, float), time_varying=moving)
 
 
+def _arm_pose_loop(config: Any) -> ClosedLoop:
+    from ppp_pin.control.redundancy import Redundancy
+    from ppp_pin.experiments import arms
+
+    robot = load_arm_robot(config.arm)
+    q0 = np.asarray(config.q0, float)
+    posture = getattr(config, "q_posture", None)
+    redundancy = Redundancy(
+        singular_threshold=config.singular_threshold,
+        q_posture=posture,
+        K_null=getattr(config, "K_null", 0.0) if posture is not None else 0.0,
+        D_null=getattr(config, "D_null", 0.0) if posture is not None else 0.0,
+    )
+    environment = config.environment() if hasattr(config, "environment") else None
+    if isinstance(config, arms.ArmForceConfig):
+        law: Any = ForceControl(
+            model=robot,
+            Md=config.Md,
+            Kd=config.Kd,
+            Kp=config.Kp,
+            Kf=config.Kf,
+            Ki=config.Ki,
+            task="pose",
+            redundancy=redundancy,
+        )
+        f_d = np.concatenate([config.f_d * environment.n, np.zeros(3)])
+        start = RobotState(robot, q0)
+        h0 = _task_vector(environment.force(start.position), 6)
+        x_I0 = start.task_pose("pose") - law.Kf @ (f_d - h0)
+        return ClosedLoop(robot, law, None, q0, environment, f_d=f_d, x_I0=x_I0)
+    if isinstance(config, arms.ArmImpedanceConfig):
+        law = Impedance(
+            model=robot,
+            Md=config.Md,
+            Kd=config.Kd,
+            Kp=config.Kp,
+            task="pose",
+            redundancy=redundancy,
+        )
+    else:
+        law = OperationalInverseDynamics(
+            model=robot, Kp=config.Kp, Kd=config.Kd, task="pose", redundancy=redundancy
+        )
+    x_d = np.asarray(config.waypoints[-1], float)
+    moving = (
+        f"time-varying reference (a pose spline until t = {config.times[-1]:g} s): the loop is "
+        "analysed at its final set point"
+    )
+    return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
+
+
+def load_arm_robot(name: str) -> Robot:
+    """The UR5 or the Panda as the arm experiments load it."""
+    from ppp_pin.experiments.arms import load_arm
+
+    return load_arm(name)
+
+
 _BUILDERS: dict[str, Callable[[Any], ClosedLoop]] = {
     "JointPDConfig": _joint_loop,
     "JointPDSineConfig": _joint_loop,
@@ -1240,6 +1323,9 @@ _BUILDERS: dict[str, Callable[[Any], ClosedLoop]] = {
     "ForceControlConfig": _interaction_loop,
     "ParallelForcePositionConfig": _interaction_loop,
     "ArmJointInverseDynamicsConfig": _arm_joint_loop,
+    "ArmPoseConfig": _arm_pose_loop,
+    "ArmImpedanceConfig": _arm_pose_loop,
+    "ArmForceConfig": _arm_pose_loop,
 }
 
 

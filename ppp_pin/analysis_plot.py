@@ -12,7 +12,7 @@ import numpy as np
 
 from ppp_pin.analysis import Analysis
 
-__all__ = ["pole_plot"]
+__all__ = ["pole_plot", "prediction_plot"]
 
 
 def pole_plot(analysis: Analysis, ax: Any) -> Any:
@@ -47,4 +47,41 @@ def pole_plot(analysis: Analysis, ax: Any) -> Any:
         z_plane.set_title(
             f"z-plane, dt = {analysis.loop.dt:g} s, rho = {analysis.spectral_radius:.4f}"
         )
+    return ax
+
+
+def prediction_plot(analysis: Analysis, result: Any, ax: Any) -> Any:
+    """The run's output y(t) (q or x_e, per component, solid) beside the linear loop's
+    prediction y* + C δX(t) (dashed), with the 2 % settling times marked.
+
+    Args:
+        analysis: an :class:`~ppp_pin.analysis.Analysis` of the run's experiment.
+        result: the run (an ExperimentResult or a SimulationResult).
+        ax: a Matplotlib axes.
+
+    Returns:
+        ``ax``.
+    """
+    from ppp_pin.analysis import compare
+
+    sim = getattr(result, "sim", result)
+    loop = analysis.loop
+    measured = sim.q if loop.kind in ("joint", "adaptive") else sim.x
+    comparison = compare(analysis, result)
+    predicted_t = analysis.predicted["t"]
+    predicted = comparison.equilibrium + analysis.predicted["error"]
+    unit = "m or rad" if loop.kind in ("joint", "adaptive") else "m"
+    for i in range(measured.shape[1]):
+        (line,) = ax.plot(sim.t, measured[:, i], label=f"run {i + 1}")
+        ax.plot(predicted_t, predicted[:, i], "--", color=line.get_color(), label=f"linear {i + 1}")
+    for value, style in (
+        (comparison.predicted_settling_time, ":"),
+        (comparison.measured_settling_time, "-."),
+    ):
+        if value is not None:
+            ax.axvline(value, color="0.4", linestyle=style, linewidth=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"output [{unit}]")
+    ax.set_title(f"{analysis.name}: {comparison.verdict}", fontsize=9)
+    ax.legend(fontsize=6, ncol=2)
     return ax

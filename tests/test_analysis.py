@@ -69,6 +69,35 @@ def test_force_control_poles_are_the_third_order_polynomial_along_n():
     assert margin["phase_margin_deg"] is not None and 0 < margin["phase_margin_deg"] < 180
 
 
+def test_admittance_in_contact_poles_along_the_normal():
+    """Σ_t with the environment, M_t s² + K_Dt s + K_Pt + K, and the motion loop
+    s² + K_D s + K_P (exact inner loop) along y."""
+    config = experiments.config("admittance_contact")
+    result = analysis.analyze("admittance_contact")
+    K = config.stiffness
+    expected = np.concatenate(
+        [
+            np.roots([config.Mt, config.Kdt, config.Kpt + K]),
+            np.roots([1.0, config.Kd, config.Kp]),
+        ]
+    )
+    for root in expected:
+        assert np.min(np.abs(result.eigenvalues - root)) < 1e-5 * abs(root)
+
+
+def test_inverse_dynamics_error_dynamics():
+    config = experiments.config("joint_inverse_dynamics")
+    result = analysis.analyze("joint_inverse_dynamics")
+    roots = np.roots([1.0, config.Kd, config.Kp])
+    values = np.array([complex(*v) for v in result.equilibrium["error_dynamics"]["eigenvalues"]])
+    assert values.size == 6
+    for root in roots:
+        assert np.sum(np.abs(values - root) < 1e-4) >= 3
+    # with the exact model the loop at the set point has the same modes
+    for value in values:
+        assert np.min(np.abs(result.eigenvalues - value)) < 1e-4
+
+
 def test_admittance_controller_state_at_equilibrium():
     config = experiments.config("admittance_contact")
     result = analysis.analyze("admittance_contact")
@@ -80,11 +109,26 @@ def test_admittance_controller_state_at_equilibrium():
     assert z == pytest.approx(x_d - result.equilibrium["x_e"], abs=1e-9)
 
 
+POSE_TASK = {
+    "ur5_operational_inverse_dynamics",
+    "ur5_impedance_contact",
+    "panda_operational_inverse_dynamics",
+    "panda_force_control",
+}
+
+
 @pytest.mark.parametrize("name", analysis.analysable())
 def test_analytical_and_finite_difference_jacobians_agree(name):
     result = analysis.analyze(name)
-    assert result.jacobian_check["analytical"], result.jacobian_check
-    assert result.jacobian_check["relative_difference"] < 1e-6
+    if name in POSE_TASK:  # no closed form for the ZYZ pose task: said, not hidden
+        assert not result.jacobian_check["analytical"]
+        assert (
+            "pose" in result.jacobian_check["reason"]
+            or "position task" in (result.jacobian_check["reason"])
+        )
+    else:
+        assert result.jacobian_check["analytical"], result.jacobian_check
+        assert result.jacobian_check["relative_difference"] < 1e-6
     assert result.equilibrium["residual"] < 1e-8
     keys = {
         "equilibrium",
@@ -317,5 +361,6 @@ def test_cli_analyze(capsys):
     assert "verdict: agrees" in capsys.readouterr().out
     assert main(["analyze", "no_such_experiment"]) == 2
     assert "valid names" in capsys.readouterr().err
-    assert main(["analyze", "ur5_impedance_contact"]) == 2
-    assert "analysable" in capsys.readouterr().err
+    assert main(["analyze", "joint_pd_gravity", "--set", "Kp=abc"]) == 2
+    assert "Kp" in capsys.readouterr().err
+    assert set(analysis.analysable()) == set(experiments.names())
