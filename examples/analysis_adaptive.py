@@ -15,5 +15,6 @@ from ppp_pin.robot import load_robot, urdf_path
 report = analysis.analyze("adaptive_1dof")
 print(report.summary())
 config = experiments.config("adaptive_1dof")
-I, F, _ = LinkRegressor.true_parameters(load_robot(urdf_path("link1dof")))
-print(f"expected modes: -Lambda = {-config.Lambda:.4f}, -(F + K_D)/I = {-(F + config.KD) / I:.4f}")
+inertia, damping, _ = LinkRegressor.true_parameters(load_robot(urdf_path("link1dof")))
+sigma_pole = -(damping + config.KD) / inertia
+print(f"expected modes: -Lambda = {-config.Lambda:.4f}, -(F + K_D)/I = {sigma_pole:.4f}")

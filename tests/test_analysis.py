@@ -364,3 +364,17 @@ def test_cli_analyze(capsys):
     assert main(["analyze", "joint_pd_gravity", "--set", "Kp=abc"]) == 2
     assert "Kp" in capsys.readouterr().err
     assert set(analysis.analysable()) == set(experiments.names())
+
+
+def test_readme_analysis_snippet_runs():
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    section = text.split("## Closed-loop analysis", 1)[1]
+    block = re.findall(r"```python\n(.*?)```", section, flags=re.S)[0]
+    done = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "agrees"
