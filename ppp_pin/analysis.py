@@ -255,8 +255,8 @@ class ClosedLoop:
             return q.copy()
         return RobotState(self.robot, q).position.copy()
 
-    def start(self, X_star: np.ndarray) -> np.ndarray:
-        """X0 of the run: (q_start, 0, c0) with z̃ = 0, ξ = 0 (x_I = x_I0)."""
+    def start(self) -> np.ndarray:
+        """X0 of the run: (q_start, q̇ = 0, z̃ = 0 or ξ = 0, i.e. x_I = x_I0)."""
         X0 = np.zeros(self.n)
         X0[: self.robot.nv] = self.q_start
         return X0
@@ -608,15 +608,14 @@ def max_stable_dt(loop: ClosedLoop, A: np.ndarray) -> float | None:
 def settling_time(t: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float | None:
     """The 2 % settling time [s] of an error signal e(t) (N, k): the first sample time after
     the last one where |e(t)| > band · |e(0)| (Euclidean norms over the k components); 0 if
-    it never leaves the band, None if it is still outside at the end."""
+    it never leaves the band (e(0) = 0), None if it is still outside at the end."""
     norms = np.linalg.norm(np.asarray(error, float).reshape(len(t), -1), axis=1)
     if norms[0] == 0.0:
         return 0.0
-    outside = np.nonzero(norms > band * norms[0])[0]
-    last = int(outside[-1])
+    last = int(np.nonzero(norms > band * norms[0])[0][-1])  # row 0 is always outside
     if last == len(t) - 1:
         return None
-    return float(t[last + 1]) if last > 0 or outside.size else 0.0
+    return float(t[last + 1])
 
 
 def overshoot(error: np.ndarray) -> float:
@@ -689,27 +688,29 @@ class Analysis:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the keys of issue 15, plus ``experiment``, ``state``, ``dt`` and
-        ``force_loop_margin``."""
-        return {
-            "experiment": self.name,
-            "state": self.loop.state_names(),
-            "dt": self.loop.dt,
-            "equilibrium": _jsonable(self.equilibrium),
-            "A": self.A.tolist(),
-            "eigenvalues": _complex_list(self.eigenvalues),
-            "modes": self.modes,
-            "settling_time_2pct": self.settling_time_2pct,
-            "overshoot": self.overshoot,
-            "discrete_eigenvalues": None
-            if self.discrete_eigenvalues is None
-            else _complex_list(self.discrete_eigenvalues),
-            "spectral_radius": self.spectral_radius,
-            "max_stable_dt": self.max_stable_dt,
-            "jacobian_check": _jsonable(self.jacobian_check),
-            "valid": self.valid,
-            "notes": list(self.notes),
-            "force_loop_margin": self.force_loop_margin,
-        }
+        ``force_loop_margin``; infinite numbers are null."""
+        return _jsonable(
+            {
+                "experiment": self.name,
+                "state": self.loop.state_names(),
+                "dt": self.loop.dt,
+                "equilibrium": _jsonable(self.equilibrium),
+                "A": self.A.tolist(),
+                "eigenvalues": _complex_list(self.eigenvalues),
+                "modes": self.modes,
+                "settling_time_2pct": self.settling_time_2pct,
+                "overshoot": self.overshoot,
+                "discrete_eigenvalues": None
+                if self.discrete_eigenvalues is None
+                else _complex_list(self.discrete_eigenvalues),
+                "spectral_radius": self.spectral_radius,
+                "max_stable_dt": self.max_stable_dt,
+                "jacobian_check": _jsonable(self.jacobian_check),
+                "valid": self.valid,
+                "notes": list(self.notes),
+                "force_loop_margin": self.force_loop_margin,
+            }
+        )
 
     def summary(self) -> str:
         """A few readable lines."""
@@ -765,12 +766,15 @@ def _complex_list(values: np.ndarray) -> list[list[float]]:
 
 
 def _jsonable(value: Any) -> Any:
+    """JSON's types; a non-finite number (an infinite time constant or margin) becomes null."""
     if isinstance(value, Mapping):
         return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
+    if isinstance(value, (np.ndarray, list, tuple)):
+        return [_jsonable(v) for v in (value.tolist() if isinstance(value, np.ndarray) else value)]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 
@@ -916,6 +920,8 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
     eigenvalues = np.linalg.eigvals(A)
     eigenvalues = eigenvalues[np.lexsort((eigenvalues.imag, eigenvalues.real))]
     reasons: list[str] = []  # why the linear prediction does not hold for the run
+    if np.any(np.asarray(loop.robot.model.friction) != 0.0):
+        reasons.append("Coulomb friction F_s sign(dq) has no linearisation at dq = 0")
     if loop.time_varying:
         reasons.append(loop.time_varying)
     if loop.kind == "adaptive":
@@ -936,7 +942,7 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         Phi = None
         notes.append(f"integrator {loop.integrator!r}: the discrete map is derived for 'euler'")
     # The sampled linear response from the run's start, the run's rule applied to it.
-    X0 = loop.start(X_star)
+    X0 = loop.start()
     steps = round(loop.duration / loop.dt)
     T_tau = numerical_jacobian(loop.torque, X_star)
     C = numerical_jacobian(loop.output, X_star)

@@ -65,8 +65,18 @@ def test_force_control_poles_are_the_third_order_polynomial_along_n():
         assert np.min(np.abs(result.eigenvalues - root)) < 1e-6 * abs(root)
     assert m3 > 0
     assert result.equilibrium["force"][1] == pytest.approx(config.f_d[1])
+    # The outer loop along y with the inner loop exact: x_F -> x_e is K_P/(M_d s² + K_D s + K_P)
+    # and f_e = K x_e, so L(s) = (K_F s + K_I) K K_P / (s (M_d s² + K_D s + K_P)).
+    import control
+
+    L = control.tf(
+        [config.Kf * K * config.Kp, config.Ki * K * config.Kp],
+        [config.Md, config.Kd, config.Kp, 0.0],
+    )
+    _, phase_margin, _, crossover = control.margin(L)
     margin = result.force_loop_margin
-    assert margin["phase_margin_deg"] is not None and 0 < margin["phase_margin_deg"] < 180
+    assert margin["phase_margin_deg"] == pytest.approx(phase_margin, rel=1e-6)
+    assert margin["gain_crossover_rad_s"] == pytest.approx(crossover, rel=1e-6)
 
 
 def test_admittance_in_contact_poles_along_the_normal():
@@ -234,6 +244,12 @@ def test_predicted_settling_matches_the_run_when_not_saturated(name):
     assert comparison.verdict == "agrees"
     # the equilibrium against the run's own final state
     assert np.abs(run.sim.q[-1] - result.equilibrium["q"]).max() < 1e-5
+    # The PPP's loop is linear here (constant B, J_P, g; a linear spring in contact), so the
+    # sampled linear loop X_{k+1} = Phi X_k must reproduce the simulated run row by row:
+    # this checks the discrete map's integration order, controller states included.
+    measured = run.sim.q if name.startswith("joint") else run.sim.x
+    predicted = comparison.equilibrium + result.predicted["error"]
+    assert np.abs(measured - predicted).max() < 1e-8
 
 
 @pytest.mark.parametrize(
@@ -329,6 +345,17 @@ def test_pd_gains_place_the_modes():
     assert np.diag(task.Kp) == pytest.approx(np.diag(B_A) * 100.0)
     with pytest.raises(InvalidArgumentError, match="omega_n"):
         analysis.pd_gains(robot, q, zeta=0.7, omega_n=-1.0)
+
+
+def test_full_inertia_pd_gains_on_the_ur5():
+    """Kp = B(q) w², Kd = 2 z w B(q) with the full, coupled B: every mode at (w, z) at q."""
+    robot = load_arm("ur5")
+    q = np.array([0.3, -1.3, 1.7, -0.4, 1.57, 0.0])
+    gains = analysis.pd_gains(robot, q, zeta=0.5, omega_n=8.0, diagonal=False)
+    law = JointPD(model=robot, Kp=gains.Kp, Kd=gains.Kd)
+    result = analysis.analyze_loop(analysis.ClosedLoop(robot, law, q, q))
+    for root in np.roots([1.0, 2 * 0.5 * 8.0, 64.0]):
+        assert np.sum(np.abs(result.eigenvalues - root) < 1e-6) == 6
 
 
 def test_state_space_static_gain_and_pole_plot():
