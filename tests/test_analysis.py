@@ -294,6 +294,17 @@ def test_max_stable_dt_by_simulation(name):
     assert not _bounded(name, 1.2 * dt_max, 400)
 
 
+@pytest.mark.parametrize("name", ["joint_inverse_dynamics", "joint_inverse_dynamics_mismatch"])
+def test_max_stable_dt_closed_form_of_semi_implicit_euler(name):
+    """Each joint under inverse dynamics is q'' = -a e - b e' (exact model: a = Kp, b = Kd;
+    a law model scaled by s: a = s Kp, b = s Kd). Semi-implicit Euler's map has det = 1 - dt b
+    and trace = 2 - dt b - dt² a; Jury's conditions give dt < 2/b and a dt² + 2 b dt < 4."""
+    config = experiments.config(name)
+    a, b = config.mass_scale * config.Kp, config.mass_scale * config.Kd
+    expected = min(2.0 / b, (-b + np.sqrt(b**2 + 4.0 * a)) / a)
+    assert analysis.analyze(name).max_stable_dt == pytest.approx(expected, rel=1e-5)
+
+
 def test_discrete_map_matches_the_simulator_step():
     """Φ of the linear loop equals the simulator's one step, by finite differences of it."""
     from ppp_pin.sim import simulate
