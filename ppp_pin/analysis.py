@@ -44,6 +44,18 @@ For a robot under one of the report's laws at a set point this module gives
 run; ``notes`` say why not (torque saturation, joint limits, contact switching, a time-varying
 reference, the frozen adaptive estimate).
 
+Rules (the same for the prediction and for a run, :func:`compare`): the output error is
+e(t) = y(t) − y* with y = q [m or rad] for joint laws and y = x_e [m] for task laws; the 2 %
+settling time is the first sample after the last one where |e| > 0.02 |e(0)|; the overshoot
+[%] is the largest excursion of a component beyond zero against its initial sign, over its
+initial size. The prediction is the sampled linear loop's response Φ^k (X0 − X*) from the
+run's start X0 = (q0, 0, 0).
+
+Scope: the law derivative's closed form covers the joint laws, the adaptive law at its set
+point, and the position-task laws without redundancy at q̇ = 0 (every equilibrium here);
+for the arms' pose-task laws (ZYZ angles, damped inverse, null-space term) the Jacobian is
+the finite-difference one and ``jacobian_check`` says so.
+
 >>> from ppp_pin import analysis
 >>> result = analysis.analyze("joint_pd_gravity")
 >>> [round(mode["zeta"], 3) for mode in result.modes][:1]
@@ -73,15 +85,18 @@ from ppp_pin.state import RobotState, task_dimension
 __all__ = [
     "SETTLING_BAND",
     "Analysis",
+    "AnalyticalUnavailable",
     "ClosedLoop",
     "Comparison",
     "Gains",
+    "analysable",
     "analytical_jacobian",
     "analyze",
     "analyze_loop",
     "compare",
     "discrete_map",
     "experiment_loop",
+    "force_loop_margin",
     "max_stable_dt",
     "numerical_jacobian",
     "overshoot",

@@ -416,3 +416,9 @@ def test_readme_analysis_snippet_runs():
     done = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "agrees"
+
+
+def test_module_docstring_example():
+    import doctest
+
+    assert doctest.testmod(analysis).failed == 0
