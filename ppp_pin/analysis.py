@@ -144,6 +144,8 @@ class ClosedLoop:
         torque_limit: saturation per joint [N or N m] (nv,), inf for none.
         time_varying: a note when the experiment's reference moves (the loop is then its
             final set point), else None.
+        frequency: ω [rad/s] of a sinusoidal set point the law reads as q_d alone (joint PD):
+            the analysis then gives the loop's frequency response there.
         notes: notes of the set-up.
     """
 
@@ -161,6 +163,7 @@ class ClosedLoop:
     joint_limits: str = "stop"
     torque_limit: np.ndarray | None = None
     time_varying: str | None = None
+    frequency: float | None = None
     notes: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -1006,6 +1009,16 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         elif inside.all():
             notes.append("in contact throughout: the linear model includes the plane's stiffness K")
     margin = force_loop_margin(loop, X_star) if loop.kind == "force" else None
+    if loop.frequency is not None:
+        omega = loop.frequency
+        H = C @ np.linalg.solve(1j * omega * np.eye(loop.n) - A, B)
+        equilibrium["frequency_response"] = {
+            "omega": omega,
+            "gain": np.abs(np.diag(H)),
+            "phase_rad": np.angle(np.diag(H)),
+            "what": "H(jw) = C (jw I - A)^-1 B from q_d to q, per joint: the steady response "
+            "to q_d = A sin(wt) is |H| A sin(wt + arg H)",
+        }
     return Analysis(
         name=name,
         loop=loop,
@@ -1108,6 +1121,7 @@ def _joint_loop(config: Any) -> ClosedLoop:
 
     robot = load_robot()
     notes: list[str] = []
+    frequency = None
     if isinstance(config, JointInverseDynamicsConfig):
         model = robot if config.mass_scale == 1.0 else scaled_masses(robot, config.mass_scale)
         law = JointInverseDynamics(model=model, Kp=config.Kp, Kd=config.Kd)
@@ -1125,6 +1139,7 @@ def _joint_loop(config: Any) -> ClosedLoop:
             gravity_compensation=config.gravity_compensation,
         )
         if isinstance(config, JointPDSineConfig):
+            frequency = config.omega
             q_d = np.zeros(robot.nv)
             moving = (
                 "time-varying reference q_d = A sin(wt): the loop is analysed at q_d = 0; "
@@ -1133,7 +1148,15 @@ def _joint_loop(config: Any) -> ClosedLoop:
         else:
             q_d, moving = np.asarray(config.q_d, float), None
         q0 = np.zeros(robot.nq)
-    return ClosedLoop(robot, law, q_d, np.asarray(q0, float), time_varying=moving, notes=notes)
+    return ClosedLoop(
+        robot,
+        law,
+        q_d,
+        np.asarray(q0, float),
+        time_varying=moving,
+        notes=notes,
+        frequency=frequency,
+    )
 
 
 def _adaptive_loop(config: Any) -> ClosedLoop:
@@ -1366,7 +1389,12 @@ class Comparison(NamedTuple):
     verdict: str
     agrees: bool
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (arrays as lists, infinite numbers null)."""
+        return _jsonable(self._asdict())
+
     def summary(self) -> str:
+        """One line: predicted vs measured settling and overshoot, the final gap, the verdict."""
         return (
             f"settling (2 %): predicted {_fmt(self.predicted_settling_time)} s, measured "
             f"{_fmt(self.measured_settling_time)} s; overshoot: predicted "

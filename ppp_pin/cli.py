@@ -111,11 +111,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     if args.json:
         data = result.to_dict()
         if comparison is not None:
-            data["comparison"] = {
-                key: value.tolist() if hasattr(value, "tolist") else value
-                for key, value in comparison._asdict().items()
-            }
-        print(json.dumps(data, indent=2))
+            data["comparison"] = comparison.to_dict()
+        print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print(result.summary())
         if comparison is not None:

@@ -108,6 +108,23 @@ def test_inverse_dynamics_error_dynamics():
         assert np.min(np.abs(result.eigenvalues - value)) < 1e-4
 
 
+def test_joint_pd_sine_frequency_response():
+    """H_i(jw) = Kp / (Kp - b_i w² + j Kd w) per joint (gravity compensated: linear), and the
+    run's steady amplitude over its last second is |H_i| A."""
+    config = experiments.config("joint_pd_sine")
+    robot = load_robot()
+    b = np.diag(dynamics.mass_matrix(robot, np.zeros(3)))
+    w = config.omega
+    H = config.Kp / (config.Kp - b * w**2 + 1j * config.Kd * w)
+    response = analysis.analyze("joint_pd_sine").equilibrium["frequency_response"]
+    np.testing.assert_allclose(response["gain"], np.abs(H), rtol=1e-6)
+    np.testing.assert_allclose(response["phase_rad"], np.angle(H), atol=1e-6)
+    run = experiments.run("joint_pd_sine", torque_limit=1e9)
+    last = run.sim.t > run.sim.t[-1] - 2 * np.pi / w
+    amplitude = run.sim.q[last].max(axis=0)
+    np.testing.assert_allclose(amplitude, np.abs(H) * np.asarray(config.amplitude), rtol=2e-3)
+
+
 def test_admittance_controller_state_at_equilibrium():
     config = experiments.config("admittance_contact")
     result = analysis.analyze("admittance_contact")
@@ -154,7 +171,7 @@ def test_analytical_and_finite_difference_jacobians_agree(name):
         "valid",
         "notes",
     }
-    data = json.loads(json.dumps(result.to_dict()))
+    data = json.loads(json.dumps(result.to_dict(), allow_nan=False))
     assert keys <= set(data)
 
 
@@ -397,6 +414,11 @@ def test_cli_analyze(capsys):
     assert data["valid"] is False and data["eigenvalues"]
     assert main(["analyze", "joint_pd_gravity", "--set", "torque_limit=1e9", "--compare"]) == 0
     assert "verdict: agrees" in capsys.readouterr().out
+    argv = ["analyze", "force_control", "--set", "torque_limit=1e9", "--compare", "--json"]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["comparison"]["verdict"].startswith("not comparable")  # contact switching
+    assert data["force_loop_margin"]["gain_margin"] is None  # the phase never reaches -180°
     assert main(["analyze", "no_such_experiment"]) == 2
     assert "valid names" in capsys.readouterr().err
     assert main(["analyze", "joint_pd_gravity", "--set", "Kp=abc"]) == 2
