@@ -87,7 +87,7 @@ def _analyze_parser(commands: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a configuration field, e.g. --set torque_limit=inf (repeatable)",
+        help="override a configuration field, e.g. --set torque_limit=1e9 (repeatable)",
     )
     analyze.add_argument("--json", action="store_true", help="print the analysis as JSON data")
     analyze.add_argument(
