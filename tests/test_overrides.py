@@ -278,3 +278,13 @@ def test_a_successful_save_replaces_every_old_file(tmp_path):
 def test_arm_nv_matches_the_loaded_arm():
     for name, arm in arms.ARMS.items():
         assert arms.load_arm(name).nv == arm.nv
+
+
+def test_an_infinite_torque_limit_is_no_saturation():
+    """``--set torque_limit=inf`` (a string from the command line) means no saturation."""
+    config = experiments.config("joint_pd_gravity", torque_limit="inf")
+    assert config.torque_limit == float("inf")
+    result = experiments.run("joint_pd_gravity", torque_limit="inf", duration=0.2)
+    assert not result.sim.saturated
+    # Without saturation d3 is asked Kp * 0.15 = 60 N at t = 0: more than the report's 50 N.
+    assert result.sim.tau[0, 2] == pytest.approx(400.0 * 0.15)

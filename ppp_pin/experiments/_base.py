@@ -263,6 +263,8 @@ def saturation_notes(sim: SimulationResult) -> list[str]:
 def _coerce(value: Any, default: Any) -> Any:
     """Coerce an override (maybe a string from the command line) to the default's type."""
     if isinstance(value, str) and not isinstance(default, str):
+        if value.strip().lower() in ("inf", "+inf", "infinity"):  # e.g. torque_limit=inf
+            return float("inf")
         with contextlib.suppress(json.JSONDecodeError):
             value = json.loads(value)
     if isinstance(default, bool):
