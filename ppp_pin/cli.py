@@ -56,7 +56,52 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("--fps", type=float, default=30.0, help="frame rate [1/s] (default 30)")
     view.add_argument("--port", type=int, default=7000, help="first port to try (default 7000)")
     view.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    _add_sweep_parsers(commands)
     return parser
+
+
+def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
+    sweep = commands.add_parser(
+        "sweep",
+        help="run one experiment over a grid of overrides: DIR/sweep.csv, sweep.json, figures",
+        description="Values: --set Kp=100,200 gives two scalars; list values are separated "
+        "by ';': --set 'Kp=[500,400,300];[250,200,150]' gives two vector gains. The grid is "
+        "the product of every --set; --random draws --samples uniform values per grid point.",
+    )
+    sweep.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    sweep.add_argument(
+        "--set", action="append", default=[], metavar="KEY=V1,V2,...",
+        help="a swept key and its values (repeatable; the grid is the product)",
+    )
+    sweep.add_argument(
+        "--random", action="append", default=[], metavar="KEY=LOW:HIGH",
+        help="a key drawn uniformly in [LOW, HIGH) (repeatable; needs --samples)",
+    )
+    sweep.add_argument("--samples", type=int, help="random draws per grid point")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    sweep.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    sweep.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="run on a Dask cluster, e.g. tcp://HOST:8786 (pip install 'ppp-pin[cluster]')",
+    )
+    sweep.add_argument(
+        "--save-runs", action="store_true", help="also write each variant's files to DIR/runs/"
+    )
+    sweep.add_argument(
+        "--max-variants", type=int,
+        help="refuse larger sweeps (default ppp_pin.sweep.MAX_VARIANTS, 10000)",
+    )
+    sweep.add_argument("--out", help=f"output folder (default {DEFAULT_OUT}/sweep-NAME)")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    compare = commands.add_parser(
+        "compare", help="overlay saved runs of one experiment family, with metric differences"
+    )
+    compare.add_argument(
+        "results", nargs="+", metavar="RESULT", help="NAME.npz files or folders holding them"
+    )
+    compare.add_argument(
+        "-o", "--output", default="compare.png", help="figure file (default compare.png)"
+    )
 
 
 def _parse_overrides(items: Sequence[str]) -> dict[str, object]:
@@ -133,6 +178,79 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_keys(items: Sequence[str], option: str) -> dict[str, str]:
+    keys: dict[str, str] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not text.strip():
+            raise UsageError(f"{option} takes KEY=VALUES, got {item!r}")
+        if key in keys:
+            raise UsageError(f"{option} {key} is given twice; put every value in one {option}")
+        keys[key] = text
+    return keys
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ppp_pin import sweep
+
+    _check_names([args.name])
+    grid = {key: sweep.parse_values(text) for key, text in _sweep_keys(args.set, "--set").items()}
+    random = {
+        key: sweep.parse_range(text) for key, text in _sweep_keys(args.random, "--random").items()
+    }
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    out = args.out or str(Path(DEFAULT_OUT) / f"sweep-{args.name}")
+    limit = sweep.MAX_VARIANTS if args.max_variants is None else args.max_variants
+    sweep.variants(args.name, grid, random, args.samples, args.seed, limit)  # before connecting
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise UsageError(
+                "--scheduler needs Dask distributed: pip install 'ppp-pin[cluster]'"
+            ) from exc
+        try:
+            client = Client(args.scheduler, timeout=10)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise UsageError(f"cannot reach the Dask scheduler {args.scheduler}: {exc}") from exc
+    try:
+        table = sweep.sweep(
+            args.name, grid=grid, random=random, samples=args.samples, seed=args.seed,
+            workers=args.workers, client=client, out=out, save_runs=args.save_runs,
+            max_variants=limit, progress=False if args.no_progress else None,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    failed = f", {table.failed} failed (see their status)" if table.failed else ""
+    print(f"{args.name}: {len(table.rows)} variants{failed}: " + ", ".join(
+        str(Path(out) / file) for file in sweep.FILES))
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from ppp_pin import compare
+    from ppp_pin._files import publish, temporary_beside
+
+    runs = compare.load(args.results)
+    rows = compare.metric_table(runs)
+    print(compare.render_table(rows, [run.label for run in runs]))
+    target = Path(args.output)
+    if target.parent != Path() and not target.parent.is_dir():
+        raise UsageError(f"-o {target}: the folder {target.parent} does not exist")
+    temporary = temporary_beside(target)
+    try:
+        compare.figure(runs, rows).savefig(temporary, format="png", dpi=100)
+        publish(temporary, target)
+    finally:
+        temporary.unlink(missing_ok=True)
+    print(f"wrote {target}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ppp-pin`` command; returns the exit status."""
     parser = _parser()
@@ -148,6 +266,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_report(args.out, not args.no_progress)
         if args.command == "view":
             return _cmd_view(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
     except UsageError as exc:
         parser.print_usage(sys.stderr)
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
