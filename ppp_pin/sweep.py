@@ -57,7 +57,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ppp_pin.errors import ExperimentError, InvalidArgumentError
+from ppp_pin.errors import ExperimentError, InvalidArgumentError, SimulationError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -510,6 +510,8 @@ def _run_local(
 
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    from concurrent.futures.process import BrokenProcessPool
+
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupt)
     try:
         pending = {pool.submit(_run_batch, name, batch, runs_dir) for batch in batches}
@@ -517,6 +519,9 @@ def _run_local(
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 collect(future.result())
+    except BrokenProcessPool as exc:
+        _terminate(pool)
+        raise SimulationError(f"a sweep worker process ended abruptly ({exc})") from exc
     except BaseException:
         _terminate(pool)
         raise
@@ -550,6 +555,9 @@ def _run_dask(
     try:
         for future in as_completed(futures):
             collect(future.result())
+    except Exception as exc:  # the variants catch their own errors: this is the cluster's
+        client.cancel(futures)
+        raise SimulationError(f"the Dask cluster failed to run the sweep: {exc!r}") from exc
     except BaseException:
         client.cancel(futures)
         raise
@@ -592,6 +600,8 @@ def sweep(
         InvalidArgumentError: ``workers`` < 1, or ``save_runs`` without ``out``.
         KeyboardInterrupt: Ctrl-C: every worker is cancelled and, with ``out``, the files
             hold the variants finished so far with ``"complete": false`` in sweep.json.
+        SimulationError: a worker process died (not a variant's error, which its row
+            reports) or the Dask cluster failed; the files are written as for Ctrl-C.
     """
     import time
 

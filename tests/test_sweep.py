@@ -8,6 +8,7 @@ import csv
 import itertools
 import json
 import math
+import os
 import shlex
 import signal
 import subprocess
@@ -264,7 +265,7 @@ def test_ctrl_c_on_the_command_exits_130_with_a_partial_table(tmp_path):
     process = subprocess.Popen(
         [sys.executable, "-m", "ppp_pin", "sweep", NAME, "--set", "Kp=" + ",".join(
             str(k) for k in range(100, 500)), "--workers", "2", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
     tree: list[psutil.Process] = []
     try:
@@ -274,12 +275,13 @@ def test_ctrl_c_on_the_command_exits_130_with_a_partial_table(tmp_path):
             time.sleep(0.05)
         time.sleep(1.0)
         tree = parent.children(recursive=True)
-        process.send_signal(signal.SIGINT)
+        os.killpg(process.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
         _, stderr = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
             process.kill()
     assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted" in stderr
     data = json.loads((out / "sweep.json").read_text())
     assert data["complete"] is False and data["done"] < data["variants"] == 400
     _, alive = psutil.wait_procs(tree, timeout=10)
