@@ -507,11 +507,10 @@ def _run_local(
         return
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    from concurrent.futures.process import BrokenProcessPool
-
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupt)
     try:
         pending = {pool.submit(_run_batch, name, batch, runs_dir) for batch in batches}
@@ -531,11 +530,11 @@ def _run_local(
 def _terminate(pool: Any) -> None:
     """Cancel the queued tasks and end the running workers now (Ctrl-C, or a failure)."""
     terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
-    processes = list(getattr(pool, "_processes", {}).values())  # before 3.14: no public way
-    pool.shutdown(wait=False, cancel_futures=True)
     if terminate is not None:
         terminate()
         return
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # no public way
+    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
     for process in processes:
@@ -785,8 +784,8 @@ def metrics_figure(table: SweepTable) -> Figure:
                 axis.plot(x[ok], y, ".", ms=3, color=f"C{j % 10}",
                           label=column[len(metric):] or None)
             if labels is not None:
-                axis.set_xticks(range(len(labels)), labels=[_short(s, 12) for s in labels],
-                                fontsize=6)
+                axis.set_xticks(range(len(labels)), labels=[_short(s, 20) for s in labels],
+                                fontsize=6, rotation=15)
             if len(columns) > 1:
                 axis.legend(fontsize=6, loc="best")
             if c == 0:
