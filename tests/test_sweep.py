@@ -119,15 +119,22 @@ def test_rows_are_the_same_with_two_workers(one_process, two_workers):
     assert table.rows == one_process.rows
 
 
-def test_rows_are_the_same_on_a_dask_local_cluster(one_process):
+def test_rows_are_the_same_on_a_dask_local_cluster(one_process, two_workers, tmp_path):
     distributed = pytest.importorskip("distributed")
+    out = tmp_path / "dask"
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
         dashboard_address=None,
-    ) as cluster, distributed.Client(cluster) as client:
-        table = sweep.sweep(NAME, grid=GRID, client=client)
+    ) as cluster:
+        with distributed.Client(cluster) as client:
+            table = sweep.sweep(NAME, grid=GRID, client=client)
+        command = ["sweep", NAME, "--scheduler", cluster.scheduler_address, "--out", str(out)]
+        for key, values in GRID.items():
+            command += ["--set", f"{key}=" + ";".join(json.dumps(v) for v in values)]
+        assert main(command) == 0
     assert table.columns == one_process.columns
     assert table.rows == one_process.rows
+    assert (out / "sweep.csv").read_text() == (two_workers[1] / "sweep.csv").read_text()
 
 
 def test_files_hold_the_table(two_workers):
