@@ -501,7 +501,8 @@ def _run_local(
     workers: int,
     collect: Callable[[list[tuple[int, dict[str, Any]]]], None],
 ) -> None:
-    if workers == 1:
+    workers = min(workers, len(batches))
+    if workers <= 1:
         for batch in batches:
             collect(_run_batch(name, batch, runs_dir))
         return
