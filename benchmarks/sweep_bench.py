@@ -11,9 +11,11 @@ Cases, each on the same variants of ``joint_pd_gravity`` (its default 3 s, 3,000
    included, and its run phase alone;
 3. the same on a ``LocalCluster(n_workers=2, threads_per_worker=1)`` (started before the
    clock; loopback, no dashboard), run phase alone, against case 2's run phase.
-The rows of 2 and 3 are checked to be equal. With ``--rounds R`` the three cases run in turn
-R times and each case's best round counts (the machine is shared: the best round is the one
-least disturbed). Prints a Markdown table and the load average.
+The rows of 2 and 3 are checked to be equal. Beside the wall-clock times, the CPU time per
+variant (``time.process_time`` around each run, in whichever process runs it) shows what the
+parallel paths cost per variant independently of other load on the machine. With
+``--rounds R`` the three cases run in turn R times and each case's best round counts (the
+machine is shared: the best round is the one least disturbed). Prints a Markdown table and the load average.
 """
 
 from __future__ import annotations
@@ -71,22 +73,25 @@ def main() -> None:
 
     try:
         for round_ in range(1, args.rounds + 1):
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), time.process_time()
             for overrides in variants:
                 experiments.run(NAME, **overrides).summary()
             keep("sequential", time.perf_counter() - start)
+            keep("sequential_cpu", time.process_time() - cpu_start)
             with tempfile.TemporaryDirectory() as out:
                 start = time.perf_counter()
                 local = sweep.sweep(NAME, grid=grid, workers=args.workers, out=out,
                                     progress=False)
                 keep("whole", time.perf_counter() - start)
             keep("local", local.elapsed["run"])
+            keep("local_cpu", local.elapsed["variants_cpu"])
             line = (f"round {round_}: one process {best['sequential']:.2f} s (best so far), "
                     f"local run {local.elapsed['run']:.2f} s + write "
                     f"{local.elapsed['write']:.2f} s")
             if client is not None:
                 table = sweep.sweep(NAME, grid=grid, client=client, progress=False)
                 keep("dask", table.elapsed["run"])
+                keep("dask_cpu", table.elapsed["variants_cpu"])
                 if table.rows != local.rows:
                     raise SystemExit("the Dask rows differ from the local rows")
                 line += f", dask run {table.elapsed['run']:.2f} s (rows equal to local)"
@@ -98,24 +103,27 @@ def main() -> None:
     sequential, whole, local_run = best["sequential"], best["whole"], best["local"]
     dask_run = best.get("dask")
 
+    cpu = {case: 1e3 * best[f"{case}_cpu"] / count for case in ("sequential", "local", "dask")
+           if f"{case}_cpu" in best}
     rows = [
         ("variants one after another, one process", f"{sequential:.2f} s",
-         f"{1e3 * sequential / count:.1f} ms", "1.00x", ""),
+         f"{1e3 * sequential / count:.1f} ms", f"{cpu['sequential']:.1f} ms", "1.00x", ""),
         (f"sweep, {args.workers} local workers: run phase", f"{local_run:.2f} s",
-         f"{1e3 * local_run / count:.1f} ms",
+         f"{1e3 * local_run / count:.1f} ms", f"{cpu['local']:.1f} ms",
          f"{sequential / local_run:.2f}x", ">= 1.7x"),
         (f"sweep, {args.workers} local workers: whole (validate, run, csv/json, 2 figures)",
-         f"{whole:.2f} s", f"{1e3 * whole / count:.1f} ms", f"{sequential / whole:.2f}x",
+         f"{whole:.2f} s", f"{1e3 * whole / count:.1f} ms", "", f"{sequential / whole:.2f}x",
          "<= 40 s"),
     ]
     if dask_run is not None:
         rows.append((f"sweep, Dask LocalCluster {args.workers} workers: run phase",
                      f"{dask_run:.2f} s", f"{1e3 * dask_run / count:.1f} ms",
-                     f"{sequential / dask_run:.2f}x",
+                     f"{cpu['dask']:.1f} ms", f"{sequential / dask_run:.2f}x",
                      f"<= 1.3x local: {dask_run / local_run:.2f}x"))
     print()
-    print("| case | wall | per variant | throughput vs one process | goal |")
-    print("|---|---|---|---|---|")
+    print("| case | wall (best round) | wall per variant | CPU per variant (in the runs) "
+          "| throughput vs one process | goal |")
+    print("|---|---|---|---|---|---|")
     for row in rows:
         print("| " + " | ".join(row) + " |")
     print(f"\nload average at the end {_load()}")

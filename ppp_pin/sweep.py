@@ -302,8 +302,11 @@ def _decimate(t: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> dict[str, Any]:
     """Run one variant; what comes back is small: its flags, scalar metrics, decimated signal."""
+    import time
+
     from ppp_pin import experiments
 
+    cpu_start = time.process_time()
     try:
         result = experiments.run(name, **overrides)
         if runs_dir is not None:
@@ -313,7 +316,8 @@ def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> 
         label, s = main_signal(result.npz_arrays(), None if environment is None else
                                environment.n)
     except Exception as exc:  # any failure: the row reports it, the sweep goes on
-        return {"status": f"{type(exc).__name__}: {exc}"}
+        return {"status": f"{type(exc).__name__}: {exc}",
+                "cpu_s": time.process_time() - cpu_start}
     metrics = flatten_metrics(summary["metrics"])
     t = result.sim.t
     flag = metrics.pop("settled", None)
@@ -326,6 +330,7 @@ def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> 
         "metrics": metrics,
         "signal_label": label,
         "trace": (t_small, s_small),
+        "cpu_s": time.process_time() - cpu_start,
     }
 
 
@@ -366,7 +371,8 @@ class SweepTable:
         complete: False when the sweep was interrupted (rows then has fewer than total).
         signal_label: the main signal's name and unit.
         traces: per row, (t [s], s) the main signal decimated, or None for a failed variant.
-        elapsed: seconds spent validating, running and writing.
+        elapsed: seconds: ``validate``, ``run`` and ``write`` (wall clock, this process),
+            ``variants_cpu`` (the CPU time of the variants themselves, summed over workers).
     """
 
     name: str
@@ -651,6 +657,7 @@ def sweep(
     finally:
         bar.close()
         elapsed["run"] = time.perf_counter() - run_start
+        elapsed["variants_cpu"] = sum(outcome.get("cpu_s", 0.0) for outcome in outcomes.values())
         table = _table(name, overrides, outcomes, spec, parameters, complete, elapsed)
         if directory is not None:
             write_start = time.perf_counter()
