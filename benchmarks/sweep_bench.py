@@ -15,7 +15,8 @@ The rows of 2 and 3 are checked to be equal. Beside the wall-clock times, the CP
 variant (``time.process_time`` around each run, in whichever process runs it) shows what the
 parallel paths cost per variant independently of other load on the machine. With
 ``--rounds R`` the three cases run in turn R times and each case's best round counts (the
-machine is shared: the best round is the one least disturbed). Prints a Markdown table and the load average.
+machine is shared: the best round is the one least disturbed). Prints a Markdown table and
+the load average.
 """
 
 from __future__ import annotations
