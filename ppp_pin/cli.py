@@ -77,9 +77,11 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "--random", action="append", default=[], metavar="KEY=LOW:HIGH",
         help="a key drawn uniformly in [LOW, HIGH) (repeatable; needs --samples)",
     )
-    sweep.add_argument("--samples", type=int, help="random draws per grid point")
-    sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    sweep.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    sweep.add_argument("--samples", type=int, metavar="N", help="random draws per grid point")
+    sweep.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the draws (default 0)")
+    sweep.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (default: all cores)"
+    )
     sweep.add_argument(
         "--scheduler", metavar="ADDRESS",
         help="run on a Dask cluster, e.g. tcp://HOST:8786 (pip install 'ppp-pin[cluster]')",
@@ -88,10 +90,10 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "--save-runs", action="store_true", help="also write each variant's files to DIR/runs/"
     )
     sweep.add_argument(
-        "--max-variants", type=int,
+        "--max-variants", type=int, metavar="N",
         help="refuse larger sweeps (default ppp_pin.sweep.MAX_VARIANTS, 10000)",
     )
-    sweep.add_argument("--out", help=f"output folder (default {DEFAULT_OUT}/sweep-NAME)")
+    sweep.add_argument("--out", metavar="DIR", help=f"output folder (default {DEFAULT_OUT}/sweep-NAME)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     compare = commands.add_parser(
         "compare", help="overlay saved runs of one experiment family, with metric differences"
@@ -100,7 +102,7 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "results", nargs="+", metavar="RESULT", help="NAME.npz files or folders holding them"
     )
     compare.add_argument(
-        "-o", "--output", default="compare.png", help="figure file (default compare.png)"
+        "-o", "--output", default="compare.png", metavar="FILE", help="figure file (default compare.png)"
     )
 
 
