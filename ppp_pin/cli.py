@@ -78,7 +78,9 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         help="a key drawn uniformly in [LOW, HIGH) (repeatable; needs --samples)",
     )
     sweep.add_argument("--samples", type=int, metavar="N", help="random draws per grid point")
-    sweep.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the draws (default 0)")
+    sweep.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="seed of the draws (default 0)"
+    )
     sweep.add_argument(
         "--workers", type=int, metavar="N", help="local worker processes (default: all cores)"
     )
@@ -93,7 +95,9 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "--max-variants", type=int, metavar="N",
         help="refuse larger sweeps (default ppp_pin.sweep.MAX_VARIANTS, 10000)",
     )
-    sweep.add_argument("--out", metavar="DIR", help=f"output folder (default {DEFAULT_OUT}/sweep-NAME)")
+    sweep.add_argument(
+        "--out", metavar="DIR", help=f"output folder (default {DEFAULT_OUT}/sweep-NAME)"
+    )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     compare = commands.add_parser(
         "compare", help="overlay saved runs of one experiment family, with metric differences"
@@ -102,7 +106,8 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "results", nargs="+", metavar="RESULT", help="NAME.npz files or folders holding them"
     )
     compare.add_argument(
-        "-o", "--output", default="compare.png", metavar="FILE", help="figure file (default compare.png)"
+        "-o", "--output", default="compare.png", metavar="FILE",
+        help="figure file (default compare.png)",
     )
 
 
