@@ -140,7 +140,11 @@ def parse_range(text: str) -> tuple[float, float]:
 def _check_range(key: str, bounds: Any) -> tuple[float, float]:
     if not isinstance(bounds, (list, tuple)) or len(bounds) != 2:
         raise ExperimentError(f"random range of {key} must be (low, high), got {bounds!r}")
-    low, high = (float(b) for b in bounds)
+    try:
+        low, high = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        message = f"random range of {key} must be two numbers, got {bounds!r}"
+        raise ExperimentError(message) from None
     if not (math.isfinite(low) and math.isfinite(high)) or low > high:
         raise ExperimentError(
             f"random range of {key} must be finite numbers with low <= high, got {bounds!r}"
@@ -176,7 +180,7 @@ def variants(
     from ppp_pin import experiments
 
     experiments.get(name)
-    grid = dict(grid or {})
+    grid = {key: _plain(v) if isinstance(v, np.ndarray) else v for key, v in (grid or {}).items()}
     random = dict(random or {})
     for key, values in grid.items():
         if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
@@ -230,7 +234,7 @@ def _variant_id(index: int, width: int) -> str:
 
 
 def _describe(overrides: Mapping[str, Any]) -> str:
-    return ", ".join(f"{key}={json.dumps(value)}" for key, value in overrides.items()) or "defaults"
+    return ", ".join(f"{key}={json.dumps(_plain(v))}" for key, v in overrides.items()) or "defaults"
 
 
 # --- one variant, in a worker ----------------------------------------------------------------
