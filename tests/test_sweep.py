@@ -321,3 +321,22 @@ def test_every_experiment_sweeps(name):
     assert row["saturated"] == summary["saturated"]
     t, s = table.traces[0]
     assert t[0] == 0.0 and len(t) <= sweep.SIGNAL_POINTS and np.all(np.isfinite(s))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"grid": {"Kp": 100}}, "non-empty list"),
+        ({"grid": {"Kp": []}}, "non-empty list"),
+        ({"random": {"Kd": ("a", 2)}, "samples": 2}, "two numbers"),
+        ({"random": {"Kd": (3, 2)}, "samples": 2}, "low <= high"),
+        ({"random": {"Kd": (1, 2)}, "samples": 0}, "whole number >= 1"),
+        ({"grid": {"Kp": [1]}, "samples": 3}, "without any random key"),
+        ({"grid": {"Kp": [1, 2]}, "max_variants": 1}, "more than the limit 1"),
+    ],
+)
+def test_python_api_refuses_bad_sweeps(kwargs, message, tmp_path, monkeypatch):
+    calls = _calls(monkeypatch)
+    with pytest.raises(ExperimentError, match=message):
+        sweep.sweep(NAME, workers=1, out=tmp_path / "never", **kwargs)
+    assert calls == [] and not (tmp_path / "never").exists()
