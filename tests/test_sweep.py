@@ -50,6 +50,20 @@ def _flat(metrics: dict) -> dict:
     return flat
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _no_helper_process_left():
+    """After this module, stop the forkserver and the resource tracker that the worker pools
+    started (multiprocessing keeps them for later pools), so later tests that count this
+    process's children (tests/test_viewer.py) find none. Private calls: tests only."""
+    yield
+    from multiprocessing import forkserver, resource_tracker
+
+    for helper in (forkserver._forkserver, resource_tracker._resource_tracker):
+        stop = getattr(helper, "_stop", None)
+        if stop is not None:
+            stop()
+
+
 @pytest.fixture(scope="module")
 def one_process():
     return sweep.sweep(NAME, grid=GRID, workers=1)
