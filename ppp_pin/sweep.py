@@ -316,9 +316,9 @@ def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> 
         if runs_dir is not None:
             result.save(runs_dir, plot=False)
         summary = result.summary()
-        environment = result.sim.environment
+        environment = summary["environment"]  # NAME.json's: the same normal compare reads
         label, s = main_signal(result.npz_arrays(), None if environment is None else
-                               environment.n)
+                               environment["normal"])
     except Exception as exc:  # any failure: the row reports it, the sweep goes on
         return {"status": f"{type(exc).__name__}: {exc}",
                 "cpu_s": time.process_time() - cpu_start}
