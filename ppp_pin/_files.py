@@ -1,10 +1,56 @@
-"""Result files appear whole or not at all: written to a temporary name, then renamed."""
+"""Result files appear whole, and as a set, or not at all.
+
+Every file is first written into a private staging folder ``DIR/.ppp-pin-tmp/PID-XXXXXXXX/``
+(mode 0700, on the same file system as ``DIR``, so the final rename is atomic; ``PID`` is the
+writing process). The staged files are then published together while the writer holds an
+exclusive :func:`fcntl.flock` on ``DIR`` itself (no lock file is left behind) and blocks
+SIGINT, SIGTERM and SIGHUP for the few renames, so two writers into one folder never
+interleave their sets and a Ctrl-C cannot stop a set half published:
+
+1. each existing target is backed up (a hard link, or a copy) into the staging folder, and a
+   journal naming the targets is written there;
+2. the staged files are renamed onto their targets, files that must go (the PNG of an earlier
+   run saved now without a plot) are removed;
+3. the journal and the staging folder are removed (and ``.ppp-pin-tmp`` when it is empty).
+
+A failure in step 2 puts the backups back (the folder holds the old set, not a mix). A writer
+killed outright (SIGKILL, a power cut) leaves its staging folder; the next writer into the same
+folder finds it (its PID is no longer alive), rolls back a publication its journal says was
+under way, and removes it.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import json
 import os
+import shutil
+import signal
 import tempfile
+import uuid
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "STAGING_DIR",
+    "locked",
+    "output_directory",
+    "publish",
+    "publish_set",
+    "remove_stale",
+    "save_result",
+    "staging",
+    "write_text",
+]
+
+STAGING_DIR = ".ppp-pin-tmp"
+_JOURNAL = "publish.json"
+_BACKUPS = "backups"
+_DEFERRED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def output_directory(path: str | os.PathLike[str]) -> Path:
@@ -30,11 +76,93 @@ def _default_mode() -> int:
     return 0o666 & ~umask
 
 
-def temporary_beside(target: Path) -> Path:
-    """A new empty temporary file in ``target``'s folder (same file system, so rename is atomic)."""
-    handle, path = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(handle)
-    return Path(path)
+@contextlib.contextmanager
+def locked(directory: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``directory`` (every writer of ppp-pin takes it)."""
+    handle = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(handle)  # releases the lock
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Block SIGINT, SIGTERM and SIGHUP in this thread; a pending one is delivered on exit."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _owner(stage: Path) -> int | None:
+    head = stage.name.split("-", 1)[0]
+    return int(head) if head.isdigit() else None
+
+
+def _roll_back(directory: Path, stage: Path, names: Sequence[str]) -> None:
+    """Put each target ``names`` back as it was before the publication: its backup, or absent."""
+    for name in names:
+        backup = stage / _BACKUPS / name
+        if backup.exists():
+            os.replace(backup, directory / name)
+        else:
+            (directory / name).unlink(missing_ok=True)
+
+
+def remove_stale(directory: Path) -> list[Path]:
+    """Remove the staging folders in ``directory`` whose writer is no longer alive.
+
+    A folder holding a journal (its writer died while publishing) is first rolled back.
+    Call it holding :func:`locked`. Returns the folders removed.
+    """
+    root = directory / STAGING_DIR
+    removed = []
+    with contextlib.suppress(FileNotFoundError):
+        for stage in sorted(root.iterdir()):
+            pid = _owner(stage)
+            if pid is None or pid == os.getpid() or _pid_alive(pid):
+                continue
+            journal = stage / _JOURNAL
+            if journal.exists():
+                with contextlib.suppress(OSError, ValueError):
+                    _roll_back(directory, stage, json.loads(journal.read_text())["targets"])
+            shutil.rmtree(stage, ignore_errors=True)
+            removed.append(stage)
+    return removed
+
+
+@contextlib.contextmanager
+def staging(directory: Path) -> Iterator[Path]:
+    """A new private folder ``directory/.ppp-pin-tmp/PID-XXXXXXXX/`` for this writer's files.
+
+    Stale folders of dead writers are removed first. On exit the folder (and the staging root
+    when it is empty) is removed, whatever happened.
+    """
+    root = directory / STAGING_DIR
+    with locked(directory):
+        root.mkdir(mode=0o700, exist_ok=True)
+        remove_stale(directory)
+        stage = Path(tempfile.mkdtemp(prefix=f"{os.getpid()}-", dir=root))
+    try:
+        yield stage
+    finally:
+        with locked(directory), _signals_deferred():
+            shutil.rmtree(stage, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                root.rmdir()  # only when no other writer stages there
 
 
 def publish(temporary: Path, target: Path) -> None:
@@ -43,13 +171,90 @@ def publish(temporary: Path, target: Path) -> None:
     os.replace(temporary, target)
 
 
+def _backup(target: Path, backup: Path) -> None:
+    try:
+        os.link(target, backup)
+    except OSError:
+        shutil.copy2(target, backup)
+
+
+def publish_set(
+    directory: Path, stage: Path, files: Mapping[str, Path], remove: Sequence[str] = ()
+) -> dict[str, Path]:
+    """Rename the staged ``files`` (target name → staged path) into ``directory`` as one set,
+    and remove the targets named in ``remove``; all of it, or (on an OSError) none of it.
+
+    Returns the published targets by name.
+    """
+    names = [*files, *(name for name in remove if name not in files)]
+    backups = stage / _BACKUPS
+    with locked(directory), _signals_deferred():
+        backups.mkdir(exist_ok=True)
+        for name in names:
+            if (directory / name).exists():
+                _backup(directory / name, backups / name)
+        journal = stage / _JOURNAL
+        journal.write_text(json.dumps({"targets": names}))
+        try:
+            for name, staged in files.items():
+                publish(staged, directory / name)
+            for name in remove:
+                if name not in files:
+                    (directory / name).unlink(missing_ok=True)
+        except OSError:
+            _roll_back(directory, stage, names)
+            raise
+        finally:
+            journal.unlink(missing_ok=True)
+    return {name: directory / name for name in files}
+
+
 def write_text(target: Path, text: str) -> None:
     """Write ``text`` to ``target`` atomically; no partial file remains on failure."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    temporary = temporary_beside(target)
+    with staging(target.parent) as stage:
+        staged = stage / target.name
+        staged.write_text(text, encoding="utf-8")
+        publish_set(target.parent, stage, {target.name: staged})
+
+
+def save_result(
+    result: Any,
+    out_dir: str | os.PathLike[str],
+    plot: bool = True,
+) -> dict[str, Path]:
+    """Write ``NAME.npz``, ``NAME.json`` and (``plot``) ``NAME.png`` of ``result`` as one set.
+
+    ``result`` is an :class:`~ppp_pin.experiments.ExperimentResult`. A new run id (a uuid4 in
+    hex) is written as ``run_id`` into the json and as a 0-d array ``run_id`` into the npz.
+    Without ``plot`` an earlier ``NAME.png`` is removed, so it is never taken for this run's.
+
+    Raises:
+        ResultFileError: ``out_dir`` cannot be created or written; the folder then holds the
+            files it held before.
+    """
+    from ppp_pin.errors import ResultFileError
+
+    directory = output_directory(out_dir)
+    name = result.name
+    run_id = uuid.uuid4().hex
+    names = {"npz": f"{name}.npz", "json": f"{name}.json", "png": f"{name}.png"}
     try:
-        temporary.write_text(text, encoding="utf-8")
-        publish(temporary, target)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
+        with staging(directory) as stage:
+            staged = {names["npz"]: stage / names["npz"], names["json"]: stage / names["json"]}
+            with open(staged[names["npz"]], "wb") as stream:
+                np.savez(stream, **result.npz_arrays(), run_id=np.array(run_id))
+            summary = {"name": name, "run_id": run_id, **result.summary()}
+            text = json.dumps(summary, indent=2, allow_nan=False)
+            staged[names["json"]].write_text(text + "\n")
+            if plot:
+                from ppp_pin import plotting
+
+                staged[names["png"]] = stage / names["png"]
+                plotting.save_scope(result, staged[names["png"]])
+            published = publish_set(
+                directory, stage, staged, remove=() if plot else (names["png"],)
+            )
+    except OSError as exc:
+        raise ResultFileError(f"cannot write results of {name} to {directory}: {exc}") from exc
+    return {kind: published[file] for kind, file in names.items() if file in published}

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from ppp_pin import dynamics, experiments, load_robot
+from ppp_pin import _files, dynamics, experiments, load_robot
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError, ResultFileError
 from ppp_pin.experiments import _base, arms, interaction, joint, operational
@@ -231,7 +231,7 @@ def test_failure_during_the_renames_restores_the_old_files(tmp_path, monkeypatch
     old = _old_files(tmp_path)
     result = experiments.run("joint_pd_gravity", duration=0.1)
     calls = []
-    real = _base.publish
+    real = _files.publish
 
     def flaky(temporary, target):
         calls.append(target.name)
@@ -239,7 +239,7 @@ def test_failure_during_the_renames_restores_the_old_files(tmp_path, monkeypatch
             raise OSError("rename failed")
         real(temporary, target)
 
-    monkeypatch.setattr(_base, "publish", flaky)
+    monkeypatch.setattr(_files, "publish", flaky)
     with pytest.raises(ResultFileError, match="rename failed"):
         result.save(tmp_path)
     assert len(calls) == failing + 1
@@ -248,7 +248,7 @@ def test_failure_during_the_renames_restores_the_old_files(tmp_path, monkeypatch
 
 def test_failure_during_the_renames_of_a_first_save_leaves_nothing(tmp_path, monkeypatch):
     result = experiments.run("joint_pd_gravity", duration=0.1)
-    real = _base.publish
+    real = _files.publish
     calls = []
 
     def flaky(temporary, target):
@@ -257,7 +257,7 @@ def test_failure_during_the_renames_of_a_first_save_leaves_nothing(tmp_path, mon
             raise OSError("rename failed")
         real(temporary, target)
 
-    monkeypatch.setattr(_base, "publish", flaky)
+    monkeypatch.setattr(_files, "publish", flaky)
     with pytest.raises(ResultFileError):
         result.save(tmp_path, plot=False)
     assert not any(tmp_path.iterdir())

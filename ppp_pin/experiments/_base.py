@@ -8,7 +8,6 @@ import itertools
 import json
 import math
 import os
-import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin._files import output_directory, publish, temporary_beside
+from ppp_pin._files import save_result
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import ExperimentError, ResultFileError
+from ppp_pin.errors import ExperimentError
 from ppp_pin.sim import INTEGRATORS, JOINT_LIMIT_POLICIES, SimulationResult, check_whole_steps
 
 
@@ -407,79 +406,11 @@ class ExperimentResult:
         )
 
     def save(self, out_dir: str | os.PathLike[str], plot: bool = True) -> dict[str, Path]:
-        """Write ``NAME.npz``, ``NAME.json`` and (``plot``) ``NAME.png`` into ``out_dir``.
-
-        All files are first written to temporary names beside their targets; only when every
-        one is complete are they renamed onto the targets. A failure while writing therefore
-        leaves any previous result files untouched. Before the renames each existing target is
-        backed up (a hard link, or a copy where links are not supported); if a rename fails,
-        the targets already replaced by this save are restored from their backups (or removed
-        if they did not exist), so the folder holds the old set of files, not a mix. No
-        temporary or backup file remains.
+        """Write ``NAME.npz``, ``NAME.json`` and (``plot``) ``NAME.png`` into ``out_dir``, as one
+        set: all of them or, on a failure, the files that were there before (see
+        :func:`ppp_pin._files.save_result`: staging, locking, run id, a stale PNG removed).
 
         Raises:
             ResultFileError: ``out_dir`` cannot be created or written.
         """
-        directory = output_directory(out_dir)
-        targets = {"npz": directory / f"{self.name}.npz", "json": directory / f"{self.name}.json"}
-        if plot:
-            targets["png"] = directory / f"{self.name}.png"
-        temporaries: dict[str, Path] = {}
-        backups: dict[str, Path] = {}
-        try:
-            for kind, target in targets.items():
-                temporaries[kind] = temporary_beside(target)
-            with open(temporaries["npz"], "wb") as stream:
-                np.savez(stream, **self.npz_arrays())
-            text = json.dumps(self.summary(), indent=2, allow_nan=False)
-            temporaries["json"].write_text(text + "\n")
-            if plot:
-                from ppp_pin import plotting
-
-                plotting.save_scope(self, temporaries["png"])
-            for kind, target in targets.items():
-                if target.exists():
-                    backups[kind] = _backup(target)
-            _publish_all(temporaries, targets, backups)
-        except OSError as exc:
-            raise ResultFileError(
-                f"cannot write results of {self.name} to {directory}: {exc}"
-            ) from exc
-        finally:
-            for path in (*temporaries.values(), *backups.values()):
-                path.unlink(missing_ok=True)
-        return targets
-
-
-def _backup(target: Path) -> Path:
-    """A hidden copy of ``target``'s current content beside it (a hard link where possible)."""
-    backup = temporary_beside(target)
-    backup.unlink()
-    try:
-        os.link(target, backup)
-    except OSError:
-        shutil.copy2(target, backup)
-    return backup
-
-
-def _publish_all(
-    temporaries: dict[str, Path], targets: dict[str, Path], backups: dict[str, Path]
-) -> None:
-    """Rename every temporary onto its target; on a failure, undo the renames already done.
-
-    Each published temporary is removed from ``temporaries``; each backup used to restore a
-    target is removed from ``backups``.
-    """
-    published: list[str] = []
-    try:
-        for kind, target in targets.items():
-            publish(temporaries[kind], target)
-            del temporaries[kind]
-            published.append(kind)
-    except OSError:
-        for kind in published:
-            if kind in backups:
-                os.replace(backups.pop(kind), targets[kind])
-            else:
-                targets[kind].unlink(missing_ok=True)
-        raise
+        return save_result(self, out_dir, plot=plot)
