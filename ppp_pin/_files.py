@@ -77,17 +77,6 @@ def _default_mode() -> int:
 
 
 @contextlib.contextmanager
-def locked(directory: Path) -> Iterator[None]:
-    """Hold an exclusive ``flock`` on ``directory`` (every writer of ppp-pin takes it)."""
-    handle = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(handle)  # releases the lock
-
-
-@contextlib.contextmanager
 def _signals_deferred() -> Iterator[None]:
     """Block SIGINT, SIGTERM and SIGHUP in this thread; a pending one is delivered on exit."""
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
@@ -95,6 +84,20 @@ def _signals_deferred() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+@contextlib.contextmanager
+def locked(directory: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``directory`` (every ppp-pin writer into it takes it),
+    with SIGINT, SIGTERM and SIGHUP deferred: the block (a few renames or removals) runs
+    whole. The holders keep it for milliseconds, so the wait for it is short too."""
+    with _signals_deferred():
+        handle = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(handle)  # releases the lock
 
 
 def _pid_alive(pid: int) -> bool:
@@ -152,15 +155,17 @@ def staging(directory: Path) -> Iterator[Path]:
     when it is empty) is removed, whatever happened.
     """
     root = directory / STAGING_DIR
-    with locked(directory):
-        root.mkdir(mode=0o700, exist_ok=True)
-        remove_stale(directory)
-        stage = Path(tempfile.mkdtemp(prefix=f"{os.getpid()}-", dir=root))
+    stage = None
     try:
+        with locked(directory):
+            root.mkdir(mode=0o700, exist_ok=True)
+            remove_stale(directory)
+            stage = Path(tempfile.mkdtemp(prefix=f"{os.getpid()}-", dir=root))
         yield stage
     finally:
-        with locked(directory), _signals_deferred():
-            shutil.rmtree(stage, ignore_errors=True)
+        with locked(directory):
+            if stage is not None:
+                shutil.rmtree(stage, ignore_errors=True)
             with contextlib.suppress(OSError):
                 root.rmdir()  # only when no other writer stages there
 
@@ -188,7 +193,7 @@ def publish_set(
     """
     names = [*files, *(name for name in remove if name not in files)]
     backups = stage / _BACKUPS
-    with locked(directory), _signals_deferred():
+    with locked(directory):
         backups.mkdir(exist_ok=True)
         for name in names:
             if (directory / name).exists():

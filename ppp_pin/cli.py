@@ -44,7 +44,16 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a configuration field, e.g. --set duration=2.0 (repeatable)",
     )
-    run.add_argument("--no-plot", action="store_true", help="skip the PNG scopes")
+    run.add_argument(
+        "--no-plot", action="store_true", help="skip the PNG scopes (an old NAME.png is removed)"
+    )
+    run.add_argument(
+        "--max-memory",
+        default=None,
+        metavar="SIZE",
+        help="refuse a run estimated above SIZE, e.g. 512M or 8G (default 2G; see "
+        "ppp_pin.resources)",
+    )
     report = commands.add_parser(
         "report", help="everything: all experiments, figures, verification table, one HTML page"
     )
@@ -97,14 +106,24 @@ def _cmd_model(as_json: bool) -> int:
     return 0
 
 
-def _cmd_run(names: Sequence[str], out: str, overrides: dict[str, object], plot: bool) -> int:
-    from ppp_pin import experiments
+def _cmd_run(
+    names: Sequence[str],
+    out: str,
+    overrides: dict[str, object],
+    plot: bool,
+    max_memory: str | None = None,
+) -> int:
+    from ppp_pin import experiments, resources
 
     _check_names(names)
+    limit = None if max_memory is None else resources.parse_size(max_memory)
+    steps = {}
+    for name in names:  # every override and every run's size checked before running any
+        settings = experiments.config(name, **overrides)
+        steps[name] = resources.check_run(name, settings, limit).rows - 1
     for name in names:
-        experiments.config(name, **overrides)  # validate every override before running
-    for name in names:
-        result = experiments.run(name, **overrides)
+        with resources.progress(name, steps[name]):
+            result = experiments.run(name, max_memory=limit, **overrides)
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
     return 0
@@ -122,9 +141,12 @@ def _cmd_report(out: str, progress: bool) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from ppp_pin import viewer
+    from ppp_pin import experiments, resources, viewer
 
     _check_names([args.name])
+    resources.check_fps(args.fps, experiments.config(args.name).dt)
+    if not args.html:
+        resources.check_port(args.port)
     if args.html:
         path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps)
         print(f"wrote {path}")
@@ -134,16 +156,35 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``ppp-pin`` command; returns the exit status."""
+    """Entry point of the ``ppp-pin`` command; returns the exit status.
+
+    SIGINT, SIGTERM and SIGHUP stop it cleanly (no temporary file, no worker left) with exit
+    status 130, 143 and 129 (:mod:`ppp_pin._signals`).
+    """
+    from ppp_pin import _signals
+
     parser = _parser()
     args = parser.parse_args(argv)
+    with _signals.handled():
+        return _dispatch(parser, args)
+
+
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    from ppp_pin._signals import Terminated, exit_status
+
     try:
         if args.command == "list":
             return _cmd_list()
         if args.command == "model":
             return _cmd_model(args.json)
         if args.command == "run":
-            return _cmd_run(args.names, args.out, _parse_overrides(args.set), not args.no_plot)
+            return _cmd_run(
+                args.names,
+                args.out,
+                _parse_overrides(args.set),
+                not args.no_plot,
+                args.max_memory,
+            )
         if args.command == "report":
             return _cmd_report(args.out, not args.no_progress)
         if args.command == "view":
@@ -158,6 +199,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ppp-pin: interrupted", file=sys.stderr)
         return 130
+    except Terminated as stop:
+        print(f"ppp-pin: stopped by {stop}", file=sys.stderr)
+        return exit_status(stop.signum)
     except (PppPinError, OSError, ValueError) as exc:
         if args.debug:
             traceback.print_exc()

@@ -14,14 +14,14 @@ import json
 import os
 import time
 from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ppp_pin._files import output_directory, write_text
+from ppp_pin._files import locked, output_directory, remove_stale, write_text
+from ppp_pin._signals import init_worker
 from ppp_pin.errors import ResultFileError
 
 __all__ = ["ReportOutcome", "build_report"]
@@ -65,9 +65,21 @@ def _run_one(name: str, out_dir: str, animate: bool) -> Any:
     return result
 
 
+def _run_named(job: tuple[str, str, bool]) -> tuple[str, Any]:
+    return job[0], _run_one(*job)
+
+
 def _run_all(
     names: Sequence[str], out_dir: Path, animate: bool, progress: bool, workers: int
 ) -> dict[str, Any]:
+    """Run ``names``, in ``workers`` processes when more than one.
+
+    A failure, Ctrl-C or SIGTERM (:mod:`ppp_pin._signals`) stops at once: the queued
+    experiments are dropped, the workers are terminated (each removes its staging folder) and
+    the staging folders of any that could not are removed here.
+    """
+    import multiprocessing
+
     from tqdm import tqdm
 
     results: dict[str, Any] = {}
@@ -79,12 +91,21 @@ def _run_all(
                 results[name] = _run_one(name, str(out_dir), animate)
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(_run_one, n, str(out_dir), animate): n for n in names}
-                for future in as_completed(futures):
-                    results[futures[future]] = future.result()
-                    bar.set_postfix_str(futures[future])
+            jobs = [(name, str(out_dir), animate) for name in names]
+            pool = multiprocessing.Pool(workers, initializer=init_worker, initargs=(os.getpid(),))
+            try:
+                for name, result in pool.imap_unordered(_run_named, jobs):
+                    results[name] = result
+                    bar.set_postfix_str(name)
                     bar.update()
+                pool.close()
+            finally:
+                pool.terminate()  # SIGTERM to the workers still running; drops queued jobs
+                pool.join()
+                for folder in (out_dir, out_dir / ANIMATIONS_DIR):
+                    if folder.is_dir():
+                        with locked(folder):
+                            remove_stale(folder)
     finally:
         bar.close()
     return {name: results[name] for name in names}

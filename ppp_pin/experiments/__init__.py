@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from ppp_pin import resources
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
@@ -116,13 +117,18 @@ def config(name: str, **overrides: Any) -> RunConfig:
     return apply_overrides(module.default_config(name), overrides, name)
 
 
-def run(name: str, **overrides: Any) -> ExperimentResult:
+def run(name: str, *, max_memory: int | str | None = None, **overrides: Any) -> ExperimentResult:
     """Run experiment ``name``; keyword overrides replace fields of its configuration.
+
+    ``max_memory`` [B] (or ``"4G"``) bounds the run's estimated memory, default 2 GiB
+    (:mod:`ppp_pin.resources`).
 
     Raises:
         ExperimentError: an unknown name or an invalid override (the message lists the valid
-            ones).
+            ones), or a run too big for ``max_memory``.
     """
     spec = get(name)
     module = importlib.import_module(spec.module)
-    return module.run(spec, config(name, **overrides))
+    settings = config(name, **overrides)
+    resources.check_run(name, settings, max_memory)
+    return module.run(spec, settings)

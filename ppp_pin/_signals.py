@@ -1,0 +1,83 @@
+"""SIGTERM and SIGHUP stop the ``ppp-pin`` command the way Ctrl-C does, and leave nothing behind.
+
+Python turns SIGINT into :class:`KeyboardInterrupt`; :func:`handled` turns SIGTERM and SIGHUP
+into :class:`Terminated`, a BaseException as well, so the same ``finally`` blocks run: a save in
+progress removes its staging folder (:mod:`ppp_pin._files`) and a report terminates its worker
+processes. The command then exits with 128 + the signal's number (130 for SIGINT, 143 for
+SIGTERM, 129 for SIGHUP), the shell's convention.
+
+Worker processes (:func:`init_worker`) ignore SIGINT (a Ctrl-C at the terminal reaches the
+whole process group; the parent decides), turn SIGTERM into ``SystemExit`` so that their own
+``finally`` blocks run when the parent terminates them, and ask Linux to send them SIGTERM
+when their parent dies, even by SIGKILL, so that no worker outlives the command.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+from collections.abc import Iterator
+from types import FrameType
+
+__all__ = ["Terminated", "exit_status", "handled", "init_worker"]
+
+_HANDLED = (signal.SIGTERM, signal.SIGHUP)
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+    def __str__(self) -> str:
+        return signal.Signals(self.signum).name
+
+
+def exit_status(signum: int) -> int:
+    """The shell's exit status of a command stopped by signal ``signum``: 128 + signum."""
+    return 128 + int(signum)
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    for other in _HANDLED:  # a second signal must not interrupt the clean-up of the first
+        signal.signal(other, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def handled() -> Iterator[None]:
+    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` (main thread only;
+    elsewhere the block changes nothing). The previous handlers are restored on exit."""
+    try:
+        previous = {signum: signal.signal(signum, _raise_terminated) for signum in _HANDLED}
+    except ValueError:  # not the main thread: signals are the main thread's business
+        yield
+        return
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _exit_on_term(signum: int, frame: FrameType | None) -> None:
+    raise SystemExit(exit_status(signum))
+
+
+def init_worker(parent: int) -> None:
+    """Set up a worker process of ``parent`` (a ``multiprocessing`` initializer)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit_on_term)
+    signal.signal(signal.SIGHUP, _exit_on_term)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the request above was made
+        raise SystemExit(exit_status(signal.SIGTERM))

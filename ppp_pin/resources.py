@@ -1,0 +1,230 @@
+"""What a run will cost, checked before it starts: memory, step size, duration, frame rate, port.
+
+A run logs one row per sample (N = duration / dt + 1 rows) of ``t``, ``q``, ``dq``, ``tau``,
+``tau_command``, ``x``, ``h_e`` and the signals its law logs (``q_d``, ``x_d``, ``theta_hat``,
+...), all float64. Its memory is estimated as
+
+.. math:: \\text{bytes} = N \\cdot c \\cdot 8 \\cdot k
+
+with c the columns of one logged row (counted exactly, by running the experiment for
+:data:`PROBE_STEPS` steps) and k = :data:`OVERHEAD` the measured ratio of a run's peak memory
+growth (simulation, the law's signals computed over the whole log, metrics, the npz, the PNG)
+to its logged bytes (``benchmarks/memory.py``: at most 6.4 over every experiment). A run whose
+estimate exceeds the limit, :data:`DEFAULT_MAX_MEMORY` (2 GiB) unless given
+(``experiments.run(name, max_memory=...)``, ``ppp-pin run --max-memory 8G``), is refused with
+an :class:`~ppp_pin.errors.ExperimentError` (exit status 2) naming duration and dt, the
+estimate and the limit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib
+import math
+import re
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any, TextIO
+
+from ppp_pin.errors import ExperimentError, PppPinError
+
+__all__ = [
+    "DEFAULT_MAX_MEMORY",
+    "MAX_DURATION",
+    "MIN_DT",
+    "OVERHEAD",
+    "MemoryEstimate",
+    "check_fps",
+    "check_port",
+    "check_run",
+    "estimate",
+    "parse_size",
+    "progress",
+]
+
+DEFAULT_MAX_MEMORY = 2 * 1024**3  # [B], 2 GiB
+MIN_DT = 1e-6  # [s]; below it float64 time stamps lose their digits over a long run
+MAX_DURATION = 1e5  # [s] simulated, about 28 hours
+OVERHEAD = 8.0  # peak memory growth / logged bytes; measured at most 6.4 (benchmarks/memory.py)
+PROBE_STEPS = 4
+BYTES_PER_VALUE = 8  # float64
+_MIN_COLUMNS = 11  # t, x (3), h_e (3) and q, dq, tau, tau_command of at least one joint
+PROGRESS_AFTER = 1.0  # [s] of running before a progress line appears on a terminal
+_UNITS = {"": 1, "K": 1024, "M": 1024**2, "G": 1024**3, "T": 1024**4}
+
+
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """The memory a run will take.
+
+    Attributes:
+        rows: logged samples, duration / dt + 1.
+        columns: float64 values per row (every logged array's row, flattened); a lower
+            bound when ``exact`` is False.
+        logged: rows × columns × 8 [B], the arrays of the result.
+        bytes: ``logged`` × :data:`OVERHEAD` [B], the estimated peak growth of the process.
+        exact: whether ``columns`` was counted on the experiment (False: the probe failed).
+    """
+
+    rows: int
+    columns: int
+    logged: int
+    bytes: int
+    exact: bool = True
+
+
+def parse_size(text: str | int | float) -> int:
+    """A memory size in bytes from ``2147483648``, ``"2G"``, ``"512M"``, ``"1.5GiB"`` (binary
+    units, K/M/G/T); raises ExperimentError on anything else or a size ≤ 0."""
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        value = float(text)
+    else:
+        match = re.fullmatch(r"\s*([0-9.]+(?:[eE][+-]?[0-9]+)?)\s*([KMGT]?)(?:i?B)?\s*", str(text))
+        if match is None:
+            raise ExperimentError(
+                f"max_memory must be a size like 2147483648, 512M or 4G, got {text!r}"
+            )
+        value = float(match.group(1)) * _UNITS[match.group(2)]
+    if not math.isfinite(value) or value <= 0:
+        raise ExperimentError(f"max_memory must be a finite size > 0, got {text!r}")
+    return int(value)
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n:.3g} PiB"
+
+
+def _columns(name: str, config: Any) -> int | None:
+    """Float64 values in one logged row of experiment ``name`` (a run of PROBE_STEPS steps)."""
+    from ppp_pin import experiments
+
+    spec = experiments.get(name)
+    try:
+        short = dataclasses.replace(config, duration=PROBE_STEPS * config.dt)
+        result = importlib.import_module(spec.module).run(spec, short)
+    except (PppPinError, ValueError, ArithmeticError):
+        return None
+    rows = len(result.sim.t)
+    return sum(
+        int(array[0].size)
+        for array in result.npz_arrays().values()
+        if array.ndim and array.shape[0] == rows
+    )
+
+
+def _check_steps(config: Any) -> None:
+    dt, duration = config.dt, config.duration
+    if dt < MIN_DT:
+        raise ExperimentError(f"dt = {dt!r} s is below the smallest step {MIN_DT:g} s")
+    if duration > MAX_DURATION:
+        raise ExperimentError(
+            f"duration = {duration!r} s is above the longest run {MAX_DURATION:g} s"
+        )
+
+
+def estimate(name: str, config: Any, probe: bool = True) -> MemoryEstimate:
+    """The memory experiment ``name`` will take with ``config`` (a RunConfig); without
+    ``probe`` (or if the probe fails) a lower bound from the columns every run logs."""
+    _check_steps(config)
+    rows = round(config.duration / config.dt) + 1
+    columns = _columns(name, config) if probe else None
+    exact = columns is not None
+    columns = columns if columns is not None else _MIN_COLUMNS
+    logged = rows * columns * BYTES_PER_VALUE
+    return MemoryEstimate(rows, columns, logged, math.ceil(logged * OVERHEAD), exact)
+
+
+def check_run(
+    name: str, config: Any, max_memory: int | float | str | None = None
+) -> MemoryEstimate:
+    """Refuse, before it starts, a run of ``name`` with ``config`` that is too big.
+
+    Raises:
+        ExperimentError: dt below :data:`MIN_DT`, duration above :data:`MAX_DURATION`, or a
+            memory estimate above ``max_memory`` [B] (default :data:`DEFAULT_MAX_MEMORY`).
+    """
+    limit = DEFAULT_MAX_MEMORY if max_memory is None else parse_size(max_memory)
+    needed = estimate(name, config, probe=False)
+    if needed.bytes <= limit:  # the lower bound fits: count the columns
+        needed = estimate(name, config)
+    if needed.bytes > limit:
+        at_least = "" if needed.exact else "at least "
+        bound = "at least " if not needed.exact else ""
+        raise ExperimentError(
+            f"{name}: duration = {config.duration:g} s at dt = {config.dt:g} s logs "
+            f"{needed.rows:,} rows × {bound}{needed.columns} values × 8 B = "
+            f"{_size(needed.logged)}; with the run's overhead (×{OVERHEAD:g}) the estimate is "
+            f"{bound}{_size(needed.bytes)}, above the limit max_memory = {_size(limit)}; "
+            f"shorten duration, raise dt, or raise the limit (--max-memory)"
+        )
+    return needed
+
+
+def check_fps(fps: float, dt: float) -> float:
+    """A frame rate [1/s] for an animation of data sampled every ``dt`` [s]: finite, > 0 and
+    at most the data's own rate 1/dt (a higher one would only repeat samples)."""
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps):
+        raise ExperimentError(f"fps must be a finite number, got {fps!r}")
+    if fps <= 0:
+        raise ExperimentError(f"fps must be > 0, got {fps!r}")
+    if fps > 1.0 / dt * (1 + 1e-9):
+        raise ExperimentError(
+            f"fps = {fps:g} is above the data's sample rate 1/dt = {1.0 / dt:g} frames/s "
+            f"(dt = {dt:g} s); use --fps {min(30.0, 1.0 / dt):g} or less"
+        )
+    return float(fps)
+
+
+def check_port(port: int) -> int:
+    """A TCP port number: an integer in 1..65535."""
+    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+        raise ExperimentError(f"port must be an integer in 1..65535, got {port!r}")
+    return port
+
+
+@contextlib.contextmanager
+def progress(label: str, steps: int, stream: TextIO | None = None) -> Iterator[None]:
+    """While the block runs, after :data:`PROGRESS_AFTER` s, a line on ``stream`` (default
+    stderr) says how long ``label`` has been running; only when the stream is a terminal.
+
+    The simulator reports no fraction done, so the line shows the elapsed time and the steps
+    of the whole run, refreshed twice a second, and is erased at the end.
+    """
+    stream = sys.stderr if stream is None else stream
+    isatty = getattr(stream, "isatty", None)
+    if not (callable(isatty) and isatty()):
+        yield
+        return
+    done = threading.Event()
+    start = time.monotonic()
+    shown = threading.Event()
+
+    def show() -> None:
+        if done.wait(PROGRESS_AFTER):
+            return
+        while True:
+            seconds = time.monotonic() - start
+            stream.write(f"\r{label}: running {steps:,} steps, {seconds:.0f} s ")
+            stream.flush()
+            shown.set()
+            if done.wait(0.5):
+                return
+
+    thread = threading.Thread(target=show, name="ppp-pin-progress", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+        if shown.is_set():
+            stream.write("\r\033[K")
+            stream.flush()
