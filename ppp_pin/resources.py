@@ -156,7 +156,6 @@ def check_run(
     if needed.bytes <= limit:  # the lower bound fits: count the columns
         needed = estimate(name, config)
     if needed.bytes > limit:
-        at_least = "" if needed.exact else "at least "
         bound = "at least " if not needed.exact else ""
         raise ExperimentError(
             f"{name}: duration = {config.duration:g} s at dt = {config.dt:g} s logs "
