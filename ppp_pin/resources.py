@@ -9,7 +9,8 @@ A run logs one row per sample (N = duration / dt + 1 rows) of ``t``, ``q``, ``dq
 with c the columns of one logged row (counted exactly, by running the experiment for
 :data:`PROBE_STEPS` steps) and k = :data:`OVERHEAD` the measured ratio of a run's peak memory
 growth (simulation, the law's signals computed over the whole log, metrics, the npz, the PNG)
-to its logged bytes (``benchmarks/memory.py``: at most 6.4 over every experiment). A run whose
+to its logged bytes (``benchmarks/memory.py``: 3.2 to 9.0 over the experiments, the most
+for ``adaptive_1dof``). A run whose
 estimate exceeds the limit, :data:`DEFAULT_MAX_MEMORY` (2 GiB) unless given
 (``experiments.run(name, max_memory=...)``, ``ppp-pin run --max-memory 8G``), is refused with
 an :class:`~ppp_pin.errors.ExperimentError` (exit status 2) naming duration and dt, the
@@ -49,7 +50,7 @@ __all__ = [
 DEFAULT_MAX_MEMORY = 2 * 1024**3  # [B], 2 GiB
 MIN_DT = 1e-6  # [s]; below it float64 time stamps lose their digits over a long run
 MAX_DURATION = 1e5  # [s] simulated, about 28 hours
-OVERHEAD = 8.0  # peak memory growth / logged bytes; measured at most 6.4 (benchmarks/memory.py)
+OVERHEAD = 10.0  # peak memory growth / logged bytes; measured 3.2 to 9.0 (benchmarks/memory.py)
 PROBE_STEPS = 4
 BYTES_PER_VALUE = 8  # float64
 _MIN_COLUMNS = 11  # t, x (3), h_e (3) and q, dq, tau, tau_command of at least one joint

@@ -48,7 +48,7 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin import _validate
+from ppp_pin import _validate, envelope
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import SimulationError
 from ppp_pin.robot import Robot
@@ -652,7 +652,7 @@ def simulate(
     monitor.record(t_log, q_log, step_dt)
     if fast:
         signal_logs = {key: np.asarray(value) for key, value in signals_at(t_log).items()}  # type: ignore[misc]
-    return SimulationResult(
+    result = SimulationResult(
         t=t_log,
         q=q_log,
         dq=dq_log,
@@ -668,3 +668,5 @@ def simulate(
         joint_names=tuple(robot.joint_names),
         joint_units=tuple(robot.joint_units),
     )
+    envelope.check(robot, result)  # divergence is never a result (ppp_pin.envelope)
+    return result

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin import envelope
 from ppp_pin._files import save_result
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
@@ -379,6 +380,7 @@ class ExperimentResult:
         metrics = dict(self.metrics)
         metrics.setdefault("peak_abs_tau", np.max(np.abs(sim.tau), axis=0))
         metrics.setdefault("saturation_fraction", sim.saturation_fraction)
+        metrics.setdefault("settled", envelope.settled(sim))
         return _jsonable(
             {
                 "name": self.spec.name,
