@@ -86,7 +86,8 @@ def test_a_signal_during_the_save_removes_the_staged_files(tmp_path, monkeypatch
         time.sleep(WAIT)
 
     monkeypatch.setattr(plotting, "save_scope", scope)
-    assert main(["run", "joint_pd_gravity", "--out", str(tmp_path), "--set", "duration=0.05"]) == 143
+    args = ["run", "joint_pd_gravity", "--out", str(tmp_path), "--set", "duration=0.05"]
+    assert main(args) == 143
     assert list(tmp_path.iterdir()) == []
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # main() restored the handler
 
