@@ -16,6 +16,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -176,15 +177,15 @@ def test_server_listens_on_loopback_only_and_leaves_nothing_behind():
     own = os.getpid()
     before = listening(own)
     with viewer.LoopbackServer(free_port()) as server:
-        zmq_port = int(server.zmq_url.rsplit(":", 1)[1])
-        opened = listening(own) - before
-        assert ("127.0.0.1", server.port) in opened
-        assert ("127.0.0.1", zmq_port) in opened
-        assert all(ip == "127.0.0.1" for ip, _ in opened), opened
+        assert server.zmq_url.startswith("ipc://")  # no TCP port for the commands
+        private = Path(server.zmq_url.removeprefix("ipc://")).parent
+        assert private.stat().st_mode & 0o777 == 0o700
+        assert listening(own) - before == {("127.0.0.1", server.port)}
         assert server.web_url == f"http://127.0.0.1:{server.port}/static/"
         assert psutil.Process(own).children() == []  # a thread, not a process
     assert listening(own) - before == set()
-    assert refuses(server.port) and refuses(zmq_port)
+    assert refuses(server.port)
+    assert not private.exists()
     assert not server.running
     assert "ppp-pin-meshcat" not in [thread.name for thread in threading.enumerate()]
 
@@ -248,6 +249,8 @@ def test_cli_interrupt_stops_the_live_server(tmp_path):
         if process.poll() is None:
             process.kill()
             process.wait()
+        process.stdout.close()
+        process.stderr.close()
 
 
 def read_url(process, timeout=60.0):
@@ -440,3 +443,5 @@ def test_cli_view_plays_to_a_browser_then_exits(local_page):
         if process.poll() is None:
             process.kill()
             process.wait()
+        process.stdout.close()
+        process.stderr.close()
