@@ -7,6 +7,7 @@ Exit status: 0 on success, 2 on bad usage (an unknown experiment lists the valid
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import traceback
@@ -163,15 +164,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     from ppp_pin import _signals
 
+    with _signals.handled():
+        try:
+            return _dispatch(argv)
+        except KeyboardInterrupt:
+            _say("ppp-pin: interrupted")
+            return 130
+        except _signals.Terminated as stop:
+            _say(f"ppp-pin: stopped by {stop}")
+            return _signals.exit_status(stop.signum)
+
+
+def _say(message: str) -> None:
+    """A last line on stderr, if anyone still reads it."""
+    with contextlib.suppress(OSError, ValueError):
+        print(message, file=sys.stderr)
+
+
+def _dispatch(argv: Sequence[str] | None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    with _signals.handled():
-        return _dispatch(parser, args)
-
-
-def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from ppp_pin._signals import Terminated, exit_status
-
     try:
         if args.command == "list":
             return _cmd_list()
@@ -196,12 +208,6 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except BrokenPipeError:  # e.g. `ppp-pin model | head`: the reader left, nothing to report
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print("ppp-pin: interrupted", file=sys.stderr)
-        return 130
-    except Terminated as stop:
-        print(f"ppp-pin: stopped by {stop}", file=sys.stderr)
-        return exit_status(stop.signum)
     except (PppPinError, OSError, ValueError) as exc:
         if args.debug:
             traceback.print_exc()
