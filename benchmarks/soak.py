@@ -158,7 +158,8 @@ def _allowed(item: Invocation) -> set[int]:
 def _statuses(done: list[Invocation]) -> dict[str, int]:
     counts: dict[str, int] = {}
     for item in done:
-        label = f"{item.kind}{' ' + item.kill if item.kill else ''} -> {item.status}"
+        label = f"{item.args[0]} {item.kind}{' ' + item.kill if item.kill else ''} -> "
+        label += str(item.status)
         counts[label] = counts.get(label, 0) + 1
     return dict(sorted(counts.items()))
 
@@ -235,8 +236,15 @@ def main() -> int:
                 done.append(item)
         time.sleep(0.02)
     before_cleanup = _audit(root)
-    for folder in folders:  # the later run that removes what a SIGKILL left behind
-        later = Invocation("good", ["run", "joint_pd_gravity", "--set", "duration=0.05"], folder)
+    later_runs = [  # the later runs that remove what a SIGKILL left behind
+        Invocation("good", ["run", "joint_pd_gravity", "--set", "duration=0.05"], folder)
+        for folder in folders
+    ] + [
+        Invocation("good", ["report", "--no-progress"], folder / "report")
+        for folder in folders
+        if (folder / "report").is_dir()
+    ]
+    for later in later_runs:
         _start(later, env)
         while not _poll(later):
             time.sleep(0.02)
@@ -252,7 +260,7 @@ def main() -> int:
     peak = max(item.peak for item in done)
     kinds: dict[str, int] = {}
     for item in plan:
-        label = item.kind + (f" {item.kill}" if item.kill else "")
+        label = f"{item.args[0]} {item.kind}" + (f" {item.kill}" if item.kill else "")
         kinds[label] = kinds.get(label, 0) + 1
     verdict = {
         "invocations": len(plan),
@@ -260,6 +268,7 @@ def main() -> int:
         "seconds": round(time.monotonic() - start, 1),
         "wrong_status": wrong,
         "statuses": _statuses(done),
+        "later_runs": len(later_runs),
         "stopped_in_start_up": sum(
             1 for i in done if i.kill not in (None, "SIGKILL") and i.status == -KILLS[i.kill]
         ),

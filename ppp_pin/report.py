@@ -102,13 +102,19 @@ def _run_all(
             finally:
                 pool.terminate()  # SIGTERM to the workers still running; drops queued jobs
                 pool.join()
-                for folder in (out_dir, out_dir / ANIMATIONS_DIR):
-                    if folder.is_dir():
-                        with locked(folder):
-                            remove_stale(folder)
+                _remove_stale(out_dir)
     finally:
         bar.close()
     return {name: results[name] for name in names}
+
+
+def _remove_stale(out_dir: Path) -> None:
+    """Remove the staging folders of dead writers (:mod:`ppp_pin._files`) from the report's
+    folders: those of a killed earlier report, or of workers that could not clean up."""
+    for folder in (out_dir, out_dir / ANIMATIONS_DIR):
+        if folder.is_dir():
+            with locked(folder):
+                remove_stale(folder)
 
 
 # --- HTML pieces ---------------------------------------------------------------------------
@@ -478,6 +484,7 @@ def build_report(
     for name in selected:
         experiments.get(name)
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    _remove_stale(out)
     results = _run_all(selected, out, animate, progress, workers)
     sections = modelinfo.model_sections()
     checks = [*verification.model_checks(), *verification.experiment_checks(results)]
