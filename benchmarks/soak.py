@@ -97,7 +97,7 @@ def _plan(rng: random.Random, count: int, folders: list[Path]) -> list[Invocatio
             plan.append(Invocation("usage", list(rng.choice(BAD_USAGE)), out))
         elif roll < 0.62:
             plan.append(Invocation("diverging", list(rng.choice(DIVERGING)), out))
-        elif roll < 0.98:
+        elif roll < 0.96:
             name = rng.choice(PPP)
             args = ["run", name, "--set", f"duration={rng.choice([5, 20, 60])}"]
             if rng.random() < 0.3:
