@@ -55,13 +55,19 @@ _DEFERRED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 def output_directory(path: str | os.PathLike[str]) -> Path:
     """``path`` as a writable folder, created if missing; raises ResultFileError naming it."""
-    from ppp_pin.errors import ResultFileError
+    from ppp_pin.errors import InvalidArgumentError, ResultFileError
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidArgumentError(f"output directory must be a path, got {path!r}")
+    if "\0" in os.fspath(path):
+        raise InvalidArgumentError(f"output directory {path!r} holds a NUL character")
     directory = Path(path)
-    if directory.exists() and not directory.is_dir():
-        raise ResultFileError(f"output directory {directory} exists and is not a directory")
     try:
+        if directory.exists() and not directory.is_dir():
+            raise ResultFileError(f"output directory {directory} exists and is not a directory")
         directory.mkdir(parents=True, exist_ok=True)
+    except ResultFileError:
+        raise
     except OSError as exc:
         raise ResultFileError(f"cannot create output directory {directory}: {exc}") from exc
     if not os.access(directory, os.W_OK):

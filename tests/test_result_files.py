@@ -144,3 +144,18 @@ def test_staging_folders_of_live_writers_are_left_alone(tmp_path):
     (dead / f"{NAME}.npz").write_bytes(b"x" * 1000)
     experiments.run(NAME, duration=0.05).save(tmp_path, plot=False)
     assert live.is_dir() and not dead.exists()
+
+
+@pytest.mark.parametrize("where", [None, 5, "out\0dir"])
+def test_an_output_folder_that_is_not_a_path_is_refused_by_name(short_run, where):
+    from ppp_pin.errors import InvalidArgumentError
+
+    with pytest.raises(InvalidArgumentError, match="output directory"):
+        short_run.save(where)
+
+
+def test_an_output_folder_name_too_long_is_a_result_file_error(tmp_path, short_run):
+    from ppp_pin.errors import ResultFileError
+
+    with pytest.raises(ResultFileError, match="cannot create output directory"):
+        short_run.save(tmp_path / ("x" * 300))
