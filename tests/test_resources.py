@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import io
 
 import pytest
@@ -25,9 +26,12 @@ def no_simulation(monkeypatch):
             raise AssertionError("a simulation ran before the usage was checked")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(sim, "simulate", guarded)
     for module in ("joint", "adaptive", "operational", "interaction", "arms"):
+        # imported here, before sim.simulate is patched: ``from ppp_pin.sim import simulate``
+        # at their import would otherwise keep the guard after the test
+        importlib.import_module(f"ppp_pin.experiments.{module}")
         monkeypatch.setattr(f"ppp_pin.experiments.{module}.simulate", guarded, raising=False)
+    monkeypatch.setattr(sim, "simulate", guarded)
 
 
 def test_columns_counted_are_those_the_law_logs():
