@@ -134,8 +134,9 @@ def _roll_back(directory: Path, stage: Path, names: Sequence[str]) -> None:
 def remove_stale(directory: Path) -> list[Path]:
     """Remove the staging folders in ``directory`` whose writer is no longer alive.
 
-    A folder holding a journal (its writer died while publishing) is first rolled back.
-    Call it holding :func:`locked`. Returns the folders removed.
+    A folder holding a journal (its writer died while publishing) is first rolled back; the
+    staging root goes too when nothing is left in it. Call it holding :func:`locked`. Returns
+    the folders removed.
     """
     root = directory / STAGING_DIR
     removed = []
@@ -150,6 +151,8 @@ def remove_stale(directory: Path) -> list[Path]:
                     _roll_back(directory, stage, json.loads(journal.read_text())["targets"])
             shutil.rmtree(stage, ignore_errors=True)
             removed.append(stage)
+    with contextlib.suppress(OSError):
+        root.rmdir()  # only when no writer stages there
     return removed
 
 
@@ -164,8 +167,8 @@ def staging(directory: Path) -> Iterator[Path]:
     stage = None
     try:
         with locked(directory):
-            root.mkdir(mode=0o700, exist_ok=True)
             remove_stale(directory)
+            root.mkdir(mode=0o700, exist_ok=True)
             stage = Path(tempfile.mkdtemp(prefix=f"{os.getpid()}-", dir=root))
         yield stage
     finally:

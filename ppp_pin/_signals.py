@@ -7,9 +7,13 @@ processes. The command then exits with 128 + the signal's number (130 for SIGINT
 SIGTERM, 129 for SIGHUP), the shell's convention.
 
 Worker processes (:func:`init_worker`) ignore SIGINT (a Ctrl-C at the terminal reaches the
-whole process group; the parent decides), turn SIGTERM into ``SystemExit`` so that their own
-``finally`` blocks run when the parent terminates them, and ask Linux to send them SIGTERM
-when their parent dies, even by SIGKILL, so that no worker outlives the command.
+whole process group; the parent decides), die at once on SIGTERM (the default action: a
+Python handler would run only in the main thread, which may be blocked writing its result to
+a parent that no longer reads, while the signal went to a library's thread), and ask Linux to
+send them SIGTERM when their parent dies, even by SIGKILL, so that no worker outlives the
+command. A terminated worker's staging folder, and a publication it left half done, are
+removed and rolled back by the parent (:func:`ppp_pin._files.remove_stale`) or, if the parent
+died too, by the next writer into the folder.
 """
 
 from __future__ import annotations
@@ -66,18 +70,14 @@ def handled() -> Iterator[None]:
             signal.signal(signum, handler)
 
 
-def _exit_on_term(signum: int, frame: FrameType | None) -> None:
-    raise SystemExit(exit_status(signum))
-
-
 def init_worker(parent: int) -> None:
     """Set up a worker process of ``parent`` (a ``multiprocessing`` initializer)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _exit_on_term)
-    signal.signal(signal.SIGHUP, _exit_on_term)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # the parent's handler came with the fork
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
     if os.getppid() != parent:  # the parent died before the request above was made
-        raise SystemExit(exit_status(signal.SIGTERM))
+        os.kill(os.getpid(), signal.SIGTERM)

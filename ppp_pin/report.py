@@ -75,8 +75,8 @@ def _run_all(
     """Run ``names``, in ``workers`` processes when more than one.
 
     A failure, Ctrl-C or SIGTERM (:mod:`ppp_pin._signals`) stops at once: the queued
-    experiments are dropped, the workers are terminated (each removes its staging folder) and
-    the staging folders of any that could not are removed here.
+    experiments are dropped, the workers are terminated (SIGTERM kills them outright) and
+    their staging folders are removed here, a publication one left half done rolled back.
     """
     import multiprocessing
 
