@@ -7,13 +7,17 @@ at a random time, and a few reports stopped the same way. Each command runs in i
 session; its exit status must be the one its kind allows, and its peak memory (``wait4``'s
 ``ru_maxrss``) is recorded.
 
-Then one more short run into each folder (the "later run" that removes what a SIGKILL left)
-and the audit:
+An invocation still running after 300 s is reported as hung (and its group killed).
+
+Then one more short run into each folder and a report into each report folder (the "later
+runs" that remove what a SIGKILL left), and the audit:
 
 - no process of any invocation is alive;
 - no temporary: no ``.ppp-pin-tmp`` folder, no ``*.tmp`` file, anywhere;
 - every result set is consistent: each NAME.json has its NAME.npz with the same ``run_id``;
-- memory bounded: the largest peak of any invocation is below the default limit (2 GiB).
+- memory bounded: the largest peak resident size of any invocation (wait4 reports the largest
+  of the process and its reaped children, e.g. a report's workers) is below the default
+  limit (2 GiB).
 
     PYTHONPATH=. python benchmarks/soak.py [--count 200] [--parallel 2] [--seed 1] [--json] [--keep]
 
@@ -66,6 +70,7 @@ DIVERGING = [
 ]
 STATUS = {"good": {0}, "usage": {2}, "diverging": {1}}
 KILLS = {"SIGTERM": signal.SIGTERM, "SIGINT": signal.SIGINT, "SIGKILL": signal.SIGKILL}
+HUNG = 300.0  # [s] an invocation still running then is hung: killed (group) and reported
 
 
 @dataclass
@@ -80,6 +85,7 @@ class Invocation:
     pid: int = 0
     process: subprocess.Popen | None = field(default=None, repr=False)
     started: float = 0.0
+    hung: bool = False
 
 
 def _plan(rng: random.Random, count: int, folders: list[Path]) -> list[Invocation]:
@@ -134,6 +140,10 @@ def _poll(item: Invocation) -> bool:
         with contextlib.suppress(ProcessLookupError):  # not reaped yet: still our child
             os.kill(item.pid, KILLS[item.kill])
         item.kill_after = float("inf")  # once
+    if not item.hung and time.monotonic() - item.started > HUNG:
+        item.hung = True
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(item.pid, signal.SIGKILL)
     pid, status, usage = os.wait4(item.pid, os.WNOHANG)
     if pid == 0:
         return False
@@ -252,9 +262,10 @@ def main() -> int:
     time.sleep(0.5)
     audit = _audit(root)
     wrong = [
-        f"{' '.join(i.args)} [{i.kind}{', ' + i.kill if i.kill else ''}] exited {i.status}"
+        f"{' '.join(i.args)} [{i.kind}{', ' + i.kill if i.kill else ''}] "
+        f"{'hung, killed' if i.hung else 'exited'} {i.status}"
         for i in done
-        if i.status not in _allowed(i)
+        if i.status not in _allowed(i) or i.hung
     ]
     left = _alive([item.pid for item in done])
     peak = max(item.peak for item in done)
