@@ -107,13 +107,19 @@ def locked(directory: Path) -> Iterator[None]:
 
 
 def _pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (a dead writer whose parent has not
+    reaped it, e.g. the worker of a killed report: orphans are not always reaped at once)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:  # another user's process
         return True
-    return True
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:  # no /proc: trust kill(pid, 0)
+        return True
+    return stat.rpartition(")")[2].split()[:1] not in (["Z"], ["X"])
 
 
 def _owner(stage: Path) -> int | None:

@@ -1,10 +1,11 @@
 """SIGTERM and SIGHUP stop the ``ppp-pin`` command the way Ctrl-C does, and leave nothing behind.
 
-Python turns SIGINT into :class:`KeyboardInterrupt`; :func:`handled` turns SIGTERM and SIGHUP
-into :class:`Terminated`, a BaseException as well, so the same ``finally`` blocks run: a save in
-progress removes its staging folder (:mod:`ppp_pin._files`) and a report terminates its worker
-processes. The command then exits with 128 + the signal's number (130 for SIGINT, 143 for
-SIGTERM, 129 for SIGHUP), the shell's convention.
+:func:`handled` turns SIGINT into :class:`KeyboardInterrupt` (as Python does) and SIGTERM and
+SIGHUP into :class:`Terminated`, a BaseException as well, so the same ``finally`` blocks run: a
+save in progress removes its staging folder (:mod:`ppp_pin._files`) and a report terminates
+its worker processes; a second signal is ignored while they run (SIGKILL still ends it). The
+command then exits with 128 + the signal's number (130 for SIGINT, 143 for SIGTERM, 129 for
+SIGHUP), the shell's convention.
 
 Worker processes (:func:`init_worker`) ignore SIGINT (a Ctrl-C at the terminal reaches the
 whole process group; the parent decides), die at once on SIGTERM (the default action: a
@@ -28,7 +29,7 @@ from types import FrameType
 
 __all__ = ["Terminated", "exit_status", "handled", "init_worker"]
 
-_HANDLED = (signal.SIGTERM, signal.SIGHUP)
+_HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
@@ -51,13 +52,17 @@ def exit_status(signum: int) -> int:
 def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     for other in _HANDLED:  # a second signal must not interrupt the clean-up of the first
         signal.signal(other, signal.SIG_IGN)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise Terminated(signum)
 
 
 @contextlib.contextmanager
 def handled() -> Iterator[None]:
-    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` (main thread only;
-    elsewhere the block changes nothing). The previous handlers are restored on exit."""
+    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` and SIGINT
+    :class:`KeyboardInterrupt`; any further signal is then ignored, so that the clean-up of
+    the first runs whole (main thread only; elsewhere the block changes nothing). The previous
+    handlers are restored on exit."""
     try:
         previous = {signum: signal.signal(signum, _raise_terminated) for signum in _HANDLED}
     except ValueError:  # not the main thread: signals are the main thread's business

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -159,3 +160,23 @@ def test_an_output_folder_name_too_long_is_a_result_file_error(tmp_path, short_r
 
     with pytest.raises(ResultFileError, match="cannot create output directory"):
         short_run.save(tmp_path / ("x" * 300))
+
+
+def test_the_staging_folder_of_a_zombie_writer_is_stale(tmp_path, short_run):
+    """A writer that died but is not reaped yet (the orphaned worker of a killed report) is
+    dead: kill(pid, 0) still succeeds on it, /proc says Z."""
+    import time
+
+    child = subprocess.Popen(["true"])
+    stat = Path(f"/proc/{child.pid}/stat")
+    for _ in range(400):  # until it has exited, unreaped (bounded wait)
+        if stat.read_text().rpartition(")")[2].split()[0] == "Z":
+            break
+        time.sleep(0.01)
+    try:
+        stage = tmp_path / _files.STAGING_DIR / f"{child.pid}-zombie"
+        stage.mkdir(parents=True)
+        short_run.save(tmp_path, plot=False)
+        assert not stage.exists()
+    finally:
+        child.wait()
