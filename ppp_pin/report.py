@@ -15,14 +15,14 @@ import os
 import re
 import time
 from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ppp_pin._files import output_directory, write_text
+from ppp_pin._files import locked, output_directory, remove_stale, write_text
+from ppp_pin._signals import init_worker
 from ppp_pin.errors import ResultFileError
 from ppp_pin.plotting import LAST_REPORT_SECTION
 
@@ -67,9 +67,21 @@ def _run_one(name: str, out_dir: str, animate: bool) -> Any:
     return result
 
 
+def _run_named(job: tuple[str, str, bool]) -> tuple[str, Any]:
+    return job[0], _run_one(*job)
+
+
 def _run_all(
     names: Sequence[str], out_dir: Path, animate: bool, progress: bool, workers: int
 ) -> dict[str, Any]:
+    """Run ``names``, in ``workers`` processes when more than one.
+
+    A failure, Ctrl-C or SIGTERM (:mod:`ppp_pin._signals`) stops at once: the queued
+    experiments are dropped, the workers are terminated (SIGTERM kills them outright) and
+    their staging folders are removed here, a publication one left half done rolled back.
+    """
+    import multiprocessing
+
     from tqdm import tqdm
 
     results: dict[str, Any] = {}
@@ -81,15 +93,30 @@ def _run_all(
                 results[name] = _run_one(name, str(out_dir), animate)
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(_run_one, n, str(out_dir), animate): n for n in names}
-                for future in as_completed(futures):
-                    results[futures[future]] = future.result()
-                    bar.set_postfix_str(futures[future])
+            jobs = [(name, str(out_dir), animate) for name in names]
+            pool = multiprocessing.Pool(workers, initializer=init_worker, initargs=(os.getpid(),))
+            try:
+                for name, result in pool.imap_unordered(_run_named, jobs):
+                    results[name] = result
+                    bar.set_postfix_str(name)
                     bar.update()
+                pool.close()
+            finally:
+                pool.terminate()  # SIGTERM to the workers still running; drops queued jobs
+                pool.join()
+                _remove_stale(out_dir)
     finally:
         bar.close()
     return {name: results[name] for name in names}
+
+
+def _remove_stale(out_dir: Path) -> None:
+    """Remove the staging folders of dead writers (:mod:`ppp_pin._files`) from the report's
+    folders: those of a killed earlier report, or of workers that could not clean up."""
+    for folder in (out_dir, out_dir / ANIMATIONS_DIR):
+        if folder.is_dir():
+            with locked(folder):
+                remove_stale(folder)
 
 
 # --- HTML pieces ---------------------------------------------------------------------------
@@ -614,6 +641,7 @@ def build_report(
     for name in selected:
         experiments.get(name)
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    _remove_stale(out)
     results = _run_all(selected, out, animate, progress, workers)
     sections = modelinfo.model_sections()
     checks = [*verification.model_checks(), *verification.experiment_checks(results)]

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ppp_pin import envelope
 from ppp_pin.control.controller import Controller, as_controller
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import DimensionError, SimulationError
@@ -632,4 +633,6 @@ def simulate(
         raise
     monitor.record(log.t, log.q, settings.dt)
     signals = _signals(controller, rows)
-    return log.result(robot, settings, limit, bool(saturation), environment, monitor, signals)
+    result = log.result(robot, settings, limit, bool(saturation), environment, monitor, signals)
+    envelope.check(robot, result)  # divergence is never a result (ppp_pin.envelope)
+    return result

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ppp_pin import resources
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments import adaptive, arms, interaction, joint, operational
 from ppp_pin.experiments._base import (
@@ -68,12 +69,17 @@ def config(name: str, **overrides: Any) -> RunConfig:
     return apply_overrides(get(name).config(), overrides, name)
 
 
-def run(name: str, **overrides: Any) -> ExperimentResult:
+def run(name: str, *, max_memory: int | str | None = None, **overrides: Any) -> ExperimentResult:
     """Run experiment ``name``; keyword overrides replace fields of its configuration.
+
+    ``max_memory`` [B] (or ``"4G"``) bounds the run's estimated memory, default 2 GiB
+    (:mod:`ppp_pin.resources`).
 
     Raises:
         ExperimentError: an unknown name or an invalid override (the message lists the valid
-            ones).
+            ones), or a run too big for ``max_memory``.
     """
     spec = get(name)
-    return spec.run(apply_overrides(spec.config(), overrides, name))
+    config = apply_overrides(spec.config(), overrides, name)
+    resources.check_run(name, config, max_memory)
+    return spec.run(config)
