@@ -22,7 +22,10 @@ def no_simulation(monkeypatch):
     real = sim.simulate
 
     def guarded(*args, **kwargs):
-        if kwargs["duration"] > resources.PROBE_STEPS * kwargs.get("dt", 1e-3) * 1.5:
+        settings = kwargs.get("settings")
+        duration = kwargs["duration"] if settings is None else settings.duration
+        dt = kwargs.get("dt", 1e-3) if settings is None else settings.dt
+        if duration > resources.PROBE_STEPS * dt * 1.5:
             raise AssertionError("a simulation ran before the usage was checked")
         return real(*args, **kwargs)
 
