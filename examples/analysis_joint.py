@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 from ppp_pin import analysis, experiments
 from ppp_pin.analysis_plot import pole_plot, prediction_plot
 
-out = Path(sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out")
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "examples-out")
 out.mkdir(parents=True, exist_ok=True)
 NAMES = ("joint_pd_gravity", "joint_pd_no_gravity", "joint_inverse_dynamics_mismatch")
 UNSATURATED = {"torque_limit": 1e9}

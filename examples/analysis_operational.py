@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 from ppp_pin import analysis, experiments
 from ppp_pin.analysis_plot import pole_plot, prediction_plot
 
-out = Path(sys.argv[1] if len(sys.argv) > 1 else "ppp-pin-out")
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "examples-out")
 out.mkdir(parents=True, exist_ok=True)
 NAMES = ("operational_pd_gravity", "operational_pd_no_gravity", "operational_inverse_dynamics")
 UNSATURATED = {"torque_limit": 1e9}
