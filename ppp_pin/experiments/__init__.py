@@ -10,20 +10,28 @@ Each experiment is a frozen configuration (gains, reference, environment, simula
 settings) with the report's values as defaults; keyword overrides replace fields of it. The
 registry maps each name to its :class:`ExperimentSpec`: the configuration's factory and the
 function that runs it (each family's module lists its own in ``EXPERIMENTS``).
+
+Any robot: ``run(name, robot=R)`` runs a report experiment (sections 6-15) on robot R (a
+built-in name, a URDF or robot-card path, or a loaded :class:`~ppp_pin.robot.Robot`) with a
+set-up derived from R by the rule of :mod:`ppp_pin.experiments.derived`; ``robot`` None or
+``"ppp"`` (an experiment's own robot: ``"link1dof"`` for ``adaptive_1dof``, the arm of the
+``ur5_*`` and ``panda_*`` experiments) keeps the report's set-up.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments import adaptive, arms, interaction, joint, operational
+from ppp_pin.experiments import adaptive, arms, derived, interaction, joint, operational
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
     RunConfig,
     apply_overrides,
 )
+from ppp_pin.robot import Robot
 
 __all__ = [
     "ExperimentResult",
@@ -63,17 +71,88 @@ def get(name: str) -> ExperimentSpec:
     return spec
 
 
-def config(name: str, **overrides: Any) -> RunConfig:
-    """The configuration experiment ``name`` runs with (report defaults plus ``overrides``)."""
-    return apply_overrides(get(name).config(), overrides, name)
+RobotArgument = str | os.PathLike[str] | Robot | None
 
 
-def run(name: str, **overrides: Any) -> ExperimentResult:
+def home_robot(name: str) -> str:
+    """The robot experiment ``name`` was written for: ``ppp``, ``link1dof`` or an arm."""
+    if name == "adaptive_1dof":
+        return "link1dof"
+    for arm in arms.ARMS:
+        if name.startswith(f"{arm}_"):
+            return arm
+    return "ppp"
+
+
+def _on_home(name: str, robot: RobotArgument, ee: str | None, derive: bool | None) -> bool:
+    """Whether ``name`` runs its report set-up (True) or one derived from ``robot`` (False)."""
+    home = robot is None or (isinstance(robot, str) and robot == home_robot(name) and ee is None)
+    if derive is None:
+        derive = not home
+    if home_robot(name) != "ppp" and name != "adaptive_1dof" and derive:
+        raise ExperimentError(
+            f"experiment {name!r} runs on the {home_robot(name)} only (with its own set-up); "
+            f"on any robot run the report's families: {', '.join(derived.families())}"
+        )
+    return not derive
+
+
+def _derived(
+    name: str, robot: RobotArgument, ee: str | None
+) -> tuple[RunConfig, Robot]:
+    from ppp_pin.robots import resolve_robot
+
+    get(name)
+    loaded = resolve_robot(robot, ee=ee)
+    label = loaded.name if isinstance(robot, Robot) else os.fspath(robot or "ppp")
+    return derived.derived_config(name, loaded, label=label, ee=ee), loaded
+
+
+def config(
+    name: str,
+    robot: RobotArgument = None,
+    ee: str | None = None,
+    derive: bool | None = None,
+    **overrides: Any,
+) -> RunConfig:
+    """The configuration experiment ``name`` runs with (report defaults plus ``overrides``).
+
+    Args:
+        robot: None or ``"ppp"``: the report's set-up; any other robot (a built-in name, a
+            URDF or card path, a :class:`~ppp_pin.robot.Robot`): the set-up derived from it
+            (:mod:`ppp_pin.experiments.derived`).
+        ee: its end-effector frame (default: the robot's own, else the chain's last frame).
+        derive: force (True) or refuse (False) the derived set-up; default: derived on any
+            robot but the experiment's own.
+    """
+    if _on_home(name, robot, ee, derive):
+        return apply_overrides(get(name).config(), overrides, name)
+    base, _ = _derived(name, robot, ee)
+    return apply_overrides(base, overrides, name)
+
+
+def run(
+    name: str,
+    robot: RobotArgument = None,
+    ee: str | None = None,
+    derive: bool | None = None,
+    **overrides: Any,
+) -> ExperimentResult:
     """Run experiment ``name``; keyword overrides replace fields of its configuration.
+
+    ``robot``, ``ee`` and ``derive`` as :func:`config`: on any robot but the PPP (or the
+    experiment's own) the set-up is derived from the robot and recorded in the result's
+    ``setup`` (``NAME.json``).
 
     Raises:
         ExperimentError: an unknown name or an invalid override (the message lists the valid
-            ones).
+            ones), or a robot the experiment's family does not fit (the message says why and
+            which robots do).
     """
     spec = get(name)
-    return spec.run(apply_overrides(spec.config(), overrides, name))
+    if _on_home(name, robot, ee, derive):
+        return spec.run(apply_overrides(spec.config(), overrides, name))
+    base, loaded = _derived(name, robot, ee)
+    chosen = apply_overrides(base, overrides, name)
+    family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
+    return family.runner(spec, chosen, loaded)  # type: ignore[call-arg]

@@ -20,6 +20,7 @@ from ppp_pin._files import output_directory, publish, temporary_beside
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError, ResultFileError
+from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, SimulationSettings
 
 
@@ -49,15 +50,18 @@ class ExperimentSpec:
         """The default configuration."""
         return self.configure()
 
-    def run(self, config: RunConfig) -> ExperimentResult:
-        """Run the experiment with ``config`` (of the type its :meth:`config` gives)."""
+    def run(self, config: RunConfig, robot: Robot | None = None) -> ExperimentResult:
+        """Run the experiment with ``config`` (of the type its :meth:`config` gives), on
+        ``robot`` if given (a derived configuration names its robot otherwise)."""
         expected = type(self.config())
         if not isinstance(config, expected):
             raise ExperimentError(
                 f"experiment {self.name!r} got a {type(config).__name__}; expected a "
                 f"{expected.__name__} (experiments.config({self.name!r}, ...) makes one)"
             )
-        return self.runner(self, config)
+        if robot is None:
+            return self.runner(self, config)
+        return self.runner(self, config, robot)  # type: ignore[call-arg]
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,70 @@ class RunConfig(SimulationSettings):
     def sim_kwargs(self) -> dict[str, Any]:
         """The five settings as keyword arguments of :func:`ppp_pin.sim.simulate`."""
         return dataclasses.asdict(self.simulation_settings())
+
+
+@dataclass(frozen=True)
+class OnRobot:
+    """The fields every derived configuration adds to its family's.
+
+    Attributes:
+        robot: the robot as given (a built-in name, a URDF or card path), or its name when a
+            loaded :class:`~ppp_pin.robot.Robot` was given.
+        ee: the end-effector frame (None: the robot's default).
+        q_start: the start configuration q_s [m or rad], (nv,).
+        setup: the numbers of the rule (module docstring), as written to ``NAME.json``.
+    """
+
+    robot: str = ""
+    ee: str | None = None
+    q_start: tuple[float, ...] = ()
+    setup: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def nv(self) -> int:
+        return len(self.q_start)
+
+
+def is_derived(config: RunConfig) -> bool:
+    """Whether ``config`` is a set-up derived for another robot (an :class:`OnRobot`)."""
+    return isinstance(config, OnRobot)
+
+
+def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
+    """The robot a run is on: ``robot`` if given, else the derived configuration's
+    ``robot`` (resolved by :func:`ppp_pin.robots.resolve_robot`), else the packaged PPP."""
+    if robot is not None:
+        return robot
+    if isinstance(config, OnRobot) and config.robot:
+        from ppp_pin.robots import resolve_robot
+
+        return resolve_robot(config.robot, ee=config.ee)
+    from ppp_pin.robot import load_robot
+
+    return load_robot()
+
+
+def start_of(config: RunConfig, robot: Robot) -> np.ndarray:
+    """The start q: a derived configuration's ``q_start``, else 0 (the report's start)."""
+    if isinstance(config, OnRobot):
+        return np.asarray(config.q_start, dtype=float)
+    return np.zeros(robot.nq)
+
+
+def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
+    """The :class:`ExperimentResult` fields of a derived run (``robot_load``, ``setup``), or
+    nothing for the report's set-up."""
+    if not isinstance(config, OnRobot):
+        return {}
+    return {
+        "robot_load": {
+            "urdf": str(robot.urdf),
+            "ee_frame": robot.ee_frame,
+            "locked_joints": list(robot.locked_joints),
+            "package_dirs": list(robot.package_dirs),
+        },
+        "setup": dict(config.setup),
+    }
 
 
 # --- validation of configuration fields (used by every experiment's __post_init__) -------------
@@ -336,6 +404,8 @@ class ExperimentResult:
         robot_load: keyword arguments of :func:`ppp_pin.robot.load_robot` that rebuild the
             simulated robot (``urdf``, ``ee_frame``, ``locked_joints``); None for the
             packaged PPP, ``load_robot()``.
+        setup: for a set-up derived from the robot (:mod:`ppp_pin.experiments.derived`), the
+            rule's numbers (written to ``NAME.json`` as ``"setup"``); None for the report's.
     """
 
     spec: ExperimentSpec
@@ -349,6 +419,7 @@ class ExperimentResult:
     notes: tuple[str, ...] = ()
     arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
     robot_load: Mapping[str, Any] | None = None
+    setup: Mapping[str, Any] | None = None
 
     @property
     def name(self) -> str:
@@ -379,6 +450,7 @@ class ExperimentResult:
         metrics = dict(self.metrics)
         metrics.setdefault("peak_abs_tau", np.max(np.abs(sim.tau), axis=0))
         metrics.setdefault("saturation_fraction", sim.saturation_fraction)
+        derived = {} if self.setup is None else {"setup": dict(self.setup)}
         return _jsonable(
             {
                 "name": self.spec.name,
@@ -402,6 +474,7 @@ class ExperimentResult:
                 "limit_events": [event.to_dict() for event in sim.limit_events],
                 "notes": list(self.notes),
                 "config": dataclasses.asdict(self.config),
+                **derived,
             }
         )
 

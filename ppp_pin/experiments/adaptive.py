@@ -20,6 +20,9 @@ from ppp_pin.experiments._base import (
     check_gains,
     check_scalar,
     check_vector,
+    is_derived,
+    on_robot,
+    robot_of,
     saturation_notes,
 )
 from ppp_pin.experiments.joint import NV
@@ -118,8 +121,9 @@ class AdaptivePPPConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_vector(self, "amplitude", NV)
-        check_vector(self, "omega", NV)
+        nv = self.nv
+        check_vector(self, "amplitude", nv)
+        check_vector(self, "omega", nv)
         check_scalar(self, "theta0_fraction")
         columns = self.columns
         if (
@@ -129,15 +133,24 @@ class AdaptivePPPConfig(RunConfig):
             or any(isinstance(c, bool) for c in columns)
             or len(set(columns)) != len(columns)
             or min(columns) < 0
-            or max(columns) >= 10 * NV
+            or max(columns) >= 10 * nv
         ):
             raise ValueError(
-                f"columns must be distinct integers in [0, {10 * NV}) (10 inertial parameters "
+                f"columns must be distinct integers in [0, {10 * nv}) (10 inertial parameters "
                 f"per link, e.g. the default [0, 10, 20], the link masses), got {columns!r}"
             )
         object.__setattr__(self, "columns", tuple(int(c) for c in columns))
-        check_gains(self, "Lambda", "KD", size=NV, positive=("Lambda",))
+        check_gains(self, "Lambda", "KD", size=nv, positive=("Lambda",))
         check_gains(self, "Gamma", size=len(columns))
+
+    @property
+    def nv(self) -> int:
+        """Joints of the robot it runs on (the PPP's 3)."""
+        return NV
+
+    def reference(self) -> Sinusoid:
+        """q_d(t) = A sin(ω t), per joint."""
+        return Sinusoid(amplitude=self.amplitude, omega=self.omega)
 
 
 def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
@@ -198,6 +211,7 @@ def _run(
         metrics=_metrics(law, sim, theta),
         notes=notes,
         arrays={"theta": theta},
+        **on_robot(config, robot),
     )
 
 
@@ -216,11 +230,22 @@ def _run_1dof(spec: ExperimentSpec, config: Adaptive1DoFConfig) -> ExperimentRes
     return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
 
 
-def _run_ppp(spec: ExperimentSpec, config: AdaptivePPPConfig) -> ExperimentResult:
-    robot = load_robot()
+def _run_ppp(
+    spec: ExperimentSpec, config: AdaptivePPPConfig, robot: Robot | None = None
+) -> ExperimentResult:
+    robot = robot_of(config, robot)
     regressor = PinocchioRegressor(robot=robot, columns=config.columns)
     law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
-    reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
+    reference = config.reference()
+    if is_derived(config):
+        notes: tuple[str, ...] = (
+            "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
+            f"{list(config.columns)} ({', '.join(regressor.parameter_names)}): the columns "
+            "that do not vanish over the joint box, a linearly independent subset; Y uses "
+            "C(q, dq_r) dq_r for C(q, dq) dq_r and leaves the joint damping out, exact only "
+            "where no link rotates",
+        )
+        return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
     notes = (
         "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
         f"{list(config.columns)} ({', '.join(regressor.parameter_names)}); exact for the "

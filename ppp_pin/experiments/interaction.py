@@ -54,6 +54,8 @@ from ppp_pin.experiments._base import (
     check_vector,
     check_waypoints,
     elastic_plane,
+    on_robot,
+    robot_of,
     saturation_notes,
 )
 from ppp_pin.experiments.operational import (
@@ -63,7 +65,7 @@ from ppp_pin.experiments.operational import (
     start_configuration,
     tracking_metrics,
 )
-from ppp_pin.robot import Robot, load_robot
+from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Trajectory
 
@@ -357,6 +359,7 @@ def _result(
         metrics=metrics,
         notes=(*limit, *notes, *saturation_notes(sim)),
         arrays=arrays or {},
+        **on_robot(config, robot),
     )
 
 
@@ -367,7 +370,7 @@ def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) ->
     environment = config.environment()
     law = Compliance(model=robot, Kp=config.Kp, Kd=config.Kd)
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
-    q0 = start_configuration(robot, config.x_0)
+    q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     predicted = _spring_balance(law.Kp, config.x_d, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
@@ -380,7 +383,7 @@ def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> E
     law = Impedance(model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp)
     reference = config.reference()
     controller = TaskTracking(law=law, reference=reference)
-    q0 = start_configuration(robot, config.x_0)
+    q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
     predicted = _spring_balance(law.Kp, x_final, environment)
@@ -396,7 +399,7 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
     )
     reference = config.reference()
     controller = AdmittanceController(law=law, reference=reference)
-    q0 = start_configuration(robot, config.x_0)
+    q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
     predicted = _spring_balance(law.Kpt, x_final, environment)
@@ -425,7 +428,7 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     )
     x_d = config.x_d_reference() if parallel else None  # type: ignore[attr-defined]
     controller = ForceController(law=law, f_d=Constant(config.f_d), x_d=x_d, x_I0=config.x_I0)
-    q0 = start_configuration(robot, config.x_0)
+    q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     window = _steady_window(sim)
     K_matrix = environment.stiffness * np.outer(environment.n, environment.n)
@@ -458,11 +461,15 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
 
 
 def _on_the_ppp(
-    run: Callable[..., ExperimentResult], spec: ExperimentSpec, config: RunConfig
+    run: Callable[..., ExperimentResult],
+    spec: ExperimentSpec,
+    config: RunConfig,
+    robot: Robot | None = None,
 ) -> ExperimentResult:
-    """``run(robot, spec, config)`` on the packaged PPP (as a runner: ``partial(_on_the_ppp,
-    run)``, which pickles for the report's worker processes)."""
-    return run(load_robot(), spec, config)
+    """``run(robot, spec, config)`` on the packaged PPP, or on ``robot`` (or the robot a derived
+    configuration names); as a runner: ``partial(_on_the_ppp, run)``, which pickles for the
+    report's worker processes."""
+    return run(robot_of(config, robot), spec, config)
 
 
 EXPERIMENTS = (

@@ -20,9 +20,13 @@ from ppp_pin.experiments._base import (
     check_scalar,
     check_vector,
     check_waypoints,
+    is_derived,
+    on_robot,
+    robot_of,
     saturation_notes,
+    start_of,
 )
-from ppp_pin.robot import Robot, load_robot
+from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Sinusoid, Trajectory
 
@@ -59,11 +63,20 @@ class JointPDConfig(RunConfig):
     Kd: float = 80.0
     gravity_compensation: bool = True
 
+    @property
+    def nv(self) -> int:
+        """Joints of the robot it runs on (the PPP's 3)."""
+        return NV
+
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_vector(self, "q_d", NV)
-        check_gains(self, "Kp", "Kd", size=NV)
+        check_vector(self, "q_d", self.nv)
+        check_gains(self, "Kp", "Kd", size=self.nv)
         check_choice(self, "gravity_compensation", (True, False))
+
+    def reference(self) -> Trajectory:
+        """q_d(t): the set point."""
+        return Constant(self.q_d)
 
 
 @dataclass(frozen=True)
@@ -92,12 +105,21 @@ class JointPDSineConfig(RunConfig):
     Kd: float = 80.0
     gravity_compensation: bool = True
 
+    @property
+    def nv(self) -> int:
+        """Joints of the robot it runs on (the PPP's 3)."""
+        return NV
+
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_vector(self, "amplitude", NV)
+        check_vector(self, "amplitude", self.nv)
         check_scalar(self, "omega", minimum=0.0)
-        check_gains(self, "Kp", "Kd", size=NV)
+        check_gains(self, "Kp", "Kd", size=self.nv)
         check_choice(self, "gravity_compensation", (True, False))
+
+    def reference(self) -> Trajectory:
+        """q_d(t) = A sin(ω t)."""
+        return Sinusoid(amplitude=self.amplitude, omega=self.omega)
 
 
 @dataclass(frozen=True)
@@ -141,12 +163,26 @@ class JointInverseDynamicsConfig(RunConfig):
     Kd: float = 20.0
     mass_scale: float = 1.0
 
+    @property
+    def nv(self) -> int:
+        """Joints of the robot it runs on (the PPP's 3)."""
+        return NV
+
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_waypoints(self, "qk1", "qk2", "qk3")
+        self._check_reference()
         check_choice(self, "velocities", VELOCITY_RULES)
-        check_gains(self, "Kp", "Kd", size=NV)
+        check_gains(self, "Kp", "Kd", size=self.nv)
         check_scalar(self, "mass_scale", minimum=0.0, strict=True)
+
+    def _check_reference(self) -> None:
+        check_waypoints(self, "qk1", "qk2", "qk3")
+
+    def reference(self) -> Trajectory:
+        """q_d(t): the cubic splines through the way points."""
+        return CubicSpline.per_axis(
+            self.times, self.qk1, self.qk2, self.qk3, velocities=self.velocities
+        )
 
 
 def scaled_masses(robot: Robot, scale: float) -> Robot:
@@ -184,8 +220,10 @@ def _limit_notes(sim: SimulationResult) -> tuple[str, ...]:
     )
 
 
-def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> ExperimentResult:
-    robot = load_robot()
+def _run_pd(
+    spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig, robot: Robot | None = None
+) -> ExperimentResult:
+    robot = robot_of(config, robot)
     law = JointPD(
         model=robot,
         Kp=config.Kp,
@@ -193,18 +231,15 @@ def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> 
         gravity_compensation=config.gravity_compensation,
     )
     notes: tuple[str, ...] = ()
-    reference: Trajectory
-    if isinstance(config, JointPDSineConfig):
-        reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
+    reference = config.reference()
+    if isinstance(config, JointPDSineConfig) and not is_derived(config):
         notes = (
             "report §6 writes q_d = sin(wt), an amplitude of 1 m beyond every joint's range; "
             f"run with amplitude {list(config.amplitude)} m and omega = {config.omega:.4g} rad/s "
             "(within the limits)",
         )
-    else:
-        reference = Constant(config.q_d)
     controller = JointTracking(law=law, reference=reference)
-    sim = simulate(robot, controller, np.zeros(robot.nq), settings=config)
+    sim = simulate(robot, controller, start_of(config, robot), settings=config)
     return ExperimentResult(
         spec=spec,
         robot=robot.name,
@@ -213,18 +248,17 @@ def _run_pd(spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig) -> 
         config=config,
         metrics=_tracking_metrics(sim),
         notes=(*notes, *saturation_notes(sim), *_limit_notes(sim)),
+        **on_robot(config, robot),
     )
 
 
 def _run_inverse_dynamics(
-    spec: ExperimentSpec, config: JointInverseDynamicsConfig
+    spec: ExperimentSpec, config: JointInverseDynamicsConfig, robot: Robot | None = None
 ) -> ExperimentResult:
-    robot = load_robot()
+    robot = robot_of(config, robot)
     model = robot if config.mass_scale == 1.0 else scaled_masses(robot, config.mass_scale)
     law = JointInverseDynamics(model=model, Kp=config.Kp, Kd=config.Kd)
-    reference = CubicSpline.per_axis(
-        config.times, config.qk1, config.qk2, config.qk3, velocities=config.velocities
-    )
+    reference = config.reference()
     controller = JointTracking(law=law, reference=reference)
     sim = simulate(robot, controller, reference(config.times[0])[0], settings=config)
     metrics = _tracking_metrics(sim)
@@ -237,11 +271,13 @@ def _run_inverse_dynamics(
             "plant_masses": masses,
             "model_masses": [config.mass_scale * m for m in masses],
         }
-    notes = (
+    notes: tuple[str, ...] = (
         f"waypoints qk1 = {list(config.qk1)}, qk2 = {list(config.qk2)}, qk3 = {list(config.qk3)} "
         f"m at t = {list(config.times)} s (the report's: [0, 0.1, 0.2], [0, 0.1, 0.2], "
         "[0, -0.1, -0.2]); d2's range is [-0.2502, 0.1498] m, d3's [-0.2, 0.2] m",
     )
+    if is_derived(config):
+        notes = ()
     return ExperimentResult(
         spec=spec,
         robot=robot.name,
@@ -251,6 +287,7 @@ def _run_inverse_dynamics(
         model_mismatch=mismatch,
         metrics=metrics,
         notes=(*notes, *saturation_notes(sim), *_limit_notes(sim)),
+        **on_robot(config, robot),
     )
 
 

@@ -31,9 +31,13 @@ from ppp_pin.experiments._base import (
     check_gains,
     check_vector,
     check_waypoints,
+    is_derived,
+    on_robot,
+    robot_of,
     saturation_notes,
+    start_of,
 )
-from ppp_pin.robot import Robot, load_robot
+from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline
 
@@ -115,8 +119,11 @@ class OperationalInverseDynamicsConfig(RunConfig):
 # --- shared by the operational and interaction experiments ---------------------------------
 
 
-def start_configuration(robot: Robot, x_0: Any) -> np.ndarray:
-    """q at which the end effector is at x_0 [m] (raises if outside the joint limits)."""
+def start_configuration(robot: Robot, x_0: Any, config: RunConfig | None = None) -> np.ndarray:
+    """q at which the end effector is at x_0 [m] (raises if outside the joint limits); a
+    derived ``config``'s own ``q_start`` (whose FK is x_0) where one is given."""
+    if config is not None and is_derived(config):
+        return start_of(config, robot)
     return kinematics.inverse(robot, np.asarray(x_0, dtype=float))
 
 
@@ -147,7 +154,7 @@ def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> Expe
         model=robot, Kp=config.Kp, Kd=config.Kd, gravity_compensation=config.gravity_compensation
     )
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
-    q0 = start_configuration(robot, config.x_0)
+    q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, settings=config)
     metrics = tracking_metrics(sim)
     notes = limit_notes(robot, {"set point x_d": config.x_d})
@@ -164,6 +171,7 @@ def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> Expe
         config=config,
         metrics=metrics,
         notes=(*notes, *saturation_notes(sim)),
+        **on_robot(config, robot),
     )
 
 
@@ -179,7 +187,7 @@ def _inverse_dynamics(
         velocities=config.velocities,
     )
     controller = TaskTracking(law=law, reference=reference)
-    q0 = start_configuration(robot, reference(0.0)[0])
+    q0 = start_configuration(robot, reference(0.0)[0], config)
     sim = simulate(robot, controller, q0, settings=config)
     waypoints = np.column_stack([config.x_waypoints, config.y_waypoints, config.z_waypoints])
     notes = limit_notes(robot, {f"waypoint {k}": point for k, point in enumerate(waypoints)})
@@ -191,17 +199,20 @@ def _inverse_dynamics(
         config=config,
         metrics=tracking_metrics(sim),
         notes=(*notes, *saturation_notes(sim)),
+        **on_robot(config, robot),
     )
 
 
-def _run_pd(spec: ExperimentSpec, config: OperationalPDConfig) -> ExperimentResult:
-    return _pd(load_robot(), spec, config)
+def _run_pd(
+    spec: ExperimentSpec, config: OperationalPDConfig, robot: Robot | None = None
+) -> ExperimentResult:
+    return _pd(robot_of(config, robot), spec, config)
 
 
 def _run_inverse_dynamics(
-    spec: ExperimentSpec, config: OperationalInverseDynamicsConfig
+    spec: ExperimentSpec, config: OperationalInverseDynamicsConfig, robot: Robot | None = None
 ) -> ExperimentResult:
-    return _inverse_dynamics(load_robot(), spec, config)
+    return _inverse_dynamics(robot_of(config, robot), spec, config)
 
 
 EXPERIMENTS = (

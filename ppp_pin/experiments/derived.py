@@ -1,0 +1,651 @@
+"""The report's experiment families on any serial robot, with set-ups derived from the robot.
+
+``experiments.run(name, robot=R)`` (``ppp-pin run NAME --robot R``) runs experiment ``name``
+of sections 6-15 on robot R. On the PPP (``robot`` None or ``"ppp"``) the report's own set-up
+runs, unchanged; on any other robot the set-up is derived from the robot by the rule below,
+and the numbers the rule produced are recorded in ``NAME.json`` under ``"setup"``.
+
+The rule (:func:`derive`), every number stated:
+
+- **Box.** The joint box is [q_lower, q_upper] from the URDF (a revolute range wider than 2π,
+  or a continuous joint, is taken as [−π, π]); r = q_upper − q_lower. The inner box leaves a
+  margin of ``MARGIN`` = 15 % of r on each side.
+- **Samples.** B(q) and g(q) are sampled at ``SAMPLES`` = 64 configurations drawn uniformly
+  (seed 0) from the inner box, plus the start and the target: b_i = max B_ii, ĝ_i = max |g_i|.
+- **Targets.** Start q_s = q_lower + 0.6 r (off the middle, so that symmetric revolute ranges
+  do not start at a stretched arm's q = 0); target q_d = q_s + Δ with
+  Δ_i = min(0.2 r_i, 0.5 rad for a revolute joint, 0.6 (τ_max,i − ĝ_i) / K_p,i): q_s and
+  q_d lie in [q_lower + 0.6 r, q_lower + 0.8 r], inside the box with a 20 % margin.
+  Operational targets are reachable by construction: x_0 = FK(q_s), x_d = FK(q_d).
+- **Joint gains** (§6, §7): bandwidth ω = ``OMEGA`` = 10 rad/s and damping ratio ζ = 1 at the
+  heaviest inertia of the box: K_p,i = max(b_i ω², ĝ_i / (0.1 r_i)) (the second term keeps the
+  sag without gravity compensation, K_p⁻¹ g, within 10 % of the range) and
+  K_d,i = 2 ζ √(K_p,i b_i). The effort limits hold: at t = 0 the PD law asks
+  K_p Δ ≤ 0.6 (τ_max − ĝ) over gravity, and for ζ ≥ 1 the demand only falls afterwards. The inverse-dynamics
+  law has K_p = ω², K_d = 2 ζ ω on every joint.
+- **Spline way points** (§7): q_s, q_s + Δ/2, q_d at t = 0, 1, 2 s; §6's sinusoid is
+  q_s + Δ/2 + (Δ/2) sin(ω_r t) with ω_r = ω/5: both inside [q_s, q_d].
+- **Adaptive control** (§8): Slotine–Li on the robot's own regressor
+  (:class:`~ppp_pin.control.adaptive.PinocchioRegressor`) with the columns that matter: every
+  inertial parameter whose regressor column does not vanish over the box (for an
+  all-prismatic robot these are the link masses only; a revolute robot adds the first moments
+  and rotational inertias it can feel). Λ = 5 s⁻¹, K_D,i = 10 b_i, Γ_i = 1 / mean(Y_i²) over
+  the samples (each column adapts at a similar rate), θ̂(0) = 0.8 θ. Reference: per joint the
+  §6 sinusoid with ω_r,i = 1, 1.5, 2, ... rad/s (distinct, to excite the columns).
+- **Operational families** (§9-15) need the position task with m = nv = 3 (a 3-DoF robot):
+  other robots are refused (:class:`~ppp_pin.errors.ExperimentError`). The task Jacobian must be
+  well conditioned on the way: σ_min(J_P) ≥ ``MIN_SIGMA`` = 0.02 m along the joint segment
+  q_s → q_d (21 points), or the robot is refused. λ = max of λ_max(B_A) and ĝ_A = max |g_A|
+  on the same points (where the task runs). Task gains:
+  isotropic K_P = min(max(λ ω², ĝ_A / (0.25 |Δx|)), K_P,effort) [N/m] with K_P,effort the
+  largest K_P for which |J_P(q_s)ᵀ K_P Δx|_i ≤ 0.6 (τ_max,i − ĝ_i); K_D = 2 ζ √(K_P λ).
+  §10's inverse dynamics: K_P = ω², K_D = 2 ζ ω; way points x_0, FK(q_s + Δ/2), x_d at
+  t = 0, 1.5, 3 s. With ω_A = √(K_P / λ) (below ω when the effort caps K_P) the PD and
+  compliance runs last T = 12 / ω_A (3-12 s): the slowest pole of an overdamped direction is
+  about ω_A / 2, so T is six of its time constants.
+- **Without gravity compensation** (``joint_pd_no_gravity``, ``operational_pd_no_gravity``)
+  the stiffness must keep the sag K_P⁻¹ g inside the box: the joint K_p above already does;
+  the task gains become K_P = max(K_P, ĝ_A / (0.25 |Δx|)) with K_D for ζ = 1, without the
+  effort cap. These variants are not the nominal runs: where gravity takes most of an effort
+  limit (the PPP's d2, 47.9 of 50 N), the critically damped sag asks up to about e⁻² = 14 %
+  more than g on the way and the torque saturates briefly (recorded in the notes).
+- **Contact plane** (§11-15): normal n = Δx / |Δx|, the direction the end effector travels
+  (J_P is invertible on the way, so it can push along it); stiffness K = 2 K_P; rest position
+  x_r = x_0 + 0.6 Δx, between start and target (contact variants), or x_0 + 1.2 Δx beyond the
+  target (free variants). Impedance and admittance: M_d = M_t = λ, K_D, K_P as the task gains;
+  admittance's inner motion loop K_P = (5 ω)², K_D = 10 ω. Force control: M_d = λ,
+  K_P = λ (3 ω)², K_D = 2 · 2 · λ · 3 ω (ζ = 2), K_F = 5 / K, K_I a seventh of the stability
+  bound K_D (1 + K_F K) / (M_d K), f_d = 0.05 K_P |Δx| along n against a plane at
+  x_0 + 0.5 Δx; §15 holds x_d = x_0 across n.
+- ``joint_limits="stop"`` (rigid end stops) and ``torque_limit=None`` (the URDF's effort
+  limits; 0 or absent: no saturation).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin.control.adaptive import PinocchioRegressor
+from ppp_pin.errors import ExperimentError
+from ppp_pin.experiments._base import OnRobot, RunConfig, check_vector
+from ppp_pin.experiments.adaptive import AdaptivePPPConfig
+from ppp_pin.experiments.interaction import (
+    AdmittanceConfig,
+    ComplianceConfig,
+    ForceControlConfig,
+    ImpedanceConfig,
+    ParallelForcePositionConfig,
+)
+from ppp_pin.experiments.joint import (
+    JointInverseDynamicsConfig,
+    JointPDConfig,
+    JointPDSineConfig,
+)
+from ppp_pin.experiments.operational import (
+    OperationalInverseDynamicsConfig,
+    OperationalPDConfig,
+)
+from ppp_pin.robot import Robot
+from ppp_pin.state import RobotState
+from ppp_pin.trajectory import CubicSpline, Sinusoid, Trajectory
+
+__all__ = [
+    "Derivation",
+    "derive",
+    "derived_config",
+]
+
+MARGIN = 0.15
+SAMPLES = 64
+OMEGA = 10.0
+ZETA = 1.0
+EFFORT_FRACTION = 0.6
+MIN_SIGMA = 0.02
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """What :func:`derive` found for a robot (recorded in ``NAME.json`` as ``"setup"``).
+
+    Vectors are per joint (nv,) [m or rad, kg or kg m², N or N m] unless said otherwise.
+    """
+
+    robot: str
+    lower: np.ndarray
+    upper: np.ndarray
+    revolute: np.ndarray
+    q_start: np.ndarray
+    q_target: np.ndarray
+    delta: np.ndarray
+    b_max: np.ndarray
+    g_max: np.ndarray
+    effort: np.ndarray
+    Kp: np.ndarray
+    Kd: np.ndarray
+    samples: np.ndarray = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The rule's inputs and outputs as JSON-able lists."""
+        return {
+            "rule": "ppp_pin.experiments.derived (module docstring)",
+            "robot": self.robot,
+            "margin": MARGIN,
+            "samples": SAMPLES,
+            "omega": OMEGA,
+            "zeta": ZETA,
+            "effort_fraction": EFFORT_FRACTION,
+            "box_lower": self.lower.tolist(),
+            "box_upper": self.upper.tolist(),
+            "q_start": self.q_start.tolist(),
+            "q_target": self.q_target.tolist(),
+            "delta": self.delta.tolist(),
+            "b_max": self.b_max.tolist(),
+            "g_max": self.g_max.tolist(),
+            "effort_limit": [v if math.isfinite(v) else "inf" for v in self.effort.tolist()],
+            "joint_Kp": self.Kp.tolist(),
+            "joint_Kd": self.Kd.tolist(),
+        }
+
+
+def _revolute(robot: Robot) -> np.ndarray:
+    names = [joint.shortname() for joint in robot.model.joints[1:]]
+    kinds = []
+    for name in names:
+        if "Prismatic" in name or name.startswith("JointModelP"):
+            kinds.append(False)
+        elif "Revolute" in name or name.startswith("JointModelR"):
+            kinds.append(True)
+        else:
+            raise ExperimentError(
+                f"robot {robot.name!r} has a joint of type {name}: the derived set-ups take "
+                "revolute and prismatic joints only"
+            )
+    if robot.nq != robot.nv:
+        raise ExperimentError(
+            f"robot {robot.name!r} has nq = {robot.nq} != nv = {robot.nv} (continuous joints "
+            "as unit complex numbers): the derived set-ups need one coordinate per joint"
+        )
+    return np.array(kinds, dtype=bool)
+
+
+def _box(robot: Robot, revolute: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lower = np.asarray(robot.q_lower, dtype=float).copy()
+    upper = np.asarray(robot.q_upper, dtype=float).copy()
+    wide = revolute & ((upper - lower > 2 * np.pi) | ~np.isfinite(upper - lower))
+    lower[wide], upper[wide] = -np.pi, np.pi
+    if not np.all(np.isfinite(upper - lower)) or np.any(upper <= lower):
+        bad = [n for n, lo, up in zip(robot.joint_names, lower, upper) if not lo < up < np.inf]
+        raise ExperimentError(
+            f"robot {robot.name!r}: joints {bad} have no finite range; the derived set-ups need "
+            "lower < upper limits on every prismatic joint"
+        )
+    return lower, upper
+
+
+def derive(robot: Robot, name: str | None = None) -> Derivation:
+    """The joint-space part of the rule (module docstring) for ``robot``.
+
+    Raises:
+        ExperimentError: a joint that is neither revolute nor prismatic, a prismatic joint
+            without a finite range, or an effort limit too small to hold gravity.
+    """
+    revolute = _revolute(robot)
+    lower, upper = _box(robot, revolute)
+    span = upper - lower
+    rng = np.random.default_rng(0)
+    inner = rng.uniform(lower + MARGIN * span, upper - MARGIN * span, size=(SAMPLES, robot.nv))
+    q_start = lower + 0.6 * span
+    step = np.where(revolute, np.minimum(0.2 * span, 0.5), 0.2 * span)
+    samples = np.vstack([inner, q_start, q_start + step])
+    state = RobotState(robot, q_start)
+    b_max = np.zeros(robot.nv)
+    g_max = np.zeros(robot.nv)
+    for q in samples:
+        state.update(q)
+        b_max = np.maximum(b_max, np.diag(state.B))
+        g_max = np.maximum(g_max, np.abs(state.g))
+    effort = np.asarray(robot.effort_limit, dtype=float)
+    effort = np.where(effort > 0, effort, np.inf)
+    Kp = np.maximum(b_max * OMEGA**2, g_max / (0.1 * span))
+    room = EFFORT_FRACTION * (effort - g_max)
+    if np.any(room <= 0):
+        weak = [n for n, r in zip(robot.joint_names, room) if r <= 0]
+        raise ExperimentError(
+            f"robot {robot.name!r}: on joints {weak} gravity over the box (up to "
+            f"{np.round(g_max, 3).tolist()}) takes all of the effort limits "
+            f"{effort.tolist()}: no derived set-up can move them"
+        )
+    delta = np.minimum(step, room / Kp)
+    Kd = 2 * ZETA * np.sqrt(Kp * b_max)
+    return Derivation(
+        robot=name or robot.name,
+        lower=lower,
+        upper=upper,
+        revolute=revolute,
+        q_start=q_start,
+        q_target=q_start + delta,
+        delta=delta,
+        b_max=b_max,
+        g_max=g_max,
+        effort=effort,
+        Kp=Kp,
+        Kd=Kd,
+        samples=samples,
+    )
+
+
+# --- the task space (§9-15) ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TaskDerivation:
+    """The operational part of the rule: targets, apparent inertia bound, gains, the plane."""
+
+    x_0: np.ndarray
+    x_mid: np.ndarray
+    x_d: np.ndarray
+    sigma_min: float
+    lambda_max: float
+    g_A_max: float
+    Kp: float
+    Kd: float
+    settle: float
+    Kp_no_gravity: float
+    Kd_no_gravity: float
+
+    @property
+    def step(self) -> np.ndarray:
+        return self.x_d - self.x_0
+
+    @property
+    def normal(self) -> np.ndarray:
+        return self.step / np.linalg.norm(self.step)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "x_0": self.x_0.tolist(),
+            "x_d": self.x_d.tolist(),
+            "x_mid": self.x_mid.tolist(),
+            "sigma_min_J_P": self.sigma_min,
+            "lambda_max_B_A": self.lambda_max,
+            "g_A_max": self.g_A_max,
+            "task_Kp": self.Kp,
+            "task_Kd": self.Kd,
+            "settle_time": self.settle,
+            "task_Kp_no_gravity": self.Kp_no_gravity,
+            "task_Kd_no_gravity": self.Kd_no_gravity,
+            "normal": self.normal.tolist(),
+        }
+
+
+def derive_task(robot: Robot, joint: Derivation) -> TaskDerivation:
+    """The task-space part of the rule (module docstring).
+
+    Raises:
+        ExperimentError: the robot is not a 3-DoF robot (the position task needs m = nv = 3),
+            or J_P is near-singular between the start and the target.
+    """
+    if robot.nv != 3:
+        raise ExperimentError(
+            f"the operational-space families (sections 9-15) need the position task with "
+            f"m = nv = 3, and robot {joint.robot!r} has nv = {robot.nv}; robots that fit: a "
+            "3-DoF serial robot (built-ins ppp, rrp, rpr, or your own card); the 6-DoF "
+            "pose-task versions on the UR5 and the Panda are the ur5_* and panda_* experiments"
+        )
+    state = RobotState(robot, joint.q_start)
+    sigma, lambda_max, g_A_max = np.inf, 0.0, 0.0
+    for s in np.linspace(0.0, 1.0, 21):
+        state.update(joint.q_start + s * joint.delta)
+        J = state.J_P
+        sigma = min(sigma, float(np.linalg.svd(J, compute_uv=False)[-1]))
+        if sigma < MIN_SIGMA:
+            raise ExperimentError(
+                f"robot {joint.robot!r}: the position Jacobian is near-singular between the "
+                f"derived start and target (sigma_min = {sigma:.3g} m < {MIN_SIGMA}); the "
+                "operational families need a non-singular J_P there"
+            )
+        B_A = np.linalg.inv(J @ np.linalg.solve(state.B, J.T))
+        lambda_max = max(lambda_max, float(np.linalg.eigvalsh(0.5 * (B_A + B_A.T))[-1]))
+        g_A_max = max(g_A_max, float(np.linalg.norm(np.linalg.solve(J.T, state.g))))
+    x = []
+    for q in (joint.q_start, joint.q_start + 0.5 * joint.delta, joint.q_target):
+        state.update(q)
+        x.append(np.array(state.task_pose("position"), dtype=float))
+    step = x[2] - x[0]
+    state.update(joint.q_start)
+    push = np.abs(state.J_P.T @ step)
+    room = EFFORT_FRACTION * (joint.effort - joint.g_max)
+    with np.errstate(divide="ignore"):
+        Kp_effort = float(np.min(np.where(push > 0, room / push, np.inf)))
+    Kp = min(max(lambda_max * OMEGA**2, g_A_max / (0.25 * np.linalg.norm(step))), Kp_effort)
+    omega = math.sqrt(Kp / lambda_max)
+    Kp_sag = max(Kp, g_A_max / (0.25 * np.linalg.norm(step)))
+    return TaskDerivation(
+        Kp_no_gravity=Kp_sag,
+        Kd_no_gravity=2 * ZETA * math.sqrt(Kp_sag * lambda_max),
+        settle=float(np.clip(round(12.0 / omega, 1), 3.0, 12.0)),
+        x_0=x[0],
+        x_mid=x[1],
+        x_d=x[2],
+        sigma_min=sigma,
+        lambda_max=lambda_max,
+        g_A_max=g_A_max,
+        Kp=Kp,
+        Kd=2 * ZETA * math.sqrt(Kp * lambda_max),
+    )
+
+
+# --- the configurations on a robot -----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class JointPDOnRobot(OnRobot, JointPDConfig):
+    """§6 on a robot: from q_s to q_d, gains from the inertia bounds (module docstring)."""
+
+
+@dataclass(frozen=True)
+class JointPDSineOnRobot(OnRobot, JointPDSineConfig):
+    """§6's sinusoid on a robot: offset q_s + Δ/2, amplitude Δ/2 (module docstring)."""
+
+    offset: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "offset", self.nv)
+
+    def reference(self) -> Trajectory:
+        return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
+
+
+@dataclass(frozen=True)
+class JointInverseDynamicsOnRobot(OnRobot, JointInverseDynamicsConfig):
+    """§7 on a robot: a spline through q_s, q_s + Δ/2, q_d (module docstring)."""
+
+    joint_limits: str = "stop"
+    qk1: tuple[float, ...] = ()
+    qk2: tuple[float, ...] = ()
+    qk3: tuple[float, ...] = ()
+    waypoints: tuple[tuple[float, ...], ...] = ()
+
+    def _check_reference(self) -> None:
+        from ppp_pin.experiments._base import check_matrix, check_times
+
+        check_times(self)
+        check_matrix(self, "waypoints", len(self.times), self.nv)
+
+    def reference(self) -> Trajectory:
+        return CubicSpline(times=self.times, waypoints=self.waypoints, velocities=self.velocities)
+
+
+@dataclass(frozen=True)
+class AdaptiveOnRobot(OnRobot, AdaptivePPPConfig):
+    """§8 on a robot: Slotine–Li on its own regressor (module docstring)."""
+
+    offset: tuple[float, ...] = ()
+    torque_limit: float | tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "offset", self.nv)
+
+    def reference(self) -> Trajectory:
+        return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
+
+
+@dataclass(frozen=True)
+class OperationalPDOnRobot(OnRobot, OperationalPDConfig):
+    """§9 on a 3-DoF robot: from x_0 = FK(q_s) to x_d = FK(q_d) (module docstring)."""
+
+
+@dataclass(frozen=True)
+class OperationalInverseDynamicsOnRobot(OnRobot, OperationalInverseDynamicsConfig):
+    """§10 on a 3-DoF robot: splines through x_0, FK(q_s + Δ/2), x_d (module docstring)."""
+
+
+@dataclass(frozen=True)
+class ComplianceOnRobot(OnRobot, ComplianceConfig):
+    """§11 on a 3-DoF robot (module docstring for the plane)."""
+
+    joint_limits: str = "stop"
+
+
+@dataclass(frozen=True)
+class ImpedanceOnRobot(OnRobot, ImpedanceConfig):
+    """§12 on a 3-DoF robot (module docstring)."""
+
+
+@dataclass(frozen=True)
+class AdmittanceOnRobot(OnRobot, AdmittanceConfig):
+    """§13 on a 3-DoF robot (module docstring)."""
+
+
+@dataclass(frozen=True)
+class ForceControlOnRobot(OnRobot, ForceControlConfig):
+    """§14 on a 3-DoF robot (module docstring)."""
+
+
+@dataclass(frozen=True)
+class ParallelForcePositionOnRobot(OnRobot, ParallelForcePositionConfig):
+    """§15 on a 3-DoF robot (module docstring)."""
+
+
+def _common(robot: Robot, joint: Derivation, ee: str | None) -> dict[str, Any]:
+    return {
+        "robot": joint.robot,
+        "ee": ee,
+        "q_start": tuple(joint.q_start.tolist()),
+        "joint_limits": "stop",
+        "torque_limit": None,
+    }
+
+
+def _tuple(v: Any) -> tuple[float, ...]:
+    return tuple(float(x) for x in np.asarray(v, dtype=float).ravel())
+
+
+def _adaptive_columns(robot: Robot, joint: Derivation) -> tuple[tuple[int, ...], np.ndarray]:
+    """Columns of Pinocchio's regressor that do not vanish over the box; Γ_i = 1/mean(Y_i²)."""
+    rng = np.random.default_rng(1)
+    rows = []
+    data = robot.model.createData()
+    for q in joint.samples:
+        v = rng.uniform(-1.0, 1.0, robot.nv) * joint.delta
+        a = rng.uniform(-1.0, 1.0, robot.nv) * joint.delta * 4.0
+        rows.append(np.asarray(pin.computeJointTorqueRegressor(robot.model, data, q, v, a)))
+    Y = np.concatenate(rows)
+    power = np.mean(Y**2, axis=0)
+    columns = np.flatnonzero(power > 1e-10 * power.max())
+    # keep a linearly independent subset (greedy on the columns, heaviest first)
+    order = columns[np.argsort(-power[columns])]
+    kept: list[int] = []
+    for c in order:
+        trial = Y[:, [*kept, c]] / np.sqrt(power[[*kept, c]])
+        if np.linalg.matrix_rank(trial, tol=1e-6 * np.sqrt(len(Y))) == len(kept) + 1:
+            kept.append(int(c))
+    kept.sort()
+    return tuple(kept), 1.0 / power[kept]
+
+
+def _joint_fields(robot: Robot, joint: Derivation, name: str) -> dict[str, Any]:
+    """Fields of the joint-space families (§6-8) of experiment ``name``."""
+    half = 0.5 * joint.delta
+    if name in ("joint_pd_gravity", "joint_pd_no_gravity"):
+        return {"q_d": _tuple(joint.q_target), "Kp": _tuple(joint.Kp), "Kd": _tuple(joint.Kd)}
+    if name == "joint_pd_sine":
+        omega_r = OMEGA / 5.0
+        return {
+            "amplitude": _tuple(half),
+            "offset": _tuple(joint.q_start + half),
+            "omega": omega_r,
+            "Kp": _tuple(joint.Kp),
+            "Kd": _tuple(joint.Kd),
+            "duration": round(2 * 2 * np.pi / omega_r, 3),
+        }
+    if name in ("joint_inverse_dynamics", "joint_inverse_dynamics_mismatch"):
+        points = (joint.q_start, joint.q_start + half, joint.q_target)
+        return {
+            "waypoints": tuple(_tuple(p) for p in points),
+            "Kp": OMEGA**2,
+            "Kd": 2 * ZETA * OMEGA,
+        }
+    columns, gamma = _adaptive_columns(robot, joint)
+    return {
+        "amplitude": _tuple(half),
+        "offset": _tuple(joint.q_start + half),
+        "omega": _tuple(1.0 + 0.5 * np.arange(robot.nv)),
+        "Lambda": 5.0,
+        "KD": _tuple(10.0 * joint.b_max),
+        "Gamma": _tuple(gamma),
+        "columns": columns,
+        "duration": 8.0,
+    }
+
+
+def _task_fields(task: TaskDerivation, name: str) -> dict[str, Any]:
+    """Fields of the operational families (§9-15) of experiment ``name``."""
+    x_0, x_d, step, n = task.x_0, task.x_d, task.step, task.normal
+    if name.startswith("operational_pd"):
+        plain = name == "operational_pd_no_gravity"
+        return {
+            "x_0": _tuple(x_0),
+            "x_d": _tuple(x_d),
+            "Kp": task.Kp_no_gravity if plain else task.Kp,
+            "Kd": task.Kd_no_gravity if plain else task.Kd,
+            "duration": task.settle,
+        }
+    spline_axes = np.column_stack([x_0, task.x_mid, x_d])  # one row per axis
+    if name == "operational_inverse_dynamics":
+        return {
+            "times": (0.0, 1.5, 3.0),
+            "x_waypoints": _tuple(spline_axes[0]),
+            "y_waypoints": _tuple(spline_axes[1]),
+            "z_waypoints": _tuple(spline_axes[2]),
+            "Kp": OMEGA**2,
+            "Kd": 2 * ZETA * OMEGA,
+        }
+    free = name.endswith("_free")
+    plane = {
+        "x_0": _tuple(x_0),
+        "stiffness": 2.0 * task.Kp,
+        "normal": _tuple(n),
+        "rest_position": _tuple(x_0 + (1.2 if free else 0.6) * step),
+    }
+    if name.startswith("compliance"):
+        return {
+            **plane,
+            "x_d": _tuple(x_d),
+            "Kp": task.Kp,
+            "Kd": task.Kd,
+            "duration": task.settle,
+        }
+    spline = {
+        "times": (0.0, 1.5, 3.0),
+        "x_waypoints": _tuple(spline_axes[0]),
+        "y_waypoints": _tuple(spline_axes[1]),
+        "z_waypoints": _tuple(spline_axes[2]),
+        "duration": 4.0,
+    }
+    lam = task.lambda_max
+    if name.startswith("impedance"):
+        return {**plane, **spline, "Md": lam, "Kd": task.Kd, "Kp": task.Kp}
+    if name.startswith("admittance"):
+        return {
+            **plane,
+            **spline,
+            "Mt": lam,
+            "Kdt": task.Kd,
+            "Kpt": task.Kp,
+            "Kp": (5 * OMEGA) ** 2,
+            "Kd": 2 * ZETA * 5 * OMEGA,
+        }
+    stiffness = plane["stiffness"]
+    Kd = 2 * 2.0 * lam * 3 * OMEGA
+    Kf = 5.0 / stiffness
+    force = {
+        **plane,
+        "rest_position": _tuple(x_0 + 0.5 * step),
+        "f_d": _tuple(0.05 * task.Kp * np.linalg.norm(step) * n),
+        "Md": lam,
+        "Kp": lam * (3 * OMEGA) ** 2,
+        "Kd": Kd,
+        "Kf": Kf,
+        "Ki": Kd * (1 + Kf * stiffness) / (lam * stiffness) / 7.0,
+        "duration": 2.0,
+    }
+    if name == "force_control":
+        return force
+    return {**force, "x_d": _tuple(x_0), "x_d_ramp": 0.0, "x_I0": None}
+
+
+#: For each report experiment on another robot: its derived configuration class.
+_CLASSES: dict[str, type[RunConfig]] = {
+    "joint_pd_gravity": JointPDOnRobot,
+    "joint_pd_no_gravity": JointPDOnRobot,
+    "joint_pd_sine": JointPDSineOnRobot,
+    "joint_inverse_dynamics": JointInverseDynamicsOnRobot,
+    "joint_inverse_dynamics_mismatch": JointInverseDynamicsOnRobot,
+    "adaptive_1dof": AdaptiveOnRobot,
+    "adaptive_ppp": AdaptiveOnRobot,
+    "operational_pd_gravity": OperationalPDOnRobot,
+    "operational_pd_no_gravity": OperationalPDOnRobot,
+    "operational_inverse_dynamics": OperationalInverseDynamicsOnRobot,
+    "compliance_free": ComplianceOnRobot,
+    "compliance_contact": ComplianceOnRobot,
+    "impedance_free": ImpedanceOnRobot,
+    "impedance_contact": ImpedanceOnRobot,
+    "admittance_free": AdmittanceOnRobot,
+    "admittance_contact": AdmittanceOnRobot,
+    "force_control": ForceControlOnRobot,
+    "parallel_force_position": ParallelForcePositionOnRobot,
+}
+
+#: The fields a family fixes whatever the robot (the variants of one family).
+_VARIANTS: dict[str, dict[str, Any]] = {
+    "joint_pd_no_gravity": {"gravity_compensation": False},
+    "joint_inverse_dynamics_mismatch": {"mass_scale": 0.8},
+    "operational_pd_no_gravity": {"gravity_compensation": False},
+}
+
+
+def families() -> tuple[str, ...]:
+    """The experiment names that run on any robot (sections 6-15)."""
+    return tuple(_CLASSES)
+
+
+def derived_config(
+    name: str, robot: Robot, label: str | None = None, ee: str | None = None
+) -> RunConfig:
+    """The configuration of experiment ``name`` on ``robot``, by the rule of the module docstring.
+
+    Args:
+        name: a report experiment (:func:`families`).
+        robot: the loaded robot.
+        label: how the robot was named (a built-in name or a path); default its name.
+        ee: the end-effector frame as asked (recorded).
+
+    Raises:
+        ExperimentError: ``name`` has no derived set-up, or the robot does not fit the family.
+    """
+    cls = _CLASSES.get(name)
+    if cls is None:
+        raise ExperimentError(
+            f"experiment {name!r} runs on its own robot only; the experiments that run on any "
+            f"robot are: {', '.join(families())}"
+        )
+    joint = derive(robot, label)
+    fields = {**_common(robot, joint, ee), **_VARIANTS.get(name, {})}
+    setup = joint.to_dict()
+    if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
+        fields.update(_joint_fields(robot, joint, name))
+    else:
+        task = derive_task(robot, joint)
+        setup["task"] = task.to_dict()
+        fields.update(_task_fields(task, name))
+    fields["setup"] = setup
+    return cls(**fields)
