@@ -61,6 +61,7 @@ def _parser() -> argparse.ArgumentParser:
         help="override a configuration field, e.g. --set duration=2.0 (repeatable)",
     )
     run.add_argument("--no-plot", action="store_true", help="skip the PNG scopes")
+    _robot_options(run)
     report = commands.add_parser(
         "report", help="everything: all experiments, figures, verification table, one HTML page"
     )
@@ -72,6 +73,7 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("--fps", type=float, default=30.0, help="frame rate [1/s] (default 30)")
     view.add_argument("--port", type=int, default=7000, help="first port to try (default 7000)")
     view.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    _robot_options(view)
     return parser
 
 
@@ -199,14 +201,29 @@ def _cmd_urdf(card_path: str, output: str | None) -> int:
     return 0
 
 
-def _cmd_run(names: Sequence[str], out: str, overrides: dict[str, object], plot: bool) -> int:
+def _robot_choice(args: argparse.Namespace) -> dict[str, object]:
+    """``robot=``, ``ee=`` for :func:`ppp_pin.experiments.run` (checked; empty for the PPP)."""
+    if args.robot is None and args.ee is None:
+        return {}
+    robot = _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
+    return {"robot": robot if args.robot is None else args.robot, "ee": args.ee}
+
+
+def _cmd_run(
+    names: Sequence[str],
+    out: str,
+    overrides: dict[str, object],
+    plot: bool,
+    choice: dict[str, object] | None = None,
+) -> int:
     from ppp_pin import experiments
 
     _check_names(names)
+    choice = choice or {}
     for name in names:
-        experiments.config(name, **overrides)  # validate every override before running
+        experiments.config(name, **choice, **overrides)  # validate everything before running
     for name in names:
-        result = experiments.run(name, **overrides)
+        result = experiments.run(name, **choice, **overrides)
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
     return 0
@@ -227,11 +244,12 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from ppp_pin import viewer
 
     _check_names([args.name])
+    choice = _robot_choice(args)
     if args.html:
-        path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps)
+        path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps, **choice)
         print(f"wrote {path}")
         return 0
-    viewer.play_experiment(args.name, fps=args.fps, port=args.port, loop=args.loop)
+    viewer.play_experiment(args.name, fps=args.fps, port=args.port, loop=args.loop, **choice)
     return 0
 
 
@@ -249,7 +267,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "urdf":
             return _cmd_urdf(args.card, args.output)
         if args.command == "run":
-            return _cmd_run(args.names, args.out, _parse_overrides(args.set), not args.no_plot)
+            return _cmd_run(
+                args.names,
+                args.out,
+                _parse_overrides(args.set),
+                not args.no_plot,
+                _robot_choice(args),
+            )
         if args.command == "report":
             return _cmd_report(args.out, not args.no_progress)
         if args.command == "view":

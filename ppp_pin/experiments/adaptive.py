@@ -182,7 +182,9 @@ def _metrics(law: SlotineLi, sim: SimulationResult, theta: np.ndarray) -> dict[s
         "max_abs_error_last_2s": np.max(np.abs(error[tail]), axis=0),
         "theta": theta,
         "theta_hat_final": theta_hat[-1],
-        "parameter_error_relative": (theta_hat[-1] - theta) / theta,
+        "parameter_error_relative": np.divide(
+            theta_hat[-1] - theta, theta, out=np.full(theta.shape, np.nan), where=theta != 0
+        ),
         "excitation_eigenvalues": excitation(law, sim),
     }
 
@@ -244,8 +246,10 @@ def _run_ppp(
             "that do not vanish over the joint box, a linearly independent subset; Y uses "
             "C(q, dq_r) dq_r for C(q, dq) dq_r and leaves the joint damping out, exact only "
             "where no link rotates",
+            "theta: the base parameters the kept columns stand for (setup.adaptive.theta_base)",
         )
-        return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+        theta = np.asarray(config.setup["adaptive"]["theta_base"], dtype=float)  # type: ignore[attr-defined]
+        return _run(spec, robot, law, reference, theta, config, notes)
     notes = (
         "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
         f"{list(config.columns)} ({', '.join(regressor.parameter_names)}); exact for the "

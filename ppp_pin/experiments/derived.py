@@ -21,15 +21,17 @@ The rule (:func:`derive`), every number stated:
   heaviest inertia of the box: K_p,i = max(b_i ω², ĝ_i / (0.1 r_i)) (the second term keeps the
   sag without gravity compensation, K_p⁻¹ g, within 10 % of the range) and
   K_d,i = 2 ζ √(K_p,i b_i). The effort limits hold: at t = 0 the PD law asks
-  K_p Δ ≤ 0.6 (τ_max − ĝ) over gravity, and for ζ ≥ 1 the demand only falls afterwards. The inverse-dynamics
-  law has K_p = ω², K_d = 2 ζ ω on every joint.
+  K_p Δ ≤ 0.6 (τ_max − ĝ) over gravity, and for ζ ≥ 1 the demand only falls afterwards.
+  The inverse-dynamics law has K_p = ω², K_d = 2 ζ ω on every joint.
 - **Spline way points** (§7): q_s, q_s + Δ/2, q_d at t = 0, 1, 2 s; §6's sinusoid is
   q_s + Δ/2 + (Δ/2) sin(ω_r t) with ω_r = ω/5: both inside [q_s, q_d].
 - **Adaptive control** (§8): Slotine–Li on the robot's own regressor
   (:class:`~ppp_pin.control.adaptive.PinocchioRegressor`) with the columns that matter: every
   inertial parameter whose regressor column does not vanish over the box (for an
   all-prismatic robot these are the link masses only; a revolute robot adds the first moments
-  and rotational inertias it can feel). Λ = 5 s⁻¹, K_D,i = 10 b_i, Γ_i = 1 / mean(Y_i²) over
+  and rotational inertias it can feel), reduced to a linearly independent subset whose
+  estimates converge (under persistent excitation) to the base parameters θ_base
+  (:func:`adaptive_parameters`). Λ = 5 s⁻¹, K_D,i = 10 b_i, Γ_i = 10 / mean(Y_i²) over
   the samples (each column adapts at a similar rate), θ̂(0) = 0.8 θ. Reference: per joint the
   §6 sinusoid with ω_r,i = 1, 1.5, 2, ... rad/s (distinct, to excite the columns).
 - **Operational families** (§9-15) need the position task with m = nv = 3 (a 3-DoF robot):
@@ -64,7 +66,6 @@ The rule (:func:`derive`), every number stated:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -107,6 +108,7 @@ OMEGA = 10.0
 ZETA = 1.0
 EFFORT_FRACTION = 0.6
 MIN_SIGMA = 0.02
+ADAPTATION = 10.0
 
 
 @dataclass(frozen=True)
@@ -449,8 +451,17 @@ def _tuple(v: Any) -> tuple[float, ...]:
     return tuple(float(x) for x in np.asarray(v, dtype=float).ravel())
 
 
-def _adaptive_columns(robot: Robot, joint: Derivation) -> tuple[tuple[int, ...], np.ndarray]:
-    """Columns of Pinocchio's regressor that do not vanish over the box; Γ_i = 1/mean(Y_i²)."""
+def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
+    """The regressor columns of the adaptive family and what their estimates converge to.
+
+    Y (Pinocchio's joint torque regressor, 10 parameters per body) is sampled at the box
+    samples with random q̇_r, q̈_r. Kept: the columns that do not vanish (mean Y_i² above
+    1e-10 of the largest), and of those a linearly independent subset (greedy, strongest
+    first). The dropped dependent columns are combinations of the kept ones, so
+    Y θ = Y_kept θ_base with θ_base = least squares of Y_kept θ_base = Y θ (the base parameters
+    the estimates can converge to; for an all-prismatic robot the masses themselves).
+    ``span_residual`` is max |Y_kept θ_base − Y θ| over the samples [N or N m].
+    """
     rng = np.random.default_rng(1)
     rows = []
     data = robot.model.createData()
@@ -459,17 +470,23 @@ def _adaptive_columns(robot: Robot, joint: Derivation) -> tuple[tuple[int, ...],
         a = rng.uniform(-1.0, 1.0, robot.nv) * joint.delta * 4.0
         rows.append(np.asarray(pin.computeJointTorqueRegressor(robot.model, data, q, v, a)))
     Y = np.concatenate(rows)
+    theta = PinocchioRegressor.all_parameters(robot)
     power = np.mean(Y**2, axis=0)
     columns = np.flatnonzero(power > 1e-10 * power.max())
-    # keep a linearly independent subset (greedy on the columns, heaviest first)
-    order = columns[np.argsort(-power[columns])]
     kept: list[int] = []
-    for c in order:
+    for c in columns[np.argsort(-power[columns], kind="stable")]:
         trial = Y[:, [*kept, c]] / np.sqrt(power[[*kept, c]])
         if np.linalg.matrix_rank(trial, tol=1e-6 * np.sqrt(len(Y))) == len(kept) + 1:
             kept.append(int(c))
     kept.sort()
-    return tuple(kept), 1.0 / power[kept]
+    tau = Y @ theta
+    theta_base = np.linalg.lstsq(Y[:, kept], tau, rcond=None)[0]
+    return {
+        "columns": kept,
+        "theta_base": theta_base.tolist(),
+        "gamma": (ADAPTATION / power[kept]).tolist(),
+        "span_residual": float(np.abs(Y[:, kept] @ theta_base - tau).max()),
+    }
 
 
 def _joint_fields(robot: Robot, joint: Derivation, name: str) -> dict[str, Any]:
@@ -494,15 +511,15 @@ def _joint_fields(robot: Robot, joint: Derivation, name: str) -> dict[str, Any]:
             "Kp": OMEGA**2,
             "Kd": 2 * ZETA * OMEGA,
         }
-    columns, gamma = _adaptive_columns(robot, joint)
+    adaptive = adaptive_parameters(robot, joint)
     return {
         "amplitude": _tuple(half),
         "offset": _tuple(joint.q_start + half),
         "omega": _tuple(1.0 + 0.5 * np.arange(robot.nv)),
         "Lambda": 5.0,
         "KD": _tuple(10.0 * joint.b_max),
-        "Gamma": _tuple(gamma),
-        "columns": columns,
+        "Gamma": _tuple(adaptive["gamma"]),
+        "columns": tuple(adaptive["columns"]),
         "duration": 8.0,
     }
 
@@ -643,6 +660,8 @@ def derived_config(
     setup = joint.to_dict()
     if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
         fields.update(_joint_fields(robot, joint, name))
+        if cls is AdaptiveOnRobot:
+            setup["adaptive"] = adaptive_parameters(robot, joint)
     else:
         task = derive_task(robot, joint)
         setup["task"] = task.to_dict()

@@ -335,11 +335,15 @@ def experiment_fragment(
     return scene_fragment(experiment_commands(result, fps=fps), element_id, style)
 
 
-def export_experiment_html(name: str, html: Path, fps: float = DEFAULT_FPS) -> Path:
-    """Run experiment ``name`` and write its standalone animated page to ``html``."""
+def export_experiment_html(
+    name: str, html: Path, fps: float = DEFAULT_FPS, **run_options: Any
+) -> Path:
+    """Run experiment ``name`` (``run_options``: ``robot=``, ``ee=`` of
+    :func:`ppp_pin.experiments.run`) and write its standalone animated page to ``html``."""
     from ppp_pin import experiments
 
-    return _write_atomically(Path(html), experiment_html(experiments.run(name), fps=fps))
+    result = experiments.run(name, **run_options)
+    return _write_atomically(Path(html), experiment_html(result, fps=fps))
 
 
 def play_experiment(
@@ -348,12 +352,14 @@ def play_experiment(
     port: int = 7000,
     loop: bool = False,
     wait_for_browser: bool = True,
+    **run_options: Any,
 ) -> None:
-    """Run experiment ``name`` and play it live (see :func:`play`)."""
+    """Run experiment ``name`` (``run_options``: ``robot=``, ``ee=`` of
+    :func:`ppp_pin.experiments.run`) and play it live (see :func:`play`)."""
     from ppp_pin import experiments
 
     print(f"running {name}...", file=sys.stderr, flush=True)
-    result = experiments.run(name)
+    result = experiments.run(name, **run_options)
     robot = robot_of(result)
     play(
         robot,

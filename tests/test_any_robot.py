@@ -1,0 +1,253 @@
+"""The report's experiment families on other robots (issue 14 item 4).
+
+Every check is against theory computed from the gains the result records (its ``controller``
+and ``environment`` in NAME.json) and from Pinocchio's CRBA/RNEA evaluated here, never against
+numbers copied from a run.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ppp_pin import experiments
+from ppp_pin.cli import main
+from ppp_pin.errors import ExperimentError
+from ppp_pin.experiments import derived
+from ppp_pin.robot import urdf_path
+from ppp_pin.robots import builtin_robots, resolve_robot
+
+JOINT_FAMILIES = (
+    "joint_pd_gravity",
+    "joint_pd_no_gravity",
+    "joint_pd_sine",
+    "joint_inverse_dynamics",
+    "joint_inverse_dynamics_mismatch",
+    "adaptive_ppp",
+)
+TASK_FAMILIES = tuple(name for name in derived.families() if name not in JOINT_FAMILIES)
+NO_GRAVITY = ("joint_pd_no_gravity", "operational_pd_no_gravity")
+
+
+def _cases() -> list[tuple[str, str]]:
+    cases = [(robot, name) for robot in ("ppp", "rrp", "rpr") for name in derived.families()]
+    cases += [(arm, name) for arm in ("ur5", "panda") for name in JOINT_FAMILIES]
+    return cases
+
+
+@pytest.fixture(scope="module")
+def robots() -> dict:
+    return {name: resolve_robot(name) for name in ("ppp", "rrp", "rpr", "ur5", "panda")}
+
+
+@pytest.mark.parametrize(("robot_name", "name"), _cases())
+def test_derived_setup_keeps_off_the_limits(robots, robot_name, name):
+    """joint_limits="stop": no derived set-up touches a joint limit, and the nominal runs (all
+    but the no-gravity variants, see ppp_pin.experiments.derived) stay within the efforts."""
+    robot = robots[robot_name]
+    result = experiments.run(name, robot=robot, derive=True)
+    assert result.sim.settings.joint_limits == "stop"
+    assert result.sim.limit_events == ()
+    q = result.sim.q
+    assert np.all(q >= robot.q_lower - 1e-12) and np.all(q <= robot.q_upper + 1e-12)
+    summary = result.summary()
+    assert summary["setup"]["rule"].startswith("ppp_pin.experiments.derived")
+    if name not in NO_GRAVITY:
+        assert not result.sim.saturated, result.notes
+    json.dumps(summary, allow_nan=False)
+
+
+def _rest(result, rows: int = 100) -> np.ndarray:
+    """Mean of q over the last ``rows`` samples, after checking the robot is at rest there."""
+    assert np.abs(result.sim.dq[-rows:]).max() < 1e-4
+    return result.sim.q[-rows:].mean(axis=0)
+
+
+@pytest.mark.parametrize("robot_name", ["rrp", "rpr", "ur5"])
+def test_joint_pd_steady_states(robots, robot_name):
+    """PD + g reaches q_d; without g it settles where K_p (q_d − q*) = g(q*) (RNEA's g)."""
+    robot = robots[robot_name]
+    with_g = experiments.run("joint_pd_gravity", robot=robot, derive=True)
+    q_d = np.asarray(with_g.config.q_d)
+    np.testing.assert_allclose(_rest(with_g), q_d, atol=1e-6)
+    plain = experiments.run("joint_pd_no_gravity", robot=robot, derive=True)
+    Kp = np.asarray(plain.summary()["controller"]["Kp"])
+    q_star = _rest(plain)
+    gravity = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q_star)
+    residual = Kp @ (q_d - q_star) - gravity
+    assert np.abs(residual).max() < 1e-3 * max(1.0, np.abs(gravity).max())
+    assert np.abs(q_d - q_star).max() > 1e-3  # it does settle short where gravity loads
+
+
+@pytest.mark.parametrize("robot_name", ["rrp", "rpr"])
+def test_compliance_contact_balance(robots, robot_name):
+    """At rest in contact K_P (x_d − x_e) = K nᵀ(x_e − x_r) n (gains from NAME.json)."""
+    result = experiments.run("compliance_contact", robot=robots[robot_name])
+    summary = result.summary()
+    Kp = np.asarray(summary["controller"]["Kp"])
+    env = summary["environment"]
+    n = np.asarray(env["normal"]) / np.linalg.norm(env["normal"])
+    x_d, x_r = np.asarray(result.config.x_d), np.asarray(env["rest_position"])
+    K = env["stiffness"]
+    k_n = n @ Kp @ n
+    along = (k_n * (n @ x_d) + K * (n @ x_r)) / (k_n + K)
+    x_e = result.sim.x[-100:].mean(axis=0)
+    assert abs(n @ x_e - along) < 1e-4
+    force = result.sim.h_e[-100:].mean(axis=0) @ n
+    assert force > 0.5  # the plane sits across the path: there is contact
+    assert abs(force - K * (along - n @ x_r)) < 1e-3 * force + 1e-3
+
+
+@pytest.mark.parametrize("robot_name", ["rrp", "rpr"])
+@pytest.mark.parametrize("name", ["force_control", "parallel_force_position"])
+def test_force_control_reaches_the_desired_force(robots, robot_name, name):
+    result = experiments.run(name, robot=robots[robot_name])
+    f_d = np.asarray(result.config.f_d)
+    n = np.asarray(result.summary()["environment"]["normal"])
+    assert n @ f_d > 0.1
+    f_e = result.sim.h_e[-100:].mean(axis=0)
+    np.testing.assert_allclose(f_e, f_d, atol=1e-3 * np.linalg.norm(f_d))
+
+
+@pytest.mark.parametrize(
+    ("robot_name", "name"), [("rrp", "impedance_contact"), ("rpr", "admittance_contact")]
+)
+def test_equations_of_motion_in_the_log(robots, robot_name, name):
+    """B(q_k) q̈_k + n(q_k, q̇_k) = τ_k − J_P(q_k)ᵀ h_e,k at rows in free motion and in contact
+    (semi-implicit Euler: q̈_k = (q̇_{k+1} − q̇_k) / dt), B by CRBA, n by RNEA + damping."""
+    robot = robots[robot_name]
+    result = experiments.run(name, robot=robot)
+    sim = result.sim
+    model, data = robot.model, robot.model.createData()
+    contact = np.flatnonzero(np.linalg.norm(sim.h_e, axis=1) > 0)
+    assert contact.size > 100
+    for row in (5, 700, contact[10], contact[contact.size // 2]):
+        q, dq = sim.q[row], sim.dq[row]
+        ddq = (sim.dq[row + 1] - dq) / sim.settings.dt
+        B = pin.crba(model, data, q)
+        B = np.triu(B) + np.triu(B, 1).T
+        n = pin.rnea(model, data, q, dq, np.zeros(robot.nv)) + model.damping * dq
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        J_P = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+        rhs = sim.tau[row] - J_P.T @ sim.h_e[row]
+        np.testing.assert_allclose(B @ ddq + n, rhs, atol=1e-9 * max(1.0, np.abs(rhs).max()))
+
+
+def test_targets_inside_the_box_and_reachable(robots):
+    """q_s, q_d inside the box with the stated margin; x_0, x_d are FK of them."""
+    robot = robots["rpr"]
+    config = experiments.config("operational_pd_gravity", robot=robot)
+    setup = config.setup
+    lower, upper = np.asarray(setup["box_lower"]), np.asarray(setup["box_upper"])
+    span = upper - lower
+    for q in (setup["q_start"], setup["q_target"]):
+        assert np.all(np.asarray(q) >= lower + 0.2 * span - 1e-12)
+        assert np.all(np.asarray(q) <= upper - 0.2 * span + 1e-12)
+    data = robot.model.createData()
+    for q, x in ((setup["q_start"], config.x_0), (setup["q_target"], config.x_d)):
+        pin.framesForwardKinematics(robot.model, data, np.asarray(q))
+        np.testing.assert_allclose(data.oMf[robot.ee_frame_id].translation, x, atol=1e-12)
+
+
+def test_gains_from_the_inertia_bounds(robots):
+    """K_p = max(b ω², ĝ / (0.1 r)), K_d = 2 ζ √(K_p b), b = max B_ii over the samples."""
+    robot = robots["rrp"]
+    setup = experiments.config("joint_pd_gravity", robot=robot).setup
+    data = robot.model.createData()
+    rng = np.random.default_rng(0)
+    lower, upper = np.asarray(setup["box_lower"]), np.asarray(setup["box_upper"])
+    span = upper - lower
+    inner = rng.uniform(lower + 0.15 * span, upper - 0.15 * span, size=(64, robot.nv))
+    samples = np.vstack([inner, setup["q_start"], np.asarray(setup["q_start"]) + 0.2 * span])
+    b = np.max([np.diag(pin.crba(robot.model, data, q)) for q in samples], axis=0)
+    g = np.max(
+        [np.abs(pin.computeGeneralizedGravity(robot.model, data, q)) for q in samples], axis=0
+    )
+    Kp = np.maximum(b * 10.0**2, g / (0.1 * span))
+    np.testing.assert_allclose(setup["joint_Kp"], Kp, rtol=1e-12)
+    np.testing.assert_allclose(setup["joint_Kd"], 2 * np.sqrt(Kp * b), rtol=1e-12)
+
+
+def test_adaptive_columns_are_the_masses_on_the_ppp(robots):
+    config = experiments.config("adaptive_ppp", robot=robots["ppp"], derive=True)
+    assert config.columns == (0, 10, 20)  # the PPP's torques depend on its masses only
+
+
+def test_the_ppp_keeps_the_report_setup():
+    plain = experiments.run("joint_pd_gravity", duration=0.2)
+    named = experiments.run("joint_pd_gravity", robot="ppp", duration=0.2)
+    assert experiments.config("compliance_contact", robot="ppp") == experiments.config(
+        "compliance_contact"
+    )
+    for key, value in plain.npz_arrays().items():
+        np.testing.assert_array_equal(named.npz_arrays()[key], value)
+    assert "setup" not in plain.summary()
+    assert experiments.config("adaptive_1dof", robot="link1dof") == experiments.config(
+        "adaptive_1dof"
+    )
+
+
+def test_robot_given_as_card_and_urdf_paths():
+    card = builtin_robots()["rpr"].card_path()
+    by_card = experiments.config("joint_pd_gravity", robot=str(card))
+    by_name = experiments.config("joint_pd_gravity", robot="rpr")
+    np.testing.assert_allclose(by_card.Kp, by_name.Kp)
+    by_urdf = experiments.run("joint_pd_gravity", robot=urdf_path("rpr"), duration=0.1)
+    assert by_urdf.summary()["setup"]["robot"].endswith("rpr.urdf")
+
+
+def test_operational_families_refuse_other_dimensions(robots):
+    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv = 6.*rrp, rpr"):
+        experiments.config("compliance_contact", robot=robots["ur5"])
+    with pytest.raises(ExperimentError, match="nv = 7"):
+        experiments.run("operational_pd_gravity", robot=robots["panda"])
+
+
+def test_arm_experiments_stay_on_their_arm():
+    assert experiments.config("ur5_impedance_contact", robot="ur5") == experiments.config(
+        "ur5_impedance_contact"
+    )
+    with pytest.raises(ExperimentError, match="runs on the ur5 only"):
+        experiments.config("ur5_impedance_contact", robot="rrp")
+
+
+def test_cli_run_on_a_robot(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(
+        ["run", "force_control", "--robot", "rrp", "--out", str(out), "--no-plot",
+         "--set", "duration=0.5"]
+    )  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "force_control.json").read_text())
+    assert summary["robot"] == "rrp" and summary["setup"]["task"]["task_Kp"] > 0
+    assert summary["robot_load"]["urdf"].endswith("rrp.urdf")
+    assert main(["run", "force_control", "--robot", "ur5", "--out", str(out)]) == 2
+    assert "m = nv = 3" in capsys.readouterr().err
+    assert main(["run", "force_control", "--robot", "nosuchrobot", "--out", str(out)]) == 2
+
+
+@pytest.mark.parametrize("robot_name", ["rrp", "rpr"])
+def test_adaptive_on_the_robots_own_regressor(robots, robot_name):
+    """The kept columns span the full regressor (fresh samples: Y θ = Y_kept θ_base), and
+    Slotine–Li's tracking error shrinks as the estimates adapt."""
+    robot = robots[robot_name]
+    result = experiments.run("adaptive_ppp", robot=robot)
+    adaptive = result.summary()["setup"]["adaptive"]
+    columns, theta_base = adaptive["columns"], np.asarray(adaptive["theta_base"])
+    theta = np.concatenate(
+        [robot.model.inertias[i].toDynamicParameters() for i in range(1, robot.model.njoints)]
+    )
+    rng = np.random.default_rng(7)
+    data = robot.model.createData()
+    for _ in range(10):
+        q = rng.uniform(robot.q_lower, robot.q_upper)
+        v, a = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+        Y = pin.computeJointTorqueRegressor(robot.model, data, q, v, a)
+        np.testing.assert_allclose(Y[:, columns] @ theta_base, Y @ theta, atol=1e-9)
+    error = np.abs(result.sim.signals["q_d"] - result.sim.q)
+    last = result.sim.t >= result.sim.t[-1] - 2.0
+    assert np.all(error[last].max(axis=0) < 0.5 * error.max(axis=0))
