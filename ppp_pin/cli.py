@@ -67,6 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     report.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     report.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _robot_options(report)
     view = commands.add_parser("view", help="play an experiment in the meshcat viewer")
     view.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
     view.add_argument("--html", metavar="FILE", help="write a standalone animated page instead")
@@ -209,6 +210,14 @@ def _robot_choice(args: argparse.Namespace) -> dict[str, object]:
     return {"robot": robot if args.robot is None else args.robot, "ee": args.ee}
 
 
+def _robot_options_of(args: argparse.Namespace) -> dict[str, object]:
+    """``robot=``, ``ee=`` as given on the command line (names or paths, checked)."""
+    if args.robot is None and args.ee is None:
+        return {}
+    _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
+    return {"robot": args.robot, "ee": args.ee}
+
+
 def _cmd_run(
     names: Sequence[str],
     out: str,
@@ -229,10 +238,10 @@ def _cmd_run(
     return 0
 
 
-def _cmd_report(out: str, progress: bool) -> int:
+def _cmd_report(out: str, progress: bool, choice: dict[str, object] | None = None) -> int:
     from ppp_pin import report
 
-    outcome = report.build_report(Path(out), progress=progress)
+    outcome = report.build_report(Path(out), progress=progress, **(choice or {}))  # type: ignore[arg-type]
     print(f"report: {outcome.index}")
     if not outcome.ok:
         print(f"ppp-pin: {outcome.failures} verification(s) failed", file=sys.stderr)
@@ -275,7 +284,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 _robot_choice(args),
             )
         if args.command == "report":
-            return _cmd_report(args.out, not args.no_progress)
+            return _cmd_report(args.out, not args.no_progress, _robot_options_of(args))
         if args.command == "view":
             return _cmd_view(args)
     except UsageError as exc:

@@ -51,11 +51,12 @@ class ReportOutcome:
 # --- running ---------------------------------------------------------------------------------
 
 
-def _run_one(name: str, out_dir: str, animate: bool) -> Any:
-    """Run one experiment, write its files and its animation page (in a worker process)."""
+def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> Any:
+    """Run one experiment (on ``robot``: a name or path, None for the report's set-up), write
+    its files and its animation page (in a worker process)."""
     from ppp_pin import experiments
 
-    result = experiments.run(name)
+    result = experiments.run(name) if robot is None else experiments.run(name, **robot)
     result.save(out_dir)
     if animate:
         from ppp_pin import viewer
@@ -66,7 +67,12 @@ def _run_one(name: str, out_dir: str, animate: bool) -> Any:
 
 
 def _run_all(
-    names: Sequence[str], out_dir: Path, animate: bool, progress: bool, workers: int
+    names: Sequence[str],
+    out_dir: Path,
+    animate: bool,
+    progress: bool,
+    workers: int,
+    robot: Any = None,
 ) -> dict[str, Any]:
     from tqdm import tqdm
 
@@ -76,11 +82,13 @@ def _run_all(
         if workers <= 1:
             for name in names:
                 bar.set_postfix_str(name)
-                results[name] = _run_one(name, str(out_dir), animate)
+                results[name] = _run_one(name, str(out_dir), animate, robot)
                 bar.update()
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(_run_one, n, str(out_dir), animate): n for n in names}
+                futures = {
+                    pool.submit(_run_one, n, str(out_dir), animate, robot): n for n in names
+                }
                 for future in as_completed(futures):
                     results[futures[future]] = future.result()
                     bar.set_postfix_str(futures[future])
@@ -429,14 +437,43 @@ def _page(
     )
 
 
+def _robot_families(
+    robot: str | None, ee: str | None, names: Sequence[str] | None
+) -> tuple[Any, list[str], list[str]]:
+    """The robot, the report families that fit it and a line for each that does not."""
+    from ppp_pin import experiments
+    from ppp_pin.errors import ExperimentError
+    from ppp_pin.experiments import derived
+    from ppp_pin.robots import resolve_robot
+
+    loaded = resolve_robot(robot, ee=ee)
+    selected, skipped = [], []
+    for name in derived.families() if names is None else names:
+        try:
+            experiments.config(name, robot=robot, ee=ee, derive=True)
+        except ExperimentError as exc:
+            skipped.append(f"{name}: not run on this robot: {exc}")
+            continue
+        selected.append(name)
+    return loaded, selected, skipped
+
+
 def build_report(
     out_dir: Path | str,
     progress: bool = True,
     names: Sequence[str] | None = None,
     animate: bool = True,
     workers: int | None = None,
+    robot: str | None = None,
+    ee: str | None = None,
 ) -> ReportOutcome:
     """Reproduce and verify the whole report into ``out_dir``.
+
+    With ``robot`` (a built-in name other than ``ppp``, a URDF or robot-card path; ``ee`` its
+    end-effector frame) the same page for that robot: sections 1-5 of it, the report's
+    experiment families that fit it on set-ups derived from it
+    (:mod:`ppp_pin.experiments.derived`), and the checks of :mod:`ppp_pin.robot_verification`
+    (two derivations of every model quantity, each run against its theory).
 
     Args:
         out_dir: folder for ``index.html``, ``verification.json``, the result files and
@@ -451,15 +488,38 @@ def build_report(
     """
     from ppp_pin import experiments, modelinfo, verification
 
+    if robot is not None or ee is not None:
+        from ppp_pin import robot_verification
+
+        if robot in (None, "ppp") and ee is None:
+            robot = None
     start = time.perf_counter()
     out = output_directory(out_dir)
-    selected = list(experiments.names() if names is None else names)
-    for name in selected:
-        experiments.get(name)
+    if robot is None and ee is None:
+        selected = list(experiments.names() if names is None else names)
+        for name in selected:
+            experiments.get(name)
+        choice = None
+    else:
+        loaded, selected, skipped = _robot_families(robot, ee, names)
+        choice = {"robot": robot, "ee": ee}
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-    results = _run_all(selected, out, animate, progress, workers)
-    sections = modelinfo.model_sections()
-    checks = [*verification.model_checks(), *verification.experiment_checks(results)]
+    results = _run_all(selected, out, animate, progress, workers, choice)
+    if choice is None:
+        sections = modelinfo.model_sections()
+        checks = [*verification.model_checks(), *verification.experiment_checks(results)]
+        errata = _errata_html()
+    else:
+        from ppp_pin.robots import robot_card
+
+        sections = modelinfo.model_sections(loaded, card=robot_card(robot))
+        checks = [
+            *robot_verification.model_checks(loaded),
+            *robot_verification.experiment_checks(results),
+        ]
+        errata = "".join(f"<p>{_e(line)}</p>" for line in skipped) + (
+            "<p>The report's errata concern its PPP; this page is for another robot.</p>"
+        )
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
     summary = (
@@ -481,7 +541,7 @@ def build_report(
         _model_html(sections),
         "\n".join(_experiment_html(result, animate) for result in results.values()),
         _verification_html(checks),
-        _errata_html(),
+        errata,
         summary,
         toc,
     )

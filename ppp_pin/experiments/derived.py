@@ -43,8 +43,8 @@ The rule (:func:`derive`), every number stated:
   largest K_P for which |J_P(q_s)ᵀ K_P Δx|_i ≤ 0.6 (τ_max,i − ĝ_i); K_D = 2 ζ √(K_P λ).
   §10's inverse dynamics: K_P = ω², K_D = 2 ζ ω; way points x_0, FK(q_s + Δ/2), x_d at
   t = 0, 1.5, 3 s. With ω_A = √(K_P / λ) (below ω when the effort caps K_P) the PD and
-  compliance runs last T = 12 / ω_A (3-12 s): the slowest pole of an overdamped direction is
-  about ω_A / 2, so T is six of its time constants.
+  compliance runs last T = 20 / ω_A (3-15 s): the slowest pole of an overdamped direction is
+  about ω_A / 2, so T is ten of its time constants (e⁻¹⁰ of the step remains).
 - **Without gravity compensation** (``joint_pd_no_gravity``, ``operational_pd_no_gravity``)
   the stiffness must keep the sag K_P⁻¹ g inside the box: the joint K_p above already does;
   the task gains become K_P = max(K_P, ĝ_A / (0.25 |Δx|)) with K_D for ζ = 1, without the
@@ -130,6 +130,7 @@ class Derivation:
     effort: np.ndarray
     Kp: np.ndarray
     Kd: np.ndarray
+    gravity: np.ndarray
     samples: np.ndarray = field(repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -152,6 +153,7 @@ class Derivation:
             "effort_limit": [v if math.isfinite(v) else "inf" for v in self.effort.tolist()],
             "joint_Kp": self.Kp.tolist(),
             "joint_Kd": self.Kd.tolist(),
+            "gravity": self.gravity.tolist(),
         }
 
 
@@ -238,6 +240,7 @@ def derive(robot: Robot, name: str | None = None) -> Derivation:
         effort=effort,
         Kp=Kp,
         Kd=Kd,
+        gravity=np.array(robot.model.gravity.linear, dtype=float),
         samples=samples,
     )
 
@@ -331,7 +334,7 @@ def derive_task(robot: Robot, joint: Derivation) -> TaskDerivation:
     return TaskDerivation(
         Kp_no_gravity=Kp_sag,
         Kd_no_gravity=2 * ZETA * math.sqrt(Kp_sag * lambda_max),
-        settle=float(np.clip(round(12.0 / omega, 1), 3.0, 12.0)),
+        settle=float(np.clip(round(20.0 / omega, 1), 3.0, 15.0)),
         x_0=x[0],
         x_mid=x[1],
         x_d=x[2],
