@@ -152,24 +152,37 @@ def _table(header: Sequence[str], rows: Iterable[Sequence[Any]], cls: str = "") 
 
 
 def _model_html(sections: dict[str, Any]) -> str:
+    if not isinstance(sections["direct_kinematics"]["symbolic"], dict):
+        # symbolic parts skipped (more than 4 joints): the text of `ppp-pin model`
+        from ppp_pin import modelinfo
+
+        return (
+            '<section id="model"><h2>Sections 1-5: the model</h2><pre>'
+            f"{_e(modelinfo.render_text(sections))}</pre></section>"
+        )
     dh = sections["dh_table"]
     parts = ['<section id="model"><h2>Sections 1-5: the model</h2>']
     parts.append("<h3>1.2 DH table</h3>")
-    parts.append(
-        _table(
-            ["frames", "θ", "α", "a [m]", "d [m]"],
-            (
-                [
-                    _e(r["frames"]),
-                    _e(r["theta_text"]),
-                    _e(r["alpha_text"]),
-                    _e(_format(r["a"])),
-                    _e(r["d_text"]),
-                ]
-                for r in dh["rows"]
-            ),
+    if dh["rows"] and "frames" not in dh["rows"][0]:  # a URDF without a card: its joint table
+        parts.append(
+            _table(list(dh["rows"][0]), ([_e(_format(v)) for v in r.values()] for r in dh["rows"]))
         )
-    )
+    else:
+        parts.append(
+            _table(
+                ["frames", "θ", "α", "a [m]", "d [m]"],
+                (
+                    [
+                        _e(r["frames"]),
+                        _e(r["theta_text"]),
+                        _e(r["alpha_text"]),
+                        _e(_format(r["a"])),
+                        _e(r["d_text"]),
+                    ]
+                    for r in dh["rows"]
+                ),
+            )
+        )
     limits = ", ".join(f"{k} ∈ [{v[0]}, {v[1]}]" for k, v in dh["joint_limits"].items())
     parts.append(f"<p>Joint limits [m]: {_e(limits)}</p>")
     parts.append("<h3>1.3 Direct kinematics</h3>")

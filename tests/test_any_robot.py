@@ -43,12 +43,22 @@ def robots() -> dict:
     return {name: resolve_robot(name) for name in ("ppp", "rrp", "rpr", "ur5", "panda")}
 
 
+_RUNS: dict = {}
+
+
+def _run(robots: dict, robot_name: str, name: str):
+    """The default derived run of ``name`` on a built-in robot, run once per module."""
+    if (robot_name, name) not in _RUNS:
+        _RUNS[robot_name, name] = experiments.run(name, robot=robots[robot_name], derive=True)
+    return _RUNS[robot_name, name]
+
+
 @pytest.mark.parametrize(("robot_name", "name"), _cases())
 def test_derived_setup_keeps_off_the_limits(robots, robot_name, name):
     """joint_limits="stop": no derived set-up touches a joint limit, and the nominal runs (all
     but the no-gravity variants, see ppp_pin.experiments.derived) stay within the efforts."""
     robot = robots[robot_name]
-    result = experiments.run(name, robot=robot, derive=True)
+    result = _run(robots, robot_name, name)
     assert result.sim.settings.joint_limits == "stop"
     assert result.sim.limit_events == ()
     q = result.sim.q
@@ -70,10 +80,10 @@ def _rest(result, rows: int = 100) -> np.ndarray:
 def test_joint_pd_steady_states(robots, robot_name):
     """PD + g reaches q_d; without g it settles where K_p (q_d − q*) = g(q*) (RNEA's g)."""
     robot = robots[robot_name]
-    with_g = experiments.run("joint_pd_gravity", robot=robot, derive=True)
+    with_g = _run(robots, robot_name, "joint_pd_gravity")
     q_d = np.asarray(with_g.config.q_d)
     np.testing.assert_allclose(_rest(with_g), q_d, atol=1e-6)
-    plain = experiments.run("joint_pd_no_gravity", robot=robot, derive=True)
+    plain = _run(robots, robot_name, "joint_pd_no_gravity")
     Kp = np.asarray(plain.summary()["controller"]["Kp"])
     q_star = _rest(plain)
     gravity = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q_star)
@@ -85,7 +95,7 @@ def test_joint_pd_steady_states(robots, robot_name):
 @pytest.mark.parametrize("robot_name", ["rrp", "rpr"])
 def test_compliance_contact_balance(robots, robot_name):
     """At rest in contact K_P (x_d − x_e) = K nᵀ(x_e − x_r) n (gains from NAME.json)."""
-    result = experiments.run("compliance_contact", robot=robots[robot_name])
+    result = _run(robots, robot_name, "compliance_contact")
     summary = result.summary()
     Kp = np.asarray(summary["controller"]["Kp"])
     env = summary["environment"]
@@ -104,7 +114,7 @@ def test_compliance_contact_balance(robots, robot_name):
 @pytest.mark.parametrize("robot_name", ["rrp", "rpr"])
 @pytest.mark.parametrize("name", ["force_control", "parallel_force_position"])
 def test_force_control_reaches_the_desired_force(robots, robot_name, name):
-    result = experiments.run(name, robot=robots[robot_name])
+    result = _run(robots, robot_name, name)
     f_d = np.asarray(result.config.f_d)
     n = np.asarray(result.summary()["environment"]["normal"])
     assert n @ f_d > 0.1
@@ -119,8 +129,7 @@ def test_equations_of_motion_in_the_log(robots, robot_name, name):
     """B(q_k) q̈_k + n(q_k, q̇_k) = τ_k − J_P(q_k)ᵀ h_e,k at rows in free motion and in contact
     (semi-implicit Euler: q̈_k = (q̇_{k+1} − q̇_k) / dt), B by CRBA, n by RNEA + damping."""
     robot = robots[robot_name]
-    result = experiments.run(name, robot=robot)
-    sim = result.sim
+    sim = _run(robots, robot_name, name).sim
     model, data = robot.model, robot.model.createData()
     contact = np.flatnonzero(np.linalg.norm(sim.h_e, axis=1) > 0)
     assert contact.size > 100
@@ -235,7 +244,7 @@ def test_adaptive_on_the_robots_own_regressor(robots, robot_name):
     """The kept columns span the full regressor (fresh samples: Y θ = Y_kept θ_base), and
     Slotine–Li's tracking error shrinks as the estimates adapt."""
     robot = robots[robot_name]
-    result = experiments.run("adaptive_ppp", robot=robot)
+    result = _run(robots, robot_name, "adaptive_ppp")
     adaptive = result.summary()["setup"]["adaptive"]
     columns, theta_base = adaptive["columns"], np.asarray(adaptive["theta_base"])
     theta = np.concatenate(
@@ -251,3 +260,35 @@ def test_adaptive_on_the_robots_own_regressor(robots, robot_name):
     error = np.abs(result.sim.signals["q_d"] - result.sim.q)
     last = result.sim.t >= result.sim.t[-1] - 2.0
     assert np.all(error[last].max(axis=0) < 0.5 * error.max(axis=0))
+
+
+def test_report_for_another_robot(tmp_path):
+    """``ppp-pin report --robot R``: sections 1-5 of R, its runs, checks from two derivations
+    (sympy, CRBA/RNEA, finite differences) and each run's theory, every one passing."""
+    from ppp_pin import report
+
+    outcome = report.build_report(
+        tmp_path, progress=False, robot="rpr", animate=False, workers=1,
+        names=["joint_pd_no_gravity", "compliance_contact", "force_control"],
+    )  # fmt: skip
+    checks = json.loads(outcome.verification.read_text())["checks"]
+    ids = {check["id"] for check in checks}
+    assert {"2/B-rnea", "2/B-sympy", "3.2/g-fd", "3.2/g-sympy", "3.1/C-sympy", "4/J_P-fd",
+            "5/B_A-sympy", "6/joint_pd_no_gravity", "11/compliance_contact",
+            "14/force_control", "eom/force_control"} <= ids  # fmt: skip
+    assert outcome.ok, [c for c in checks if c["status"] != "pass"]
+    page = outcome.index.read_text()
+    assert "compliance_contact" in page and "q1" in page
+
+
+def test_report_refuses_nothing_silently(tmp_path):
+    from ppp_pin import report
+
+    outcome = report.build_report(
+        tmp_path, progress=False, robot="ur5", animate=False, workers=1,
+        names=["joint_pd_gravity", "compliance_contact"],
+    )  # fmt: skip
+    assert outcome.ok
+    page = outcome.index.read_text()
+    assert "compliance_contact: not run on this robot" in page
+    assert not (tmp_path / "compliance_contact.json").exists()
