@@ -459,8 +459,9 @@ def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
 
     Y (Pinocchio's joint torque regressor, 10 parameters per body) is sampled at the box
     samples with random q̇_r, q̈_r. Kept: the columns that do not vanish (mean Y_i² above
-    1e-10 of the largest), and of those a linearly independent subset (greedy, strongest
-    first). The dropped dependent columns are combinations of the kept ones, so
+    1e-10 of the largest), and of those a linearly independent subset (QR with column
+    pivoting of the normalised columns, rank at 1e-6). The dropped dependent columns are
+    combinations of the kept ones, so
     Y θ = Y_kept θ_base with θ_base = least squares of Y_kept θ_base = Y θ (the base parameters
     the estimates can converge to; for an all-prismatic robot the masses themselves).
     ``span_residual`` is max |Y_kept θ_base − Y θ| over the samples [N or N m].
@@ -476,12 +477,12 @@ def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
     theta = PinocchioRegressor.all_parameters(robot)
     power = np.mean(Y**2, axis=0)
     columns = np.flatnonzero(power > 1e-10 * power.max())
-    kept: list[int] = []
-    for c in columns[np.argsort(-power[columns], kind="stable")]:
-        trial = Y[:, [*kept, c]] / np.sqrt(power[[*kept, c]])
-        if np.linalg.matrix_rank(trial, tol=1e-6 * np.sqrt(len(Y))) == len(kept) + 1:
-            kept.append(int(c))
-    kept.sort()
+    from scipy.linalg import qr
+
+    normalised = Y[:, columns] / np.sqrt(power[columns])
+    _, R, pivots = qr(normalised, mode="economic", pivoting=True)
+    rank = int(np.sum(np.abs(np.diag(R)) > 1e-6 * abs(R[0, 0])))
+    kept = sorted(int(c) for c in columns[pivots[:rank]])
     tau = Y @ theta
     theta_base = np.linalg.lstsq(Y[:, kept], tau, rcond=None)[0]
     return {
@@ -492,7 +493,9 @@ def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
     }
 
 
-def _joint_fields(robot: Robot, joint: Derivation, name: str) -> dict[str, Any]:
+def _joint_fields(
+    robot: Robot, joint: Derivation, name: str, adaptive: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Fields of the joint-space families (§6-8) of experiment ``name``."""
     half = 0.5 * joint.delta
     if name in ("joint_pd_gravity", "joint_pd_no_gravity"):
@@ -514,7 +517,7 @@ def _joint_fields(robot: Robot, joint: Derivation, name: str) -> dict[str, Any]:
             "Kp": OMEGA**2,
             "Kd": 2 * ZETA * OMEGA,
         }
-    adaptive = adaptive_parameters(robot, joint)
+    adaptive = adaptive or adaptive_parameters(robot, joint)
     return {
         "amplitude": _tuple(half),
         "offset": _tuple(joint.q_start + half),
@@ -662,9 +665,10 @@ def derived_config(
     fields = {**_common(robot, joint, ee), **_VARIANTS.get(name, {})}
     setup = joint.to_dict()
     if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
-        fields.update(_joint_fields(robot, joint, name))
-        if cls is AdaptiveOnRobot:
-            setup["adaptive"] = adaptive_parameters(robot, joint)
+        adaptive = adaptive_parameters(robot, joint) if cls is AdaptiveOnRobot else None
+        fields.update(_joint_fields(robot, joint, name, adaptive))
+        if adaptive is not None:
+            setup["adaptive"] = adaptive
     else:
         task = derive_task(robot, joint)
         setup["task"] = task.to_dict()
