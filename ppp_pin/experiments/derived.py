@@ -61,6 +61,15 @@ The rule (:func:`derive`), every number stated:
   x_0 + 0.5 Δx; §15 holds x_d = x_0 across n.
 - ``joint_limits="stop"`` (rigid end stops) and ``torque_limit=None`` (the URDF's effort
   limits; 0 or absent: no saturation).
+
+Which families run where (the built-in robots; tests/test_any_robot.py runs each): all 18
+(``joint_*``, ``adaptive_*``, ``operational_*``, ``compliance_*``, ``impedance_*``,
+``admittance_*``, ``force_control``, ``parallel_force_position``) on ``rrp``, ``rpr`` and on
+the PPP with ``derive=True`` (or its card path); the joint families and ``adaptive_*``
+(sections 6-8) on ``ur5`` and ``panda``, whose operational families are refused (nv = 6, 7:
+their pose-task experiments are ``ur5_*`` and ``panda_*``); ``link1dof`` is ``adaptive_1dof``'s
+own robot (its report set-up); on it (and any 1-joint robot) the joint families run, the
+adaptive family is refused (Pinocchio's regressor loses its size-1 axis in the law).
 """
 
 from __future__ import annotations
@@ -98,8 +107,12 @@ from ppp_pin.trajectory import CubicSpline, Sinusoid, Trajectory
 
 __all__ = [
     "Derivation",
+    "TaskDerivation",
+    "adaptive_parameters",
     "derive",
+    "derive_task",
     "derived_config",
+    "families",
 ]
 
 MARGIN = 0.15
@@ -472,7 +485,8 @@ def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
     for q in joint.samples:
         v = rng.uniform(-1.0, 1.0, robot.nv) * joint.delta
         a = rng.uniform(-1.0, 1.0, robot.nv) * joint.delta * 4.0
-        rows.append(np.asarray(pin.computeJointTorqueRegressor(robot.model, data, q, v, a)))
+        Y_k = pin.computeJointTorqueRegressor(robot.model, data, q, v, a)
+        rows.append(np.asarray(Y_k).reshape(robot.nv, -1))  # eigenpy drops a size-1 axis
     Y = np.concatenate(rows)
     theta = PinocchioRegressor.all_parameters(robot)
     power = np.mean(Y**2, axis=0)
@@ -665,6 +679,12 @@ def derived_config(
     fields = {**_common(robot, joint, ee), **_VARIANTS.get(name, {})}
     setup = joint.to_dict()
     if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
+        if cls is AdaptiveOnRobot and robot.nv == 1:
+            raise ExperimentError(
+                f"the adaptive family on robot {joint.robot!r} (nv = 1): Pinocchio's regressor "
+                "law needs nv >= 2 here; a 1-joint link is adaptive_1dof's own set-up "
+                "(ppp-pin run adaptive_1dof, the report's section 8)"
+            )
         adaptive = adaptive_parameters(robot, joint) if cls is AdaptiveOnRobot else None
         fields.update(_joint_fields(robot, joint, name, adaptive))
         if adaptive is not None:
