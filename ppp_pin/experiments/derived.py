@@ -453,7 +453,7 @@ class ParallelForcePositionOnRobot(OnRobot, ParallelForcePositionConfig):
     """§15 on a 3-DoF robot (module docstring)."""
 
 
-def _common(robot: Robot, joint: Derivation, ee: str | None) -> dict[str, Any]:
+def _common(joint: Derivation, ee: str | None) -> dict[str, Any]:
     return {
         "robot": joint.robot,
         "ee": ee,
@@ -556,16 +556,15 @@ def _task_fields(task: TaskDerivation, name: str) -> dict[str, Any]:
             "Kd": task.Kd_no_gravity if plain else task.Kd,
             "duration": task.settle,
         }
-    spline_axes = np.column_stack([x_0, task.x_mid, x_d])  # one row per axis
+    axes = np.column_stack([x_0, task.x_mid, x_d])  # one row of way points per axis
+    spline = {
+        "times": (0.0, 1.5, 3.0),
+        "x_waypoints": _tuple(axes[0]),
+        "y_waypoints": _tuple(axes[1]),
+        "z_waypoints": _tuple(axes[2]),
+    }
     if name == "operational_inverse_dynamics":
-        return {
-            "times": (0.0, 1.5, 3.0),
-            "x_waypoints": _tuple(spline_axes[0]),
-            "y_waypoints": _tuple(spline_axes[1]),
-            "z_waypoints": _tuple(spline_axes[2]),
-            "Kp": OMEGA**2,
-            "Kd": 2 * ZETA * OMEGA,
-        }
+        return {**spline, "Kp": OMEGA**2, "Kd": 2 * ZETA * OMEGA}
     free = name.endswith("_free")
     plane = {
         "x_0": _tuple(x_0),
@@ -581,13 +580,7 @@ def _task_fields(task: TaskDerivation, name: str) -> dict[str, Any]:
             "Kd": task.Kd,
             "duration": task.settle,
         }
-    spline = {
-        "times": (0.0, 1.5, 3.0),
-        "x_waypoints": _tuple(spline_axes[0]),
-        "y_waypoints": _tuple(spline_axes[1]),
-        "z_waypoints": _tuple(spline_axes[2]),
-        "duration": 4.0,
-    }
+    spline["duration"] = 4.0
     lam = task.lambda_max
     if name.startswith("impedance"):
         return {**plane, **spline, "Md": lam, "Kd": task.Kd, "Kp": task.Kp}
@@ -676,7 +669,7 @@ def derived_config(
             f"robot are: {', '.join(families())}"
         )
     joint = derive(robot, label)
-    fields = {**_common(robot, joint, ee), **_VARIANTS.get(name, {})}
+    fields = {**_common(joint, ee), **_VARIANTS.get(name, {})}
     setup = joint.to_dict()
     if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
         if cls is AdaptiveOnRobot and robot.nv == 1:
