@@ -76,17 +76,20 @@ def _parser() -> argparse.ArgumentParser:
         help="refuse a run estimated above SIZE, e.g. 512M or 8G (default 2G; see "
         "ppp_pin.resources)",
     )
+    _robot_options(run)
     report = commands.add_parser(
         "report", help="everything: all experiments, figures, verification table, one HTML page"
     )
     report.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     report.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _robot_options(report)
     view = commands.add_parser("view", help="play an experiment in the meshcat viewer")
     view.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
     view.add_argument("--html", metavar="FILE", help="write a standalone animated page instead")
     view.add_argument("--fps", type=float, default=30.0, help="frame rate [1/s] (default 30)")
     view.add_argument("--port", type=int, default=7000, help="first port to try (default 7000)")
     view.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    _robot_options(view)
     _analyze_parser(commands)
     _add_sweep_parsers(commands)
     return parser
@@ -335,24 +338,42 @@ def _cmd_urdf(card_path: str, output: str | None) -> int:
     return 0
 
 
+def _robot_choice(args: argparse.Namespace) -> dict[str, object]:
+    """``robot=``, ``ee=`` for :func:`ppp_pin.experiments.run` (checked; empty for the PPP)."""
+    if args.robot is None and args.ee is None:
+        return {}
+    robot = _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
+    return {"robot": robot if args.robot is None else args.robot, "ee": args.ee}
+
+
+def _robot_options_of(args: argparse.Namespace) -> dict[str, object]:
+    """``robot=``, ``ee=`` as given on the command line (names or paths, checked)."""
+    if args.robot is None and args.ee is None:
+        return {}
+    _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
+    return {"robot": args.robot, "ee": args.ee}
+
+
 def _cmd_run(
     names: Sequence[str],
     out: str,
     overrides: dict[str, object],
     plot: bool,
     max_memory: str | None = None,
+    choice: dict[str, object] | None = None,
 ) -> int:
     from ppp_pin import experiments, resources
 
     _check_names(names)
+    choice = choice or {}
     limit = None if max_memory is None else resources.parse_size(max_memory)
     steps = {}
     for name in names:  # every override and every run's size checked before running any
-        settings = experiments.config(name, **overrides)
+        settings = experiments.config(name, **choice, **overrides)
         steps[name] = resources.check_run(name, settings, limit).rows - 1
     for name in names:
         with resources.progress(name, steps[name]):
-            result = experiments.run(name, max_memory=limit, **overrides)
+            result = experiments.run(name, max_memory=limit, **choice, **overrides)
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
         _print_summary(result)
@@ -370,10 +391,10 @@ def _print_summary(result: object) -> None:
         print(f"ppp-pin: warning: {warning}", file=sys.stderr)
 
 
-def _cmd_report(out: str, progress: bool) -> int:
+def _cmd_report(out: str, progress: bool, choice: dict[str, object] | None = None) -> int:
     from ppp_pin import report
 
-    outcome = report.build_report(Path(out), progress=progress)
+    outcome = report.build_report(Path(out), progress=progress, **(choice or {}))  # type: ignore[arg-type]
     print(f"report: {outcome.index}")
     if not outcome.ok:
         print(f"ppp-pin: {outcome.failures} verification(s) failed", file=sys.stderr)
@@ -385,14 +406,15 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from ppp_pin import experiments, resources, viewer
 
     _check_names([args.name])
-    resources.check_fps(args.fps, experiments.config(args.name).dt)
+    choice = _robot_choice(args)
+    resources.check_fps(args.fps, experiments.config(args.name, **choice).dt)
     if not args.html:
         resources.check_port(args.port)
     if args.html:
-        path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps)
+        path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps, **choice)
         print(f"wrote {path}")
         return 0
-    viewer.play_experiment(args.name, fps=args.fps, port=args.port, loop=args.loop)
+    viewer.play_experiment(args.name, fps=args.fps, port=args.port, loop=args.loop, **choice)
     return 0
 
 
@@ -515,9 +537,10 @@ def _dispatch(argv: Sequence[str] | None) -> int:
                 _parse_overrides(args.set),
                 not args.no_plot,
                 args.max_memory,
+                _robot_choice(args),
             )
         if args.command == "report":
-            return _cmd_report(args.out, not args.no_progress)
+            return _cmd_report(args.out, not args.no_progress, _robot_options_of(args))
         if args.command == "view":
             return _cmd_view(args)
         if args.command == "analyze":
