@@ -29,7 +29,7 @@ import shutil
 import signal
 import tempfile
 import uuid
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -235,6 +235,16 @@ def write_text(target: Path, text: str) -> None:
     with staging(target.parent) as stage:
         staged = stage / target.name
         staged.write_text(text, encoding="utf-8")
+        publish_set(target.parent, stage, {target.name: staged})
+
+
+def write_with(target: Path, write: Callable[[Path], None]) -> None:
+    """``write(path)`` into a staged file, then published onto ``target`` atomically (e.g. a
+    figure's ``savefig``); no partial file remains on failure."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with staging(target.parent) as stage:
+        staged = stage / target.name
+        write(staged)
         publish_set(target.parent, stage, {target.name: staged})
 
 

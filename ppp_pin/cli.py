@@ -473,7 +473,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from ppp_pin import compare
-    from ppp_pin._files import publish, temporary_beside
+    from ppp_pin._files import write_with
 
     runs = compare.load(args.results)
     rows = compare.metric_table(runs)
@@ -481,12 +481,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     target = Path(args.output)
     if target.parent != Path() and not target.parent.is_dir():
         raise UsageError(f"-o {target}: the folder {target.parent} does not exist")
-    temporary = temporary_beside(target)
-    try:
-        compare.figure(runs, rows).savefig(temporary, format="png", dpi=100)
-        publish(temporary, target)
-    finally:
-        temporary.unlink(missing_ok=True)
+    figure = compare.figure(runs, rows)
+    write_with(target, lambda path: figure.savefig(path, format="png", dpi=100))
     print(f"wrote {target}")
     return 0
 

@@ -682,7 +682,7 @@ def _dask_workers(client: Any) -> int:
 
 def write(table: SweepTable, directory: str | os.PathLike[str]) -> dict[str, Path]:
     """Write the sweep's four files into ``directory``, each whole or not at all."""
-    from ppp_pin._files import output_directory, publish, temporary_beside, write_text
+    from ppp_pin._files import output_directory, write_text, write_with
 
     folder = output_directory(directory)
     paths = {file: folder / file for file in FILES}
@@ -690,12 +690,7 @@ def write(table: SweepTable, directory: str | os.PathLike[str]) -> dict[str, Pat
     write_text(paths["sweep.json"], json.dumps(table.summary(), indent=2, allow_nan=False) + "\n")
     for file, figure in (("sweep_overlay.png", overlay_figure(table)),
                          ("sweep_metrics.png", metrics_figure(table))):
-        temporary = temporary_beside(paths[file])
-        try:
-            figure.savefig(temporary, format="png", dpi=100)
-            publish(temporary, paths[file])
-        finally:
-            temporary.unlink(missing_ok=True)
+        write_with(paths[file], lambda path, f=figure: f.savefig(path, format="png", dpi=100))
     return paths
 
 

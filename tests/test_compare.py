@@ -42,6 +42,8 @@ def test_compare_prints_the_differences_of_the_json_metrics(saved, tmp_path, cap
     b = json.loads((saved / "stiff" / "joint_pd_gravity.json").read_text())["metrics"]
     checked = 0
     for key in a:
+        if isinstance(a[key], bool):  # a flag (settled), printed as it is
+            continue
         values = [(f"{key}[{i}]", x, y) for i, (x, y) in enumerate(zip(a[key], b[key]))] \
             if isinstance(a[key], list) else [(key, a[key], b[key])]
         for metric, x, y in values:
@@ -50,7 +52,8 @@ def test_compare_prints_the_differences_of_the_json_metrics(saved, tmp_path, cap
             assert second == pytest.approx(y, rel=1e-5, abs=1e-12)
             assert difference == pytest.approx(y - x, rel=1e-5, abs=1e-9)
             checked += 1
-    assert checked == len(table) >= 10
+    flags = sum(isinstance(value, bool) for value in a.values())
+    assert checked + flags == len(table) and checked >= 10
     assert any(float(row[2]) != 0.0 for row in table.values())  # Kp 100 vs 400 do differ
     assert figure.read_bytes()[:8] == PNG
 

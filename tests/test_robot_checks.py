@@ -246,3 +246,21 @@ def test_a_degenerate_cos_sin_pair_is_refused(continuous_pair):
         kinematics.forward(continuous, [0.0, 0.0])
     with pytest.raises(DimensionError, match="must hold 1 joint values"):
         configuration(continuous, [0.0, 0.0, 0.0])
+
+
+def test_a_joint_without_an_effort_limit_is_said_in_the_notes(tmp_path):
+    """effort 0 in a URDF means no limit: a run on the URDF's limits says which joints."""
+    from ppp_pin.experiments._base import saturation_notes
+    from ppp_pin.robot import urdf_path
+
+    text = urdf_path("ppp").read_text()
+    first = text.index('effort="')
+    end = text.index('"', first + len('effort="'))
+    unlimited = text[:first] + 'effort="0"' + text[end + 1 :]
+    path = tmp_path / "ppp_free_d1.urdf"
+    path.write_text(unlimited)
+    robot = load_robot(path)
+    sim = simulate(robot, lambda t, q, dq, h: np.zeros(3), np.zeros(3), duration=0.01)
+    notes = saturation_notes(sim)
+    assert any("no effort limit" in note and robot.joint_names[0] in note for note in notes)
+    assert not any(robot.joint_names[1] in note for note in notes if "effort" in note)

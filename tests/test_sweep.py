@@ -156,8 +156,9 @@ def test_files_hold_the_table(two_workers):
     with open(out / "sweep.csv", newline="") as stream:
         lines = list(csv.reader(stream))
     header, body = lines[0], lines[1:]
-    reference = _flat(experiments.run(NAME, Kp=100, Kd=20.0, q_d=[0.1, 0.1, 0.15],
-                                      duration=0.5).summary()["metrics"])
+    metrics = experiments.run(NAME, Kp=100, Kd=20.0, q_d=[0.1, 0.1, 0.15],
+                              duration=0.5).summary()["metrics"]
+    reference = _flat({k: v for k, v in metrics.items() if k != "settled"})  # a fixed column
     assert tuple(header) == FIXED + tuple(reference)
     assert len(body) == SIZE == math.prod(len(v) for v in GRID.values())
     first = dict(zip(header, body[0]))
@@ -177,7 +178,8 @@ def test_files_hold_the_table(two_workers):
     saved = sorted(p.name for p in (out / "runs").iterdir())
     assert saved == [row["variant"] for row in table.rows if row["status"] == "ok"]
     run = json.loads((out / "runs" / "v0000" / f"{NAME}.json").read_text())
-    assert _flat(run["metrics"]) == reference
+    assert _flat({k: v for k, v in run["metrics"].items() if k != "settled"}) == reference
+    assert run["metrics"]["settled"] == (first["settled"] == "True")
     assert not list(out.glob(".*.tmp"))
 
 

@@ -145,7 +145,7 @@ class PinocchioRegressor:
     ) -> np.ndarray:
         model = self.robot.model
         Y = pin.computeJointTorqueRegressor(model, self.robot.data, q, dq_r, ddq_r)
-        return np.asarray(Y)[:, self.columns]
+        return np.asarray(Y).reshape(self.robot.nv, -1)[:, self.columns]  # (10,) for nv = 1
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

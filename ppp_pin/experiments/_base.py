@@ -312,11 +312,19 @@ def elastic_plane(config: RunConfig) -> ElasticPlane:
 
 
 def saturation_notes(sim: SimulationResult) -> list[str]:
-    """What the saturation did, joint by joint, or nothing when the law never asked too much."""
-    if not sim.saturated:
-        return []
-    over = np.abs(sim.tau_command) > sim.torque_limit + 1e-12
+    """What the saturation did, joint by joint (nothing when the law never asked too much),
+    and which joints have no effort limit in the URDF (effort 0 or none given: no saturation)."""
     notes = []
+    if sim.settings.torque_limit is None:
+        free = [name for name, limit in zip(sim.joint_names, sim.torque_limit) if limit == np.inf]
+        if free:
+            notes.append(
+                f"no effort limit in the URDF for {', '.join(free)} (effort 0 or none given): "
+                "those joints are not saturated"
+            )
+    if not sim.saturated:
+        return notes
+    over = np.abs(sim.tau_command) > sim.torque_limit + 1e-12
     for j, name in enumerate(sim.joint_names):
         if over[:, j].any():
             peak = float(np.max(np.abs(sim.tau_command[:, j])))
