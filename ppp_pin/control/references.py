@@ -100,13 +100,26 @@ class ForceReference(_ForceFields):
         return super().__new__(cls, f, x_F, x)
 
 
+class _ByTime(dict):  # type: ignore[type-arg]
+    """References by sample time; a time that is not a sample time is evaluated on its own."""
+
+    def __init__(self, references: dict[float, Any], trajectory: Trajectory, kind: type) -> None:
+        super().__init__(references)
+        self.trajectory = trajectory
+        self.kind = kind
+
+    def __missing__(self, t: float) -> Any:
+        return self.kind(*self.trajectory(t))
+
+
 class SampledReference:
     """A trajectory sampled at a run's sample times, handing out one reference per sample.
 
     Built by a controller's ``reset(sample_times)``: :meth:`Trajectory.sample` evaluates the
     trajectory at every time at once; ``at(t)`` gives the reference of one of those times
     (any other time is evaluated on its own). ``table`` holds the sampled (position,
-    velocity, acceleration), (N, m) each, for the controller's logged signals.
+    velocity, acceleration), (N, m) each, for the controller's logged signals. A trajectory
+    that is constant over the run (a set point) gives the same reference object at every time.
 
     Args:
         trajectory: the reference trajectory, ``trajectory(t) -> (position, velocity,
@@ -127,26 +140,15 @@ class SampledReference:
             )
         self.trajectory = trajectory
         self.kind = kind
-        times = np.ravel(np.asarray(sample_times, dtype=float))
+        times = np.ravel(np.asarray(sample_times, dtype=float)).tolist()
         self.table = tuple(np.asarray(v, dtype=float) for v in trajectory.sample(times))
-        self._rows = {time: k for k, time in enumerate(times.tolist())}
         constant = all(bool((column == column[:1]).all()) for column in self.table)
-        if constant and len(times):
-            first = kind(*(column[0] for column in self.table))
-            rows = self._rows
-            self._references: list[Any] | None = None
-            self.at: Callable[[float], Any] = lambda t: (
-                first if t in rows else kind(*trajectory(t))
-            )
+        if constant and times:
+            references = dict.fromkeys(times, kind(*(column[0] for column in self.table)))
         else:
             # Rows of a sampled trajectory are finite and of one size: built as they are
             # (namedtuple's ``_make``), not checked again.
-            self._references = [kind._make(row) for row in zip(*self.table)]  # type: ignore[attr-defined]
-            self.at = self._lookup
-
-    def _lookup(self, t: float) -> Any:
-        row = self._rows.get(t)
-        if row is None:
-            return self.kind(*self.trajectory(t))
-        return self._references[row]  # type: ignore[index]
-
+            rows = (kind._make(row) for row in zip(*self.table))  # type: ignore[attr-defined]
+            references = dict(zip(times, rows))
+        #: ``at(t)``: the reference at time t [s].
+        self.at: Callable[[float], Any] = _ByTime(references, trajectory, kind).__getitem__
