@@ -392,3 +392,20 @@ def test_diagnostics_recorded_during_the_run_equal_their_recomputation(runs, nam
     for key in ("mu_min", "task_damping", "phi"):
         assert again[key].tobytes() == np.asarray(result.arrays[key]).tobytes(), key
     assert np.isfinite(again["mu_min"]).all() and len(again["mu_min"]) == len(result.sim.t)
+
+
+def test_changing_the_arm_rederives_its_start_and_way_points():
+    """``--set arm=panda`` on the UR5 experiment: q0 and the way points become the Panda's own
+    (defaults that depend on the arm follow it), the run stays inside the Panda's limits and
+    tracks as critically damped inverse dynamics does (error ~ sampling, far below 1 mrad)."""
+    from ppp_pin.experiments.arms import JOINT_WAYPOINTS, START
+
+    config = experiments.config("ur5_joint_inverse_dynamics", arm="panda")
+    assert config.q0 == START["panda"] and config.waypoints == JOINT_WAYPOINTS["panda"]
+    result = experiments.run("ur5_joint_inverse_dynamics", arm="panda", duration=2.5)
+    assert result.sim.q.shape[1] == 7 and not result.sim.limit_events
+    assert not result.sim.saturated
+    np.testing.assert_allclose(result.sim.q[0], START["panda"])
+    assert np.max(np.abs(result.sim.signals["q_d"] - result.sim.q)) < 1e-3
+    with pytest.raises(ExperimentError, match="q_posture"):  # a Panda-only field, named
+        experiments.config("panda_force_control", arm="ur5")

@@ -127,7 +127,7 @@ def config(
             robot but the experiment's own.
     """
     if _on_home(name, robot, ee, derive):
-        return apply_overrides(get(name).config(), overrides, name)
+        return apply_overrides(get(name).config(), overrides, name, get(name).configure)
     base, _ = _derived(name, robot, ee)
     return apply_overrides(base, overrides, name)
 
@@ -155,7 +155,7 @@ def run(
     """
     spec = get(name)
     if _on_home(name, robot, ee, derive):
-        chosen = apply_overrides(spec.config(), overrides, name)
+        chosen = apply_overrides(spec.config(), overrides, name, spec.configure)
         resources.check_run(name, chosen, max_memory)
         return spec.run(chosen)
     base, loaded = _derived(name, robot, ee)

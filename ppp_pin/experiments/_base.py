@@ -358,8 +358,18 @@ def _coerce(value: Any, default: Any) -> Any:
     return value
 
 
-def apply_overrides(config: RunConfig, overrides: Mapping[str, Any], name: str) -> RunConfig:
-    """``config`` with ``overrides`` replacing its fields; bad keys or values raise."""
+def apply_overrides(
+    config: RunConfig,
+    overrides: Mapping[str, Any],
+    name: str,
+    factory: Callable[..., RunConfig] | None = None,
+) -> RunConfig:
+    """``config`` with ``overrides`` replacing its fields; bad keys or values raise.
+
+    With ``factory`` (the experiment's ``configure``) the configuration is built anew from the
+    overrides, so that defaults which depend on other fields (an arm's start ``q0``) follow
+    them; ``config`` then only gives the fields' types.
+    """
     valid = {f.name: f for f in dataclasses.fields(config)}
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
@@ -373,6 +383,8 @@ def apply_overrides(config: RunConfig, overrides: Mapping[str, Any], name: str) 
         except ValueError as exc:
             raise ExperimentError(f"override {key}={value!r} for {name!r}: {exc}") from exc
     try:
+        if factory is not None:
+            return factory(**changes)
         return dataclasses.replace(config, **changes)
     except (ValueError, TypeError) as exc:
         raise ExperimentError(f"invalid override for {name!r}: {exc}") from exc

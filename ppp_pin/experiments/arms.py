@@ -123,6 +123,14 @@ ARMS: dict[str, Arm] = {
 UR5_Q0 = (0.3, -1.3, 1.7, -0.4, 1.57, 0.0)
 #: Panda start: tool tilted 0.6 rad from vertical (θ = 2.54), elbow at the side.
 PANDA_Q0 = (0.3, 0.0, 0.0, -2.0, 0.0, 2.6, -0.4)
+#: Each arm's start configuration [rad]: the default ``q0`` of its experiments.
+START = {"ur5": UR5_Q0, "panda": PANDA_Q0}
+#: Each arm's joint-space way points [rad] after q0 (``ur5_joint_inverse_dynamics``): ±0.3-0.5
+#: rad on every joint, inside the joint ranges.
+JOINT_WAYPOINTS = {
+    "ur5": ((0.7, -1.0, 1.3, -0.8, 1.2, 0.5), (0.0, -1.5, 2.0, -0.2, 1.9, -0.4)),
+    "panda": ((0.7, 0.3, 0.3, -1.6, 0.3, 3.0, 0.0), (0.0, -0.2, -0.3, -2.3, -0.3, 2.3, -0.7)),
+}
 #: Dimension of the pose task x = (p, φ): position [m] and ZYZ angles [rad].
 POSE = 6
 #: Panda posture of the null-space term: the start with the elbow swung by 0.5 rad (joints 1, 3).
@@ -142,7 +150,8 @@ class ArmConfig(RunConfig):
 
     Attributes:
         arm: ``"ur5"`` or ``"panda"``.
-        q0: start configuration [rad], (nv,).
+        q0: start configuration [rad], (nv,); None (the default) takes the arm's own start,
+            :data:`START` (so ``arm=panda`` alone is a valid override).
         torque_limit: None, the URDF effort limits (module docstring).
         singular_threshold: μ_0 of the damped inverse of J_A (module docstring).
         min_sin_theta: smallest |sin θ| a pose reference may reach (module docstring).
@@ -151,13 +160,15 @@ class ArmConfig(RunConfig):
     duration: float = 2.5
     torque_limit: float | None = None
     arm: str = "ur5"
-    q0: tuple[float, ...] = UR5_Q0
+    q0: tuple[float, ...] | None = None
     singular_threshold: float = 0.02
     min_sin_theta: float = 0.3
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_choice(self, "arm", sorted(ARMS))
+        if self.q0 is None:
+            object.__setattr__(self, "q0", START[self.arm])
         nv = self.nv
         if nv is not None:
             check_vector(self, "q0", nv)
@@ -192,22 +203,22 @@ class ArmConfig(RunConfig):
 class ArmJointInverseDynamicsConfig(ArmConfig):
     """§7's law on the UR5: cubic splines in joint space from q0 through ``waypoints``.
 
-    Waypoints (rad) at ``times`` (0, 1, 2) s after q0: ±0.3-0.5 rad on every joint, continuous
+    Waypoints (rad) at ``times`` (0, 1, 2) s after q0 (None: the arm's own,
+    :data:`JOINT_WAYPOINTS`): ±0.3-0.5 rad on every joint, continuous
     accelerations, zero end velocities. Gains K_p = 400 1/s², K_d = 40 1/s: each joint's error
     ë + K_d ė + K_p e = 0 is critically damped at 20 rad/s; the peak torques stay within the
     effort limits (gravity takes ≈ 26 N m of the shoulder's 150).
     """
 
     times: tuple[float, ...] = (0.0, 1.0, 2.0)
-    waypoints: tuple[tuple[float, ...], ...] = (
-        (0.7, -1.0, 1.3, -0.8, 1.2, 0.5),
-        (0.0, -1.5, 2.0, -0.2, 1.9, -0.4),
-    )
+    waypoints: tuple[tuple[float, ...], ...] | None = None
     Kp: float = 400.0
     Kd: float = 40.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.waypoints is None:
+            object.__setattr__(self, "waypoints", JOINT_WAYPOINTS[self.arm])
         if self.nv is not None:
             self._check_waypoints(self.nv)
             check_gains(self, "Kp", "Kd", size=self.nv)
@@ -297,7 +308,6 @@ class ArmForceConfig(ArmConfig):
 
     duration: float = 2.0
     arm: str = "panda"
-    q0: tuple[float, ...] = PANDA_Q0
     stiffness: float = 2000.0
     normal: tuple[float, ...] = (0.0, 0.0, -1.0)
     rest_position: tuple[float, ...] = (0.0, 0.0, 0.42)
@@ -635,7 +645,6 @@ EXPERIMENTS = (
         partial(
             ArmPoseConfig,
             arm="panda",
-            q0=PANDA_Q0,
             duration=3.0,
             times=(0.0, 1.0, 2.0),
             waypoints=(
