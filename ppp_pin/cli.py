@@ -377,6 +377,10 @@ def _cmd_run(
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
         _print_summary(result)
+        if not choice:
+            from ppp_pin import theory
+
+            print(f"  {theory.beside(result, overrides).line()}")
     return 0
 
 

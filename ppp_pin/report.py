@@ -411,6 +411,9 @@ def _experiment_html(result: Any, animate: bool) -> str:
                 "limits",
             )
         )
+    from ppp_pin import theory
+
+    parts.append(theory.html(result))
     if animate:
         parts.append(
             f'<iframe class="animation" data-src="{ANIMATIONS_DIR}/{_e(name)}.html" '

@@ -1,0 +1,123 @@
+"""The closed-loop theory beside a run: what ``ppp-pin run`` prints and the report page shows.
+
+For a run of a report experiment with the report's robot, :func:`beside` analyses the same
+configuration (:func:`ppp_pin.analysis.analyze`: equilibrium, linearised loop, modes) and
+compares it with the run (:func:`ppp_pin.analysis.compare`: predicted vs measured 2 % settling
+time and overshoot, final state vs equilibrium, verdict). :func:`html` renders that as a table
+and the pole plot (s-plane and the sampled loop's z-plane with the unit circle) for the page.
+A run on a robot of its own (``setup`` derived from the robot) or an experiment the analysis
+does not cover gets no theory; an analysis that fails says why instead.
+"""
+
+from __future__ import annotations
+
+import html as html_escape
+import io
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ppp_pin.errors import PppPinError
+
+__all__ = ["Beside", "beside", "html"]
+
+
+@dataclass(frozen=True)
+class Beside:
+    """The analysis of a run's configuration and its comparison with the run.
+
+    Attributes:
+        analysis: the :class:`~ppp_pin.analysis.Analysis`, or None when there is none.
+        comparison: the :class:`~ppp_pin.analysis.Comparison`, or None.
+        reason: why there is no analysis (None when there is one).
+    """
+
+    analysis: Any
+    comparison: Any
+    reason: str | None = None
+
+    def line(self) -> str:
+        """One line for ``ppp-pin run``."""
+        if self.comparison is None:
+            return f"theory: {self.reason}"
+        return f"theory: {self.comparison.summary()}"
+
+
+def beside(result: Any, overrides: Mapping[str, Any] | None = None) -> Beside:
+    """The theory of ``result``'s configuration beside the run (an ExperimentResult).
+
+    ``overrides`` are the configuration overrides the run was made with (the analysis builds
+    the same loop from them).
+    """
+    from ppp_pin import analysis
+
+    name = result.name
+    if getattr(result, "setup", None) is not None:
+        return Beside(None, None, "none for a set-up derived from another robot (not yet)")
+    if name not in analysis.analysable():
+        return Beside(None, None, f"no analysis of {name!r}")
+    try:
+        found = analysis.analyze(name, **dict(overrides or {}))
+        return Beside(found, analysis.compare(found, result))
+    except (PppPinError, ValueError, ArithmeticError) as exc:
+        return Beside(None, None, f"the analysis failed: {exc}")
+
+
+def _pole_svg(found: Any, prefix: str) -> str:
+    """The pole plot as an inline SVG element (text kept as text), its element ids prefixed
+    with ``prefix`` so that several plots on one page keep their ids unique."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    from ppp_pin.analysis_plot import pole_plot
+
+    figure = Figure(figsize=(7.0, 3.0), layout="constrained")
+    pole_plot(found, figure.subplots(1, 2))
+    stream = io.StringIO()
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        figure.savefig(stream, format="svg")
+    text = stream.getvalue()
+    text = text[text.index("<svg") :]
+    for before, after in (('id="', f'id="{prefix}-'), ("url(#", f"url(#{prefix}-"),
+                          ('href="#', f'href="#{prefix}-')):  # fmt: skip
+        text = text.replace(before, after)
+    return text
+
+
+def _number(value: Any, unit: str = "") -> str:
+    if value is None:
+        return "—"
+    return f"{float(value):.6g}{unit}"
+
+
+def html(result: Any, overrides: Mapping[str, Any] | None = None) -> str:
+    """The theory beside ``result`` for the report page: a table (predicted vs measured) and
+    the pole plot, or a line saying why there is none."""
+    found = beside(result, overrides)
+    if found.comparison is None:
+        return f'<p class="theory">Closed-loop theory: {html_escape.escape(found.reason or "")}</p>'
+    c, a = found.comparison, found.analysis
+    rows = [
+        ("2 % settling time [s]", _number(c.predicted_settling_time),
+         _number(c.measured_settling_time)),
+        ("overshoot [%]", _number(c.predicted_overshoot), _number(c.measured_overshoot)),
+        ("final state vs equilibrium", "0", _number(c.equilibrium_gap)),
+        ("spectral radius of the sampled loop", _number(a.spectral_radius), "—"),
+        ("largest stable dt [s]", _number(a.max_stable_dt), _number(a.loop.dt)),
+    ]  # fmt: skip
+    body = "".join(
+        f"<tr><td>{html_escape.escape(label)}</td><td>{predicted}</td><td>{measured}</td></tr>"
+        for label, predicted, measured in rows
+    )
+    notes = "".join(f"<li>{html_escape.escape(note)}</li>" for note in a.notes)
+    return (
+        '<div class="theory"><p>Closed-loop theory (<code>ppp-pin analyze '
+        f"{html_escape.escape(result.name)}</code>): verdict "
+        f"<strong>{html_escape.escape(c.verdict)}</strong></p>"
+        "<table><tr><th>quantity</th><th>predicted</th><th>measured / used</th></tr>"
+        f"{body}</table>"
+        f'<figure class="poles" aria-label="poles of {html_escape.escape(result.name)}">'
+        f"{_pole_svg(a, 'poles-' + result.name)}</figure>"
+        + (f"<ul>{notes}</ul>" if notes else "")
+        + "</div>"
+    )
