@@ -17,6 +17,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ppp_pin.errors import PppPinError
 
 __all__ = ["Beside", "beside", "html"]
@@ -57,8 +59,11 @@ def beside(result: Any, overrides: Mapping[str, Any] | None = None) -> Beside:
     if name not in analysis.analysable():
         return Beside(None, None, f"no analysis of {name!r}")
     try:
-        found = analysis.analyze(name, **dict(overrides or {}))
-        return Beside(found, analysis.compare(found, result))
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            found = analysis.analyze(name, **dict(overrides or {}))
+            return Beside(found, analysis.compare(found, result))
+    except FloatingPointError as exc:  # e.g. the sampled linear loop grows without bound
+        return Beside(None, None, f"the linear prediction is not finite ({exc})")
     except (PppPinError, ValueError, ArithmeticError) as exc:
         return Beside(None, None, f"the analysis failed: {exc}")
 
