@@ -211,6 +211,7 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "the product of every --set; --random draws --samples uniform values per grid point.",
     )
     sweep.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    _robot_options(sweep)
     sweep.add_argument(
         "--set", action="append", default=[], metavar="KEY=V1,V2,...",
         help="a swept key and its values (repeatable; the grid is the product)",
@@ -443,6 +444,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     random = {
         key: sweep.parse_range(text) for key, text in _sweep_keys(args.random, "--random").items()
     }
+    for key, value in _robot_options_of(args).items():  # the robot: a key of every variant
+        if value is not None:
+            if key in grid:
+                raise UsageError(f"--{key} and --set {key}=... both give the {key}")
+            grid[key] = [value]
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     out = args.out or str(Path(DEFAULT_OUT) / f"sweep-{args.name}")

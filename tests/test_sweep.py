@@ -232,11 +232,14 @@ def test_refused_sweeps_exit_2_before_anything_runs(tmp_path, monkeypatch, capsy
     assert calls == [] and not out.exists()
 
 
-def test_robot_is_not_accepted_yet(capsys):
-    with pytest.raises(SystemExit) as raised:
-        main(["sweep", NAME, "--set", "Kp=1", "--robot", "ur5"])
-    assert raised.value.code == 2
-    assert "unrecognized arguments: --robot" in capsys.readouterr().err
+def test_a_robot_the_family_does_not_fit_is_refused_before_anything_runs(tmp_path, capsys):
+    """Operational families need 3 joints: on the UR5 the sweep is refused (exit 2), naming
+    why, before any variant runs or any file is written."""
+    out = tmp_path / "refused"
+    command = ["sweep", "operational_pd_gravity", "--set", "Kp=100,200", "--robot", "ur5",
+               "--workers", "1", "--out", str(out)]  # fmt: skip
+    assert main(command) == 2
+    assert "refused" in capsys.readouterr().err and not out.exists()
 
 
 def test_cli_writes_the_files_and_reports_failures(tmp_path, capsys):
@@ -356,3 +359,21 @@ def test_python_api_refuses_bad_sweeps(kwargs, message, tmp_path, monkeypatch):
     with pytest.raises(ExperimentError, match=message):
         sweep.sweep(NAME, workers=1, out=tmp_path / "never", **kwargs)
     assert calls == [] and not (tmp_path / "never").exists()
+
+
+def test_a_sweep_on_another_robot_runs_its_derived_set_up(tmp_path):
+    """``--robot rrp``: every variant runs on the RRP (its derived set-up); its rows equal the
+    direct runs on that robot."""
+    table = experiments.sweep(
+        "joint_pd_gravity", grid={"robot": ["rrp"], "Kp": [200.0, 400.0]}, workers=1
+    )
+    assert [row["status"] for row in table.rows] == ["ok", "ok"]
+    for row in table.rows:
+        direct = experiments.run("joint_pd_gravity", robot="rrp", Kp=row["Kp"]).summary()
+        assert direct["robot"] != "ppp"
+        assert row["final_error_norm"] == direct["metrics"]["final_error_norm"]
+    out = tmp_path / "s"
+    assert main(["sweep", "joint_pd_gravity", "--robot", "rrp", "--set", "Kp=200,400",
+                 "--workers", "1", "--out", str(out)]) == 0  # fmt: skip
+    header, first = (out / "sweep.csv").read_text().splitlines()[:2]
+    assert "robot" in header.split(",") and "rrp" in first

@@ -44,6 +44,7 @@ __all__ = [
     "names",
     "run",
     "specs",
+    "sweep",
 ]
 
 #: Every experiment by name, in report order.
@@ -163,3 +164,13 @@ def run(
     resources.check_run(name, chosen, max_memory)
     family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
     return family.runner(spec, chosen, loaded)  # type: ignore[call-arg]
+
+
+def sweep(name: str, **options: Any) -> Any:
+    """Run experiment ``name`` over a grid (and random samples) of its overrides:
+    :func:`ppp_pin.sweep.sweep` (``grid={KEY: [values]}``, ``random=``, ``samples=``,
+    ``workers=``, ``client=``, ``out=``, ...; a ``robot`` key of the grid runs the variants on
+    that robot). Returns the :class:`ppp_pin.sweep.SweepTable`."""
+    from ppp_pin.sweep import sweep as run_sweep
+
+    return run_sweep(name, **options)
