@@ -39,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
         "show", help="every settable key of an experiment, its default, unit and meaning"
     )
     show.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    _robot_options(show)
     model = commands.add_parser(
         "model", help="report sections 1-5: kinematics, energies, B, C, g, tau, B_A, g_A"
     )
@@ -289,11 +290,11 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_show(name: str) -> int:
+def _cmd_show(args: argparse.Namespace) -> int:
     from ppp_pin import experiments_help
 
-    _check_names([name])
-    print(experiments_help.render(name))
+    _check_names([args.name])
+    print(experiments_help.render(args.name, **_robot_options_of(args)))
     return 0
 
 
@@ -529,7 +530,7 @@ def _dispatch(argv: Sequence[str] | None) -> int:
         if args.command == "list":
             return _cmd_list(args)
         if args.command == "show":
-            return _cmd_show(args.name)
+            return _cmd_show(args)
         if args.command == "model":
             return _cmd_model(args)
         if args.command == "robots":

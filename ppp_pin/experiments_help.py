@@ -21,6 +21,11 @@ __all__ = ["BY_CONFIG", "FIELDS", "FieldHelp", "describe", "render"]
 
 #: field name -> (unit, meaning), for every field of every experiment's configuration.
 FIELDS: dict[str, tuple[str, str]] = {
+    # the fields every set-up derived for another robot adds (experiments._base.OnRobot)
+    "robot": ("-", "the robot the set-up was derived for (a built-in name, URDF or card path)"),
+    "ee": ("-", "its end-effector frame (null: the robot's default)"),
+    "q_start": ("m or rad", "start configuration q_s of the derived set-up, one value per joint"),
+    "setup": ("-", "the numbers of the derivation rule, as written to NAME.json"),
     "duration": ("s", "simulated time"),
     "dt": ("s", "fixed step of the simulation and of the digital controller"),
     "integrator": ("-", '"euler" (semi-implicit Euler) or "rk4"'),
@@ -90,6 +95,11 @@ _INNER_LOOP = {
 #: Configuration class name -> {field: (unit, meaning)} where it differs from :data:`FIELDS`.
 BY_CONFIG: dict[str, dict[str, tuple[str, str]]] = {
     "JointInverseDynamicsConfig": _ACCELERATION,
+    "JointInverseDynamicsOnRobot": {
+        **_ACCELERATION,
+        "waypoints": ("m or rad", "joint waypoints of the derived spline, one row per time"),
+    },
+    "OperationalInverseDynamicsOnRobot": _ACCELERATION,
     "OperationalInverseDynamicsConfig": _ACCELERATION,
     "ArmPoseConfig": _ACCELERATION,
     "ArmJointInverseDynamicsConfig": {
@@ -150,15 +160,17 @@ def _json(value: Any) -> str:
         return repr(value)
 
 
-def describe(name: str) -> list[FieldHelp]:
-    """Every settable key of experiment ``name`` with its default, unit and meaning.
+def describe(name: str, **robot: Any) -> list[FieldHelp]:
+    """Every settable key of experiment ``name`` with its default, unit and meaning;
+    ``robot=``, ``ee=`` as :func:`ppp_pin.experiments.config` (the defaults derived for it).
 
     Raises:
-        ExperimentError: an unknown experiment (the message lists the valid names).
+        ExperimentError: an unknown experiment (the message lists the valid names), or a
+            robot its family does not fit.
     """
     from ppp_pin import experiments
 
-    config = experiments.config(name)
+    config = experiments.config(name, **robot)
     cls = type(config).__name__
     out = []
     for field in dataclasses.fields(config):
@@ -167,13 +179,13 @@ def describe(name: str) -> list[FieldHelp]:
     return out
 
 
-def render(name: str) -> str:
+def render(name: str, **robot: Any) -> str:
     """:func:`describe` as an aligned text table, headed by the experiment's title."""
     from ppp_pin import experiments
     from ppp_pin.plotting import LAST_REPORT_SECTION
 
     spec = experiments.get(name)
-    rows = describe(name)
+    rows = describe(name, **robot)
     if not rows:
         raise ExperimentError(f"experiment {name!r} has no settable keys")
     key_width = max(len(r.name) for r in rows)

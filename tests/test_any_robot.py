@@ -298,3 +298,19 @@ def test_report_refuses_nothing_silently(tmp_path):
     page = outcome.index.read_text()
     assert "compliance_contact: not run on this robot" in page
     assert not (tmp_path / "compliance_contact.json").exists()
+
+
+def test_show_lists_the_keys_of_the_set_up_derived_for_a_robot(capsys):
+    """``ppp-pin show NAME --robot rrp``: every key of the derived configuration, with the
+    derived defaults (the start q_s inside the RRP's joint box) and their units."""
+    import dataclasses
+
+    from ppp_pin.cli import main
+
+    assert main(["show", "joint_pd_gravity", "--robot", "rrp"]) == 0
+    out = capsys.readouterr().out
+    config = experiments.config("joint_pd_gravity", robot="rrp")
+    for field in dataclasses.fields(config):
+        assert f"\n{field.name} " in out, field.name
+    assert '"rrp"' in out
+    assert main(["show", "operational_pd_gravity", "--robot", "ur5"]) == 2  # does not fit
