@@ -73,7 +73,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin.control.adaptive import SlotineLi
-from ppp_pin.control.interaction import Admittance, Compliance, ForceControl, Impedance
+from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
 from ppp_pin.control.references import ForceReference, JointReference, TaskReference
@@ -1114,7 +1114,6 @@ def _joint_loop(config: Any) -> ClosedLoop:
     from ppp_pin.experiments.joint import (
         JointInverseDynamicsConfig,
         JointPDSineConfig,
-        scaled_masses,
     )
     from ppp_pin.robot import load_robot
     from ppp_pin.trajectory import CubicSpline
@@ -1122,9 +1121,8 @@ def _joint_loop(config: Any) -> ClosedLoop:
     robot = load_robot()
     notes: list[str] = []
     frequency = None
+    law = config.law(robot)
     if isinstance(config, JointInverseDynamicsConfig):
-        model = robot if config.mass_scale == 1.0 else scaled_masses(robot, config.mass_scale)
-        law = JointInverseDynamics(model=model, Kp=config.Kp, Kd=config.Kd)
         reference = CubicSpline.per_axis(
             config.times, config.qk1, config.qk2, config.qk3, velocities=config.velocities
         )
@@ -1132,12 +1130,6 @@ def _joint_loop(config: Any) -> ClosedLoop:
         notes.append("error dynamics (exact model): e'' + Kd e' + Kp e = 0, e = q_d - q")
         q0 = reference(config.times[0])[0]
     else:
-        law = JointPD(
-            model=robot,
-            Kp=config.Kp,
-            Kd=config.Kd,
-            gravity_compensation=config.gravity_compensation,
-        )
         if isinstance(config, JointPDSineConfig):
             frequency = config.omega
             q_d = np.zeros(robot.nv)
@@ -1195,16 +1187,10 @@ def _operational_loop(config: Any) -> ClosedLoop:
     from ppp_pin.trajectory import CubicSpline
 
     robot = load_robot()
+    law = config.law(robot)
     if isinstance(config, OperationalPDConfig):
-        law: Any = OperationalPD(
-            model=robot,
-            Kp=config.Kp,
-            Kd=config.Kd,
-            gravity_compensation=config.gravity_compensation,
-        )
         x_d, moving, x_0 = np.asarray(config.x_d, float), None, config.x_0
     else:
-        law = OperationalInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
         reference = CubicSpline.per_axis(
             config.times,
             config.x_waypoints,
@@ -1227,20 +1213,11 @@ def _interaction_loop(config: Any) -> ClosedLoop:
     robot = load_robot()
     environment = config.environment()
     q0 = start_configuration(robot, config.x_0)
+    law = config.law(robot)
     if isinstance(config, module.ComplianceConfig):
-        law: Any = Compliance(model=robot, Kp=config.Kp, Kd=config.Kd)
         return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
     if isinstance(config, module.ForceControlConfig):
-        parallel = isinstance(config, module.ParallelForcePositionConfig)
-        law = ForceControl(
-            model=robot,
-            Md=config.Md,
-            Kd=config.Kd,
-            Kp=config.Kp,
-            Kf=config.Kf,
-            Ki=config.Ki,
-            parallel=parallel,
-        )
+        parallel = law.parallel
         f_d = np.asarray(config.f_d, float)
         x_e0 = RobotState(robot, q0).position
         h0 = environment.force(x_e0)
@@ -1273,12 +1250,6 @@ def _interaction_loop(config: Any) -> ClosedLoop:
         return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0, time_varying=moving)
     reference = config.reference()
     x_d, moving = _final_set_point(reference, config.duration)
-    if isinstance(config, module.AdmittanceConfig):
-        law = Admittance(
-            model=robot, Mt=config.Mt, Kdt=config.Kdt, Kpt=config.Kpt, Kp=config.Kp, Kd=config.Kd
-        )
-    else:
-        law = Impedance(model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp)
     return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
 
 
@@ -1286,7 +1257,7 @@ def _arm_joint_loop(config: Any) -> ClosedLoop:
     from ppp_pin.experiments.arms import load_arm
 
     robot = load_arm(config.arm)
-    law = JointInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+    law = config.law(robot)
     q_d = np.asarray(config.waypoints[-1], float)
     moving = (
         f"time-varying reference (a joint spline until t = {config.times[-1]:g} s): the loop is "
@@ -1296,48 +1267,18 @@ def _arm_joint_loop(config: Any) -> ClosedLoop:
 
 
 def _arm_pose_loop(config: Any) -> ClosedLoop:
-    from ppp_pin.control.redundancy import Redundancy
     from ppp_pin.experiments import arms
 
     robot = load_arm_robot(config.arm)
     q0 = np.asarray(config.q0, float)
-    posture = getattr(config, "q_posture", None)
-    redundancy = Redundancy(
-        singular_threshold=config.singular_threshold,
-        q_posture=posture,
-        K_null=getattr(config, "K_null", 0.0) if posture is not None else 0.0,
-        D_null=getattr(config, "D_null", 0.0) if posture is not None else 0.0,
-    )
+    law = config.law(robot, config.redundancy())
     environment = config.environment() if hasattr(config, "environment") else None
     if isinstance(config, arms.ArmForceConfig):
-        law: Any = ForceControl(
-            model=robot,
-            Md=config.Md,
-            Kd=config.Kd,
-            Kp=config.Kp,
-            Kf=config.Kf,
-            Ki=config.Ki,
-            task="pose",
-            redundancy=redundancy,
-        )
         f_d = np.concatenate([config.f_d * environment.n, np.zeros(3)])
         start = RobotState(robot, q0)
         h0 = _task_vector(environment.force(start.position), 6)
         x_I0 = start.task_pose("pose") - law.Kf @ (f_d - h0)
         return ClosedLoop(robot, law, None, q0, environment, f_d=f_d, x_I0=x_I0)
-    if isinstance(config, arms.ArmImpedanceConfig):
-        law = Impedance(
-            model=robot,
-            Md=config.Md,
-            Kd=config.Kd,
-            Kp=config.Kp,
-            task="pose",
-            redundancy=redundancy,
-        )
-    else:
-        law = OperationalInverseDynamics(
-            model=robot, Kp=config.Kp, Kd=config.Kd, task="pose", redundancy=redundancy
-        )
     x_d = np.asarray(config.waypoints[-1], float)
     moving = (
         f"time-varying reference (a pose spline until t = {config.times[-1]:g} s): the loop is "

@@ -198,6 +198,16 @@ class ArmConfig(RunConfig):
         check_vector(self, "q_posture", nv, optional=True)
         check_gains(self, "K_null", "D_null", size=nv)
 
+    def redundancy(self, kind: type[Redundancy] = Redundancy) -> Redundancy:
+        """How the laws invert J_A (μ_0 = ``singular_threshold``) and, where the configuration
+        has a ``q_posture``, the null-space posture term; ``kind`` a Redundancy class."""
+        posture = getattr(self, "q_posture", None)
+        return kind(
+            singular_threshold=self.singular_threshold,
+            q_posture=posture,
+            K_null=getattr(self, "K_null", 0.0) if posture is not None else 0.0,
+            D_null=getattr(self, "D_null", 0.0) if posture is not None else 0.0,
+        )
 
 @dataclass(frozen=True)
 class ArmJointInverseDynamicsConfig(ArmConfig):
@@ -223,6 +233,9 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
             self._check_waypoints(self.nv)
             check_gains(self, "Kp", "Kd", size=self.nv)
 
+    def law(self, robot: Robot) -> JointInverseDynamics:
+        """§7's law on the arm."""
+        return JointInverseDynamics(model=robot, Kp=self.Kp, Kd=self.Kd)
 
 @dataclass(frozen=True)
 class ArmPoseConfig(ArmConfig):
@@ -259,6 +272,11 @@ class ArmPoseConfig(ArmConfig):
         check_gains(self, "Kp", "Kd", size=POSE)
         self._check_posture()
 
+    def law(self, robot: Robot, redundancy: Redundancy) -> OperationalInverseDynamics:
+        """§10's law on the arm's pose task, J_A inverted as ``redundancy`` says."""
+        return OperationalInverseDynamics(
+            model=robot, Kp=self.Kp, Kd=self.Kd, task="pose", redundancy=redundancy
+        )
 
 @dataclass(frozen=True)
 class ArmImpedanceConfig(ArmPoseConfig):
@@ -291,6 +309,11 @@ class ArmImpedanceConfig(ArmPoseConfig):
     def environment(self) -> ElasticPlane:
         return elastic_plane(self)
 
+    def law(self, robot: Robot, redundancy: Redundancy) -> Impedance:
+        """§12's impedance law on the arm's pose task."""
+        return Impedance(
+            model=robot, Md=self.Md, Kd=self.Kd, Kp=self.Kp, task="pose", redundancy=redundancy
+        )
 
 @dataclass(frozen=True)
 class ArmForceConfig(ArmConfig):
@@ -331,6 +354,18 @@ class ArmForceConfig(ArmConfig):
     def environment(self) -> ElasticPlane:
         return elastic_plane(self)
 
+    def law(self, robot: Robot, redundancy: Redundancy) -> ForceControl:
+        """§14's force control on the arm's pose task."""
+        return ForceControl(
+            model=robot,
+            Md=self.Md,
+            Kd=self.Kd,
+            Kp=self.Kp,
+            Kf=self.Kf,
+            Ki=self.Ki,
+            task="pose",
+            redundancy=redundancy,
+        )
 
 # --- helpers ---------------------------------------------------------------------------------
 
@@ -364,13 +399,8 @@ class _RecordingRedundancy(Redundancy):
 
 
 def _redundancy(config: ArmConfig) -> Redundancy:
-    posture = getattr(config, "q_posture", None)
-    return _RecordingRedundancy(
-        singular_threshold=config.singular_threshold,
-        q_posture=posture,
-        K_null=getattr(config, "K_null", 0.0) if posture is not None else 0.0,
-        D_null=getattr(config, "D_null", 0.0) if posture is not None else 0.0,
-    )
+    """The configuration's redundancy, recording (μ_min, δ²) as the law computes them."""
+    return config.redundancy(_RecordingRedundancy)
 
 
 def _pose_reference(robot: Robot, config: ArmPoseConfig, q0: np.ndarray) -> CubicSpline:
@@ -511,7 +541,7 @@ def _pose_run_outputs(
 def _joint(spec: ExperimentSpec, config: ArmJointInverseDynamicsConfig) -> ExperimentResult:
     robot = load_arm(config.arm)
     q0 = _q0(robot, config)
-    law = JointInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+    law = config.law(robot)
     points = np.asarray(config.waypoints, dtype=float).reshape(-1, robot.nv)
     reference = CubicSpline(times=config.times, waypoints=(tuple(q0), *map(tuple, points)))
     sim = simulate(
@@ -533,9 +563,7 @@ def _operational(spec: ExperimentSpec, config: ArmPoseConfig) -> ExperimentResul
     robot = load_arm(config.arm)
     q0 = _q0(robot, config)
     redundancy = _redundancy(config)
-    law = OperationalInverseDynamics(
-        model=robot, Kp=config.Kp, Kd=config.Kd, task="pose", redundancy=redundancy
-    )
+    law = config.law(robot, redundancy)
     reference = _pose_reference(robot, config, q0)
     controller = TaskTracking(law=law, reference=reference)
     sim = simulate(robot, controller, q0, settings=config)
@@ -557,9 +585,7 @@ def _impedance(spec: ExperimentSpec, config: ArmImpedanceConfig) -> ExperimentRe
     q0 = _q0(robot, config)
     redundancy = _redundancy(config)
     environment = config.environment()
-    law = Impedance(
-        model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp, task="pose", redundancy=redundancy
-    )
+    law = config.law(robot, redundancy)
     reference = _pose_reference(robot, config, q0)
     controller = TaskTracking(law=law, reference=reference)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
@@ -587,16 +613,7 @@ def _force(spec: ExperimentSpec, config: ArmForceConfig) -> ExperimentResult:
     q0 = _q0(robot, config)
     redundancy = _redundancy(config)
     environment = config.environment()
-    law = ForceControl(
-        model=robot,
-        Md=config.Md,
-        Kd=config.Kd,
-        Kp=config.Kp,
-        Kf=config.Kf,
-        Ki=config.Ki,
-        task="pose",
-        redundancy=redundancy,
-    )
+    law = config.law(robot, redundancy)
     n = environment.n
     f_d = np.concatenate([config.f_d * n, np.zeros(3)])
     controller = ForceController(law=law, f_d=Constant(tuple(f_d)))

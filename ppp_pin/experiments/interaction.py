@@ -137,6 +137,9 @@ class ComplianceConfig(ContactConfig):
         check_vector(self, "x_d", TASK)
         check_gains(self, "Kp", "Kd", size=TASK)
 
+    def law(self, robot: Robot) -> Compliance:
+        """§11's compliance law on ``robot``."""
+        return Compliance(model=robot, Kp=self.Kp, Kd=self.Kd)
 
 @dataclass(frozen=True)
 class _SplineReference:
@@ -190,6 +193,9 @@ class ImpedanceConfig(_SplineReference, ContactConfig):
         self._check_reference()
         check_gains(self, "Md", "Kd", "Kp", size=TASK, positive=("Md",))
 
+    def law(self, robot: Robot) -> Impedance:
+        """§12's impedance law on ``robot``."""
+        return Impedance(model=robot, Md=self.Md, Kd=self.Kd, Kp=self.Kp)
 
 @dataclass(frozen=True)
 class AdmittanceConfig(_SplineReference, ContactConfig):
@@ -217,6 +223,11 @@ class AdmittanceConfig(_SplineReference, ContactConfig):
         self._check_reference()
         check_gains(self, "Mt", "Kdt", "Kpt", "Kp", "Kd", size=TASK, positive=("Mt",))
 
+    def law(self, robot: Robot) -> Admittance:
+        """§13's admittance law (compliant frame and motion loop) on ``robot``."""
+        return Admittance(
+            model=robot, Mt=self.Mt, Kdt=self.Kdt, Kpt=self.Kpt, Kp=self.Kp, Kd=self.Kd
+        )
 
 @dataclass(frozen=True)
 class ForceControlConfig(ContactConfig):
@@ -249,6 +260,18 @@ class ForceControlConfig(ContactConfig):
         check_vector(self, "x_I0", TASK, optional=True)
         check_gains(self, "Md", "Kd", "Kp", "Kf", "Ki", size=TASK, positive=("Md",))
 
+    def law(self, robot: Robot) -> ForceControl:
+        """§14's force control on ``robot`` (§15's parallel scheme for
+        :class:`ParallelForcePositionConfig`)."""
+        return ForceControl(
+            model=robot,
+            Md=self.Md,
+            Kd=self.Kd,
+            Kp=self.Kp,
+            Kf=self.Kf,
+            Ki=self.Ki,
+            parallel=isinstance(self, ParallelForcePositionConfig),
+        )
 
 @dataclass(frozen=True)
 class ParallelForcePositionConfig(ForceControlConfig):
@@ -368,7 +391,7 @@ def _result(
 
 def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) -> ExperimentResult:
     environment = config.environment()
-    law = Compliance(model=robot, Kp=config.Kp, Kd=config.Kd)
+    law = config.law(robot)
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
@@ -380,7 +403,7 @@ def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) ->
 
 def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> ExperimentResult:
     environment = config.environment()
-    law = Impedance(model=robot, Md=config.Md, Kd=config.Kd, Kp=config.Kp)
+    law = config.law(robot)
     reference = config.reference()
     controller = TaskTracking(law=law, reference=reference)
     q0 = start_configuration(robot, config.x_0, config)
@@ -394,9 +417,7 @@ def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> E
 
 def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) -> ExperimentResult:
     environment = config.environment()
-    law = Admittance(
-        model=robot, Mt=config.Mt, Kdt=config.Kdt, Kpt=config.Kpt, Kp=config.Kp, Kd=config.Kd
-    )
+    law = config.law(robot)
     reference = config.reference()
     controller = AdmittanceController(law=law, reference=reference)
     q0 = start_configuration(robot, config.x_0, config)
@@ -416,16 +437,8 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
 
 def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> ExperimentResult:
     environment = config.environment()
-    parallel = isinstance(config, ParallelForcePositionConfig)
-    law = ForceControl(
-        model=robot,
-        Md=config.Md,
-        Kd=config.Kd,
-        Kp=config.Kp,
-        Kf=config.Kf,
-        Ki=config.Ki,
-        parallel=parallel,
-    )
+    law = config.law(robot)
+    parallel = law.parallel
     x_d = config.x_d_reference() if parallel else None  # type: ignore[attr-defined]
     controller = ForceController(law=law, f_d=Constant(config.f_d), x_d=x_d, x_I0=config.x_I0)
     q0 = start_configuration(robot, config.x_0, config)

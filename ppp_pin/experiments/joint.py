@@ -78,6 +78,14 @@ class JointPDConfig(RunConfig):
         """q_d(t): the set point."""
         return Constant(self.q_d)
 
+    def law(self, robot: Robot) -> JointPD:
+        """The law this configuration sets on ``robot``: §6's PD with its gains."""
+        return JointPD(
+            model=robot,
+            Kp=self.Kp,
+            Kd=self.Kd,
+            gravity_compensation=self.gravity_compensation,
+        )
 
 @dataclass(frozen=True)
 class JointPDSineConfig(RunConfig):
@@ -121,6 +129,14 @@ class JointPDSineConfig(RunConfig):
         """q_d(t) = A sin(ω t)."""
         return Sinusoid(amplitude=self.amplitude, omega=self.omega)
 
+    def law(self, robot: Robot) -> JointPD:
+        """The law this configuration sets on ``robot``: §6's PD with its gains."""
+        return JointPD(
+            model=robot,
+            Kp=self.Kp,
+            Kd=self.Kd,
+            gravity_compensation=self.gravity_compensation,
+        )
 
 @dataclass(frozen=True)
 class JointInverseDynamicsConfig(RunConfig):
@@ -184,6 +200,10 @@ class JointInverseDynamicsConfig(RunConfig):
             self.times, self.qk1, self.qk2, self.qk3, velocities=self.velocities
         )
 
+    def law(self, robot: Robot) -> JointInverseDynamics:
+        """§7's law on ``robot``, its model's masses and inertias times ``mass_scale``."""
+        model = robot if self.mass_scale == 1.0 else scaled_masses(robot, self.mass_scale)
+        return JointInverseDynamics(model=model, Kp=self.Kp, Kd=self.Kd)
 
 def scaled_masses(robot: Robot, scale: float) -> Robot:
     """A copy of ``robot`` whose link masses and rotational inertias are ``scale`` times its own.
@@ -224,12 +244,7 @@ def _run_pd(
     spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig, robot: Robot | None = None
 ) -> ExperimentResult:
     robot = robot_of(config, robot)
-    law = JointPD(
-        model=robot,
-        Kp=config.Kp,
-        Kd=config.Kd,
-        gravity_compensation=config.gravity_compensation,
-    )
+    law = config.law(robot)
     notes: tuple[str, ...] = ()
     reference = config.reference()
     if isinstance(config, JointPDSineConfig) and not is_derived(config):
@@ -256,8 +271,7 @@ def _run_inverse_dynamics(
     spec: ExperimentSpec, config: JointInverseDynamicsConfig, robot: Robot | None = None
 ) -> ExperimentResult:
     robot = robot_of(config, robot)
-    model = robot if config.mass_scale == 1.0 else scaled_masses(robot, config.mass_scale)
-    law = JointInverseDynamics(model=model, Kp=config.Kp, Kd=config.Kd)
+    law = config.law(robot)
     reference = config.reference()
     controller = JointTracking(law=law, reference=reference)
     sim = simulate(robot, controller, reference(config.times[0])[0], settings=config)

@@ -85,6 +85,11 @@ class OperationalPDConfig(RunConfig):
         check_gains(self, "Kp", "Kd", size=TASK)
         check_choice(self, "gravity_compensation", (True, False))
 
+    def law(self, robot: Robot) -> OperationalPD:
+        """§9's PD on ``robot``'s end-effector position."""
+        return OperationalPD(
+            model=robot, Kp=self.Kp, Kd=self.Kd, gravity_compensation=self.gravity_compensation
+        )
 
 @dataclass(frozen=True)
 class OperationalInverseDynamicsConfig(RunConfig):
@@ -115,6 +120,9 @@ class OperationalInverseDynamicsConfig(RunConfig):
         check_choice(self, "velocities", VELOCITY_RULES)
         check_gains(self, "Kp", "Kd", size=TASK)
 
+    def law(self, robot: Robot) -> OperationalInverseDynamics:
+        """§10's law on ``robot``'s end-effector position."""
+        return OperationalInverseDynamics(model=robot, Kp=self.Kp, Kd=self.Kd)
 
 # --- shared by the operational and interaction experiments ---------------------------------
 
@@ -150,9 +158,7 @@ def tracking_metrics(sim: SimulationResult) -> dict[str, Any]:
 
 
 def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> ExperimentResult:
-    law = OperationalPD(
-        model=robot, Kp=config.Kp, Kd=config.Kd, gravity_compensation=config.gravity_compensation
-    )
+    law = config.law(robot)
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, settings=config)
@@ -178,7 +184,7 @@ def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> Expe
 def _inverse_dynamics(
     robot: Robot, spec: ExperimentSpec, config: OperationalInverseDynamicsConfig
 ) -> ExperimentResult:
-    law = OperationalInverseDynamics(model=robot, Kp=config.Kp, Kd=config.Kd)
+    law = config.law(robot)
     reference = CubicSpline.per_axis(
         config.times,
         config.x_waypoints,
