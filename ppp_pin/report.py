@@ -53,10 +53,11 @@ class ReportOutcome:
 # --- running ---------------------------------------------------------------------------------
 
 
-def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> Any:
+def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> tuple[Any, str]:
     """Run one experiment (on ``robot``: a name or path, None for the report's set-up), write
-    its files and its animation page (in a worker process)."""
-    from ppp_pin import experiments
+    its files and its animation page, and build its closed-loop theory fragment (in a worker
+    process: the analysis runs beside its experiment, in parallel with the others)."""
+    from ppp_pin import experiments, theory
 
     result = experiments.run(name) if robot is None else experiments.run(name, **robot)
     result.save(out_dir)
@@ -65,10 +66,10 @@ def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> Any:
 
         page = viewer.experiment_html(result, fps=ANIMATION_FPS)
         write_text(Path(out_dir) / ANIMATIONS_DIR / f"{name}.html", page)
-    return result
+    return result, theory.html(result)
 
 
-def _run_named(job: tuple[str, str, bool, Any]) -> tuple[str, Any]:
+def _run_named(job: tuple[str, str, bool, Any]) -> tuple[str, tuple[Any, str]]:
     return job[0], _run_one(*job)
 
 
@@ -79,8 +80,9 @@ def _run_all(
     progress: bool,
     workers: int,
     robot: Any = None,
-) -> dict[str, Any]:
-    """Run ``names``, in ``workers`` processes when more than one.
+) -> dict[str, tuple[Any, str]]:
+    """Run ``names``, in ``workers`` processes when more than one: each name's result and its
+    theory fragment (:func:`_run_one`).
 
     A failure, Ctrl-C or SIGTERM (:mod:`ppp_pin._signals`) stops at once: the queued
     experiments are dropped, the workers are terminated (SIGTERM kills them outright) and
@@ -90,7 +92,7 @@ def _run_all(
 
     from tqdm import tqdm
 
-    results: dict[str, Any] = {}
+    results: dict[str, tuple[Any, str]] = {}
     bar = tqdm(total=len(names), desc="experiments", unit="exp", disable=not progress)
     try:
         if workers <= 1:
@@ -336,7 +338,7 @@ def _caption_html(section: int, figures: Sequence[int], extra: bool = False) -> 
     )
 
 
-def _experiment_html(result: Any, animate: bool) -> str:
+def _experiment_html(result: Any, animate: bool, theory: str) -> str:
     summary = result.summary()
     name = result.name
     section = result.spec.section
@@ -411,9 +413,7 @@ def _experiment_html(result: Any, animate: bool) -> str:
                 "limits",
             )
         )
-    from ppp_pin import theory
-
-    parts.append(theory.html(result))
+    parts.append(theory)
     if animate:
         parts.append(
             f'<iframe class="animation" data-src="{ANIMATIONS_DIR}/{_e(name)}.html" '
@@ -580,7 +580,9 @@ def _section_group(section: int) -> tuple[str, str]:
     return f"s{section}", f"§{section} {captions.SECTION_TITLES.get(section, '')}".strip()
 
 
-def _experiments_html(results: dict[str, Any], animate: bool) -> tuple[str, str]:
+def _experiments_html(
+    results: dict[str, Any], animate: bool, theories: dict[str, str]
+) -> tuple[str, str]:
     """The experiments grouped by report section, and their table of contents (HTML)."""
     groups: dict[tuple[str, str], list[Any]] = {}
     for result in results.values():
@@ -588,7 +590,7 @@ def _experiments_html(results: dict[str, Any], animate: bool) -> tuple[str, str]
     body, toc = [], []
     for (anchor, heading), members in groups.items():
         body.append(f'<h3 class="report-section" id="{anchor}">{_e(heading)}</h3>')
-        body.extend(_experiment_html(result, animate) for result in members)
+        body.extend(_experiment_html(r, animate, theories[r.name]) for r in members)
         links = ", ".join(f'<a href="#{_e(r.name)}">{_e(r.name)}</a>' for r in members)
         toc.append(f'<li><a href="#{anchor}">{_e(heading)}</a>: {links}</li>')
     return "\n".join(body), "<ol>" + "".join(toc) + "</ol>"
@@ -703,7 +705,9 @@ def build_report(
         choice = {"robot": robot, "ee": ee}
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     _remove_stale(out)
-    results = _run_all(selected, out, animate, progress, workers, choice)
+    runs = _run_all(selected, out, animate, progress, workers, choice)
+    results = {name: result for name, (result, _) in runs.items()}
+    theories = {name: fragment for name, (_, fragment) in runs.items()}
     if choice is None:
         sections = modelinfo.model_sections()
         checks = [*verification.model_checks(), *verification.experiment_checks(results)]
@@ -722,7 +726,7 @@ def build_report(
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
     model = _model_html(sections)
-    experiments_body, experiments_toc = _experiments_html(results, animate)
+    experiments_body, experiments_toc = _experiments_html(results, animate, theories)
     page = _page(
         model,
         experiments_body,
