@@ -12,12 +12,14 @@ For the PPP the contact direction is y: n = (0, 1, 0).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ppp_pin import _validate
+from ppp_pin.errors import NonFiniteError
 
 __all__ = ["ElasticPlane"]
 
@@ -64,10 +66,21 @@ class ElasticPlane:
         return np.zeros(3) if force is None else force
 
     def contact_force(self, x: Any) -> np.ndarray | None:
-        """h_e [N], (3,), at x [m] while in contact; None out of contact (n·(x − x_r) ≤ 0)."""
-        depth = float(self._n.dot(_validate.vector("x", x, 3) - self._xr))  # type: ignore[attr-defined]
+        """h_e [N], (3,), at x [m] while in contact; None out of contact (n·(x − x_r) ≤ 0).
+
+        The simulator calls this at every sample with the end-effector position: the depth
+        is computed in Python floats from the components of x (a float (3,) array is used as
+        it is; anything else is checked as a 3-vector), and a non-finite x, which makes the
+        depth non-finite, is refused.
+        """
+        if type(x) is not np.ndarray or x.shape != (3,):
+            x = _validate.vector("x", x, 3)
+        (x0, x1, x2), (n0, n1, n2), (r0, r1, r2) = x.tolist(), self.normal, self.rest_position
+        depth = n0 * (x0 - r0) + n1 * (x1 - r1) + n2 * (x2 - r2)
         if depth <= 0.0:
             return None
+        if not math.isfinite(depth):
+            raise NonFiniteError(f"x must be finite, got {x.tolist()}")
         return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]
 
     def to_dict(self) -> dict[str, Any]:

@@ -76,6 +76,7 @@ class RobotState:
         "_B",
         "_C",
         "_J",
+        "_J_P",
         "_J_dot",
         "_T",
         "_contact",
@@ -85,8 +86,11 @@ class RobotState:
         "_g",
         "_in_contact",
         "_n",
+        "_one_joint",
         "_others",
+        "_passive",
         "_pose",
+        "_uses_jacobian",
         "_version",
         "_x",
         "analytical_damping",
@@ -126,6 +130,9 @@ class RobotState:
             self._damping = None
         if not self._friction.any():
             self._friction = None
+        self._passive = self._damping is not None or self._friction is not None
+        self._one_joint = robot.model.nv == 1  # eigenpy gives (6,) Jacobians for nv = 1
+        self._uses_jacobian = False  # set once J is asked for: see :attr:`position`
         self._others: dict[int, RobotState] = {}
         self._version = 0
         self.update(q, dq, h_e)
@@ -147,7 +154,7 @@ class RobotState:
         self.dq = dq
         self.h_e = _NO_FORCE if h_e is None else h_e
         self._in_contact = h_e is not None and any(h_e.tolist())
-        self._x = self._T = self._J = self._J_dot = self._dJ_dq = None
+        self._x = self._T = self._J = self._J_P = self._J_dot = self._dJ_dq = None
         self._B = self._C = self._g = self._n = self._contact = self._pose = None
         self._version += 1
         return self
@@ -176,9 +183,16 @@ class RobotState:
 
     @property
     def position(self) -> np.ndarray:
-        """x_e, the end-effector position in the base frame [m], (3,)."""
+        """x_e, the end-effector position in the base frame [m], (3,).
+
+        Once J has been asked for (a task-space law), the Jacobian pass is run here, with
+        the position: it places the joints as forward kinematics does, so one pass gives both.
+        """
         if self._x is None:
-            pin.forwardKinematics(self.model, self.data, self.q)
+            if self._uses_jacobian and self._J is None:
+                self.J_base  # noqa: B018  (computeFrameJacobian runs forward kinematics)
+            else:
+                pin.forwardKinematics(self.model, self.data, self.q)
             placement = pin.updateFramePlacement(self.model, self.data, self.frame_id)
             self._x = placement.translation
         return self._x
@@ -195,13 +209,16 @@ class RobotState:
             J = pin.computeFrameJacobian(
                 self.model, self.data, self.q, self.frame_id, LOCAL_WORLD_ALIGNED
             )
-            self._J = J.reshape(6, self.model.nv)  # eigenpy gives (6,) for nv = 1
+            self._J = J.reshape(6, 1) if self._one_joint else J
+            self._uses_jacobian = True
         return self._J
 
     @property
     def J_P(self) -> np.ndarray:
         """J_P, the position rows of :attr:`J_base`, (3, nv)."""
-        return self.J_base[:3]
+        if self._J_P is None:
+            self._J_P = self.J_base[:3]
+        return self._J_P
 
     @property
     def J_dot(self) -> np.ndarray:
@@ -350,10 +367,11 @@ class RobotState:
         .. math:: B \\ddot q + C \\dot q + F_v \\dot q + F_s \\, \\mathrm{sign}(\\dot q) + g
                   = \\tau - J_P^T h_e
         """
-        if self._damping is not None:
-            tau = tau - self._damping * self.dq
-        if self._friction is not None:
-            tau = tau - self._friction * np.sign(self.dq)
+        if self._passive:
+            if self._damping is not None:
+                tau = tau - self._damping * self.dq
+            if self._friction is not None:
+                tau = tau - self._friction * np.sign(self.dq)
         if self._in_contact:
             tau = tau - self.contact_torque
         return pin.aba(self.model, self.data, self.q, self.dq, tau)

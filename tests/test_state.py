@@ -11,10 +11,12 @@ import pytest
 
 import ppp_pin
 from ppp_pin import experiments, kinematics, state
+from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import DimensionError, InvalidArgumentError, NonFiniteError
 from ppp_pin.experiments.arms import load_arm
 from ppp_pin.state import RobotState
 
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 UR5_Q = np.array([0.3, -1.2, 1.4, -1.8, -1.5, 0.4])
 
 
@@ -112,6 +114,45 @@ def test_members_do_not_depend_on_the_order_of_passes(ur5):
         np.testing.assert_array_equal(
             a.task_bias(task), RobotState(ur5, qa, dqa).task_bias(task), err_msg=task
         )
+
+
+def test_position_with_the_jacobian_pass_ignores_other_states_passes(ur5):
+    """Once a state has given J, its position comes with the Jacobian pass; another state's
+    passes on the shared data in between change nothing: x_e is the forward kinematics of
+    its own q (Pinocchio's frame placement from a fresh data)."""
+    (qa, dqa), (qb, dqb) = _random_state(ur5, 7), _random_state(ur5, 8)
+    a, b = RobotState(ur5, qa, dqa), RobotState(ur5, qb, dqb)
+    a.J_base  # noqa: B018  (a task-space law asks for J: later positions use its pass)
+    for q, dq in ((qb, dqb), (qa, dqa)):
+        a.update(q, dq)
+        b.J_base, b.position, b.B  # noqa: B018  (b's passes overwrite the shared data)
+        data = ur5.model.createData()
+        pin.framesForwardKinematics(ur5.model, data, a.q)
+        np.testing.assert_array_equal(a.position, data.oMf[ur5.ee_frame_id].translation)
+        J = pin.computeFrameJacobian(ur5.model, data, a.q, ur5.ee_frame_id, LWA)
+        np.testing.assert_array_equal(a.J_base, J)
+
+
+def test_the_contact_force_is_the_spring_along_the_normal():
+    """h_e = K n·(x − x_r) n inside the plane, None outside, for an oblique normal; a
+    non-finite or wrongly shaped x is refused by name."""
+    normal = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    plane = ElasticPlane(stiffness=2500.0, normal=tuple(normal), rest_position=(0.1, 0.2, 0.3))
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = rng.uniform(-1.0, 1.0, 3)
+        depth = float(normal @ (x - np.array([0.1, 0.2, 0.3])))
+        force = plane.contact_force(x)
+        if depth <= 0:
+            assert force is None
+        else:
+            np.testing.assert_allclose(force, 2500.0 * depth * normal, rtol=1e-12, atol=1e-12)
+    with pytest.raises(NonFiniteError, match="x must be finite"):
+        plane.contact_force(np.array([np.nan, 0.0, 0.0]))
+    with pytest.raises(NonFiniteError, match="x must be finite"):
+        plane.contact_force([0.0, np.inf, 0.0])
+    with pytest.raises(DimensionError, match=r"x must have shape \(3,\)"):
+        plane.contact_force([0.0, 1.0])
 
 
 def test_update_forgets_every_member(ppp):

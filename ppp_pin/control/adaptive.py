@@ -175,21 +175,18 @@ class SlotineLi:
     KD: Any
     Gamma: Any
 
+    #: Number of joints (the regressor's rows).
+    nv: int = field(init=False)
+    #: Number of estimated parameters (the regressor's columns).
+    p: int = field(init=False)
+
     def __post_init__(self) -> None:
-        nv = self.nv
+        nv, p = int(self.regressor.nv), len(self.regressor.parameter_names)
+        object.__setattr__(self, "nv", nv)
+        object.__setattr__(self, "p", p)
         object.__setattr__(self, "Lambda", gain_matrix("Lambda", self.Lambda, nv, positive=True))
         object.__setattr__(self, "KD", gain_matrix("KD", self.KD, nv))
-        object.__setattr__(self, "Gamma", gain_matrix("Gamma", self.Gamma, self.p))
-
-    @property
-    def nv(self) -> int:
-        """Number of joints (the regressor's rows)."""
-        return int(self.regressor.nv)
-
-    @property
-    def p(self) -> int:
-        """Number of estimated parameters (the regressor's columns)."""
-        return len(self.regressor.parameter_names)
+        object.__setattr__(self, "Gamma", gain_matrix("Gamma", self.Gamma, p))
 
     def torque(
         self, state: RobotState, reference: JointReference, theta_hat: Any, *old: Any
