@@ -212,10 +212,8 @@ def test_robot_given_as_card_and_urdf_paths():
 
 
 def test_operational_families_refuse_other_dimensions(robots):
-    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv = 6.*rrp, rpr"):
-        experiments.config("compliance_contact", robot=robots["ur5"])
-    with pytest.raises(ExperimentError, match="nv = 7"):
-        experiments.run("operational_pd_gravity", robot=robots["panda"])
+    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv >= 6.*nv = 1.*rrp, rpr.*ur5"):
+        experiments.config("compliance_contact", robot=robots["link1dof"])
     with pytest.raises(ExperimentError, match="adaptive_1dof"):
         experiments.config("adaptive_ppp", robot=robots["link1dof"])
 
@@ -238,7 +236,7 @@ def test_cli_run_on_a_robot(tmp_path, capsys):
     summary = json.loads((out / "force_control.json").read_text())
     assert summary["robot"] == "rrp" and summary["setup"]["task"]["task_Kp"] > 0
     assert summary["robot_load"]["urdf"].endswith("rrp.urdf")
-    assert main(["run", "force_control", "--robot", "ur5", "--out", str(out)]) == 2
+    assert main(["run", "force_control", "--robot", "link1dof", "--out", str(out)]) == 2
     assert "m = nv = 3" in capsys.readouterr().err
     assert main(["run", "force_control", "--robot", "nosuchrobot", "--out", str(out)]) == 2
 
@@ -291,7 +289,7 @@ def test_report_refuses_nothing_silently(tmp_path):
     from ppp_pin import report
 
     outcome = report.build_report(
-        tmp_path, progress=False, robot="ur5", animate=False, workers=1,
+        tmp_path, progress=False, robot="link1dof", animate=False, workers=1,
         names=["joint_pd_gravity", "compliance_contact"],
     )  # fmt: skip
     assert outcome.ok
@@ -313,4 +311,4 @@ def test_show_lists_the_keys_of_the_set_up_derived_for_a_robot(capsys):
     for field in dataclasses.fields(config):
         assert f"\n{field.name} " in out, field.name
     assert '"rrp"' in out
-    assert main(["show", "operational_pd_gravity", "--robot", "ur5"]) == 2  # does not fit
+    assert main(["show", "operational_pd_gravity", "--robot", "link1dof"]) == 2  # does not fit

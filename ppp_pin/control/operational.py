@@ -82,12 +82,20 @@ class OperationalPD:
     (``gravity_compensation=False``) it is K_P x̃ = g_A, i.e. x_e = x_d − K_P⁻¹ g_A: for the
     PPP the end effector settles g_A,z / K_P,z below x_d,z (report §9, third position plot).
 
+    On a redundant arm (nv > m) the PD leaves the self-motion free; ``null_space`` adds the
+    posture torque of a :class:`~ppp_pin.control.redundancy.Redundancy` projected into the
+    task's null space with the dynamically consistent inverse, (I − J_Aᵀ J_A^{#T}) τ_0. Since
+    J_A^{#T} (I − J_Aᵀ J_A^{#T}) = 0 the equilibria above are unchanged: J_A^{#T} applied to
+    the rest condition gives K_P x̃ = 0 (with g) or K_P x̃ = J_A^{#T} g (without).
+
     Attributes:
         model: the robot model the law uses for g(q) and J_A (may differ from the plant).
         Kp: stiffness K_P [N/m] (N m/rad on angles), (m, m), symmetric positive semi-definite.
         Kd: damping K_D [N s/m], (m, m).
         gravity_compensation: include g(q).
         task: ``"position"`` or ``"pose"`` (:mod:`ppp_pin.control.task`).
+        null_space: None, or a Redundancy with a ``q_posture`` whose posture torque is added
+            in the task's null space (a redundant arm).
     """
 
     model: Robot
@@ -95,9 +103,12 @@ class OperationalPD:
     Kd: Any
     gravity_compensation: bool = True
     task: str = "position"
+    null_space: Redundancy | None = None
 
     def __post_init__(self) -> None:
         set_up_task_law(self, "Kp", "Kd")
+        if self.null_space is not None:
+            self.null_space.check(self.model.nv, type(self).__name__)
 
     def torque(self, state: RobotState, reference: TaskReference, *old: Any) -> np.ndarray:
         """τ (nv,) for the state (q, q̇) and the set point x_d of ``reference`` (m,)."""
@@ -108,6 +119,9 @@ class OperationalPD:
         J_A = own.task_jacobian(self.task)
         error = own.task_error(reference.x, self.task)
         tau = J_A.T.dot(self.Kp.dot(error) - self.Kd.dot(J_A.dot(own.dq)))
+        if self.null_space is not None and self.null_space.q_posture is not None:
+            inverse = self.null_space.inverse(J_A, own.B)
+            tau = tau + self.null_space.null_space_torque(J_A, inverse, own.q, own.dq)
         return tau + own.g if self.gravity_compensation else tau
 
     def _law(self) -> str:
@@ -116,13 +130,14 @@ class OperationalPD:
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
-        return {
+        out = {
             "law": self._law(),
             "task": self.task,
             "Kp": self.Kp,
             "Kd": self.Kd,
             "gravity_compensation": self.gravity_compensation,
         }
+        return out if self.null_space is None else with_redundancy(out, self.null_space)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -163,7 +163,8 @@ def run(
     chosen = apply_overrides(base, overrides, name)
     resources.check_run(name, chosen, max_memory)
     family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
-    return family.runner(spec, chosen, loaded)  # type: ignore[call-arg]
+    runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
+    return runner(spec, chosen, loaded)  # type: ignore[call-arg]
 
 
 def sweep(name: str, **options: Any) -> Any:

@@ -44,10 +44,18 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin.control.interaction import ForceControl, ForceController, Impedance
+from ppp_pin.control.interaction import (
+    Admittance,
+    AdmittanceController,
+    Compliance,
+    ForceControl,
+    ForceController,
+    Impedance,
+)
 from ppp_pin.control.joint import JointInverseDynamics, JointTracking
 from ppp_pin.control.operational import (
     OperationalInverseDynamics,
+    OperationalPD,
     TaskTracking,
     task_error,
     task_pose,
@@ -67,6 +75,9 @@ from ppp_pin.experiments._base import (
     check_times,
     check_vector,
     elastic_plane,
+    is_derived,
+    on_robot,
+    robot_of,
     saturation_notes,
 )
 from ppp_pin.robot import Robot, example_robot_data_dir, load_robot
@@ -77,12 +88,18 @@ from ppp_pin.trajectory import Constant, CubicSpline
 __all__ = [
     "ARMS",
     "EXPERIMENTS",
+    "POSE_RUNNERS",
     "Arm",
+    "ArmAdmittanceConfig",
+    "ArmComplianceConfig",
     "ArmForceConfig",
     "ArmImpedanceConfig",
     "ArmJointInverseDynamicsConfig",
+    "ArmPDConfig",
+    "ArmParallelConfig",
     "ArmPoseConfig",
     "load_arm",
+    "pose_runner",
 ]
 
 
@@ -149,7 +166,9 @@ class ArmConfig(RunConfig):
     """Shared by the arm experiments.
 
     Attributes:
-        arm: ``"ur5"`` or ``"panda"``.
+        arm: ``"ur5"`` or ``"panda"`` (a set-up derived for a robot,
+            :mod:`ppp_pin.experiments.derived`, names it ``robot`` instead; ``arm`` is then
+            the arm's name if it is one of them, else ``""``).
         q0: start configuration [rad], (nv,); None (the default) takes the arm's own start,
             :data:`START` (so ``arm=panda`` alone is a valid override).
         torque_limit: None, the URDF effort limits (module docstring).
@@ -166,7 +185,8 @@ class ArmConfig(RunConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_choice(self, "arm", sorted(ARMS))
+        if not is_derived(self):
+            check_choice(self, "arm", sorted(ARMS))
         if self.q0 is None:
             object.__setattr__(self, "q0", START[self.arm])
         nv = self.nv
@@ -179,6 +199,11 @@ class ArmConfig(RunConfig):
     def nv(self) -> int | None:
         """The arm's number of joints (None if :class:`Arm` does not say)."""
         return ARMS[self.arm].nv
+
+    @property
+    def label(self) -> str:
+        """The robot's name in notes and messages: the arm, or the robot of a derived set-up."""
+        return self.arm or getattr(self, "robot", "")
 
     def _check_waypoints(self, width: int) -> None:
         """``times`` strictly increasing, one waypoint of ``width`` entries per time after 0."""
@@ -236,6 +261,79 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
     def law(self, robot: Robot) -> JointInverseDynamics:
         """§7's law on the arm."""
         return JointInverseDynamics(model=robot, Kp=self.Kp, Kd=self.Kd)
+
+@dataclass(frozen=True)
+class ArmPDConfig(ArmConfig):
+    """§9's PD on a pose task x = (p, φ) to a set point x_d (position [m], ZYZ angles [rad]).
+
+    τ = g + J_Aᵀ (K_P x̃ − K_D J_A q̇) [+ (I − J_Aᵀ J_A^{#T}) τ_0 with a ``q_posture``]: the
+    orientation part is a PD on the ZYZ error φ_d − φ_e (wrapped). K_P [N/m on positions,
+    N m/rad on angles], K_D [N s/m, N m s/rad]: a scalar, six diagonal entries or a 6 x 6
+    matrix. With ``gravity_compensation`` the rest is x_e = x_d; without it
+    J_Aᵀ K_P x̃ = g(q), i.e. K_P x̃ = J_A^{#T} g. The defaults: the UR5 tool 5 cm up from
+    its start, orientation held (``operational_pd_*`` on an arm derive their own,
+    :mod:`ppp_pin.experiments.derived`).
+    """
+
+    duration: float = 2.0
+    x_d: tuple[float, ...] = (0.50, 0.269, 0.30, 0.30, 1.5708, 1.5708)
+    Kp: Any = (400.0, 400.0, 400.0, 20.0, 20.0, 20.0)
+    Kd: Any = (80.0, 80.0, 80.0, 4.0, 4.0, 4.0)
+    gravity_compensation: bool = True
+    q_posture: tuple[float, ...] | None = None
+    K_null: float = 0.0
+    D_null: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "x_d", POSE)
+        check_gains(self, "Kp", "Kd", size=POSE)
+        check_choice(self, "gravity_compensation", (True, False))
+        self._check_posture()
+
+    def law(self, robot: Robot, redundancy: Redundancy) -> OperationalPD:
+        """§9's PD on the arm's pose task, the posture term (if any) from ``redundancy``."""
+        return OperationalPD(
+            model=robot,
+            Kp=self.Kp,
+            Kd=self.Kd,
+            gravity_compensation=self.gravity_compensation,
+            task="pose",
+            null_space=redundancy if redundancy.q_posture is not None else None,
+        )
+
+
+@dataclass(frozen=True)
+class ArmComplianceConfig(ArmPDConfig):
+    """§11's compliance (the PD of :class:`ArmPDConfig` with g) against an elastic plane.
+
+    At rest J_Aᵀ K_P x̃ = J_Pᵀ h_e = J_Aᵀ (h_e, 0), so K_P x̃ = (h_e, 0): the orientation
+    settles on φ_d, the position along n on the springs in series,
+    nᵀx_e = (k_n nᵀx_d + K nᵀx_r) / (k_n + K), k_n = nᵀ K_P,pos n (n an eigenvector of the
+    position block of K_P). The defaults: the UR5's tool 5 cm up into a plane 3 cm above it.
+    """
+
+    stiffness: float = 2000.0
+    normal: tuple[float, ...] = (0.0, 0.0, 1.0)
+    rest_position: tuple[float, ...] = (0.0, 0.0, 0.28)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_plane(self)
+
+    def environment(self) -> ElasticPlane:
+        return elastic_plane(self)
+
+    def law(self, robot: Robot, redundancy: Redundancy) -> Compliance:
+        """§11's compliance law on the arm's pose task."""
+        return Compliance(
+            model=robot,
+            Kp=self.Kp,
+            Kd=self.Kd,
+            task="pose",
+            null_space=redundancy if redundancy.q_posture is not None else None,
+        )
+
 
 @dataclass(frozen=True)
 class ArmPoseConfig(ArmConfig):
@@ -316,6 +414,49 @@ class ArmImpedanceConfig(ArmPoseConfig):
         )
 
 @dataclass(frozen=True)
+class ArmAdmittanceConfig(ArmPoseConfig):
+    """§13's admittance on a pose task: a compliant frame Σ_t (M_t, K_Dt, K_Pt on all six
+    components, driven by h_A = (h_e, 0)) tracked by an inner motion loop (K_P [1/s²],
+    K_D [1/s]). At rest x_t = x_e and, along n, x_e = (k_n x_d + K x_r)/(k_n + K) with
+    k_n = nᵀ K_Pt,pos n. Defaults: :class:`ArmImpedanceConfig`'s wall and reference, the inner
+    loop critically damped at 50 rad/s.
+    """
+
+    duration: float = 2.5
+    times: tuple[float, ...] = (0.0, 1.5)
+    waypoints: tuple[tuple[float, ...], ...] = ((0.60, 0.269, 0.30, 0.30, 1.5708, 1.5708),)
+    Mt: Any = 1.0
+    Kdt: Any = 40.0
+    Kpt: Any = 400.0
+    Kp: Any = 2500.0
+    Kd: Any = 100.0
+    stiffness: float = 2000.0
+    normal: tuple[float, ...] = (1.0, 0.0, 0.0)
+    rest_position: tuple[float, ...] = (0.55, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_gains(self, "Mt", "Kdt", "Kpt", size=POSE, positive=("Mt",))
+        check_plane(self)
+
+    def environment(self) -> ElasticPlane:
+        return elastic_plane(self)
+
+    def law(self, robot: Robot, redundancy: Redundancy) -> Admittance:
+        """§13's admittance law on the arm's pose task."""
+        return Admittance(
+            model=robot,
+            Mt=self.Mt,
+            Kdt=self.Kdt,
+            Kpt=self.Kpt,
+            Kp=self.Kp,
+            Kd=self.Kd,
+            task="pose",
+            redundancy=redundancy,
+        )
+
+
+@dataclass(frozen=True)
 class ArmForceConfig(ArmConfig):
     """§14's force control with inner position loop on the Panda, pressing on a table.
 
@@ -355,7 +496,7 @@ class ArmForceConfig(ArmConfig):
         return elastic_plane(self)
 
     def law(self, robot: Robot, redundancy: Redundancy) -> ForceControl:
-        """§14's force control on the arm's pose task."""
+        """§14's force control on the arm's pose task (§15's for :class:`ArmParallelConfig`)."""
         return ForceControl(
             model=robot,
             Md=self.Md,
@@ -363,18 +504,43 @@ class ArmForceConfig(ArmConfig):
             Kp=self.Kp,
             Kf=self.Kf,
             Ki=self.Ki,
+            parallel=isinstance(self, ArmParallelConfig),
             task="pose",
             redundancy=redundancy,
         )
 
+
+@dataclass(frozen=True)
+class ArmParallelConfig(ArmForceConfig):
+    """§15's parallel force/position control on a pose task: the position loop's reference is
+    x_d + x_F, x_d a constant pose (None: the pose of q0, held). f_d along n as
+    :class:`ArmForceConfig`; the bumpless start x_I(0) = x_e(0) − x_d − K_F (f_d − f_e(0)). At
+    rest f_e = f_d along n, nᵀx_e = nᵀx_r + f_d / K, and across n x_e = x_d + x_F with x_F
+    constant (f_d − f_e = 0 there).
+    """
+
+    x_d: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_vector(self, "x_d", POSE, optional=True)
+
 # --- helpers ---------------------------------------------------------------------------------
+
+
+def _arm_robot(config: ArmConfig, robot: Robot | None = None) -> Robot:
+    """The robot of a run: ``robot`` if given, a derived set-up's robot, else the arm."""
+    if robot is not None or is_derived(config):
+        return robot_of(config, robot)
+    return load_arm(config.arm)
 
 
 def _q0(robot: Robot, config: ArmConfig) -> np.ndarray:
     q0 = np.asarray(config.q0, dtype=float)
     if q0.shape != (robot.nv,):
         raise ExperimentError(
-            f"q0 has {q0.size} entries, the {config.arm} has nv = {robot.nv}: {robot.joint_names}"
+            f"q0 has {q0.size} entries, the {config.label} has nv = {robot.nv}: "
+            f"{robot.joint_names}"
         )
     outside = (q0 < robot.q_lower) | (q0 > robot.q_upper)
     if outside.any():
@@ -503,6 +669,7 @@ def _result(
     arrays: dict[str, np.ndarray],
 ) -> ExperimentResult:
     environment = sim.environment.to_dict() if sim.environment is not None else None
+    derived = on_robot(config, robot) or {"robot_load": ARMS[config.arm].load_arguments()}
     return ExperimentResult(
         spec=spec,
         robot=robot.name,
@@ -513,14 +680,14 @@ def _result(
         metrics=metrics,
         notes=tuple(
             [
-                f"{config.arm}: torques saturated at the URDF effort limits "
+                f"{config.label}: torques saturated at the URDF effort limits "
                 f"{np.round(sim.torque_limit, 3).tolist()} N m; gravity (0, 0, -9.81) m/s^2",
                 *notes,
                 *saturation_notes(sim),
             ]
         ),
         arrays=arrays,
-        robot_load=ARMS[config.arm].load_arguments(),
+        **derived,
     )
 
 
@@ -533,6 +700,51 @@ def _pose_run_outputs(
     signals = sim.signals
     metrics.update(_orientation_metrics(signals["x_d"], signals["phi_d"], diagnostics["phi"]))
     return metrics, notes, diagnostics
+
+
+def _check_set_point(x_d: Any, config: ArmConfig) -> None:
+    """Refuse a pose set point near the ZYZ singularity (|sin θ_d| < ``min_sin_theta``)."""
+    sin_theta = abs(float(np.sin(np.asarray(x_d, dtype=float)[4])))
+    if sin_theta < config.min_sin_theta:
+        raise ExperimentError(
+            f"the pose set point has |sin theta| = {sin_theta:.3g}, below min_sin_theta = "
+            f"{config.min_sin_theta}: the ZYZ angles are singular at theta = 0, pi; tilt the "
+            "tool away from the vertical"
+        )
+
+
+def _posture_metrics(sim: SimulationResult, redundancy: Redundancy) -> dict[str, Any]:
+    """Distance |q − q_posture| [rad] at the start and the end (empty without a posture)."""
+    if redundancy.q_posture is None:
+        return {}
+    distance = np.linalg.norm(sim.q - redundancy.q_posture, axis=1)
+    return {
+        "posture_distance_start": float(distance[0]),
+        "posture_distance_final": float(distance[-1]),
+    }
+
+
+def _plane_balance(
+    sim: SimulationResult, Kp: np.ndarray, x_d: np.ndarray, environment: ElasticPlane
+) -> dict[str, Any]:
+    """Predicted and measured rest along the plane's normal n of a law with stiffness K_P
+    (6, 6) toward the position x_d [m]: springs in series, nᵀx_e = (k_n nᵀx_d + K nᵀx_r) /
+    (k_n + K) with k_n = nᵀ K_P,pos n, when x_d lies beyond the plane; else x_e = x_d, no
+    force."""
+    n = environment.n
+    Kp_n = float(n @ Kp[:3, :3] @ n)
+    K = environment.stiffness
+    x_r_n = float(n @ np.asarray(environment.rest_position))
+    along = (Kp_n * (n @ x_d) + K * x_r_n) / (Kp_n + K)
+    if n @ x_d <= x_r_n:
+        along = float(n @ x_d)
+    window = _steady(sim)
+    return {
+        "predicted_steady_x_e_along_n": along,
+        "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
+        "predicted_steady_force": K * max(along - x_r_n, 0.0),
+        "steady_force": float((sim.h_e[window] @ n).mean()),
+    }
 
 
 # --- the experiments -------------------------------------------------------------------------
@@ -559,19 +771,58 @@ def _joint(spec: ExperimentSpec, config: ArmJointInverseDynamicsConfig) -> Exper
     return _result(spec, config, robot, sim, law.gains(), metrics, [], {})
 
 
-def _operational(spec: ExperimentSpec, config: ArmPoseConfig) -> ExperimentResult:
-    robot = load_arm(config.arm)
+def _pd(
+    spec: ExperimentSpec, config: ArmPDConfig, robot: Robot | None = None
+) -> ExperimentResult:
+    """§9 (and §11 for an :class:`ArmComplianceConfig`) on the pose task."""
+    robot = _arm_robot(config, robot)
     q0 = _q0(robot, config)
     redundancy = _redundancy(config)
     law = config.law(robot, redundancy)
-    reference = _pose_reference(robot, config, q0)
-    controller = TaskTracking(law=law, reference=reference)
-    sim = simulate(robot, controller, q0, settings=config)
+    _check_set_point(config.x_d, config)
+    environment = config.environment() if isinstance(config, ArmComplianceConfig) else None
+    controller = TaskTracking(law=law, reference=Constant(config.x_d))
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
     metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
-    if redundancy.q_posture is not None:
-        distance = np.linalg.norm(sim.q - redundancy.q_posture, axis=1)
-        metrics["posture_distance_start"] = float(distance[0])
-        metrics["posture_distance_final"] = float(distance[-1])
+    if law.null_space is None and metrics["damped_fraction"] > 0:  # the PD inverts nothing
+        notes = [
+            f"near a kinematic singularity (mu_min down to {metrics['min_mu']:.3g}); the PD "
+            "law does not invert J_A, task_damping is what a J_A# would have used"
+        ]
+    metrics.update(_posture_metrics(sim, redundancy))
+    if environment is not None:
+        metrics.update(_plane_balance(sim, law.Kp, np.asarray(config.x_d[:3]), environment))
+    if not config.gravity_compensation:
+        notes.append(
+            "no gravity compensation: the rest is J_A^T Kp (x_d - x_e) = g(q), i.e. "
+            "Kp (x_d - x_e) = J_A#^T g (the dynamically consistent g_A)"
+        )
+    return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
+
+
+def _operational(
+    spec: ExperimentSpec, config: ArmPoseConfig, robot: Robot | None = None
+) -> ExperimentResult:
+    """§10 (and §12, §13 for the impedance and admittance configurations) on the pose task."""
+    robot = _arm_robot(config, robot)
+    q0 = _q0(robot, config)
+    redundancy = _redundancy(config)
+    environment = config.environment() if hasattr(config, "environment") else None
+    law = config.law(robot, redundancy)
+    reference = _pose_reference(robot, config, q0)
+    if isinstance(config, ArmAdmittanceConfig):
+        controller: Any = AdmittanceController(law=law, reference=reference)
+    else:
+        controller = TaskTracking(law=law, reference=reference)
+    sim = simulate(robot, controller, q0, environment=environment, settings=config)
+    metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
+    metrics.update(_posture_metrics(sim, redundancy))
+    if environment is not None:
+        stiffness = law.Kpt if isinstance(config, ArmAdmittanceConfig) else law.Kp
+        x_d = reference(config.times[-1])[0][:3]
+        metrics.update(_plane_balance(sim, stiffness, x_d, environment))
+    if isinstance(config, ArmAdmittanceConfig):
+        metrics["max_abs_x_t_minus_x_e"] = np.max(np.abs(sim.signals["x_t"] - sim.x), axis=0)
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
 
@@ -580,43 +831,23 @@ def _steady(sim: SimulationResult) -> slice:
     return slice(len(sim.t) - rows, None)
 
 
-def _impedance(spec: ExperimentSpec, config: ArmImpedanceConfig) -> ExperimentResult:
-    robot = load_arm(config.arm)
-    q0 = _q0(robot, config)
-    redundancy = _redundancy(config)
-    environment = config.environment()
-    law = config.law(robot, redundancy)
-    reference = _pose_reference(robot, config, q0)
-    controller = TaskTracking(law=law, reference=reference)
-    sim = simulate(robot, controller, q0, environment=environment, settings=config)
-    metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
-    n = environment.n
-    x_d = reference(config.times[-1])[0][:3]
-    Kp_n = float(n @ law.Kp[:3, :3] @ n)
-    K = environment.stiffness
-    x_r_n = float(n @ np.asarray(environment.rest_position))
-    along = (Kp_n * (n @ x_d) + K * x_r_n) / (Kp_n + K)
-    window = _steady(sim)
-    metrics.update(
-        {
-            "predicted_steady_x_e_along_n": along,
-            "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
-            "predicted_steady_force": K * (along - x_r_n),
-            "steady_force": float((sim.h_e[window] @ n).mean()),
-        }
-    )
-    return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
-
-
-def _force(spec: ExperimentSpec, config: ArmForceConfig) -> ExperimentResult:
-    robot = load_arm(config.arm)
+def _force(
+    spec: ExperimentSpec, config: ArmForceConfig, robot: Robot | None = None
+) -> ExperimentResult:
+    """§14 (and §15 for an :class:`ArmParallelConfig`) on the pose task."""
+    robot = _arm_robot(config, robot)
     q0 = _q0(robot, config)
     redundancy = _redundancy(config)
     environment = config.environment()
     law = config.law(robot, redundancy)
     n = environment.n
     f_d = np.concatenate([config.f_d * n, np.zeros(3)])
-    controller = ForceController(law=law, f_d=Constant(tuple(f_d)))
+    x_d = None
+    if law.parallel:
+        x_d = task_pose(robot, q0, "pose") if config.x_d is None else config.x_d  # type: ignore[attr-defined]
+        _check_set_point(x_d, config)
+        x_d = Constant(tuple(x_d))
+    controller = ForceController(law=law, f_d=Constant(tuple(f_d)), x_d=x_d)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
     metrics, notes = _singularity_report(sim, diagnostics)
@@ -633,11 +864,36 @@ def _force(spec: ExperimentSpec, config: ArmForceConfig) -> ExperimentResult:
             "contact_fraction": float(np.mean(force > 0.0)),
         }
     )
-    arrays = {**diagnostics, "phi_d": sim.signals["x_F"][:, 3:]}
-    notes.append(
-        "force control: phi_d is the orientation part of x_F (the position loop's reference)"
-    )
+    metrics.update(_posture_metrics(sim, redundancy) if law.parallel else {})
+    arrays = dict(diagnostics)
+    if not law.parallel:
+        arrays["phi_d"] = sim.signals["x_F"][:, 3:]
+        notes.append(
+            "force control: phi_d is the orientation part of x_F (the position loop's reference)"
+        )
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
+
+
+#: The pose-task runner of each family's configuration class (the report's families on an
+#: arm, :mod:`ppp_pin.experiments.derived`, and the ``ur5_*``, ``panda_*`` experiments).
+POSE_RUNNERS = {
+    ArmPDConfig: _pd,
+    ArmComplianceConfig: _pd,
+    ArmPoseConfig: _operational,
+    ArmImpedanceConfig: _operational,
+    ArmAdmittanceConfig: _operational,
+    ArmForceConfig: _force,
+    ArmParallelConfig: _force,
+}
+
+
+def pose_runner(config: RunConfig) -> Any:
+    """The pose-task runner of ``config``'s family (:data:`POSE_RUNNERS`), or None for a
+    configuration of the position task."""
+    for cls in type(config).__mro__:
+        if cls in POSE_RUNNERS:
+            return POSE_RUNNERS[cls]
+    return None
 
 
 EXPERIMENTS = (
@@ -654,7 +910,7 @@ EXPERIMENTS = (
     ExperimentSpec(
         "ur5_impedance_contact", 16, (),
         "UR5: impedance control against a wall (beyond the report)",
-        ArmImpedanceConfig, _impedance,
+        ArmImpedanceConfig, _operational,
     ),
     ExperimentSpec(
         "panda_operational_inverse_dynamics", 16, (),

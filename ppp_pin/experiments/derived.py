@@ -85,6 +85,16 @@ from ppp_pin.control.adaptive import PinocchioRegressor
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments._base import OnRobot, RunConfig, check_vector
 from ppp_pin.experiments.adaptive import AdaptivePPPConfig
+from ppp_pin.experiments.arms import (
+    ARMS,
+    ArmAdmittanceConfig,
+    ArmComplianceConfig,
+    ArmForceConfig,
+    ArmImpedanceConfig,
+    ArmParallelConfig,
+    ArmPDConfig,
+    ArmPoseConfig,
+)
 from ppp_pin.experiments.interaction import (
     AdmittanceConfig,
     ComplianceConfig,
@@ -102,14 +112,17 @@ from ppp_pin.experiments.operational import (
     OperationalPDConfig,
 )
 from ppp_pin.robot import Robot
+from ppp_pin.rotations import wrap_angles
 from ppp_pin.state import RobotState
 from ppp_pin.trajectory import CubicSpline, Sinusoid, Trajectory
 
 __all__ = [
     "Derivation",
+    "PoseDerivation",
     "TaskDerivation",
     "adaptive_parameters",
     "derive",
+    "derive_pose",
     "derive_task",
     "derived_config",
     "families",
@@ -122,6 +135,16 @@ ZETA = 1.0
 EFFORT_FRACTION = 0.6
 MIN_SIGMA = 0.02
 ADAPTATION = 10.0
+#: The pose task's limits on the way (the arm experiments' own, :mod:`ppp_pin.experiments.arms`).
+MIN_SIN_THETA = 0.3
+SINGULAR_THRESHOLD = 0.02
+#: Null-space posture gains of a redundant arm [N m/rad, N m s/rad] (the Panda experiments').
+K_NULL = 20.0
+D_NULL = 5.0
+#: Each shortening of the pose step until the PD's initial demand fits the efforts.
+STEP_SHRINK = 0.8
+#: The pose task's bandwidth on an arm [rad/s]: half of OMEGA (the wrists' efforts are small).
+ARM_OMEGA = 5.0
 
 
 @dataclass(frozen=True)
@@ -312,9 +335,9 @@ def derive_task(robot: Robot, joint: Derivation) -> TaskDerivation:
     if robot.nv != 3:
         raise ExperimentError(
             f"the operational-space families (sections 9-15) need the position task with "
-            f"m = nv = 3, and robot {joint.robot!r} has nv = {robot.nv}; robots that fit: a "
-            "3-DoF serial robot (built-ins ppp, rrp, rpr, or your own card); the 6-DoF "
-            "pose-task versions on the UR5 and the Panda are the ur5_* and panda_* experiments"
+            f"m = nv = 3 or the pose task with nv >= 6, and robot {joint.robot!r} has "
+            f"nv = {robot.nv}; robots that fit: a 3-DoF serial robot (built-ins ppp, rrp, rpr, "
+            "or your own card) or an arm of 6 or more joints (ur5, panda)"
         )
     state = RobotState(robot, joint.q_start)
     sigma, lambda_max, g_A_max = np.inf, 0.0, 0.0
@@ -357,6 +380,203 @@ def derive_task(robot: Robot, joint: Derivation) -> TaskDerivation:
         Kp=Kp,
         Kd=2 * ZETA * math.sqrt(Kp * lambda_max),
     )
+
+
+# --- the pose task on an arm (§9-15, nv >= 6) ---------------------------------------------
+
+
+@dataclass(frozen=True)
+class PoseDerivation:
+    """The pose-task part of the rule on an arm (module docstring): targets, inertia bounds,
+    gains (six diagonal entries: three positions, three ZYZ angles), the step fraction κ."""
+
+    scale: float
+    q_target: np.ndarray
+    x_0: np.ndarray
+    x_mid: np.ndarray
+    x_d: np.ndarray
+    min_sin_theta: float
+    min_mu: float
+    lambda_position: float
+    lambda_orientation: float
+    Kp: np.ndarray
+    Kd: np.ndarray
+    demand: np.ndarray
+    sag_bound: tuple[float, float]
+    q_posture: np.ndarray | None
+
+    @property
+    def step(self) -> np.ndarray:
+        """x_d − x_0 of the position part [m], (3,)."""
+        return self.x_d[:3] - self.x_0[:3]
+
+    @property
+    def normal(self) -> np.ndarray:
+        return self.step / np.linalg.norm(self.step)
+
+    @property
+    def mass(self) -> np.ndarray:
+        """diag(λ_P, λ_P, λ_P, λ_O, λ_O, λ_O) [kg, kg m²], (6,)."""
+        return np.repeat([self.lambda_position, self.lambda_orientation], 3)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "task": "pose",
+            "step_fraction": self.scale,
+            "q_target_task": self.q_target.tolist(),
+            "x_0": self.x_0.tolist(),
+            "x_mid": self.x_mid.tolist(),
+            "x_d": self.x_d.tolist(),
+            "min_abs_sin_theta": self.min_sin_theta,
+            "min_mu": self.min_mu,
+            "lambda_max_B_A_position": self.lambda_position,
+            "lambda_max_B_A_orientation": self.lambda_orientation,
+            "task_Kp": self.Kp.tolist(),
+            "task_Kd": self.Kd.tolist(),
+            "initial_pd_demand": self.demand.tolist(),
+            "no_gravity_sag_bound": list(self.sag_bound),
+            "settle_time": 20.0 / ARM_OMEGA,
+            "normal": self.normal.tolist(),
+            "q_posture": None if self.q_posture is None else self.q_posture.tolist(),
+        }
+
+
+def derive_pose(robot: Robot, joint: Derivation) -> PoseDerivation:
+    """The pose-task part of the rule (module docstring) on an arm (nv >= 6).
+
+    Raises:
+        ExperimentError: the joint segment q_s → q_s + Δ comes near the ZYZ singularity
+            (|sin θ| < 0.3) or a kinematic one (μ_min < 0.02), or no step fraction κ ≥ 0.01
+            keeps the PD's initial demand within the effort room.
+    """
+    state = RobotState(robot, joint.q_start)
+    sin_theta, mu, lam_P, lam_O = np.inf, np.inf, 0.0, 0.0
+    sag_P, sag_O = 0.0, 0.0
+    for s in np.linspace(0.0, 1.0, 21):
+        q = joint.q_start + s * joint.delta
+        state.update(q)
+        J = state.task_jacobian("pose")
+        Lambda_inv = J @ np.linalg.solve(state.B, J.T)
+        Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
+        sin_theta = min(sin_theta, abs(float(np.sin(state.task_pose("pose")[4]))))
+        mu = min(mu, float(np.linalg.eigvalsh(Lambda_inv)[0]))
+        where = f"between the derived start and target of robot {joint.robot!r} (at s = {s:.2f})"
+        if sin_theta < MIN_SIN_THETA:
+            raise ExperimentError(
+                f"the tool comes near the ZYZ singularity {where}: |sin theta| = "
+                f"{sin_theta:.3g} < {MIN_SIN_THETA}; the pose-task families need the tool "
+                "axis away from the vertical on the way"
+            )
+        if mu < SINGULAR_THRESHOLD:
+            raise ExperimentError(
+                f"the arm comes near a kinematic singularity {where}: mu_min = {mu:.3g} < "
+                f"{SINGULAR_THRESHOLD} (smallest eigenvalue of J_A B^-1 J_A^T); the pose-task "
+                "families need an undamped, exact J_A# on the way"
+            )
+        B_A = np.linalg.inv(Lambda_inv)
+        lam_P = max(lam_P, float(np.linalg.eigvalsh(B_A[:3, :3])[-1]))
+        lam_O = max(lam_O, float(np.linalg.eigvalsh(B_A[3:, 3:])[-1]))
+        g_A = np.linalg.solve(Lambda_inv, J @ np.linalg.solve(state.B, state.g))  # J_A#ᵀ g
+        sag_P, sag_O = max(sag_P, np.linalg.norm(g_A[:3])), max(sag_O, np.linalg.norm(g_A[3:]))
+    k = np.repeat([lam_P, lam_O], 3) * ARM_OMEGA**2
+    Kd = 2 * ZETA * np.sqrt(k * np.repeat([lam_P, lam_O], 3))
+    state.update(joint.q_start)
+    x_0 = state.task_pose("pose")
+    J_0 = state.task_jacobian("pose")
+    room = EFFORT_FRACTION * (joint.effort - joint.g_max)
+    scale = 1.0
+    while True:
+        state.update(joint.q_start + scale * joint.delta)
+        error = wrap_angles(state.task_pose("pose") - x_0)
+        demand = np.abs(J_0.T @ (k * error))
+        if np.all(demand <= room):
+            break
+        scale *= STEP_SHRINK
+        if scale < 0.01:
+            raise ExperimentError(
+                f"robot {joint.robot!r}: even 1 % of the derived joint step asks the pose PD "
+                f"for more than the effort room 0.6 (tau_max - g) = {np.round(room, 3).tolist()}"
+            )
+    x_d = x_0 + error  # angles continuous from x_0 (the spline's way points)
+    state.update(joint.q_start + 0.5 * scale * joint.delta)
+    x_mid = x_0 + wrap_angles(state.task_pose("pose") - x_0)
+    return PoseDerivation(
+        scale=scale,
+        q_target=joint.q_start + scale * joint.delta,
+        x_0=x_0,
+        x_mid=x_mid,
+        x_d=x_d,
+        min_sin_theta=sin_theta,
+        min_mu=mu,
+        lambda_position=lam_P,
+        lambda_orientation=lam_O,
+        Kp=k,
+        Kd=Kd,
+        demand=demand,
+        sag_bound=(float(sag_P / k[0]), float(sag_O / k[3])),
+        q_posture=joint.q_start.copy() if robot.nv > 6 else None,
+    )
+
+
+def _pose_fields(pose: PoseDerivation, name: str) -> dict[str, Any]:
+    """Fields of the operational families (§9-15) on an arm, experiment ``name``."""
+    x_0, step, n = pose.x_0, pose.step, pose.normal
+    gains = {"Kp": _tuple(pose.Kp), "Kd": _tuple(pose.Kd)}
+    posture: dict[str, Any] = {"q_posture": None, "K_null": 0.0, "D_null": 0.0}
+    if pose.q_posture is not None:
+        posture = {"q_posture": _tuple(pose.q_posture), "K_null": K_NULL, "D_null": D_NULL}
+    stiffness = 2.0 * float(pose.Kp[0])
+    free = name.endswith("_free")
+    plane = {
+        "stiffness": stiffness,
+        "normal": _tuple(n),
+        "rest_position": _tuple(x_0[:3] + (1.2 if free else 0.6) * step),
+    }
+    settle = 20.0 / ARM_OMEGA
+    if name.startswith("operational_pd"):
+        return {**posture, **gains, "x_d": _tuple(wrap_angles(pose.x_d)), "duration": settle}
+    if name.startswith("compliance"):
+        return {**posture, **gains, **plane, "x_d": _tuple(wrap_angles(pose.x_d)),
+                "duration": settle}  # fmt: skip
+    spline = {
+        "times": (0.0, 1.0, 2.0),
+        "waypoints": (_tuple(pose.x_mid), _tuple(pose.x_d)),
+        "duration": 3.5,
+    }
+    if name == "operational_inverse_dynamics":
+        gains = {"Kp": (2 * ARM_OMEGA) ** 2, "Kd": 2 * ZETA * 2 * ARM_OMEGA}
+        return {**posture, **spline, **gains, "duration": 2.5}
+    mass = _tuple(pose.mass)
+    if name.startswith("impedance"):
+        return {**posture, **plane, **spline, **gains, "Md": mass}
+    if name.startswith("admittance"):
+        return {
+            **posture,
+            **plane,
+            **spline,
+            "Mt": mass,
+            "Kdt": gains["Kd"],
+            "Kpt": gains["Kp"],
+            "Kp": (5 * ARM_OMEGA) ** 2,
+            "Kd": 2 * ZETA * 5 * ARM_OMEGA,
+        }
+    Kf = 5.0 / stiffness
+    Kd_force = 2 * 2.0 * 3 * ARM_OMEGA  # per unit of M_d: ζ = 2 at 3 ω
+    force = {
+        **posture,
+        **plane,
+        "rest_position": _tuple(x_0[:3] + 0.5 * step),
+        "f_d": 0.05 * float(pose.Kp[0]) * float(np.linalg.norm(step)),
+        "Md": mass,
+        "Kp": _tuple(pose.mass * (3 * ARM_OMEGA) ** 2),
+        "Kd": _tuple(pose.mass * Kd_force),
+        "Kf": Kf,
+        "Ki": Kd_force * (1 + Kf * stiffness) / stiffness / 7.0,
+        "duration": 2.0,
+    }
+    if name == "force_control":
+        return force
+    return {**force, "x_d": _tuple(x_0)}
 
 
 # --- the configurations on a robot -----------------------------------------------------------
@@ -451,6 +671,41 @@ class ForceControlOnRobot(OnRobot, ForceControlConfig):
 @dataclass(frozen=True)
 class ParallelForcePositionOnRobot(OnRobot, ParallelForcePositionConfig):
     """§15 on a 3-DoF robot (module docstring)."""
+
+
+@dataclass(frozen=True)
+class OperationalPDOnArm(OnRobot, ArmPDConfig):
+    """§9 on an arm: the pose PD from x_0 = FK(q_s) to x_d = FK(q_s + κΔ) (module docstring)."""
+
+
+@dataclass(frozen=True)
+class OperationalInverseDynamicsOnArm(OnRobot, ArmPoseConfig):
+    """§10 on an arm: pose splines through x_0, FK(q_s + κΔ/2), x_d (module docstring)."""
+
+
+@dataclass(frozen=True)
+class ComplianceOnArm(OnRobot, ArmComplianceConfig):
+    """§11 on an arm (module docstring for the plane)."""
+
+
+@dataclass(frozen=True)
+class ImpedanceOnArm(OnRobot, ArmImpedanceConfig):
+    """§12 on an arm (module docstring)."""
+
+
+@dataclass(frozen=True)
+class AdmittanceOnArm(OnRobot, ArmAdmittanceConfig):
+    """§13 on an arm (module docstring)."""
+
+
+@dataclass(frozen=True)
+class ForceControlOnArm(OnRobot, ArmForceConfig):
+    """§14 on an arm (module docstring)."""
+
+
+@dataclass(frozen=True)
+class ParallelForcePositionOnArm(OnRobot, ArmParallelConfig):
+    """§15 on an arm (module docstring)."""
 
 
 def _common(joint: Derivation, ee: str | None) -> dict[str, Any]:
@@ -635,6 +890,21 @@ _CLASSES: dict[str, type[RunConfig]] = {
     "parallel_force_position": ParallelForcePositionOnRobot,
 }
 
+#: For each operational family on an arm (nv >= 6, the pose task): its configuration class.
+_ARM_CLASSES: dict[str, type[RunConfig]] = {
+    "operational_pd_gravity": OperationalPDOnArm,
+    "operational_pd_no_gravity": OperationalPDOnArm,
+    "operational_inverse_dynamics": OperationalInverseDynamicsOnArm,
+    "compliance_free": ComplianceOnArm,
+    "compliance_contact": ComplianceOnArm,
+    "impedance_free": ImpedanceOnArm,
+    "impedance_contact": ImpedanceOnArm,
+    "admittance_free": AdmittanceOnArm,
+    "admittance_contact": AdmittanceOnArm,
+    "force_control": ForceControlOnArm,
+    "parallel_force_position": ParallelForcePositionOnArm,
+}
+
 #: The fields a family fixes whatever the robot (the variants of one family).
 _VARIANTS: dict[str, dict[str, Any]] = {
     "joint_pd_no_gravity": {"gravity_compensation": False},
@@ -682,6 +952,13 @@ def derived_config(
         fields.update(_joint_fields(robot, joint, name, adaptive))
         if adaptive is not None:
             setup["adaptive"] = adaptive
+    elif robot.nv >= 6:
+        pose = derive_pose(robot, joint)
+        setup["task"] = pose.to_dict()
+        fields.update(_pose_fields(pose, name))
+        label = joint.robot if joint.robot in ARMS else ""
+        fields.update({"arm": label, "q0": fields["q_start"]})
+        cls = _ARM_CLASSES[name]
     else:
         task = derive_task(robot, joint)
         setup["task"] = task.to_dict()
