@@ -119,6 +119,21 @@ BY_CONFIG: dict[str, dict[str, tuple[str, str]]] = {
         "Kd": ("N s/m, N m s/rad", "desired damping K_D (positions, angles)"),
         "Md": ("kg, kg m²", "desired inertia M_d (positions, angles)"),
     },
+    "ArmPDConfig": {
+        "x_d": ("m, rad", "desired pose (x, y, z [m], ZYZ angles φ, θ, ψ [rad])"),
+        "Kp": ("N/m, N m/rad", "stiffness K_P (positions, angles)"),
+        "Kd": ("N s/m, N m s/rad", "damping K_D (positions, angles)"),
+    },
+    "ArmAdmittanceConfig": {
+        "Kp": ("1/s²", "proportional gain K_P of the inner motion loop"),
+        "Kd": ("1/s", "derivative gain K_D of the inner motion loop"),
+        "Mt": ("kg, kg m²", "inertia M_t of the compliant frame (positions, angles)"),
+        "Kdt": ("N s/m, N m s/rad", "damping K_Dt of the compliant frame (positions, angles)"),
+        "Kpt": ("N/m, N m/rad", "stiffness K_Pt of the compliant frame (positions, angles)"),
+    },
+    "ArmParallelConfig": {
+        "x_d": ("m, rad", "pose the position loop holds (null: the pose of q0)"),
+    },
     "ForceControlConfig": _INNER_LOOP,
     "ParallelForcePositionConfig": _INNER_LOOP,
     "ArmForceConfig": {
@@ -144,12 +159,17 @@ class FieldHelp:
     meaning: str
 
 
-def _lookup(config_class: str, name: str) -> tuple[str, str]:
-    specific = BY_CONFIG.get(config_class, {})
-    if name in specific:
-        return specific[name]
+def _lookup(config_class: type, name: str) -> tuple[str, str]:
+    """The unit and meaning of field ``name``: the first class of ``config_class``'s MRO that
+    :data:`BY_CONFIG` gives it for, else :data:`FIELDS`."""
+    for base in config_class.__mro__:
+        specific = BY_CONFIG.get(base.__name__, {})
+        if name in specific:
+            return specific[name]
     if name not in FIELDS:
-        raise KeyError(f"{config_class}.{name} has no unit and meaning in ppp_pin.experiments_help")
+        raise KeyError(
+            f"{config_class.__name__}.{name} has no unit and meaning in ppp_pin.experiments_help"
+        )
     return FIELDS[name]
 
 
@@ -171,7 +191,7 @@ def describe(name: str, **robot: Any) -> list[FieldHelp]:
     from ppp_pin import experiments
 
     config = experiments.config(name, **robot)
-    cls = type(config).__name__
+    cls = type(config)
     out = []
     for field in dataclasses.fields(config):
         unit, meaning = _lookup(cls, field.name)

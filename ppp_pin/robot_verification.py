@@ -264,6 +264,8 @@ def _final(result: Any, robot: Robot) -> list[Check]:
         quantity, reference = "final error q_d - q", "(B_hat Kp)^-1 (g - g_hat)"
         deviation, tolerance = np.abs(expected - (q_d - sim.q[-1])).max(), 1e-5
         how = "at rest B_hat Kp e + g_hat = g with the law's scaled masses"
+    elif name.startswith("operational_pd") and len(config.x_d) == 6:
+        return [_pose_pd(result, robot, q_rest)]
     elif name.startswith("operational_pd"):
         x_d, x_rest = np.asarray(config.x_d), sim.x[-100:].mean(axis=0)
         if config.gravity_compensation:
@@ -294,12 +296,43 @@ def _final(result: Any, robot: Robot) -> list[Check]:
             deviation = np.abs(sim.h_e[-100:].mean(axis=0) - f_d).max()
             tolerance = 1e-3 * max(1.0, np.linalg.norm(f_d))
             how = "the integral force loop makes f_e = f_d at rest"
+    elif "steady_x_e_along_n" in result.metrics:  # the pose task on an arm
+        metrics = result.metrics
+        quantity, reference = "steady n^T x_e", "the spring balance along n (recorded gains)"
+        deviation = abs(metrics["steady_x_e_along_n"] - metrics["predicted_steady_x_e_along_n"])
+        tolerance = 5e-4
+        how = "Kp,pos (x_d - x_e) = K n n^T (x_e - x_r) at rest; n^T x_e = n^T x_r + f_d / K"
     else:
         return []
     return [
         make_check(f"{result.spec.section}/{name}", str(result.spec.section), quantity,
                    reference, float(deviation), float(deviation), tolerance, how)
     ]  # fmt: skip
+
+
+def _pose_pd(result: Any, robot: Robot, q_rest: np.ndarray) -> Check:
+    """§9 on a pose task: at rest x_e = x_d (with g), else K_P x̃ = J_A^{#T} g(q*)."""
+    from ppp_pin.control.task import task_error
+    from ppp_pin.state import RobotState
+
+    config = result.config
+    state = RobotState(robot, q_rest)
+    error = task_error(config.x_d, state.task_pose("pose"), "pose")
+    if config.gravity_compensation:
+        quantity, reference, how = "final x_d - x_e (pose)", "0", "g + J_A^T Kp x~ rests at x~ = 0"
+        deviation, tolerance = float(np.abs(error).max()), 1e-4
+    else:
+        J = state.task_jacobian("pose")
+        B_inv_JT = np.linalg.solve(state.B, J.T)
+        g_A = np.linalg.solve(J @ B_inv_JT, B_inv_JT.T @ state.g)
+        Kp = np.asarray(result.controller["Kp"], dtype=float)
+        quantity, reference = "Kp x~(q*) - J_A#^T g(q*)", "0"
+        deviation = float(np.abs(Kp @ error - g_A).max())
+        tolerance = 1e-3 * max(1.0, float(np.abs(g_A).max()))
+        how = "without compensation J_A^T Kp x~ = g(q*) (+ the null-space term), so Kp x~ = g_A"
+    section = str(result.spec.section)
+    return make_check(f"{section}/{result.name}", section, quantity, reference, deviation,
+                      deviation, tolerance, how)  # fmt: skip
 
 
 def _motion(result: Any, robot: Robot) -> Check:

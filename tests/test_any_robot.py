@@ -12,6 +12,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
+from _motion import assert_equations_of_motion
 
 from ppp_pin import experiments
 from ppp_pin.cli import main
@@ -132,20 +133,9 @@ def test_equations_of_motion_in_the_log(robots, robot_name, name):
     (semi-implicit Euler: q̈_k = (q̇_{k+1} − q̇_k) / dt), B by CRBA, n by RNEA + damping."""
     robot = robots[robot_name]
     sim = _run(robots, robot_name, name).sim
-    model, data = robot.model, robot.model.createData()
     contact = np.flatnonzero(np.linalg.norm(sim.h_e, axis=1) > 0)
     assert contact.size > 100
-    for row in (5, 700, contact[10], contact[contact.size // 2]):
-        q, dq = sim.q[row], sim.dq[row]
-        ddq = (sim.dq[row + 1] - dq) / sim.settings.dt
-        B = pin.crba(model, data, q)
-        B = np.triu(B) + np.triu(B, 1).T
-        n = pin.rnea(model, data, q, dq, np.zeros(robot.nv)) + model.damping * dq
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        J_P = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-        rhs = sim.tau[row] - J_P.T @ sim.h_e[row]
-        np.testing.assert_allclose(B @ ddq + n, rhs, atol=1e-9 * max(1.0, np.abs(rhs).max()))
+    assert_equations_of_motion(robot, sim, (5, 700, contact[10], contact[contact.size // 2]))
 
 
 def test_targets_inside_the_box_and_reachable(robots):

@@ -34,8 +34,10 @@ The rule (:func:`derive`), every number stated:
   (:func:`adaptive_parameters`). Λ = 5 s⁻¹, K_D,i = 10 b_i, Γ_i = 10 / mean(Y_i²) over
   the samples (each column adapts at a similar rate), θ̂(0) = 0.8 θ. Reference: per joint the
   §6 sinusoid with ω_r,i = 1, 1.5, 2, ... rad/s (distinct, to excite the columns).
-- **Operational families** (§9-15) need the position task with m = nv = 3 (a 3-DoF robot):
-  other robots are refused (:class:`~ppp_pin.errors.ExperimentError`). The task Jacobian must be
+- **Operational families** (§9-15) run the position task with m = nv = 3 on a 3-DoF robot
+  (this item and the next four) and the pose task on an arm of nv >= 6 joints (the item
+  *Pose task on an arm* below); robots of 1, 2, 4 or 5 joints are refused
+  (:class:`~ppp_pin.errors.ExperimentError`). The task Jacobian must be
   well conditioned on the way: σ_min(J_P) ≥ ``MIN_SIGMA`` = 0.02 m along the joint segment
   q_s → q_d (21 points), or the robot is refused. λ = max of λ_max(B_A) and ĝ_A = max |g_A|
   on the same points (where the task runs). Task gains:
@@ -59,15 +61,51 @@ The rule (:func:`derive`), every number stated:
   K_P = λ (3 ω)², K_D = 2 · 2 · λ · 3 ω (ζ = 2), K_F = 5 / K, K_I a seventh of the stability
   bound K_D (1 + K_F K) / (M_d K), f_d = 0.05 K_P |Δx| along n against a plane at
   x_0 + 0.5 Δx; §15 holds x_d = x_0 across n.
+- **Pose task on an arm** (nv >= 6: the UR5, the Panda). x = (p, φ), φ the ZYZ angles
+  (m = 6); the laws and their runners are those of the ``ur5_*`` and ``panda_*`` experiments
+  (:mod:`ppp_pin.experiments.arms`): J_A inverted by the dynamically consistent J_A^#, the
+  orientation part of every law a PD / impedance on the wrapped ZYZ error φ_d − φ_e, forces
+  along the position part only (h_A = (h_e, 0)); on a redundant arm (nv > 6) a null-space
+  posture at q_s, K_null = 20 N m/rad, D_null = 5 N m s/rad (the Panda experiments'
+  numbers). The rule:
+
+  - *Way.* The joint segment q_s → q_s + Δ of the joint rule (21 points) must keep
+    |sin θ| ≥ ``MIN_SIN_THETA`` = 0.3 (ZYZ regular) and μ_min = λ_min(J_A B⁻¹ J_Aᵀ) ≥
+    ``SINGULAR_THRESHOLD`` = 0.02 (J_A^# undamped, the laws exact), or the arm is refused
+    with the point and the value. λ_P, λ_O: the largest eigenvalues of the position
+    [kg] and orientation [kg m²] blocks of B_A = (J_A B⁻¹ J_Aᵀ)⁻¹ on the segment.
+  - *Gains.* Bandwidth ``ARM_OMEGA`` = 5 rad/s (half of ω: the wrists have 28 N m (UR5) and
+    12 N m (Panda)), ζ = 1, per block: K_P = diag(λ_P ω², ×3, λ_O ω², ×3) [N/m, N m/rad],
+    K_D = 2 ζ √(K_P λ): translational and rotational gains differ by λ_P / λ_O.
+  - *Targets.* The bandwidth is kept and the step shortened instead: q_d = q_s + κ Δ with
+    κ the largest of 1, 0.8, 0.8², … (``STEP_SHRINK``) for which the PD's initial demand
+    |J_A(q_s)ᵀ K_P x̃|_i ≤ 0.6 (τ_max,i − ĝ_i) on every joint, x̃ = FK(q_d) ⊖ FK(q_s)
+    (angles wrapped); κ < 0.01 is refused. x_0 = FK(q_s), x_mid = FK(q_s + κΔ/2),
+    x_d = FK(q_d), their angles unwrapped from x_0.
+  - *Durations.* PD and compliance T = 20 / ω = 4 s (ten time constants of the slowest
+    pole ω/2); splines (§10, 12, 13) through x_0, x_mid, x_d at t = 0, 1, 2 s, runs of
+    2.5 s (§10, K_P = (2ω)², K_D = 4ζω) and 3.5 s (§12-13); §14-15 2 s.
+  - *No gravity compensation.* The sag bounds s_P = max |g_A,pos| / k_P and
+    s_O = max |g_A,ori| / k_O (g_A = J_A^{#T} g on the segment) are recorded; the variant's
+    gains (and null-space gains) are c K_P, √c K_D with c = min(3, max(1, s_P / (|Δx_P| / 4),
+    s_O / (|Δφ| / 4))) (``MAX_STIFFENING``: stiffer loops chatter at the effort limits with
+    the 1 ms step). Not a nominal run: it saturates at the start.
+  - *Plane* (§11-15): as on a 3-DoF robot with the position part of the step, n = Δx_P /
+    |Δx_P|, K = 2 k_P, x_r = x_0 + 0.6 Δx_P (contact) or 1.2 Δx_P (free); impedance
+    M_d = diag(λ_P, λ_O); admittance M_t = the same, K_Dt, K_Pt the task gains, inner loop
+    (5ω)², 10ζω; force control M_d = diag(λ_P, λ_O), K_P = M_d (3ω)², K_D = 12 ω M_d,
+    K_F = 5 / K, K_I a seventh of the bound 12 ω (1 + K_F K) / K on all six components,
+    f_d = 0.05 k_P |Δx_P| along n against a plane at x_0 + 0.5 Δx_P; §15 holds x_d = x_0.
 - ``joint_limits="stop"`` (rigid end stops) and ``torque_limit=None`` (the URDF's effort
   limits; 0 or absent: no saturation).
 
-Which families run where (the built-in robots; tests/test_any_robot.py runs each): all 18
-(``joint_*``, ``adaptive_*``, ``operational_*``, ``compliance_*``, ``impedance_*``,
-``admittance_*``, ``force_control``, ``parallel_force_position``) on ``rrp``, ``rpr`` and on
-the PPP with ``derive=True`` (or its card path); the joint families and ``adaptive_*``
-(sections 6-8) on ``ur5`` and ``panda``, whose operational families are refused (nv = 6, 7:
-their pose-task experiments are ``ur5_*`` and ``panda_*``); ``link1dof`` is ``adaptive_1dof``'s
+Which families run where (the built-in robots; tests/test_any_robot.py and
+tests/test_arm_families.py run each): all 18 (``joint_*``, ``adaptive_*``, ``operational_*``,
+``compliance_*``, ``impedance_*``, ``admittance_*``, ``force_control``,
+``parallel_force_position``) on ``rrp``, ``rpr``, on the PPP with ``derive=True`` (or its
+card path), and on ``ur5`` and ``panda`` (sections 9-15 with the pose task; the ``ur5_*``
+and ``panda_*`` experiments are instances of the same pose families with their own
+set-ups, :data:`~ppp_pin.experiments.arms.POSE_RUNNERS`); ``link1dof`` is ``adaptive_1dof``'s
 own robot (its report set-up); on it (and any 1-joint robot) the joint families run, the
 adaptive family is refused (Pinocchio's regressor loses its size-1 axis in the law).
 """
@@ -145,6 +183,9 @@ D_NULL = 5.0
 STEP_SHRINK = 0.8
 #: The pose task's bandwidth on an arm [rad/s]: half of OMEGA (the wrists' efforts are small).
 ARM_OMEGA = 5.0
+#: The no-gravity variant's stiffening on an arm is at most this (stiffer loops chatter at
+#: the effort limits with the 1 ms step).
+MAX_STIFFENING = 3.0
 
 
 @dataclass(frozen=True)
@@ -415,6 +456,17 @@ class PoseDerivation:
         return self.step / np.linalg.norm(self.step)
 
     @property
+    def stiffening(self) -> float:
+        """c >= 1 of the no-gravity variant: c K_P keeps the sag bound within a quarter of the
+        step, |g_A,pos| / (c k_P) <= |Δx_P| / 4 and |g_A,ori| / (c k_O) <= |Δφ| / 4."""
+        angles = float(np.linalg.norm(self.x_d[3:] - self.x_0[3:]))
+        need = max(
+            self.sag_bound[0] / (0.25 * float(np.linalg.norm(self.step))),
+            self.sag_bound[1] / (0.25 * angles),
+        )
+        return float(np.clip(need, 1.0, MAX_STIFFENING))
+
+    @property
     def mass(self) -> np.ndarray:
         """diag(λ_P, λ_P, λ_P, λ_O, λ_O, λ_O) [kg, kg m²], (6,)."""
         return np.repeat([self.lambda_position, self.lambda_orientation], 3)
@@ -435,6 +487,7 @@ class PoseDerivation:
             "task_Kd": self.Kd.tolist(),
             "initial_pd_demand": self.demand.tolist(),
             "no_gravity_sag_bound": list(self.sag_bound),
+            "no_gravity_stiffening": self.stiffening,
             "settle_time": 20.0 / ARM_OMEGA,
             "normal": self.normal.tolist(),
             "q_posture": None if self.q_posture is None else self.q_posture.tolist(),
@@ -533,6 +586,12 @@ def _pose_fields(pose: PoseDerivation, name: str) -> dict[str, Any]:
         "rest_position": _tuple(x_0[:3] + (1.2 if free else 0.6) * step),
     }
     settle = 20.0 / ARM_OMEGA
+    if name == "operational_pd_no_gravity":
+        c = pose.stiffening
+        if pose.q_posture is not None:
+            posture.update({"K_null": c * K_NULL, "D_null": math.sqrt(c) * D_NULL})
+        stiff = {"Kp": _tuple(c * pose.Kp), "Kd": _tuple(math.sqrt(c) * pose.Kd)}
+        return {**posture, **stiff, "x_d": _tuple(wrap_angles(pose.x_d)), "duration": settle}
     if name.startswith("operational_pd"):
         return {**posture, **gains, "x_d": _tuple(wrap_angles(pose.x_d)), "duration": settle}
     if name.startswith("compliance"):
