@@ -146,11 +146,13 @@ def test_operational_pd_rests_at_the_set_point(runs, robots, arm):
     assert np.abs(x_d[:3] - result.sim.x[0]).max() > 1e-3  # it did move
 
 
-@pytest.mark.parametrize("arm", ARMS)
+@pytest.mark.parametrize("arm", ["ur5"])  # the Panda's rest is near-singular (μ < μ_0: damped)
 def test_operational_pd_without_gravity_sags_by_the_dynamically_consistent_g_A(runs, robots, arm):
-    """At rest J_Aᵀ K_P x̃ (+ the null-space posture term) = g(q*), so K_P x̃ = J_A^{#T} g."""
+    """At rest J_Aᵀ K_P x̃ (+ the null-space posture term) = g(q*), so K_P x̃ = J_A^{#T} g
+    where J_A^# is undamped (checked: δ² = 0 at the rest)."""
     robot = robots[arm]
     result = runs[arm, "operational_pd_no_gravity"]
+    assert result.arrays["task_damping"][-100:].max() == 0.0
     q = _rest(result)
     Kp = np.asarray(result.summary()["controller"]["Kp"])
     data = robot.model.createData()

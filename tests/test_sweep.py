@@ -233,10 +233,10 @@ def test_refused_sweeps_exit_2_before_anything_runs(tmp_path, monkeypatch, capsy
 
 
 def test_a_robot_the_family_does_not_fit_is_refused_before_anything_runs(tmp_path, capsys):
-    """Operational families need 3 joints: on the UR5 the sweep is refused (exit 2), naming
-    why, before any variant runs or any file is written."""
+    """Operational families need 3 joints or an arm of 6 or more: on the 1-joint link the sweep
+    is refused (exit 2), naming why, before any variant runs or any file is written."""
     out = tmp_path / "refused"
-    command = ["sweep", "operational_pd_gravity", "--set", "Kp=100,200", "--robot", "ur5",
+    command = ["sweep", "operational_pd_gravity", "--set", "Kp=100,200", "--robot", "link1dof",
                "--workers", "1", "--out", str(out)]  # fmt: skip
     assert main(command) == 2
     assert "refused" in capsys.readouterr().err and not out.exists()
