@@ -12,6 +12,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
+from _motion import assert_equations_of_motion
 
 from ppp_pin import experiments
 from ppp_pin.cli import main
@@ -132,20 +133,9 @@ def test_equations_of_motion_in_the_log(robots, robot_name, name):
     (semi-implicit Euler: q̈_k = (q̇_{k+1} − q̇_k) / dt), B by CRBA, n by RNEA + damping."""
     robot = robots[robot_name]
     sim = _run(robots, robot_name, name).sim
-    model, data = robot.model, robot.model.createData()
     contact = np.flatnonzero(np.linalg.norm(sim.h_e, axis=1) > 0)
     assert contact.size > 100
-    for row in (5, 700, contact[10], contact[contact.size // 2]):
-        q, dq = sim.q[row], sim.dq[row]
-        ddq = (sim.dq[row + 1] - dq) / sim.settings.dt
-        B = pin.crba(model, data, q)
-        B = np.triu(B) + np.triu(B, 1).T
-        n = pin.rnea(model, data, q, dq, np.zeros(robot.nv)) + model.damping * dq
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        J_P = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-        rhs = sim.tau[row] - J_P.T @ sim.h_e[row]
-        np.testing.assert_allclose(B @ ddq + n, rhs, atol=1e-9 * max(1.0, np.abs(rhs).max()))
+    assert_equations_of_motion(robot, sim, (5, 700, contact[10], contact[contact.size // 2]))
 
 
 def test_targets_inside_the_box_and_reachable(robots):
@@ -212,10 +202,8 @@ def test_robot_given_as_card_and_urdf_paths():
 
 
 def test_operational_families_refuse_other_dimensions(robots):
-    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv = 6.*rrp, rpr"):
-        experiments.config("compliance_contact", robot=robots["ur5"])
-    with pytest.raises(ExperimentError, match="nv = 7"):
-        experiments.run("operational_pd_gravity", robot=robots["panda"])
+    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv >= 6.*nv = 1.*rrp, rpr.*ur5"):
+        experiments.config("compliance_contact", robot=robots["link1dof"])
     with pytest.raises(ExperimentError, match="adaptive_1dof"):
         experiments.config("adaptive_ppp", robot=robots["link1dof"])
 
@@ -238,7 +226,7 @@ def test_cli_run_on_a_robot(tmp_path, capsys):
     summary = json.loads((out / "force_control.json").read_text())
     assert summary["robot"] == "rrp" and summary["setup"]["task"]["task_Kp"] > 0
     assert summary["robot_load"]["urdf"].endswith("rrp.urdf")
-    assert main(["run", "force_control", "--robot", "ur5", "--out", str(out)]) == 2
+    assert main(["run", "force_control", "--robot", "link1dof", "--out", str(out)]) == 2
     assert "m = nv = 3" in capsys.readouterr().err
     assert main(["run", "force_control", "--robot", "nosuchrobot", "--out", str(out)]) == 2
 
@@ -291,7 +279,7 @@ def test_report_refuses_nothing_silently(tmp_path):
     from ppp_pin import report
 
     outcome = report.build_report(
-        tmp_path, progress=False, robot="ur5", animate=False, workers=1,
+        tmp_path, progress=False, robot="link1dof", animate=False, workers=1,
         names=["joint_pd_gravity", "compliance_contact"],
     )  # fmt: skip
     assert outcome.ok
@@ -313,4 +301,4 @@ def test_show_lists_the_keys_of_the_set_up_derived_for_a_robot(capsys):
     for field in dataclasses.fields(config):
         assert f"\n{field.name} " in out, field.name
     assert '"rrp"' in out
-    assert main(["show", "operational_pd_gravity", "--robot", "ur5"]) == 2  # does not fit
+    assert main(["show", "operational_pd_gravity", "--robot", "link1dof"]) == 2  # does not fit
