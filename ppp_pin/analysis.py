@@ -72,7 +72,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin.control.adaptive import SlotineLi
+from ppp_pin.control.adaptive import LinkRegressor, SlotineLi
 from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
@@ -367,10 +367,15 @@ def _law_derivatives(loop: ClosedLoop, X: np.ndarray, H: np.ndarray) -> dict[str
     if kind == "adaptive":
         if not np.allclose(q, loop.set_point):
             raise AnalyticalUnavailable("the adaptive law's closed form is taken at q = q_d")
+        # τ = Y θ̂ + K_D σ with Y θ̂ = B q̈_r + C q̇_r [+ F q̇_r] + g at θ̂ = θ; at q = q_d,
+        # q̇ = 0: ∂q̇_r/∂q = −Λ, ∂q̈_r/∂q̇ = −Λ. F only where the regressor models the damping
+        # (the link's Y = [q̈_r, q̇_r, sin q]; Pinocchio's regressor has none).
         model = law.regressor.robot if hasattr(law.regressor, "robot") else robot
         dG = pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
         B = pin.crba(model.model, model.data, q)
         F = np.diag(np.asarray(model.model.damping, float))
+        if not isinstance(law.regressor, LinkRegressor):
+            F = np.zeros_like(F)
         return {"q": dG - (F + law.KD) @ law.Lambda, "v": -B @ law.Lambda - law.KD, "c": zeros_c}
     if loop.task != "position" or getattr(law, "redundancy", None) is not None:
         raise AnalyticalUnavailable(
@@ -1051,19 +1056,38 @@ def _expm(M: np.ndarray) -> np.ndarray:
 # --- experiments -----------------------------------------------------------------------------
 
 
-def experiment_loop(name: str, **overrides: Any) -> ClosedLoop:
+def experiment_loop(
+    name: str,
+    robot: Any = None,
+    ee: str | None = None,
+    derive: bool | None = None,
+    **overrides: Any,
+) -> ClosedLoop:
     """The :class:`ClosedLoop` of experiment ``name`` (its configuration with ``overrides``),
-    built from the configuration's fields as the experiment's runner builds its law."""
-    from ppp_pin import experiments
+    built from the configuration's fields as the experiment's runner builds its law
+    (``config.law(robot)``).
 
-    config = experiments.config(name, **overrides)
-    builder = _BUILDERS.get(type(config).__name__)
+    ``robot``, ``ee`` and ``derive`` as :func:`ppp_pin.experiments.config`: a built-in name, a
+    URDF or robot-card path or a loaded :class:`~ppp_pin.robot.Robot`; on any robot but the
+    experiment's own the loop is that robot's under the set-up derived for it
+    (:mod:`ppp_pin.experiments.derived`).
+
+    Raises:
+        ExperimentError: an unknown name or override, or a family that does not fit the robot
+            (the message says why and which robots do).
+        InvalidArgumentError: an experiment the analysis does not cover.
+    """
+    from ppp_pin import experiments
+    from ppp_pin.experiments._base import is_derived
+
+    config = experiments.config(name, robot, ee, derive, **overrides)
+    builder = _builder(config)
     if builder is None:
         raise InvalidArgumentError(
             f"no analysis for experiment {name!r} ({type(config).__name__}); analysed: "
             f"{', '.join(analysable())}"
         )
-    loop = builder(config)
+    loop = builder(config, robot if is_derived(config) and isinstance(robot, Robot) else None)
     loop.dt, loop.duration = config.dt, config.duration
     loop.integrator, loop.joint_limits = config.integrator, config.joint_limits
     from ppp_pin.sim import _torque_limit
@@ -1076,16 +1100,28 @@ def analysable() -> tuple[str, ...]:
     """The experiments :func:`analyze` covers."""
     from ppp_pin import experiments
 
-    return tuple(
-        name
-        for name in experiments.names()
-        if type(experiments.get(name).config()).__name__ in _BUILDERS
-    )
+    return tuple(name for name in experiments.names() if _builder(experiments.get(name).config()))
 
 
-def analyze(name: str, **overrides: Any) -> Analysis:
-    """:func:`analyze_loop` of experiment ``name`` with its configuration's ``overrides``."""
-    return analyze_loop(experiment_loop(name, **overrides), name)
+def _builder(config: Any) -> Callable[[Any, Robot | None], ClosedLoop] | None:
+    """The loop builder of a configuration's family (a derived set-up: its family's)."""
+    for cls in type(config).__mro__:
+        if cls.__name__ in _BUILDERS:
+            return _BUILDERS[cls.__name__]
+    return None
+
+
+def analyze(
+    name: str,
+    robot: Any = None,
+    ee: str | None = None,
+    derive: bool | None = None,
+    **overrides: Any,
+) -> Analysis:
+    """:func:`analyze_loop` of experiment ``name`` with its configuration's ``overrides``, on
+    ``robot`` (:func:`experiment_loop`: the PPP's report set-up by default, on another robot
+    the set-up derived for it, as :func:`ppp_pin.experiments.run` runs it)."""
+    return analyze_loop(experiment_loop(name, robot, ee, derive, **overrides), name)
 
 
 def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str | None]:
@@ -1110,36 +1146,34 @@ def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str |
     )
 
 
-def _joint_loop(config: Any) -> ClosedLoop:
+def _joint_loop(config: Any, plant: Robot | None) -> ClosedLoop:
+    from ppp_pin.experiments._base import robot_of, start_of
     from ppp_pin.experiments.joint import (
         JointInverseDynamicsConfig,
         JointPDSineConfig,
     )
-    from ppp_pin.robot import load_robot
-    from ppp_pin.trajectory import CubicSpline
 
-    robot = load_robot()
+    robot = robot_of(config, plant)
     notes: list[str] = []
     frequency = None
     law = config.law(robot)
+    reference = config.reference()
     if isinstance(config, JointInverseDynamicsConfig):
-        reference = CubicSpline.per_axis(
-            config.times, config.qk1, config.qk2, config.qk3, velocities=config.velocities
-        )
         q_d, moving = _final_set_point(reference, config.duration)
         notes.append("error dynamics (exact model): e'' + Kd e' + Kp e = 0, e = q_d - q")
         q0 = reference(config.times[0])[0]
     else:
         if isinstance(config, JointPDSineConfig):
             frequency = config.omega
-            q_d = np.zeros(robot.nv)
+            q_d = np.asarray(reference.offset, float)
             moving = (
-                "time-varying reference q_d = A sin(wt): the loop is analysed at q_d = 0; "
-                "its steady response is q_d filtered by the loop's transfer function"
+                "time-varying reference q_d = offset + A sin(wt): the loop is analysed at its "
+                f"centre q_d = {np.round(q_d, 6).tolist()}; its steady response is q_d filtered "
+                "by the loop's transfer function"
             )
         else:
             q_d, moving = np.asarray(config.q_d, float), None
-        q0 = np.zeros(robot.nq)
+        q0 = start_of(config, robot)
     return ClosedLoop(
         robot,
         law,
@@ -1151,42 +1185,35 @@ def _joint_loop(config: Any) -> ClosedLoop:
     )
 
 
-def _adaptive_loop(config: Any) -> ClosedLoop:
-    from ppp_pin.control.adaptive import LinkRegressor, PinocchioRegressor
+def _adaptive_loop(config: Any, plant: Robot | None) -> ClosedLoop:
+    from ppp_pin.experiments._base import robot_of
     from ppp_pin.experiments.adaptive import Adaptive1DoFConfig
     from ppp_pin.robot import load_robot, urdf_path
-    from ppp_pin.trajectory import Sinusoid
 
     if isinstance(config, Adaptive1DoFConfig):
         robot = load_robot(urdf_path("link1dof"))
-        regressor: Any = LinkRegressor()
-        reference = Sinusoid(
-            amplitude=(config.amplitude,), omega=config.omega, offset=config.offset
-        )
     else:
-        robot = load_robot()
-        regressor = PinocchioRegressor(robot=robot, columns=config.columns)
-        reference = Sinusoid(amplitude=config.amplitude, omega=config.omega)
-    law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
-    q_d = np.full(robot.nv, float(getattr(config, "offset", 0.0)))
-    theta = regressor.true_parameters(robot)
+        robot = robot_of(config, plant)
+    law = config.law(robot)
+    reference = config.reference()
+    q_d = np.asarray(reference.offset, float)
     moving = "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"
     return ClosedLoop(
         robot,
         law,
         q_d,
         np.asarray(reference(0.0)[0], float),
-        theta_hat=theta,
+        theta_hat=config.parameters(robot),
         time_varying=moving,
     )
 
 
-def _operational_loop(config: Any) -> ClosedLoop:
+def _operational_loop(config: Any, plant: Robot | None) -> ClosedLoop:
+    from ppp_pin.experiments._base import robot_of
     from ppp_pin.experiments.operational import OperationalPDConfig, start_configuration
-    from ppp_pin.robot import load_robot
     from ppp_pin.trajectory import CubicSpline
 
-    robot = load_robot()
+    robot = robot_of(config, plant)
     law = config.law(robot)
     if isinstance(config, OperationalPDConfig):
         x_d, moving, x_0 = np.asarray(config.x_d, float), None, config.x_0
@@ -1200,19 +1227,19 @@ def _operational_loop(config: Any) -> ClosedLoop:
         )
         x_d, moving = _final_set_point(reference, config.duration)
         x_0 = reference(0.0)[0]
-    q0 = start_configuration(robot, x_0)
+    q0 = start_configuration(robot, x_0, config)
     return ClosedLoop(robot, law, x_d, q0, time_varying=moving)
 
 
-def _interaction_loop(config: Any) -> ClosedLoop:
+def _interaction_loop(config: Any, plant: Robot | None) -> ClosedLoop:
     from ppp_pin.experiments import interaction as module
+    from ppp_pin.experiments._base import robot_of
     from ppp_pin.experiments.operational import start_configuration
-    from ppp_pin.robot import load_robot
     from ppp_pin.trajectory import Constant
 
-    robot = load_robot()
+    robot = robot_of(config, plant)
     environment = config.environment()
-    q0 = start_configuration(robot, config.x_0)
+    q0 = start_configuration(robot, config.x_0, config)
     law = config.law(robot)
     if isinstance(config, module.ComplianceConfig):
         return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
@@ -1253,7 +1280,7 @@ def _interaction_loop(config: Any) -> ClosedLoop:
     return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
 
 
-def _arm_joint_loop(config: Any) -> ClosedLoop:
+def _arm_joint_loop(config: Any, plant: Robot | None) -> ClosedLoop:
     from ppp_pin.experiments.arms import load_arm
 
     robot = load_arm(config.arm)
@@ -1266,7 +1293,7 @@ def _arm_joint_loop(config: Any) -> ClosedLoop:
     return ClosedLoop(robot, law, q_d, np.asarray(config.q0, float), time_varying=moving)
 
 
-def _arm_pose_loop(config: Any) -> ClosedLoop:
+def _arm_pose_loop(config: Any, plant: Robot | None) -> ClosedLoop:
     from ppp_pin.experiments import arms
 
     robot = load_arm_robot(config.arm)
@@ -1294,7 +1321,9 @@ def load_arm_robot(name: str) -> Robot:
     return load_arm(name)
 
 
-_BUILDERS: dict[str, Callable[[Any], ClosedLoop]] = {
+#: The loop builder of each family's configuration class, by name; a builder takes the
+#: configuration and the loaded robot of a derived set-up (None: the one it names).
+_BUILDERS: dict[str, Callable[[Any, Robot | None], ClosedLoop]] = {
     "JointPDConfig": _joint_loop,
     "JointPDSineConfig": _joint_loop,
     "JointInverseDynamicsConfig": _joint_loop,

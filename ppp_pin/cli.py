@@ -102,6 +102,7 @@ def _analyze_parser(commands: argparse._SubParsersAction) -> None:
         help="equilibrium, linearised closed loop, eigenvalues, modes, max stable dt",
     )
     analyze.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    _robot_options(analyze)
     analyze.add_argument(
         "--set",
         action="append",
@@ -124,10 +125,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             f"no analysis for {args.name!r} yet; analysable: {', '.join(analysis.analysable())}"
         )
     overrides = _parse_overrides(args.set)
-    result = analysis.analyze(args.name, **overrides)
+    choice = _robot_choice(args)  # the same robot and set-up as `ppp-pin run NAME --robot R`
+    result = analysis.analyze(args.name, **choice, **overrides)
     comparison = None
     if args.compare:
-        comparison = analysis.compare(result, experiments.run(args.name, **overrides))
+        comparison = analysis.compare(result, experiments.run(args.name, **choice, **overrides))
     if args.json:
         data = result.to_dict()
         if comparison is not None:

@@ -3,6 +3,8 @@ to zero, and parameter convergence where the reference excites the regressor."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -162,3 +164,95 @@ def test_bad_adaptive_input():
     law = SlotineLi(regressor=LinkRegressor(), Lambda=1.0, KD=1.0, Gamma=1.0)
     with pytest.raises(DimensionError, match="theta0"):
         AdaptiveTracking(law=law, reference=Sinusoid(amplitude=(1.0,)), theta0=[1.0, 2.0])
+
+
+# --- the derived adaptive family on a 1-joint robot (issue 14) --------------------------------
+
+
+def test_pinocchio_regressor_keeps_its_row_on_a_1dof_robot(link):
+    """eigenpy returns (10,) for a 1-DoF model's regressor; the law's Y is (1, p), and
+    Y θ = RNEA (no damping in either) = I q̈ + G sin q with the link's I and G."""
+    full = PinocchioRegressor(robot=link, columns=tuple(range(10)))
+    theta = full.all_parameters(link)
+    inertia, _, G = LinkRegressor.true_parameters(link)
+    rng = np.random.default_rng(3)
+    for q, dq, ddq in rng.normal(size=(5, 3, 1)):
+        Y = full(q, dq, dq, ddq)
+        assert Y.shape == (1, 10)
+        np.testing.assert_allclose(Y @ theta, pin.rnea(link.model, link.data, q, dq, ddq))
+        np.testing.assert_allclose(Y @ theta, inertia * ddq + G * np.sin(q), atol=1e-12)
+    assert PinocchioRegressor(robot=link, columns=(3,))(q, dq, dq, ddq).shape == (1, 1)
+
+
+def _lyapunov(result, robot):
+    """V = ½ σᵀ B(q) σ + ½ θ̃ᵀ Γ⁻¹ θ̃ along a logged run, θ̃ = θ̂ − θ, with the gains the result
+    records (its controller), B from CRBA here; and the run's q̇_r = q̇_d + Λ (q_d − q)."""
+    sim, gains = result.sim, result.controller
+    Gamma, Lambda = np.asarray(gains["Gamma"]), np.asarray(gains["Lambda"])
+    sigma, error = sim.signals["sigma"], sim.signals["theta_hat"] - result.arrays["theta"]
+    data = robot.model.createData()
+    B = np.array([pin.crba(robot.model, data, q) for q in sim.q])
+    V = 0.5 * np.einsum("ni,nij,nj->n", sigma, B, sigma)
+    V += 0.5 * np.einsum("ni,ij,nj->n", error, np.linalg.inv(Gamma), error)
+    dq_r = sim.signals["dq_d"] + (sim.signals["q_d"] - sim.q) @ Lambda.T
+    return V, sigma, dq_r
+
+
+def _damping_free(robot):
+    import dataclasses
+
+    model = pin.Model(robot.model)
+    model.damping[:] = 0.0
+    return dataclasses.replace(robot, model=model, data=model.createData())
+
+
+def test_derived_adaptive_on_a_1joint_robot_follows_slotine_li(link):
+    """The derived adaptive family on the link without its damping, where Pinocchio's
+    regressor is the whole plant (one joint: C = 0): V̇ = −σᵀ K_D σ ≤ 0, so V never rises
+    (beyond the per-step integration error, far below the per-step fall) and
+    ∫ σᵀ K_D σ dt = V(0) − V(T); the tracking error shrinks, well below a run whose estimates
+    are frozen at θ̂(0) (Γ = 0)."""
+    robot = _damping_free(link)
+    result = experiments.run("adaptive_ppp", robot=robot)
+    assert result.summary()["setup"]["adaptive"]["columns"]
+    V, sigma, _ = _lyapunov(result, robot)
+    dV = np.diff(V)
+    assert dV.max() <= 1e-3 * -dV.min()
+    KD, dt = np.asarray(result.controller["KD"]), result.sim.settings.dt
+    dissipated = np.sum(np.einsum("ni,ij,nj->n", sigma[:-1], KD, sigma[:-1])) * dt
+    np.testing.assert_allclose(dissipated, V[0] - V[-1], rtol=0.01)
+    frozen = experiments.run(
+        "adaptive_ppp", robot=robot, Gamma=[0.0] * len(result.controller["parameters"])
+    )
+    error = np.abs(result.sim.signals["q_d"] - result.sim.q)
+    still = np.abs(frozen.sim.signals["q_d"] - frozen.sim.q)
+    last, first = result.sim.t >= result.sim.t[-1] - 2.0, result.sim.t <= 2.0
+    assert error[last].max() < 0.25 * error[first].max()
+    assert error[last].max() < 0.25 * still[last].max()
+
+
+def test_derived_adaptive_on_the_damped_link_balances_its_lyapunov_function(link):
+    """On link1dof itself the joint damping F is outside Pinocchio's regressor; the same
+    algebra gives V̇ = −σᵀ (K_D + F) σ + σᵀ F q̇_r (no longer signed): V(T) − V(0) is the
+    integral of that, and dropping the F q̇_r term would not balance."""
+    result = experiments.run("adaptive_ppp", robot="link1dof")
+    V, sigma, dq_r = _lyapunov(result, link)
+    KD, dt = np.asarray(result.controller["KD"]), result.sim.settings.dt
+    F = np.diag(link.model.damping)
+    rate = -np.einsum("ni,ij,nj->n", sigma, KD + F, sigma) + np.einsum(
+        "ni,ij,nj->n", sigma, F, dq_r
+    )
+    np.testing.assert_allclose(np.sum(rate[:-1]) * dt, V[-1] - V[0], atol=0.01 * V[0])
+    supply = np.sum(np.einsum("ni,ij,nj->n", sigma, F, dq_r)[:-1]) * dt
+    assert abs(supply) > 0.05 * V[0]
+
+
+def test_cli_runs_the_adaptive_family_on_link1dof(tmp_path):
+    from ppp_pin.cli import main
+
+    out = tmp_path / "out"
+    assert main(["run", "adaptive_ppp", "--robot", "link1dof", "--out", str(out), "--no-plot"]) == 0
+    summary = json.loads((out / "adaptive_ppp.json").read_text())
+    assert summary["robot"] == "link1dof" and summary["setup"]["adaptive"]["columns"]
+    relative = summary["metrics"]["parameter_error_relative"]
+    assert len(relative) == len(summary["setup"]["adaptive"]["columns"])

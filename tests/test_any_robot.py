@@ -35,7 +35,7 @@ NO_GRAVITY = ("joint_pd_no_gravity", "operational_pd_no_gravity")
 def _cases() -> list[tuple[str, str]]:
     cases = [(robot, name) for robot in ("ppp", "rrp", "rpr") for name in derived.families()]
     cases += [(arm, name) for arm in ("ur5", "panda") for name in JOINT_FAMILIES]
-    cases += [("link1dof", name) for name in JOINT_FAMILIES[:-1]]
+    cases += [("link1dof", name) for name in JOINT_FAMILIES]
     return cases
 
 
@@ -216,8 +216,6 @@ def test_operational_families_refuse_other_dimensions(robots):
         experiments.config("compliance_contact", robot=robots["ur5"])
     with pytest.raises(ExperimentError, match="nv = 7"):
         experiments.run("operational_pd_gravity", robot=robots["panda"])
-    with pytest.raises(ExperimentError, match="adaptive_1dof"):
-        experiments.config("adaptive_ppp", robot=robots["link1dof"])
 
 
 def test_arm_experiments_stay_on_their_arm():

@@ -83,6 +83,20 @@ class Adaptive1DoFConfig(RunConfig):
         check_gains(self, "Lambda", "KD", size=1, positive=("Lambda",))
         check_gains(self, "Gamma", size=len(LinkRegressor.parameter_names))
 
+    def reference(self) -> Sinusoid:
+        """q_d(t) = offset + A sin(ω t)."""
+        return Sinusoid(amplitude=(self.amplitude,), omega=self.omega, offset=self.offset)
+
+    def law(self, robot: Robot) -> SlotineLi:
+        """§8's Slotine–Li law with the link's own regressor Y = [q̈_r, q̇_r, sin q]."""
+        return SlotineLi(
+            regressor=LinkRegressor(), Lambda=self.Lambda, KD=self.KD, Gamma=self.Gamma
+        )
+
+    def parameters(self, robot: Robot) -> np.ndarray:
+        """θ = [I, F, G] of ``robot`` (:meth:`LinkRegressor.true_parameters`)."""
+        return LinkRegressor.true_parameters(robot)
+
 
 @dataclass(frozen=True)
 class AdaptivePPPConfig(RunConfig):
@@ -152,6 +166,19 @@ class AdaptivePPPConfig(RunConfig):
         """q_d(t) = A sin(ω t), per joint."""
         return Sinusoid(amplitude=self.amplitude, omega=self.omega)
 
+    def law(self, robot: Robot) -> SlotineLi:
+        """The Slotine–Li law on ``robot``'s Pinocchio regressor, restricted to ``columns``."""
+        regressor = PinocchioRegressor(robot=robot, columns=self.columns)
+        return SlotineLi(regressor=regressor, Lambda=self.Lambda, KD=self.KD, Gamma=self.Gamma)
+
+    def parameters(self, robot: Robot) -> np.ndarray:
+        """θ the estimates are measured against: the selected inertial parameters of
+        ``robot`` (the PPP's masses), or on a set-up derived for another robot the base
+        parameters the kept columns stand for (``setup["adaptive"]["theta_base"]``)."""
+        if is_derived(self):
+            return np.asarray(self.setup["adaptive"]["theta_base"], dtype=float)  # type: ignore[attr-defined]
+        return PinocchioRegressor.all_parameters(robot)[list(self.columns)]
+
 
 def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
     """Eigenvalues of the normalised excitation matrix D M D along a run, ascending.
@@ -183,7 +210,10 @@ def _metrics(law: SlotineLi, sim: SimulationResult, theta: np.ndarray) -> dict[s
         "theta": theta,
         "theta_hat_final": theta_hat[-1],
         "parameter_error_relative": np.divide(
-            theta_hat[-1] - theta, theta, out=np.full(theta.shape, np.nan), where=theta != 0
+            theta_hat[-1] - theta,
+            theta,
+            out=np.full(theta.shape, np.nan),
+            where=np.abs(theta) > 1e-12 * np.abs(theta).max(initial=0.0),  # a zero of rounding
         ),
         "excitation_eigenvalues": excitation(law, sim),
     }
@@ -219,9 +249,7 @@ def _run(
 
 def _run_1dof(spec: ExperimentSpec, config: Adaptive1DoFConfig) -> ExperimentResult:
     robot = load_robot(urdf_path("link1dof"))
-    regressor = LinkRegressor()
-    law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
-    reference = Sinusoid(amplitude=(config.amplitude,), omega=config.omega, offset=config.offset)
+    law = config.law(robot)
     notes = (
         "plant I ddq + F dq + G sin q = tau; regressor Y = [ddq_r, dq_r, sin q] with "
         "theta = [I, F, G]: the report's theta = [F, I, G] pairs ddq_r with F and dq_r "
@@ -229,16 +257,17 @@ def _run_1dof(spec: ExperimentSpec, config: Adaptive1DoFConfig) -> ExperimentRes
         "update law d(theta_hat)/dt = Gamma Y^T sigma (the report's diag(gamma) form), "
         "sigma = dq_r - dq, integrated by forward Euler once per sample",
     )
-    return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+    return _run(spec, robot, law, config.reference(), config.parameters(robot), config, notes)
 
 
 def _run_ppp(
     spec: ExperimentSpec, config: AdaptivePPPConfig, robot: Robot | None = None
 ) -> ExperimentResult:
     robot = robot_of(config, robot)
-    regressor = PinocchioRegressor(robot=robot, columns=config.columns)
-    law = SlotineLi(regressor=regressor, Lambda=config.Lambda, KD=config.KD, Gamma=config.Gamma)
+    law = config.law(robot)
+    regressor = law.regressor
     reference = config.reference()
+    theta = config.parameters(robot)
     if is_derived(config):
         notes: tuple[str, ...] = (
             "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
@@ -248,7 +277,6 @@ def _run_ppp(
             "where no link rotates",
             "theta: the base parameters the kept columns stand for (setup.adaptive.theta_base)",
         )
-        theta = np.asarray(config.setup["adaptive"]["theta_base"], dtype=float)  # type: ignore[attr-defined]
         return _run(spec, robot, law, reference, theta, config, notes)
     notes = (
         "Y from pinocchio.computeJointTorqueRegressor(q, dq_r, ddq_r), columns "
@@ -257,7 +285,7 @@ def _run_ppp(
         f"torque limit {config.torque_limit:g} N (the report's 50 N leaves d2 2.1 N above "
         "gravity, too little for the transient of the 0.8 theta start)",
     )
-    return _run(spec, robot, law, reference, regressor.true_parameters(robot), config, notes)
+    return _run(spec, robot, law, reference, theta, config, notes)
 
 
 EXPERIMENTS = (

@@ -672,12 +672,6 @@ def derived_config(
     fields = {**_common(joint, ee), **_VARIANTS.get(name, {})}
     setup = joint.to_dict()
     if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
-        if cls is AdaptiveOnRobot and robot.nv == 1:
-            raise ExperimentError(
-                f"the adaptive family on robot {joint.robot!r} (nv = 1): Pinocchio's regressor "
-                "law needs nv >= 2 here; a 1-joint link is adaptive_1dof's own set-up "
-                "(ppp-pin run adaptive_1dof, the report's section 8)"
-            )
         adaptive = adaptive_parameters(robot, joint) if cls is AdaptiveOnRobot else None
         fields.update(_joint_fields(robot, joint, name, adaptive))
         if adaptive is not None:
