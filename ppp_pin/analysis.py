@@ -56,6 +56,11 @@ point, and the position-task laws without redundancy at q̇ = 0 (every equilibri
 for the arms' pose-task laws (ZYZ angles, damped inverse, null-space term) the Jacobian is
 the finite-difference one and ``jacobian_check`` says so.
 
+Any robot: ``analyze(name, robot=R, ee=FRAME)`` analyses the loop ``experiments.run(name,
+robot=R)`` runs, R's plant under the set-up derived for it (:mod:`ppp_pin.experiments.derived`,
+the configuration's ``law(robot)``); a family that does not fit R raises the
+:class:`~ppp_pin.errors.ExperimentError` that says why and which robots fit.
+
 >>> from ppp_pin import analysis
 >>> result = analysis.analyze("joint_pd_gravity")
 >>> [round(mode["zeta"], 3) for mode in result.modes][:1]

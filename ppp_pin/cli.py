@@ -381,10 +381,9 @@ def _cmd_run(
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
         _print_summary(result)
-        if not choice:
-            from ppp_pin import theory
+        from ppp_pin import theory
 
-            print(f"  {theory.beside(result, overrides).line()}")
+        print(f"  {theory.beside(result, overrides, choice).line()}")
     return 0
 
 

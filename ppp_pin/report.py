@@ -66,7 +66,7 @@ def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> tuple
 
         page = viewer.experiment_html(result, fps=ANIMATION_FPS)
         write_text(Path(out_dir) / ANIMATIONS_DIR / f"{name}.html", page)
-    return result, theory.html(result)
+    return result, theory.html(result, choice=robot)
 
 
 def _run_named(job: tuple[str, str, bool, Any]) -> tuple[str, tuple[Any, str]]:

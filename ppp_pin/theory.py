@@ -5,8 +5,9 @@ configuration (:func:`ppp_pin.analysis.analyze`: equilibrium, linearised loop, m
 compares it with the run (:func:`ppp_pin.analysis.compare`: predicted vs measured 2 % settling
 time and overshoot, final state vs equilibrium, verdict). :func:`html` renders that as a table
 and the pole plot (s-plane and the sampled loop's z-plane with the unit circle) for the page.
-A run on a robot of its own (``setup`` derived from the robot) or an experiment the analysis
-does not cover gets no theory; an analysis that fails says why instead.
+A run on another robot (``setup`` derived from it) gets the analysis of the same set-up when
+the robot is given (``choice``: the ``robot=``, ``ee=`` the run was made with); an experiment
+the analysis does not cover gets no theory; an analysis that fails says why instead.
 """
 
 from __future__ import annotations
@@ -45,22 +46,27 @@ class Beside:
         return f"theory: {self.comparison.summary()}"
 
 
-def beside(result: Any, overrides: Mapping[str, Any] | None = None) -> Beside:
+def beside(
+    result: Any,
+    overrides: Mapping[str, Any] | None = None,
+    choice: Mapping[str, Any] | None = None,
+) -> Beside:
     """The theory of ``result``'s configuration beside the run (an ExperimentResult).
 
-    ``overrides`` are the configuration overrides the run was made with (the analysis builds
-    the same loop from them).
+    ``overrides`` are the configuration overrides the run was made with and ``choice`` its
+    ``robot=``, ``ee=`` (the analysis builds the same loop from them).
     """
     from ppp_pin import analysis
 
     name = result.name
-    if getattr(result, "setup", None) is not None:
-        return Beside(None, None, "none for a set-up derived from another robot (not yet)")
+    choice = dict(choice or {})
+    if getattr(result, "setup", None) is not None and not choice:
+        return Beside(None, None, "none: the run's robot is not given (choice=)")
     if name not in analysis.analysable():
         return Beside(None, None, f"no analysis of {name!r}")
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise"):
-            found = analysis.analyze(name, **dict(overrides or {}))
+            found = analysis.analyze(name, **choice, **dict(overrides or {}))
             return Beside(found, analysis.compare(found, result))
     except FloatingPointError as exc:  # e.g. the sampled linear loop grows without bound
         return Beside(None, None, f"the linear prediction is not finite ({exc})")
@@ -89,16 +95,30 @@ def _pole_svg(found: Any, prefix: str) -> str:
     return text
 
 
+def _robot_words(choice: Mapping[str, Any] | None) -> list[str]:
+    """``--robot R --ee FRAME`` of a run's ``choice`` (a loaded robot by its name)."""
+    words = []
+    for key, value in (choice or {}).items():
+        if value is not None:
+            words += [f"--{key}", str(getattr(value, "name", value))]
+    return words
+
+
 def _number(value: Any, unit: str = "") -> str:
     if value is None:
         return "—"
     return f"{float(value):.6g}{unit}"
 
 
-def html(result: Any, overrides: Mapping[str, Any] | None = None) -> str:
-    """The theory beside ``result`` for the report page: a table (predicted vs measured) and
-    the pole plot, or a line saying why there is none."""
-    found = beside(result, overrides)
+def html(
+    result: Any,
+    overrides: Mapping[str, Any] | None = None,
+    choice: Mapping[str, Any] | None = None,
+) -> str:
+    """The theory beside ``result`` for the report page (``overrides``, ``choice`` as in
+    :func:`beside`): a table (predicted vs measured) and the pole plot, or a line saying why
+    there is none."""
+    found = beside(result, overrides, choice)
     if found.comparison is None:
         return f'<p class="theory">Closed-loop theory: {html_escape.escape(found.reason or "")}</p>'
     c, a = found.comparison, found.analysis
@@ -115,9 +135,10 @@ def html(result: Any, overrides: Mapping[str, Any] | None = None) -> str:
         for label, predicted, measured in rows
     )
     notes = "".join(f"<li>{html_escape.escape(note)}</li>" for note in a.notes)
+    command = " ".join([result.name, *_robot_words(choice)])
     return (
         '<div class="theory"><p>Closed-loop theory (<code>ppp-pin analyze '
-        f"{html_escape.escape(result.name)}</code>): verdict "
+        f"{html_escape.escape(command)}</code>): verdict "
         f"<strong>{html_escape.escape(c.verdict)}</strong></p>"
         "<table><tr><th>quantity</th><th>predicted</th><th>measured / used</th></tr>"
         f"{body}</table>"

@@ -253,3 +253,20 @@ def test_cli_analyze_on_a_robot(robots, capsys):
     assert "no frame 'nosuch'" in capsys.readouterr().err
     assert main(["analyze", "joint_pd_gravity", "--robot", "nosuchrobot"]) == 2
     assert "not a built-in robot" in capsys.readouterr().err
+
+
+def test_the_theory_beside_a_run_on_a_robot(tmp_path, capsys):
+    """`ppp-pin run --robot R` and `report --robot R` show the analysis of the same set-up."""
+    from ppp_pin import theory
+
+    run = experiments.run("joint_pd_gravity", robot="rrp")
+    found = theory.beside(run, choice={"robot": "rrp", "ee": None})
+    expected = analysis.analyze("joint_pd_gravity", robot="rrp")
+    np.testing.assert_array_equal(found.analysis.A, expected.A)
+    assert found.comparison.summary() == analysis.compare(expected, run).summary()
+    assert theory.beside(run).comparison is None  # the robot is not known: no guess
+    page = theory.html(run, choice={"robot": "rrp", "ee": None})
+    assert "ppp-pin analyze joint_pd_gravity --robot rrp</code>" in page
+    out = str(tmp_path / "out")
+    assert main(["run", "joint_pd_gravity", "--robot", "rrp", "--out", out, "--no-plot"]) == 0
+    assert f"theory: {found.comparison.summary()}" in capsys.readouterr().out

@@ -68,8 +68,12 @@ Which families run where (the built-in robots; tests/test_any_robot.py runs each
 the PPP with ``derive=True`` (or its card path); the joint families and ``adaptive_*``
 (sections 6-8) on ``ur5`` and ``panda``, whose operational families are refused (nv = 6, 7:
 their pose-task experiments are ``ur5_*`` and ``panda_*``); ``link1dof`` is ``adaptive_1dof``'s
-own robot (its report set-up); on it (and any 1-joint robot) the joint families run, the
-adaptive family is refused (Pinocchio's regressor loses its size-1 axis in the law).
+own robot (its report set-up); on it (and any 1-joint robot) the joint families and
+``adaptive_ppp`` (Pinocchio's regressor, (1, p)) run. The joint damping is outside Pinocchio's
+regressor: on a damped robot (link1dof, rrp, rpr) the law leaves F q̇_r uncompensated
+(V̇ = −σᵀ (K_D + F) σ + σᵀ F q̇_r, tests/test_adaptive.py).
+``ppp_pin.analysis.analyze(name, robot=R)`` (``ppp-pin analyze NAME --robot R``) analyses
+each of these runs' closed loop.
 """
 
 from __future__ import annotations
