@@ -106,8 +106,12 @@ tests/test_arm_families.py run each): all 18 (``joint_*``, ``adaptive_*``, ``ope
 card path), and on ``ur5`` and ``panda`` (sections 9-15 with the pose task; the ``ur5_*``
 and ``panda_*`` experiments are instances of the same pose families with their own
 set-ups, :data:`~ppp_pin.experiments.arms.POSE_RUNNERS`); ``link1dof`` is ``adaptive_1dof``'s
-own robot (its report set-up); on it (and any 1-joint robot) the joint families run, the
-adaptive family is refused (Pinocchio's regressor loses its size-1 axis in the law).
+own robot (its report set-up); on it (and any 1-joint robot) the joint families and
+``adaptive_ppp`` (Pinocchio's regressor, (1, p)) run. The joint damping is outside Pinocchio's
+regressor: on a damped robot (link1dof, rrp, rpr) the law leaves F q̇_r uncompensated
+(V̇ = −σᵀ (K_D + F) σ + σᵀ F q̇_r, tests/test_adaptive.py).
+``ppp_pin.analysis.analyze(name, robot=R)`` (``ppp-pin analyze NAME --robot R``) analyses
+each of these runs' closed loop.
 """
 
 from __future__ import annotations
@@ -1001,12 +1005,6 @@ def derived_config(
     fields = {**_common(joint, ee), **_VARIANTS.get(name, {})}
     setup = joint.to_dict()
     if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
-        if cls is AdaptiveOnRobot and robot.nv == 1:
-            raise ExperimentError(
-                f"the adaptive family on robot {joint.robot!r} (nv = 1): Pinocchio's regressor "
-                "law needs nv >= 2 here; a 1-joint link is adaptive_1dof's own set-up "
-                "(ppp-pin run adaptive_1dof, the report's section 8)"
-            )
         adaptive = adaptive_parameters(robot, joint) if cls is AdaptiveOnRobot else None
         fields.update(_joint_fields(robot, joint, name, adaptive))
         if adaptive is not None:
