@@ -82,6 +82,7 @@ from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
 from ppp_pin.control.references import ForceReference, JointReference, TaskReference
+from ppp_pin.control.task import task_error
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.robot import Robot
@@ -1299,18 +1300,26 @@ def _arm_joint_loop(config: Any, plant: Robot | None) -> ClosedLoop:
 
 
 def _arm_pose_loop(config: Any, plant: Robot | None) -> ClosedLoop:
+    """The loop of a pose-task family on an arm, as :mod:`ppp_pin.experiments.arms` runs it:
+    the same robot, start q0, law (with the run's redundancy) and environment."""
     from ppp_pin.experiments import arms
 
-    robot = load_arm_robot(config.arm)
-    q0 = np.asarray(config.q0, float)
-    law = config.law(robot, config.redundancy())
+    robot, q0, redundancy = arms.pose_setup(config, plant)
+    law = config.law(robot, redundancy)
     environment = config.environment() if hasattr(config, "environment") else None
     if isinstance(config, arms.ArmForceConfig):
         f_d = np.concatenate([config.f_d * environment.n, np.zeros(3)])
         start = RobotState(robot, q0)
         h0 = _task_vector(environment.force(start.position), 6)
-        x_I0 = start.task_pose("pose") - law.Kf @ (f_d - h0)
-        return ClosedLoop(robot, law, None, q0, environment, f_d=f_d, x_I0=x_I0)
+        x_d = None
+        offset = start.task_pose("pose")
+        if law.parallel:  # the runner's bumpless start: x_I(0) = x_e(0) - x_d - K_F (f_d - f_e)
+            x_d = offset if config.x_d is None else np.asarray(config.x_d, float)
+            offset = -task_error(x_d, offset, "pose")
+        x_I0 = offset - law.Kf @ (f_d - h0)
+        return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0)
+    if isinstance(config, arms.ArmPDConfig):  # a constant set point
+        return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
     x_d = np.asarray(config.waypoints[-1], float)
     moving = (
         f"time-varying reference (a pose spline until t = {config.times[-1]:g} s): the loop is "
@@ -1342,8 +1351,8 @@ _BUILDERS: dict[str, Callable[[Any, Robot | None], ClosedLoop]] = {
     "ForceControlConfig": _interaction_loop,
     "ParallelForcePositionConfig": _interaction_loop,
     "ArmJointInverseDynamicsConfig": _arm_joint_loop,
+    "ArmPDConfig": _arm_pose_loop,
     "ArmPoseConfig": _arm_pose_loop,
-    "ArmImpedanceConfig": _arm_pose_loop,
     "ArmForceConfig": _arm_pose_loop,
 }
 

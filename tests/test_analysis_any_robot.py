@@ -216,11 +216,56 @@ def test_mismatched_model_equilibrium_on_a_robot(robots):
     np.testing.assert_allclose(run.sim.q[-1], q, atol=1e-6)
 
 
+def _zyz(robot, q: np.ndarray) -> np.ndarray:
+    """(p, φ, θ, ψ) of the end effector: FK of a fresh data, ZYZ angles with sin θ > 0
+    (Siciliano eq. 2.19)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    placement = data.oMf[robot.ee_frame_id]
+    R = placement.rotation
+    angles = [
+        np.arctan2(R[1, 2], R[0, 2]),
+        np.arctan2(np.hypot(R[0, 2], R[1, 2]), R[2, 2]),
+        np.arctan2(R[2, 1], -R[2, 0]),
+    ]
+    return np.concatenate([placement.translation, angles])
+
+
+def test_pose_pd_eigenvalues_on_the_ur5(robots):
+    """§9 on the UR5's pose task, g compensated: at rest x_e = x_d (so q* = the derived
+    q_target), and the loop is B s² + (J_Aᵀ K_D J_A + F_v) s + J_Aᵀ K_P J_A with J_A the
+    differences of the ZYZ pose (the K_P x̃ ∂J_Aᵀ/∂q term vanishes with x̃ = 0)."""
+    robot = robots["ur5"]
+    config = experiments.config("operational_pd_gravity", robot="ur5")
+    found = analysis.analyze("operational_pd_gravity", robot="ur5")
+    q = np.asarray(config.setup["task"]["q_target_task"])
+    np.testing.assert_allclose(_zyz(robot, q), config.x_d, atol=1e-9)
+    np.testing.assert_allclose(found.equilibrium["q"], q, atol=1e-7)
+    J = _fd(lambda x: _zyz(robot, x), q)
+    KP, KD = np.diag(config.Kp), np.diag(config.Kd)
+    B, D, K = _mass(robot, q), J.T @ KD @ J + _damping(robot), J.T @ KP @ J
+    _assert_same_roots(found.eigenvalues, _quadratic_roots(B, D, K), B, D, K, 1e-6)
+
+
+@pytest.mark.parametrize("robot_name", ["ur5", "panda"])
+def test_pose_compliance_rest_on_an_arm(robots, robot_name):
+    """§11 on an arm: at rest the orientation is φ_d and, along the plane's normal n, the
+    springs K_P and K in series: nᵀx_e = (k nᵀx_d + K nᵀx_r) / (k + K), k = nᵀ K_P n."""
+    config = experiments.config("compliance_contact", robot=robot_name)
+    found = analysis.analyze("compliance_contact", robot=robot_name)
+    pose = _zyz(robots[robot_name], found.equilibrium["q"])
+    n, K = np.asarray(config.normal), config.stiffness
+    k = n @ np.diag(config.Kp[:3]) @ n
+    expected = (k * n @ config.x_d[:3] + K * n @ config.rest_position) / (k + K)
+    assert abs(n @ pose[:3] - expected) < 1e-6
+    np.testing.assert_allclose(pose[3:], config.x_d[3:], atol=1e-6)
+    run = experiments.run("compliance_contact", robot=robot_name)
+    assert abs(n @ run.sim.x[-1] - expected) < 1e-3 * abs(n @ (config.x_d[:3] - run.sim.x[0]))
+
+
 def test_families_that_do_not_fit_say_why(robots):
-    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv = 6.*rrp, rpr"):
-        analysis.analyze("operational_pd_gravity", robot="ur5")
-    with pytest.raises(ExperimentError, match=r"nv = 7"):
-        analysis.analyze("force_control", robot=robots["panda"])
+    with pytest.raises(ExperimentError, match=r"m = nv = 3.*nv >= 6.*nv = 1"):
+        analysis.analyze("operational_pd_gravity", robot="link1dof")
     with pytest.raises(ExperimentError, match="runs on the ur5 only"):
         analysis.analyze("ur5_impedance_contact", robot="rrp")
 
@@ -247,7 +292,7 @@ def test_cli_analyze_on_a_robot(robots, capsys):
     assert data["state"][:3] == ["q:q1", "q:d2", "q:q3"]
     assert main(["analyze", "joint_pd_gravity", "--robot", "rrp", "--compare"]) == 0
     assert "vs run:" in capsys.readouterr().out
-    assert main(["analyze", "compliance_contact", "--robot", "ur5"]) == 2
+    assert main(["analyze", "compliance_contact", "--robot", "link1dof"]) == 2
     assert "m = nv = 3" in capsys.readouterr().err
     assert main(["analyze", "joint_pd_gravity", "--robot", "rrp", "--ee", "nosuch"]) == 2
     assert "no frame 'nosuch'" in capsys.readouterr().err

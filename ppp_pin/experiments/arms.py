@@ -100,6 +100,7 @@ __all__ = [
     "ArmPoseConfig",
     "load_arm",
     "pose_runner",
+    "pose_setup",
 ]
 
 
@@ -549,6 +550,15 @@ def _q0(robot: Robot, config: ArmConfig) -> np.ndarray:
     return q0
 
 
+def pose_setup(
+    config: ArmConfig, robot: Robot | None = None
+) -> tuple[Robot, np.ndarray, Redundancy]:
+    """The robot, start q0 (checked inside its joint box) and redundancy resolution of a
+    pose-task run: what the runners simulate and :mod:`ppp_pin.analysis` linearises."""
+    robot = _arm_robot(config, robot)
+    return robot, _q0(robot, config), _redundancy(config)
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class _RecordingRedundancy(Redundancy):
     """A :class:`Redundancy` that keeps (μ_min, δ²) of each inverse it computes, in call order:
@@ -775,9 +785,7 @@ def _pd(
     spec: ExperimentSpec, config: ArmPDConfig, robot: Robot | None = None
 ) -> ExperimentResult:
     """§9 (and §11 for an :class:`ArmComplianceConfig`) on the pose task."""
-    robot = _arm_robot(config, robot)
-    q0 = _q0(robot, config)
-    redundancy = _redundancy(config)
+    robot, q0, redundancy = pose_setup(config, robot)
     law = config.law(robot, redundancy)
     _check_set_point(config.x_d, config)
     environment = config.environment() if isinstance(config, ArmComplianceConfig) else None
@@ -804,9 +812,7 @@ def _operational(
     spec: ExperimentSpec, config: ArmPoseConfig, robot: Robot | None = None
 ) -> ExperimentResult:
     """§10 (and §12, §13 for the impedance and admittance configurations) on the pose task."""
-    robot = _arm_robot(config, robot)
-    q0 = _q0(robot, config)
-    redundancy = _redundancy(config)
+    robot, q0, redundancy = pose_setup(config, robot)
     environment = config.environment() if hasattr(config, "environment") else None
     law = config.law(robot, redundancy)
     reference = _pose_reference(robot, config, q0)
@@ -835,9 +841,7 @@ def _force(
     spec: ExperimentSpec, config: ArmForceConfig, robot: Robot | None = None
 ) -> ExperimentResult:
     """§14 (and §15 for an :class:`ArmParallelConfig`) on the pose task."""
-    robot = _arm_robot(config, robot)
-    q0 = _q0(robot, config)
-    redundancy = _redundancy(config)
+    robot, q0, redundancy = pose_setup(config, robot)
     environment = config.environment()
     law = config.law(robot, redundancy)
     n = environment.n
