@@ -528,7 +528,7 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
         rule = "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
     elif isinstance(law, OperationalPD) and not law.gravity_compensation:
         start = RobotState(robot, loop.q_start)
-        g_A = np.linalg.lstsq(start.J_P.T, start.g, rcond=None)[0]
+        g_A = np.linalg.lstsq(start.task_jacobian(loop.task).T, start.g, rcond=None)[0]
         x_star = set_point - np.linalg.solve(law.Kp, g_A)
         rule = "Kp (x_d - x_e*) = g_A"
     else:

@@ -241,6 +241,9 @@ def _estimates(result: ExperimentResult, figure: Figure, cell: Any) -> None:
     estimates = result.sim.signals["theta_hat"]
     truth = result.arrays.get("theta")
     names = list(result.controller.get("parameters", []))
+    if estimates.shape[1] > ESTIMATES_PER_ROW:
+        _estimate_errors(result, figure, cell, estimates, truth)
+        return
     cells = cell.subgridspec(1, estimates.shape[1])
     for i in range(estimates.shape[1]):
         name = names[i] if i < len(names) else str(i + 1)
@@ -252,6 +255,27 @@ def _estimates(result: ExperimentResult, figure: Figure, cell: Any) -> None:
                          label=rf"$\theta_{{{i + 1}}}$ = {float(truth[i]):.4g} true")
         axis.set_title(f"θ{i + 1}: {name}", fontsize=LEGEND_FONTSIZE + 1)
         _finish(axis, rf"$\theta_{{{i + 1}}}$, $\hat{{\theta}}_{{{i + 1}}}$")
+
+
+#: At most this many parameters get a panel each; more are drawn together as estimate errors.
+ESTIMATES_PER_ROW = 6
+
+
+def _estimate_errors(
+    result: ExperimentResult, figure: Figure, cell: Any, estimates: np.ndarray, truth: Any
+) -> None:
+    """The p estimates of a robot's own regressor in one panel: θ̂_i − θ_i (θ̂_i without a
+    known θ), one line each, unlabelled (their names are the JSON's ``controller.parameters``,
+    in order)."""
+    axis = figure.add_subplot(cell)
+    errors = estimates if truth is None else estimates - np.asarray(truth, dtype=float)
+    axis.plot(result.sim.t, errors, lw=0.9)
+    p = estimates.shape[1]
+    what = "estimates" if truth is None else "estimate errors"
+    axis.set_title(f"{what} of the {p} parameters (names: the JSON's controller.parameters)",
+                   fontsize=LEGEND_FONTSIZE + 1)
+    axis.grid(True, alpha=0.3)
+    axis.set_ylabel(r"$\hat{\theta}_i$" if truth is None else r"$\hat{\theta}_i - \theta_i$")
 
 
 def _identity(result: ExperimentResult, figure: Figure, cell: Any) -> None:
@@ -318,6 +342,10 @@ def scope(result: ExperimentResult) -> Figure:
     figure = Figure(figsize=(width, 2.2 * (rows + extra) + 0.8), layout="constrained")
     grid = figure.add_gridspec(rows + extra, columns)
     title = f"{result.spec.title} ({result.name})"
+    if result.setup is not None:  # a set-up derived for another robot: say which
+        robot = str(result.setup.get("robot", result.robot))
+        title = title.replace("of the PPP", f"of {robot}")  # adaptive_ppp's title
+        title = title if robot in title else f"{title} on {robot}"
     if result.spec.section <= LAST_REPORT_SECTION:
         title = f"§{result.spec.section} {title}"
     figure.suptitle(title)

@@ -203,3 +203,17 @@ def test_task_axes_of_joints_only_for_a_cartesian_robot(runs):
 @pytest.fixture(scope="module")
 def ppp_compliance():
     return experiments.run("compliance_contact")
+
+
+def test_a_robots_own_regressor_draws_its_estimate_errors_in_one_panel():
+    """The UR5's adaptive run estimates dozens of parameters: one panel of θ̂_i − θ_i (one line
+    each, from the logged θ̂ and the npz's θ) instead of a panel per parameter, and the title
+    names the robot the set-up was derived for."""
+    run = experiments.run("adaptive_ppp", robot="ur5", duration=0.5)
+    theta_hat, theta = run.sim.signals["theta_hat"], run.arrays["theta"]
+    assert theta_hat.shape[1] > plotting.ESTIMATES_PER_ROW
+    figure = drawn(plotting.scope(run))
+    (panel,) = [axis for axis in figure.axes if "parameters" in axis.get_title()]
+    assert len(panel.lines) == theta_hat.shape[1]
+    np.testing.assert_allclose(panel.lines[0].get_ydata(), theta_hat[:, 0] - theta[0])
+    assert "of ur5" in figure.get_suptitle() and "PPP" not in figure.get_suptitle()
