@@ -311,7 +311,8 @@ def _final(result: Any, robot: Robot) -> list[Check]:
 
 
 def _pose_pd(result: Any, robot: Robot, q_rest: np.ndarray) -> Check:
-    """§9 on a pose task: at rest x_e = x_d (with g), else K_P x̃ = J_A^{#T} g(q*)."""
+    """§9 on a pose task: at rest x_e = x_d (with g), else the law's torque at rest (its
+    recorded gains, the posture term with the damped J_A^# the JSON states) equals g(q*)."""
     from ppp_pin.control.task import task_error
     from ppp_pin.state import RobotState
 
@@ -323,13 +324,26 @@ def _pose_pd(result: Any, robot: Robot, q_rest: np.ndarray) -> Check:
         deviation, tolerance = float(np.abs(error).max()), 1e-4
     else:
         J = state.task_jacobian("pose")
-        B_inv_JT = np.linalg.solve(state.B, J.T)
-        g_A = np.linalg.solve(J @ B_inv_JT, B_inv_JT.T @ state.g)
         Kp = np.asarray(result.controller["Kp"], dtype=float)
-        quantity, reference = "Kp x~(q*) - J_A#^T g(q*)", "0"
-        deviation = float(np.abs(Kp @ error - g_A).max())
-        tolerance = 1e-3 * max(1.0, float(np.abs(g_A).max()))
-        how = "without compensation J_A^T Kp x~ = g(q*) (+ the null-space term), so Kp x~ = g_A"
+        tau = J.T @ Kp @ error  # the law's torque at rest, q̇ = 0, written out from its gains
+        how = "without compensation, at rest J_A^T Kp x~ = g(q*)"
+        posture = result.controller.get("q_posture")
+        if posture is not None:  # + (I - J_A^T J_A#^T) tau_0, J_A# damped as the JSON states
+            B_inv_JT = np.linalg.solve(state.B, J.T)
+            mu = J @ B_inv_JT
+            mu_min = float(np.linalg.eigvalsh(0.5 * (mu + mu.T))[0])
+            mu_0 = float(result.controller["singular_threshold"])
+            delta2 = mu_0 * (1.0 - max(mu_min, 0.0) / mu_0) ** 2 if mu_min < mu_0 else 0.0
+            J_sharp = np.linalg.solve(mu + delta2 * np.eye(len(mu)), B_inv_JT.T).T
+            K_null = np.asarray(result.controller["K_null"], dtype=float)
+            offset = q_rest - np.asarray(posture, dtype=float)
+            tau_0 = -(K_null @ offset if K_null.ndim == 2 else K_null * offset)
+            tau = tau + tau_0 - J.T @ (J_sharp.T @ tau_0)
+            how += " + (I - J_A^T J_A#^T) tau_0(q*), J_A# damped below mu0 as recorded"
+        g = state.g
+        quantity, reference = "J_A^T Kp x~(q*) [+ null-space term] - g(q*)", "0"
+        deviation = float(np.abs(tau - g).max())
+        tolerance = 1e-3 * max(1.0, float(np.abs(g).max()))
     section = str(result.spec.section)
     return make_check(f"{section}/{result.name}", section, quantity, reference, deviation,
                       deviation, tolerance, how)  # fmt: skip

@@ -272,3 +272,20 @@ def test_a_path_through_a_singularity_is_refused(robots):
     q_start[4] = 0.0
     with pytest.raises(ExperimentError, match=r"kinematic singularity.*mu_min"):
         derived.derive_pose(robot, dataclasses.replace(joint, q_start=q_start))
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_report_verdicts_of_the_pose_runs_pass(runs, arm):
+    """``ppp-pin report --robot ARM``'s checks of every family's run (steady state from the
+    recorded gains, equations of motion in the log) pass: on the Panda the no-gravity PD rests
+    where J_A^T Kp x~ plus the posture term, with J_A# damped near the singularity, is g."""
+    from ppp_pin.robot_verification import experiment_checks
+
+    checks = experiment_checks({name: runs[(arm, name)] for name in FAMILIES})
+    assert {check.id.split("/", 1)[1] for check in checks} >= set(FAMILIES) - {
+        "impedance_free", "admittance_free", "compliance_free",
+    }  # fmt: skip
+    failed = [
+        (check.id, check.deviation, check.tolerance) for check in checks if check.status != "pass"
+    ]
+    assert not failed
