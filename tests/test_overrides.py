@@ -288,3 +288,38 @@ def test_an_infinite_torque_limit_is_no_saturation():
     assert not result.sim.saturated
     # Without saturation d3 is asked Kp * 0.15 = 60 N at t = 0: more than the report's 50 N.
     assert result.sim.tau[0, 2] == pytest.approx(400.0 * 0.15)
+
+
+def test_a_vector_override_as_comma_separated_numbers():
+    """``--set x_d=0.3,0.25,0.2`` is the JSON list [0.3, 0.25, 0.2]; a non-number stays a
+    string and is refused by the field's check."""
+    assert _base._coerce("0.3,0.25,0.2", (0.0, 0.0, 0.0)) == (0.3, 0.25, 0.2)
+    assert _base._coerce("[0.3, 0.25, 0.2]", (0.0, 0.0, 0.0)) == (0.3, 0.25, 0.2)
+    config = experiments.config("operational_pd_gravity", x_d="0.3,0.25,0.2")
+    assert config.x_d == (0.3, 0.25, 0.2)
+    with pytest.raises(ExperimentError, match="x_d must be a list of 3 numbers"):
+        experiments.config("operational_pd_gravity", x_d="0.3,a,0.2")
+
+
+def test_a_derived_start_is_checked_against_the_robot():
+    """A derived set-up's ``q_start`` override: nv finite numbers inside the joint box, else
+    an error naming the joints and their ranges (from the URDF)."""
+    robot = load_robot("urdf/ppp.urdf")
+    with pytest.raises(ExperimentError, match=r"q_start must be 3 finite numbers"):
+        experiments.run("joint_pd_gravity", robot="rrp", q_start="0.1,0.2")
+    low, high = float(robot.q_lower[0]), float(robot.q_upper[0])
+    with pytest.raises(ExperimentError, match=rf"d1 = 9 not in \[{low:g}, {high:g}\]"):
+        experiments.run("joint_pd_gravity", robot="urdf/ppp.urdf", q_start="9,0,0")
+
+
+def test_an_arm_start_override_moves_both_of_its_names():
+    """On an arm's derived pose set-up ``q_start`` and the arm configuration's ``q0`` are one
+    start: overriding either sets both, and the run starts there."""
+    start = (0.7, 0.7, 0.7, 0.7, 0.7, 0.7)
+    for key in ("q_start", "q0"):
+        config = experiments.config("operational_pd_gravity", robot="ur5", **{key: start})
+        assert config.q0 == config.q_start == start
+    default = experiments.config("operational_pd_gravity", robot="ur5")
+    assert default.q0 == default.q_start
+    run = experiments.run("operational_pd_gravity", robot="ur5", q_start=start, duration=0.01)
+    np.testing.assert_array_equal(run.sim.q[0], start)

@@ -105,7 +105,9 @@ class OnRobot:
 
     @property
     def nv(self) -> int:
-        return len(self.q_start)
+        """The robot's nv: the size of the derived start (an override of ``q_start`` is
+        checked against the robot when the run starts, :func:`start_of`)."""
+        return len(self.setup.get("q_start", self.q_start))
 
 
 def is_derived(config: RunConfig) -> bool:
@@ -130,8 +132,32 @@ def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
 def start_of(config: RunConfig, robot: Robot) -> np.ndarray:
     """The start q: a derived configuration's ``q_start``, else 0 (the report's start)."""
     if isinstance(config, OnRobot):
-        return np.asarray(config.q_start, dtype=float)
+        return _derived_start(config.q_start, robot)
     return np.zeros(robot.nq)
+
+
+def _derived_start(q_start: Any, robot: Robot) -> np.ndarray:
+    """``q_start`` checked: nv finite numbers inside the robot's joint box."""
+    try:
+        q = np.asarray(q_start, dtype=float)
+    except (TypeError, ValueError):
+        q = np.zeros(0)
+    if q.shape != (robot.nv,) or not np.all(np.isfinite(q)):
+        raise ExperimentError(
+            f"q_start must be {robot.nv} finite numbers (one per joint of {robot.name!r}: "
+            f"{', '.join(robot.joint_names)}), got {q_start!r}"
+        )
+    outside = (q < robot.q_lower) | (q > robot.q_upper)
+    if outside.any():
+        joints = [
+            f"{name} = {value:g} not in [{low:g}, {high:g}]"
+            for name, value, low, high, out in zip(
+                robot.joint_names, q, robot.q_lower, robot.q_upper, outside
+            )
+            if out
+        ]
+        raise ExperimentError(f"q_start lies outside the joint limits: {'; '.join(joints)}")
+    return q
 
 
 def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
@@ -350,6 +376,9 @@ def _coerce(value: Any, default: Any) -> Any:
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if isinstance(default, tuple):
+        if isinstance(value, str) and "," in value:  # "0.1,0.2,0.3" as well as [0.1, 0.2, 0.3]
+            with contextlib.suppress(ValueError):
+                value = [float(part) for part in value.split(",")]
         if isinstance(value, (list, tuple, np.ndarray)):
             return tuple(
                 tuple(row) if isinstance(row, (list, np.ndarray)) else row for row in value

@@ -737,37 +737,52 @@ class ParallelForcePositionOnRobot(OnRobot, ParallelForcePositionConfig):
 
 
 @dataclass(frozen=True)
-class OperationalPDOnArm(OnRobot, ArmPDConfig):
+class OnArm(OnRobot):
+    """The derived fields of an arm's pose families: the arm configurations start at ``q0``,
+    the derived ones at ``q_start``; the two are kept equal (an override of either one sets
+    both)."""
+
+    def __post_init__(self) -> None:
+        derived_start = tuple(self.setup.get("q_start", self.q_start))
+        if tuple(self.q0) != tuple(self.q_start):  # type: ignore[attr-defined]
+            overridden = self.q0 if tuple(self.q_start) == derived_start else self.q_start  # type: ignore[attr-defined]
+            object.__setattr__(self, "q0", tuple(overridden))
+            object.__setattr__(self, "q_start", tuple(overridden))
+        super().__post_init__()  # type: ignore[misc]
+
+
+@dataclass(frozen=True)
+class OperationalPDOnArm(OnArm, ArmPDConfig):
     """§9 on an arm: the pose PD from x_0 = FK(q_s) to x_d = FK(q_s + κΔ) (module docstring)."""
 
 
 @dataclass(frozen=True)
-class OperationalInverseDynamicsOnArm(OnRobot, ArmPoseConfig):
+class OperationalInverseDynamicsOnArm(OnArm, ArmPoseConfig):
     """§10 on an arm: pose splines through x_0, FK(q_s + κΔ/2), x_d (module docstring)."""
 
 
 @dataclass(frozen=True)
-class ComplianceOnArm(OnRobot, ArmComplianceConfig):
+class ComplianceOnArm(OnArm, ArmComplianceConfig):
     """§11 on an arm (module docstring for the plane)."""
 
 
 @dataclass(frozen=True)
-class ImpedanceOnArm(OnRobot, ArmImpedanceConfig):
+class ImpedanceOnArm(OnArm, ArmImpedanceConfig):
     """§12 on an arm (module docstring)."""
 
 
 @dataclass(frozen=True)
-class AdmittanceOnArm(OnRobot, ArmAdmittanceConfig):
+class AdmittanceOnArm(OnArm, ArmAdmittanceConfig):
     """§13 on an arm (module docstring)."""
 
 
 @dataclass(frozen=True)
-class ForceControlOnArm(OnRobot, ArmForceConfig):
+class ForceControlOnArm(OnArm, ArmForceConfig):
     """§14 on an arm (module docstring)."""
 
 
 @dataclass(frozen=True)
-class ParallelForcePositionOnArm(OnRobot, ArmParallelConfig):
+class ParallelForcePositionOnArm(OnArm, ArmParallelConfig):
     """§15 on an arm (module docstring)."""
 
 
