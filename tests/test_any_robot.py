@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 from _motion import assert_equations_of_motion
 
-from ppp_pin import experiments
+from ppp_pin import envelope, experiments
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments import derived
@@ -112,6 +112,28 @@ def test_compliance_contact_balance(robots, robot_name):
     force = result.sim.h_e[-100:].mean(axis=0) @ n
     assert force > 0.5  # the plane sits across the path: there is contact
     assert abs(force - K * (along - n @ x_r)) < 1e-3 * force + 1e-3
+
+
+@pytest.mark.parametrize("robot_name", ["rrp", "rpr"])
+@pytest.mark.parametrize("name", ["impedance_contact", "admittance_contact"])
+def test_impedance_and_admittance_rest_on_the_spring_balance(robots, robot_name, name):
+    """After the spline (3 s) the run lasts ten time constants more: it ends at rest, where
+    along n K_P (x_d − x_e) = K nᵀ(x_e − x_r) with the final way point x_d (K_Pt for the
+    admittance's compliant frame; gains and plane from NAME.json)."""
+    result = _run(robots, robot_name, name)
+    summary = result.summary()
+    gains = summary["controller"]
+    Kp = np.asarray(gains["Kpt"] if name.startswith("admittance") else gains["Kp"])
+    env = summary["environment"]
+    n = np.asarray(env["normal"]) / np.linalg.norm(env["normal"])
+    config = result.config
+    x_d = np.array([config.x_waypoints[-1], config.y_waypoints[-1], config.z_waypoints[-1]])
+    K, x_r = env["stiffness"], np.asarray(env["rest_position"])
+    k_n = n @ Kp @ n
+    along = (k_n * (n @ x_d) + K * (n @ x_r)) / (k_n + K)
+    assert envelope.settled(result.sim)
+    _rest(result)
+    assert abs(n @ result.sim.x[-1] - along) < 1e-4 * abs(n @ (x_d - x_r))
 
 
 @pytest.mark.parametrize("robot_name", ["rrp", "rpr"])

@@ -46,7 +46,8 @@ The rule (:func:`derive`), every number stated:
   §10's inverse dynamics: K_P = ω², K_D = 2 ζ ω; way points x_0, FK(q_s + Δ/2), x_d at
   t = 0, 1.5, 3 s. With ω_A = √(K_P / λ) (below ω when the effort caps K_P) the PD and
   compliance runs last T = 20 / ω_A (3-15 s): the slowest pole of an overdamped direction is
-  about ω_A / 2, so T is ten of its time constants (e⁻¹⁰ of the step remains).
+  about ω_A / 2, so T is ten of its time constants (e⁻¹⁰ of the step remains). Impedance and
+  admittance, whose splines end at 3 s, last 3 s + T.
 - **Without gravity compensation** (``joint_pd_no_gravity``, ``operational_pd_no_gravity``)
   the stiffness must keep the sag K_P⁻¹ g inside the box: the joint K_p above already does;
   the task gains become K_P = max(K_P, ĝ_A / (0.25 |Δx|)) with K_D for ζ = 1, without the
@@ -913,7 +914,7 @@ def _task_fields(task: TaskDerivation, name: str) -> dict[str, Any]:
             "Kd": task.Kd,
             "duration": task.settle,
         }
-    spline["duration"] = 4.0
+    spline["duration"] = spline["times"][-1] + task.settle  # at rest after the spline
     lam = task.lambda_max
     if name.startswith("impedance"):
         return {**plane, **spline, "Md": lam, "Kd": task.Kd, "Kp": task.Kp}
