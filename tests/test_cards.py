@@ -326,15 +326,25 @@ def test_readme_card_works(tmp_path):
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     blocks = re.findall(r"```toml\n(.*?)```", readme, flags=re.S)
     assert blocks, "the README shows a robot card"
-    path = tmp_path / "rp.toml"
+    path = tmp_path / "prr.toml"
     path.write_text(blocks[0])
     card = cards.load_card(path)
     robot = robots.resolve_robot(path)
-    assert robot.joint_names == ["q1", "d2"] and robot.effort_limit.tolist() == [20.0, 100.0]
-    q = np.array([0.7, 0.25])
+    assert robot.joint_names == ["d1", "q2", "q3"]
+    assert robot.effort_limit.tolist() == [100.0, 20.0, 10.0]
+    q = np.array([0.1, 0.3, -0.5])
     np.testing.assert_allclose(
         kinematics.forward(robot, q), cards.card_dh_chain(card, q)["ee"], atol=1e-12
     )
+    # the README's "fifteen assignments" commands: each experiment it names runs on the card
+    # without touching a limit or saturating
+    commands = re.findall(r"ppp-pin run ([a-z_ ]+?) --robot prr.toml", readme)
+    assert commands, "the README runs experiments on its card"
+    from ppp_pin import experiments
+
+    for name in commands[0].split():
+        result = experiments.run(name, robot=path)
+        assert result.sim.limit_events == () and not result.sim.saturated, name
 
 
 def test_ppp_card_gives_the_report_sections():
