@@ -11,8 +11,6 @@ import numpy as np
 from ppp_pin.errors import DimensionError, NonFiniteError
 
 _FLOAT64 = np.dtype(np.float64)
-_NDARRAY = np.ndarray
-_isfinite = math.isfinite
 
 
 def vector(name: str, value: Any, size: int) -> np.ndarray:
@@ -22,8 +20,8 @@ def vector(name: str, value: Any, size: int) -> np.ndarray:
     checked through the sum of its entries, which is finite when every entry is (an overflow
     of finite entries falls back to the entry-by-entry check).
     """
-    if type(value) is _NDARRAY and value.dtype is _FLOAT64 and value.shape == (size,):
-        if _isfinite(sum(value.tolist())) or np.all(np.isfinite(value)):
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (size,):
+        if math.isfinite(sum(value.tolist())) or np.all(np.isfinite(value)):
             return value
         raise NonFiniteError(f"{name} must be finite, got {value.tolist()}")
     try:

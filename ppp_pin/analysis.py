@@ -527,7 +527,7 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
         x_star[:3] += (x_r_n + (n @ loop.f_d[:3]) / K - n @ held[:3]) * n
         rule = "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
     elif isinstance(law, OperationalPD) and not law.gravity_compensation:
-        start = RobotState(robot, loop.q_start)
+        start = RobotState(robot, loop.q_start)  # a first guess: g_A at the start
         g_A = np.linalg.lstsq(start.task_jacobian(loop.task).T, start.g, rcond=None)[0]
         x_star = set_point - np.linalg.solve(law.Kp, g_A)
         rule = "Kp (x_d - x_e*) = g_A"
@@ -544,17 +544,30 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
     return _task_ik(robot, x_star, loop.task, loop.q_start), rule, x_star
 
 
+#: The largest Gauss-Newton step of :func:`_task_ik` [rad or m, any joint]: larger steps are
+#: scaled down, so the solve walks to the solution nearest its start instead of jumping.
+_IK_STEP = 0.2
+
+
 def _task_ik(robot: Robot, x: np.ndarray, task: str, q: np.ndarray) -> np.ndarray:
     """q with the task pose x_e = x (position [m], ZYZ angles [rad]), by Gauss-Newton from q
-    (the least-squares step: the nearest solution of a redundant arm; joint limits not
-    enforced: an equilibrium beyond them is reported, not hidden)."""
-    q = np.array(q, dtype=float)
-    for _ in range(100):
+    (the least-squares step, at most ``_IK_STEP`` on any joint: the nearest solution of a
+    redundant arm). A revolute joint ends within π of where it started (its angle modulo 2π:
+    the same pose); joint limits are not enforced otherwise: an equilibrium beyond them is
+    reported, not hidden."""
+    start = np.array(q, dtype=float)
+    q = start.copy()
+    for _ in range(200):
         state = RobotState(robot, q)
         error = state.task_error(x, task)
         if np.abs(error).max() < 1e-13:
             break
-        q = q + np.linalg.lstsq(state.task_jacobian(task), error, rcond=None)[0]
+        step = np.linalg.lstsq(state.task_jacobian(task), error, rcond=None)[0]
+        q = q + step
+    if robot.nq == robot.nv:
+        revolute = np.asarray([unit == "rad" for unit in robot.joint_units])
+        turns = np.round((q - start) / (2 * np.pi)) * revolute
+        q = q - 2 * np.pi * turns
     return q
 
 
@@ -570,8 +583,14 @@ def _controller_equilibrium(loop: ClosedLoop, q: np.ndarray) -> np.ndarray:
     return np.zeros(0)
 
 
+#: The largest Newton step of :func:`_refine` on any unknown [rad, m or the controller
+#: state's units]: the refinement stays near the theory's first guess.
+_NEWTON_STEP = 0.5
+
+
 def _refine(loop: ClosedLoop, X: np.ndarray) -> tuple[np.ndarray, float]:
-    """Newton on f(X) = 0 over (q, z̃, ξ) with q̇ = ż̃ = 0; returns X* and |f(X*)|_inf."""
+    """Newton on f(X) = 0 over (q, z̃, ξ) with q̇ = ż̃ = 0, each step at most
+    ``_NEWTON_STEP`` and halved until the residual falls; returns X* and |f(X*)|_inf."""
     velocity = np.zeros(loop.n, bool)
     velocity[loop.robot.nv : 2 * loop.robot.nv] = True
     if loop.kind == "admittance":
@@ -586,12 +605,19 @@ def _refine(loop: ClosedLoop, X: np.ndarray) -> tuple[np.ndarray, float]:
 
     u = X[unknown].copy()
     r = residual(u)
-    for _ in range(20):
+    for _ in range(40):
         if np.abs(r).max() < 1e-11:
             break
         step = np.linalg.lstsq(numerical_jacobian(residual, u), -r, rcond=None)[0]
-        u = u + step
-        r = residual(u)
+        step *= min(1.0, _NEWTON_STEP / max(np.abs(step).max(), 1e-300))
+        for _ in range(30):  # backtracking: the residual must fall (no jump to a far branch)
+            trial = residual(u + step)
+            if np.abs(trial).max() < np.abs(r).max():
+                break
+            step *= 0.5
+        else:
+            break  # no descent: the refinement stops where it is (its residual is reported)
+        u, r = u + step, trial
     Y = np.zeros(loop.n)
     Y[unknown] = u
     return Y, float(np.abs(r).max())
@@ -1315,24 +1341,20 @@ def _arm_pose_loop(config: Any, plant: Robot | None) -> ClosedLoop:
         offset = start.task_pose("pose")
         if law.parallel:  # the runner's bumpless start: x_I(0) = x_e(0) - x_d - K_F (f_d - f_e)
             x_d = offset if config.x_d is None else np.asarray(config.x_d, float)
+            arms.check_set_point(x_d, config)
             offset = -task_error(x_d, offset, "pose")
         x_I0 = offset - law.Kf @ (f_d - h0)
         return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0)
     if isinstance(config, arms.ArmPDConfig):  # a constant set point
+        arms.check_set_point(config.x_d, config)  # refused as the run refuses it
         return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
+    arms.pose_reference(robot, config, q0)  # the run's check of the spline
     x_d = np.asarray(config.waypoints[-1], float)
     moving = (
         f"time-varying reference (a pose spline until t = {config.times[-1]:g} s): the loop is "
         "analysed at its final set point"
     )
     return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
-
-
-def load_arm_robot(name: str) -> Robot:
-    """The UR5 or the Panda as the arm experiments load it."""
-    from ppp_pin.experiments.arms import load_arm
-
-    return load_arm(name)
 
 
 #: The loop builder of each family's configuration class, by name; a builder takes the

@@ -77,10 +77,10 @@ class ElasticPlane:
             x = _validate.vector("x", x, 3)
         (x0, x1, x2), (n0, n1, n2), (r0, r1, r2) = x.tolist(), self.normal, self.rest_position
         depth = n0 * (x0 - r0) + n1 * (x1 - r1) + n2 * (x2 - r2)
-        if depth <= 0.0:
-            return None
         if not math.isfinite(depth):
             raise NonFiniteError(f"x must be finite, got {x.tolist()}")
+        if depth <= 0.0:
+            return None
         return (self.stiffness * depth) * self._n  # type: ignore[attr-defined]
 
     def to_dict(self) -> dict[str, Any]:

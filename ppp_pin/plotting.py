@@ -344,8 +344,8 @@ def scope(result: ExperimentResult) -> Figure:
     title = f"{result.spec.title} ({result.name})"
     if result.setup is not None:  # a set-up derived for another robot: say which
         robot = str(result.setup.get("robot", result.robot))
-        title = title.replace("of the PPP", f"of {robot}")  # adaptive_ppp's title
-        title = title if robot in title else f"{title} on {robot}"
+        named = title.replace("of the PPP", f"of {robot}")  # adaptive_ppp's title
+        title = named if named != title else f"{title} on {robot}"
     if result.spec.section <= LAST_REPORT_SECTION:
         title = f"§{result.spec.section} {title}"
     figure.suptitle(title)

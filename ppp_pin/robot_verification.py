@@ -296,12 +296,20 @@ def _final(result: Any, robot: Robot) -> list[Check]:
             deviation = np.abs(sim.h_e[-100:].mean(axis=0) - f_d).max()
             tolerance = 1e-3 * max(1.0, np.linalg.norm(f_d))
             how = "the integral force loop makes f_e = f_d at rest"
+    elif "desired_force" in result.metrics:  # force control on an arm's pose task
+        env = result.environment
+        n = np.asarray(env["normal"], dtype=float) / np.linalg.norm(env["normal"])
+        f_d = float(result.metrics["desired_force"])
+        steady = float((sim.h_e[-100:] @ n).mean())  # the logged force, not the runner's mean
+        quantity, reference = "steady n^T f_e", "f_d (recorded)"
+        deviation, tolerance = abs(steady - f_d), 1e-3 * max(1.0, abs(f_d))
+        how = "the integral force loop makes f_e = f_d along n at rest"
     elif "steady_x_e_along_n" in result.metrics:  # the pose task on an arm
         metrics = result.metrics
         quantity, reference = "steady n^T x_e", "the spring balance along n (recorded gains)"
         deviation = abs(metrics["steady_x_e_along_n"] - metrics["predicted_steady_x_e_along_n"])
         tolerance = 5e-4
-        how = "Kp,pos (x_d - x_e) = K n n^T (x_e - x_r) at rest; n^T x_e = n^T x_r + f_d / K"
+        how = "Kp,pos (x_d - x_e) = K n n^T (x_e - x_r) at rest"
     else:
         return []
     return [

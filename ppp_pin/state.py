@@ -186,11 +186,13 @@ class RobotState:
         """x_e, the end-effector position in the base frame [m], (3,).
 
         Once J has been asked for (a task-space law), the Jacobian pass is run here, with
-        the position: it places the joints as forward kinematics does, so one pass gives both.
+        the position: it places the joints that support the end-effector frame as forward
+        kinematics does (the frame's placement is all this member reads), so one pass gives
+        both.
         """
         if self._x is None:
             if self._uses_jacobian and self._J is None:
-                self.J_base  # noqa: B018  (computeFrameJacobian runs forward kinematics)
+                self.J_base  # noqa: B018  (computeFrameJacobian places the frame's chain)
             else:
                 pin.forwardKinematics(self.model, self.data, self.q)
             placement = pin.updateFramePlacement(self.model, self.data, self.frame_id)

@@ -315,3 +315,31 @@ def test_the_theory_beside_a_run_on_a_robot(tmp_path, capsys):
     out = str(tmp_path / "out")
     assert main(["run", "joint_pd_gravity", "--robot", "rrp", "--out", out, "--no-plot"]) == 0
     assert f"theory: {found.comparison.summary()}" in capsys.readouterr().out
+
+
+def test_pose_pd_without_compensation_on_the_ur5_rests_where_the_run_rests(robots):
+    """The no-gravity pose PD on the UR5: its sag carries the run past the elbow singularity,
+    so the rest is far from the target's IK branch; the analysis' equilibrium is where the run
+    ends (the joint rest, not a 2π-shifted copy of it), and there the law's torque balances
+    g(q*) (Pinocchio's), J_Aᵀ K_P x̃ = g."""
+    robot = robots["ur5"]
+    found = analysis.analyze("operational_pd_no_gravity", robot="ur5")
+    run = experiments.run("operational_pd_no_gravity", robot="ur5")
+    q = found.equilibrium["q"]
+    assert found.equilibrium["residual"] < 1e-9
+    np.testing.assert_allclose(q, run.sim.q[-1], atol=1e-6)
+    assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
+    config = run.config
+    J = _fd(lambda x: _zyz(robot, x), q)
+    error = np.asarray(config.x_d) - _zyz(robot, q)
+    error[3:] = (error[3:] + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_allclose(J.T @ (np.asarray(config.Kp) * error), _gravity(robot, q), atol=1e-5)
+
+
+def test_analyze_refuses_what_the_run_refuses():
+    """A pose set point at the ZYZ singularity (θ = 0) is refused by the analysis as by the run."""
+    singular = (0.1, 0.2, 0.3, 0.0, 0.0, 0.0)
+    with pytest.raises(ExperimentError, match="min_sin_theta"):
+        experiments.run("operational_pd_gravity", robot="ur5", x_d=singular)
+    with pytest.raises(ExperimentError, match="min_sin_theta"):
+        analysis.analyze("operational_pd_gravity", robot="ur5", x_d=singular)

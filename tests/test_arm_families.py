@@ -282,10 +282,39 @@ def test_the_report_verdicts_of_the_pose_runs_pass(runs, arm):
     from ppp_pin.robot_verification import experiment_checks
 
     checks = experiment_checks({name: runs[(arm, name)] for name in FAMILIES})
-    assert {check.id.split("/", 1)[1] for check in checks} >= set(FAMILIES) - {
-        "impedance_free", "admittance_free", "compliance_free",
+    steady = {check.id.split("/", 1)[1] for check in checks if not check.id.startswith("eom/")}
+    assert steady == set(FAMILIES)
+    forces = [check for check in checks if check.quantity == "steady n^T f_e"]
+    assert {check.id.split("/", 1)[1] for check in forces} == {
+        "force_control", "parallel_force_position",
     }  # fmt: skip
     failed = [
         (check.id, check.deviation, check.tolerance) for check in checks if check.status != "pass"
     ]
     assert not failed
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_step_is_the_largest_that_fits_the_effort_room(robots, arm):
+    """κ is the largest of 1, 0.8, 0.8², ... whose initial PD demand fits the room: at κ/0.8
+    (unless κ = 1) some joint asks more than 0.6 (τ_max − ĝ); the spline's middle way point is
+    FK(q_s + κΔ/2)."""
+    robot = robots[arm]
+    config = experiments.config("operational_pd_gravity", robot=robot)
+    setup, task = config.setup, config.setup["task"]
+    q_s, delta, kappa = (np.asarray(setup["q_start"]), np.asarray(setup["delta"]),
+                         task["step_fraction"])  # fmt: skip
+    room = 0.6 * (np.asarray(setup["effort_limit"], dtype=float) - np.asarray(setup["g_max"]))
+
+    def demand(fraction: float) -> np.ndarray:
+        error = wrap_angles(_pose(robot, q_s + fraction * delta) - _pose(robot, q_s))
+        return np.abs(
+            kinematics.analytical_jacobian(robot, q_s).T @ (np.asarray(config.Kp) * error)
+        )
+
+    assert np.all(demand(kappa) <= room + 1e-9)
+    if kappa < 1.0:
+        assert np.any(demand(kappa / 0.8) > room)
+    spline = experiments.config("operational_inverse_dynamics", robot=robot)
+    middle = _pose(robot, q_s + 0.5 * kappa * delta)
+    np.testing.assert_allclose(wrap_angles(np.asarray(spline.waypoints[0]) - middle), 0, atol=1e-9)

@@ -84,9 +84,11 @@ class OperationalPD:
 
     On a redundant arm (nv > m) the PD leaves the self-motion free; ``null_space`` adds the
     posture torque of a :class:`~ppp_pin.control.redundancy.Redundancy` projected into the
-    task's null space with the dynamically consistent inverse, (I − J_Aᵀ J_A^{#T}) τ_0. Since
-    J_A^{#T} (I − J_Aᵀ J_A^{#T}) = 0 the equilibria above are unchanged: J_A^{#T} applied to
-    the rest condition gives K_P x̃ = 0 (with g) or K_P x̃ = J_A^{#T} g (without).
+    task's null space with the dynamically consistent inverse, (I − J_Aᵀ J_A^{#T}) τ_0. For an
+    undamped J_A^# (away from singularities), J_A^{#T} (I − J_Aᵀ J_A^{#T}) = 0, so the
+    equilibria above are unchanged: J_A^{#T} applied to the rest condition gives K_P x̃ = 0
+    (with g) or K_P x̃ = J_A^{#T} g (without). Where the redundancy damps J_A^# the rest is
+    the joint-space condition J_Aᵀ K_P x̃ + (I − J_Aᵀ J_A^{#T}) τ_0 [+ g] = g.
 
     Attributes:
         model: the robot model the law uses for g(q) and J_A (may differ from the plant).

@@ -132,20 +132,21 @@ def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
 def start_of(config: RunConfig, robot: Robot) -> np.ndarray:
     """The start q: a derived configuration's ``q_start``, else 0 (the report's start)."""
     if isinstance(config, OnRobot):
-        return _derived_start(config.q_start, robot)
+        return check_start("q_start", config.q_start, robot)
     return np.zeros(robot.nq)
 
 
-def _derived_start(q_start: Any, robot: Robot) -> np.ndarray:
-    """``q_start`` checked: nv finite numbers inside the robot's joint box."""
+def check_start(name: str, value: Any, robot: Robot) -> np.ndarray:
+    """A start configuration ``name`` checked: nv finite numbers inside the robot's joint box
+    (the error names the joints, their values and ranges)."""
     try:
-        q = np.asarray(q_start, dtype=float)
+        q = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         q = np.zeros(0)
     if q.shape != (robot.nv,) or not np.all(np.isfinite(q)):
         raise ExperimentError(
-            f"q_start must be {robot.nv} finite numbers (one per joint of {robot.name!r}: "
-            f"{', '.join(robot.joint_names)}), got {q_start!r}"
+            f"{name} must be {robot.nv} finite numbers (one per joint of {robot.name!r}: "
+            f"{', '.join(robot.joint_names)}), got {value!r}"
         )
     outside = (q < robot.q_lower) | (q > robot.q_upper)
     if outside.any():
@@ -156,7 +157,7 @@ def _derived_start(q_start: Any, robot: Robot) -> np.ndarray:
             )
             if out
         ]
-        raise ExperimentError(f"q_start lies outside the joint limits: {'; '.join(joints)}")
+        raise ExperimentError(f"{name} lies outside the joint limits: {'; '.join(joints)}")
     return q
 
 
@@ -180,9 +181,12 @@ def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
 
 
 def _example(config: RunConfig, name: str) -> str:
-    """`` (e.g. the default ...)`` for a field whose class default is not None, else ``""``."""
+    """`` (e.g. the default ...)`` for a field whose class default is a value, else ``""`` (and
+    for a derived set-up, whose class defaults are the report's or an arm's)."""
+    if isinstance(config, OnRobot):  # the class default is another robot's number
+        return ""
     default = next(f.default for f in dataclasses.fields(config) if f.name == name)
-    if default is None or default is dataclasses.MISSING:
+    if default is None or default is dataclasses.MISSING or default == ():
         return ""
     return f" (e.g. the default {_jsonable(default)!r})"
 
@@ -377,8 +381,11 @@ def _coerce(value: Any, default: Any) -> Any:
         return float(value)
     if isinstance(default, tuple):
         if isinstance(value, str) and "," in value:  # "0.1,0.2,0.3" as well as [0.1, 0.2, 0.3]
+            integers = bool(default) and all(
+                isinstance(v, int) and not isinstance(v, bool) for v in default
+            )
             with contextlib.suppress(ValueError):
-                value = [float(part) for part in value.split(",")]
+                value = [(int if integers else float)(part) for part in value.split(",")]
         if isinstance(value, (list, tuple, np.ndarray)):
             return tuple(
                 tuple(row) if isinstance(row, (list, np.ndarray)) else row for row in value

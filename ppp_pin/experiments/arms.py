@@ -72,6 +72,7 @@ from ppp_pin.experiments._base import (
     check_matrix,
     check_plane,
     check_scalar,
+    check_start,
     check_times,
     check_vector,
     elastic_plane,
@@ -98,7 +99,9 @@ __all__ = [
     "ArmPDConfig",
     "ArmParallelConfig",
     "ArmPoseConfig",
+    "check_set_point",
     "load_arm",
+    "pose_reference",
     "pose_runner",
     "pose_setup",
 ]
@@ -537,17 +540,9 @@ def _arm_robot(config: ArmConfig, robot: Robot | None = None) -> Robot:
 
 
 def _q0(robot: Robot, config: ArmConfig) -> np.ndarray:
-    q0 = np.asarray(config.q0, dtype=float)
-    if q0.shape != (robot.nv,):
-        raise ExperimentError(
-            f"q0 has {q0.size} entries, the {config.label} has nv = {robot.nv}: "
-            f"{robot.joint_names}"
-        )
-    outside = (q0 < robot.q_lower) | (q0 > robot.q_upper)
-    if outside.any():
-        names = [name for name, out in zip(robot.joint_names, outside) if out]
-        raise ExperimentError(f"q0 lies outside the joint limits on {names}")
-    return q0
+    """The run's start, checked (under the name it is given by: a derived set-up's
+    ``q_start``, an arm experiment's ``q0``)."""
+    return check_start("q_start" if is_derived(config) else "q0", config.q0, robot)
 
 
 def pose_setup(
@@ -579,7 +574,7 @@ def _redundancy(config: ArmConfig) -> Redundancy:
     return config.redundancy(_RecordingRedundancy)
 
 
-def _pose_reference(robot: Robot, config: ArmPoseConfig, q0: np.ndarray) -> CubicSpline:
+def pose_reference(robot: Robot, config: ArmPoseConfig, q0: np.ndarray) -> CubicSpline:
     """The 6-component spline from the pose of q0; refused near the ZYZ singularity."""
     start = task_pose(robot, q0, "pose")
     points = np.asarray(config.waypoints, dtype=float).reshape(-1, 6)
@@ -712,7 +707,7 @@ def _pose_run_outputs(
     return metrics, notes, diagnostics
 
 
-def _check_set_point(x_d: Any, config: ArmConfig) -> None:
+def check_set_point(x_d: Any, config: ArmConfig) -> None:
     """Refuse a pose set point near the ZYZ singularity (|sin θ_d| < ``min_sin_theta``)."""
     sin_theta = abs(float(np.sin(np.asarray(x_d, dtype=float)[4])))
     if sin_theta < config.min_sin_theta:
@@ -787,7 +782,7 @@ def _pd(
     """§9 (and §11 for an :class:`ArmComplianceConfig`) on the pose task."""
     robot, q0, redundancy = pose_setup(config, robot)
     law = config.law(robot, redundancy)
-    _check_set_point(config.x_d, config)
+    check_set_point(config.x_d, config)
     environment = config.environment() if isinstance(config, ArmComplianceConfig) else None
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
@@ -804,6 +799,10 @@ def _pd(
         notes.append(
             "no gravity compensation: the rest is J_A^T Kp (x_d - x_e) = g(q), i.e. "
             "Kp (x_d - x_e) = J_A#^T g (the dynamically consistent g_A)"
+            if law.null_space is None
+            else "no gravity compensation: the rest is J_A^T Kp (x_d - x_e) + "
+            "(I - J_A^T J_A#^T) tau_0 = g(q); with J_A# undamped there, "
+            "Kp (x_d - x_e) = J_A#^T g"
         )
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
@@ -815,7 +814,7 @@ def _operational(
     robot, q0, redundancy = pose_setup(config, robot)
     environment = config.environment() if hasattr(config, "environment") else None
     law = config.law(robot, redundancy)
-    reference = _pose_reference(robot, config, q0)
+    reference = pose_reference(robot, config, q0)
     if isinstance(config, ArmAdmittanceConfig):
         controller: Any = AdmittanceController(law=law, reference=reference)
     else:
@@ -849,7 +848,7 @@ def _force(
     x_d = None
     if law.parallel:
         x_d = task_pose(robot, q0, "pose") if config.x_d is None else config.x_d  # type: ignore[attr-defined]
-        _check_set_point(x_d, config)
+        check_set_point(x_d, config)
         x_d = Constant(tuple(x_d))
     controller = ForceController(law=law, f_d=Constant(tuple(f_d)), x_d=x_d)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
@@ -868,7 +867,7 @@ def _force(
             "contact_fraction": float(np.mean(force > 0.0)),
         }
     )
-    metrics.update(_posture_metrics(sim, redundancy) if law.parallel else {})
+    metrics.update(_posture_metrics(sim, redundancy))
     arrays = dict(diagnostics)
     if not law.parallel:
         arrays["phi_d"] = sim.signals["x_F"][:, 3:]

@@ -77,7 +77,10 @@ The rule (:func:`derive`), every number stated:
     [kg] and orientation [kg m²] blocks of B_A = (J_A B⁻¹ J_Aᵀ)⁻¹ on the segment.
   - *Gains.* Bandwidth ``ARM_OMEGA`` = 5 rad/s (half of ω: the wrists have 28 N m (UR5) and
     12 N m (Panda)), ζ = 1, per block: K_P = diag(λ_P ω², ×3, λ_O ω², ×3) [N/m, N m/rad],
-    K_D = 2 ζ √(K_P λ): translational and rotational gains differ by λ_P / λ_O.
+    K_D = 2 ζ √(K_P λ): translational and rotational gains differ by λ_P / λ_O. ζ = 1 is
+    per block: B_A couples position and orientation, and the coupled loop's worst mode has
+    ζ ≈ 0.84 (largest eigenvalue of diag(λ_P, λ_O)^{-1/2} B_A diag(λ_P, λ_O)^{-1/2} about
+    1.4 on the segment), so the PD runs overshoot by about 1 %.
   - *Targets.* The bandwidth is kept and the step shortened instead: q_d = q_s + κ Δ with
     κ the largest of 1, 0.8, 0.8², … (``STEP_SHRINK``) for which the PD's initial demand
     |J_A(q_s)ᵀ K_P x̃|_i ≤ 0.6 (τ_max,i − ĝ_i) on every joint, x̃ = FK(q_d) ⊖ FK(q_s)
@@ -90,7 +93,10 @@ The rule (:func:`derive`), every number stated:
     s_O = max |g_A,ori| / k_O (g_A = J_A^{#T} g on the segment) are recorded; the variant's
     gains (and null-space gains) are c K_P, √c K_D with c = min(3, max(1, s_P / (|Δx_P| / 4),
     s_O / (|Δφ| / 4))) (``MAX_STIFFENING``: stiffer loops chatter at the effort limits with
-    the 1 ms step). Not a nominal run: it saturates at the start.
+    the 1 ms step). Not a nominal run: it saturates at the start, its sag leaves the
+    segment where J_A^# is undamped (on the UR5 it passes the elbow singularity, μ_min ≈ 1e-6,
+    and rests on the other elbow branch; the Panda rests at μ ≈ 0.011 < μ_0, where the
+    null-space projector is damped), and the cap c = 3 is below the sag bound's ask.
   - *Plane* (§11-15): as on a 3-DoF robot with the position part of the step, n = Δx_P /
     |Δx_P|, K = 2 k_P, x_r = x_0 + 0.6 Δx_P (contact) or 1.2 Δx_P (free); impedance
     M_d = diag(λ_P, λ_O); admittance M_t = the same, K_Dt, K_Pt the task gains, inner loop
@@ -371,6 +377,23 @@ class TaskDerivation:
         }
 
 
+#: The least end-effector travel [m] between the derived start and target of a task family.
+MIN_TRAVEL = 1e-4
+
+
+def _check_moves(joint: Derivation, step: np.ndarray) -> None:
+    """Refuse a derived step that hardly moves the end-effector point: the task gains, the
+    plane's normal n = Δx / |Δx| and the force set-ups are all scaled by |Δx|."""
+    travel = float(np.linalg.norm(step))
+    if not travel >= MIN_TRAVEL:
+        raise ExperimentError(
+            f"robot {joint.robot!r}: the derived start and target of the operational families "
+            f"move the end effector by {travel:.3g} m (< {MIN_TRAVEL} m): the joints of the step "
+            "do not move its point; give the end effector an offset from the last joint axis "
+            "(the card's [ee] row, or --ee FRAME)"
+        )
+
+
 def derive_task(robot: Robot, joint: Derivation) -> TaskDerivation:
     """The task-space part of the rule (module docstring).
 
@@ -405,6 +428,7 @@ def derive_task(robot: Robot, joint: Derivation) -> TaskDerivation:
         state.update(q)
         x.append(np.array(state.task_pose("position"), dtype=float))
     step = x[2] - x[0]
+    _check_moves(joint, step)
     state.update(joint.q_start)
     push = np.abs(state.J_P.T @ step)
     room = EFFORT_FRACTION * (joint.effort - joint.g_max)
@@ -463,11 +487,13 @@ class PoseDerivation:
     @property
     def stiffening(self) -> float:
         """c >= 1 of the no-gravity variant: c K_P keeps the sag bound within a quarter of the
-        step, |g_A,pos| / (c k_P) <= |Δx_P| / 4 and |g_A,ori| / (c k_O) <= |Δφ| / 4."""
+        step, |g_A,pos| / (c k_P) <= |Δx_P| / 4 and |g_A,ori| / (c k_O) <= |Δφ| / 4 (a part
+        of the step that is zero asks nothing)."""
         angles = float(np.linalg.norm(self.x_d[3:] - self.x_0[3:]))
+        length = float(np.linalg.norm(self.step))
         need = max(
-            self.sag_bound[0] / (0.25 * float(np.linalg.norm(self.step))),
-            self.sag_bound[1] / (0.25 * angles),
+            self.sag_bound[0] / (0.25 * length) if length > 0 else 1.0,
+            self.sag_bound[1] / (0.25 * angles) if angles > 0 else 1.0,
         )
         return float(np.clip(need, 1.0, MAX_STIFFENING))
 
@@ -556,6 +582,7 @@ def derive_pose(robot: Robot, joint: Derivation) -> PoseDerivation:
                 f"for more than the effort room 0.6 (tau_max - g) = {np.round(room, 3).tolist()}"
             )
     x_d = x_0 + error  # angles continuous from x_0 (the spline's way points)
+    _check_moves(joint, error[:3])
     state.update(joint.q_start + 0.5 * scale * joint.delta)
     x_mid = x_0 + wrap_angles(state.task_pose("pose") - x_0)
     return PoseDerivation(
@@ -744,11 +771,19 @@ class OnArm(OnRobot):
     both)."""
 
     def __post_init__(self) -> None:
-        derived_start = tuple(self.setup.get("q_start", self.q_start))
-        if tuple(self.q0) != tuple(self.q_start):  # type: ignore[attr-defined]
-            overridden = self.q0 if tuple(self.q_start) == derived_start else self.q_start  # type: ignore[attr-defined]
-            object.__setattr__(self, "q0", tuple(overridden))
-            object.__setattr__(self, "q_start", tuple(overridden))
+        derived = tuple(self.setup.get("q_start", self.q_start))
+        check_vector(self, "q_start", len(derived))
+        check_vector(self, "q0", len(derived))
+        q0, q_start = tuple(self.q0), tuple(self.q_start)  # type: ignore[attr-defined]
+        if q0 != q_start:
+            if q0 != derived and q_start != derived:
+                raise ValueError(
+                    f"q_start = {list(q_start)} and q0 = {list(q0)} are two starts of one run: "
+                    "give one of them (q_start)"
+                )
+            start = q0 if q_start == derived else q_start
+            object.__setattr__(self, "q0", start)
+            object.__setattr__(self, "q_start", start)
         super().__post_init__()  # type: ignore[misc]
 
 
