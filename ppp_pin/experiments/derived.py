@@ -138,6 +138,7 @@ from ppp_pin.experiments.arms import (
     ARMS,
     ArmAdmittanceConfig,
     ArmComplianceConfig,
+    ArmConfig,
     ArmForceConfig,
     ArmImpedanceConfig,
     ArmParallelConfig,
@@ -185,8 +186,9 @@ EFFORT_FRACTION = 0.6
 MIN_SIGMA = 0.02
 ADAPTATION = 10.0
 #: The pose task's limits on the way (the arm experiments' own, :mod:`ppp_pin.experiments.arms`).
-MIN_SIN_THETA = 0.3
-SINGULAR_THRESHOLD = 0.02
+#: The arm configurations' own thresholds (their defaults), which the way must respect.
+MIN_SIN_THETA = ArmConfig.min_sin_theta
+SINGULAR_THRESHOLD = ArmConfig.singular_threshold
 #: Null-space posture gains of a redundant arm [N m/rad, N m s/rad] (the Panda experiments').
 K_NULL = 20.0
 D_NULL = 5.0
