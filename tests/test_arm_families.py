@@ -318,3 +318,23 @@ def test_the_step_is_the_largest_that_fits_the_effort_room(robots, arm):
     spline = experiments.config("operational_inverse_dynamics", robot=robot)
     middle = _pose(robot, q_s + 0.5 * kappa * delta)
     np.testing.assert_allclose(wrap_angles(np.asarray(spline.waypoints[0]) - middle), 0, atol=1e-9)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_no_gravity_variant_stiffens_by_the_sag_rule(robots, arm):
+    """c = min(3, max(1, s_P / (|Δx_P| / 4), s_O / (|Δφ| / 4))) from the recorded sag bounds
+    and step; the variant's gains are c K_P and √c K_D of the nominal ones (and c K_null)."""
+    nominal = experiments.config("operational_pd_gravity", robot=robots[arm])
+    plain = experiments.config("operational_pd_no_gravity", robot=robots[arm])
+    task = plain.setup["task"]
+    x_0, x_d = np.asarray(task["x_0"]), np.asarray(task["x_d"])
+    s_P, s_O = task["no_gravity_sag_bound"]
+    need = max(
+        s_P / (np.linalg.norm(x_d[:3] - x_0[:3]) / 4), s_O / (np.linalg.norm(x_d[3:] - x_0[3:]) / 4)
+    )
+    c = min(derived.MAX_STIFFENING, max(1.0, need))
+    assert task["no_gravity_stiffening"] == pytest.approx(c, rel=1e-12)
+    np.testing.assert_allclose(plain.Kp, c * np.asarray(nominal.Kp), rtol=1e-12)
+    np.testing.assert_allclose(plain.Kd, np.sqrt(c) * np.asarray(nominal.Kd), rtol=1e-12)
+    if nominal.q_posture is not None:
+        assert plain.K_null == pytest.approx(c * nominal.K_null, rel=1e-12)
