@@ -1243,20 +1243,13 @@ def _adaptive_loop(config: Any, plant: Robot | None) -> ClosedLoop:
 def _operational_loop(config: Any, plant: Robot | None) -> ClosedLoop:
     from ppp_pin.experiments._base import robot_of
     from ppp_pin.experiments.operational import OperationalPDConfig, start_configuration
-    from ppp_pin.trajectory import CubicSpline
 
     robot = robot_of(config, plant)
     law = config.law(robot)
     if isinstance(config, OperationalPDConfig):
         x_d, moving, x_0 = np.asarray(config.x_d, float), None, config.x_0
     else:
-        reference = CubicSpline.per_axis(
-            config.times,
-            config.x_waypoints,
-            config.y_waypoints,
-            config.z_waypoints,
-            velocities=config.velocities,
-        )
+        reference = config.reference()
         x_d, moving = _final_set_point(reference, config.duration)
         x_0 = reference(0.0)[0]
     q0 = start_configuration(robot, x_0, config)

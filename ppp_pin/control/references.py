@@ -41,6 +41,17 @@ def _vectors(kind: str, first: str, values: dict[str, Any]) -> list[np.ndarray |
     return out
 
 
+def _with_rates(cls: type, kind: str, values: dict[str, Any]) -> Any:
+    """A position reference of ``cls`` from ``values`` = {position, rate, second rate}: the
+    vectors checked (:func:`_vectors`), a rate not given zero (read-only)."""
+    position, rate, second = _vectors(kind, next(iter(values)), values)
+    zero = np.zeros_like(position)
+    zero.setflags(write=False)
+    return tuple.__new__(
+        cls, (position, zero if rate is None else rate, zero if second is None else second)
+    )
+
+
 class _JointFields(NamedTuple):
     q: np.ndarray
     dq: np.ndarray
@@ -57,10 +68,7 @@ class JointReference(_JointFields):
     __slots__ = ()
 
     def __new__(cls, q: Any, dq: Any | None = None, ddq: Any | None = None) -> JointReference:
-        q, dq, ddq = _vectors("JointReference", "q", {"q": q, "dq": dq, "ddq": ddq})
-        zero = np.zeros_like(q)
-        zero.setflags(write=False)
-        return super().__new__(cls, q, zero if dq is None else dq, zero if ddq is None else ddq)
+        return _with_rates(cls, "JointReference", {"q": q, "dq": dq, "ddq": ddq})
 
 
 class _TaskFields(NamedTuple):
@@ -76,10 +84,7 @@ class TaskReference(_TaskFields):
     __slots__ = ()
 
     def __new__(cls, x: Any, dx: Any | None = None, ddx: Any | None = None) -> TaskReference:
-        x, dx, ddx = _vectors("TaskReference", "x", {"x": x, "dx": dx, "ddx": ddx})
-        zero = np.zeros_like(x)
-        zero.setflags(write=False)
-        return super().__new__(cls, x, zero if dx is None else dx, zero if ddx is None else ddx)
+        return _with_rates(cls, "TaskReference", {"x": x, "dx": dx, "ddx": ddx})
 
 
 class _ForceFields(NamedTuple):

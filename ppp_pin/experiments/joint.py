@@ -129,14 +129,7 @@ class JointPDSineConfig(RunConfig):
         """q_d(t) = A sin(ω t)."""
         return Sinusoid(amplitude=self.amplitude, omega=self.omega)
 
-    def law(self, robot: Robot) -> JointPD:
-        """The law this configuration sets on ``robot``: §6's PD with its gains."""
-        return JointPD(
-            model=robot,
-            Kp=self.Kp,
-            Kd=self.Kd,
-            gravity_compensation=self.gravity_compensation,
-        )
+    law = JointPDConfig.law  # the same §6 PD, with this configuration's gains
 
 @dataclass(frozen=True)
 class JointInverseDynamicsConfig(RunConfig):

@@ -124,6 +124,16 @@ class OperationalInverseDynamicsConfig(RunConfig):
         """§10's law on ``robot``'s end-effector position."""
         return OperationalInverseDynamics(model=robot, Kp=self.Kp, Kd=self.Kd)
 
+    def reference(self) -> CubicSpline:
+        """x_d(t): the per-axis cubic splines through the waypoints at ``times``."""
+        return CubicSpline.per_axis(
+            self.times,
+            self.x_waypoints,
+            self.y_waypoints,
+            self.z_waypoints,
+            velocities=self.velocities,
+        )
+
 # --- shared by the operational and interaction experiments ---------------------------------
 
 
@@ -185,13 +195,7 @@ def _inverse_dynamics(
     robot: Robot, spec: ExperimentSpec, config: OperationalInverseDynamicsConfig
 ) -> ExperimentResult:
     law = config.law(robot)
-    reference = CubicSpline.per_axis(
-        config.times,
-        config.x_waypoints,
-        config.y_waypoints,
-        config.z_waypoints,
-        velocities=config.velocities,
-    )
+    reference = config.reference()
     controller = TaskTracking(law=law, reference=reference)
     q0 = start_configuration(robot, reference(0.0)[0], config)
     sim = simulate(robot, controller, q0, settings=config)
