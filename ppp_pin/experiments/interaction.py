@@ -62,6 +62,7 @@ from ppp_pin.experiments.operational import (
     REPORT_START,
     TASK,
     limit_notes,
+    per_axis_reference,
     start_configuration,
     tracking_metrics,
 )
@@ -157,13 +158,8 @@ class _SplineReference:
         check_choice(self, "velocities", VELOCITY_RULES)  # type: ignore[arg-type]
 
     def reference(self) -> Trajectory:
-        return CubicSpline.per_axis(
-            self.times,
-            self.x_waypoints,
-            self.y_waypoints,
-            self.z_waypoints,
-            velocities=self.velocities,
-        )
+        """x_d(t): the per-axis cubic splines through the waypoints at ``times``."""
+        return per_axis_reference(self)
 
 
 @dataclass(frozen=True)

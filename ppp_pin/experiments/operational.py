@@ -46,6 +46,7 @@ __all__ = [
     "OperationalInverseDynamicsConfig",
     "OperationalPDConfig",
     "limit_notes",
+    "per_axis_reference",
     "saturation_notes",
     "start_configuration",
     "tracking_metrics",
@@ -126,15 +127,22 @@ class OperationalInverseDynamicsConfig(RunConfig):
 
     def reference(self) -> CubicSpline:
         """x_d(t): the per-axis cubic splines through the waypoints at ``times``."""
-        return CubicSpline.per_axis(
-            self.times,
-            self.x_waypoints,
-            self.y_waypoints,
-            self.z_waypoints,
-            velocities=self.velocities,
-        )
+        return per_axis_reference(self)
 
 # --- shared by the operational and interaction experiments ---------------------------------
+
+
+def per_axis_reference(config: Any) -> CubicSpline:
+    """x_d(t) of a configuration with per-axis way points (``times``, ``x_waypoints``,
+    ``y_waypoints``, ``z_waypoints`` [s, m]) and a ``velocities`` rule: one cubic spline per
+    axis (§10, §12-13)."""
+    return CubicSpline.per_axis(
+        config.times,
+        config.x_waypoints,
+        config.y_waypoints,
+        config.z_waypoints,
+        velocities=config.velocities,
+    )
 
 
 def start_configuration(robot: Robot, x_0: Any, config: RunConfig | None = None) -> np.ndarray:
