@@ -86,9 +86,7 @@ class RobotState:
         "_g",
         "_in_contact",
         "_n",
-        "_one_joint",
         "_others",
-        "_passive",
         "_pose",
         "_uses_jacobian",
         "_version",
@@ -130,8 +128,6 @@ class RobotState:
             self._damping = None
         if not self._friction.any():
             self._friction = None
-        self._passive = self._damping is not None or self._friction is not None
-        self._one_joint = robot.model.nv == 1  # eigenpy gives (6,) Jacobians for nv = 1
         self._uses_jacobian = False  # set once J is asked for: see :attr:`position`
         self._others: dict[int, RobotState] = {}
         self._version = 0
@@ -211,7 +207,7 @@ class RobotState:
             J = pin.computeFrameJacobian(
                 self.model, self.data, self.q, self.frame_id, LOCAL_WORLD_ALIGNED
             )
-            self._J = J.reshape(6, 1) if self._one_joint else J
+            self._J = J if J.ndim == 2 else J.reshape(6, 1)  # eigenpy gives (6,) for nv = 1
             self._uses_jacobian = True
         return self._J
 
@@ -369,11 +365,10 @@ class RobotState:
         .. math:: B \\ddot q + C \\dot q + F_v \\dot q + F_s \\, \\mathrm{sign}(\\dot q) + g
                   = \\tau - J_P^T h_e
         """
-        if self._passive:
-            if self._damping is not None:
-                tau = tau - self._damping * self.dq
-            if self._friction is not None:
-                tau = tau - self._friction * np.sign(self.dq)
+        if self._damping is not None:
+            tau = tau - self._damping * self.dq
+        if self._friction is not None:
+            tau = tau - self._friction * np.sign(self.dq)
         if self._in_contact:
             tau = tau - self.contact_torque
         return pin.aba(self.model, self.data, self.q, self.dq, tau)
