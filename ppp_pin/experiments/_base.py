@@ -151,8 +151,8 @@ def check_start(name: str, value: Any, robot: Robot) -> np.ndarray:
     outside = (q < robot.q_lower) | (q > robot.q_upper)
     if outside.any():
         joints = [
-            f"{name} = {value:g} not in [{low:g}, {high:g}]"
-            for name, value, low, high, out in zip(
+            f"{joint} = {angle:g} not in [{low:g}, {high:g}]"
+            for joint, angle, low, high, out in zip(
                 robot.joint_names, q, robot.q_lower, robot.q_upper, outside
             )
             if out
