@@ -544,26 +544,19 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
     return _task_ik(robot, x_star, loop.task, loop.q_start), rule, x_star
 
 
-#: The largest Gauss-Newton step of :func:`_task_ik` [rad or m, any joint]: larger steps are
-#: scaled down, so the solve walks to the solution nearest its start instead of jumping.
-_IK_STEP = 0.2
-
-
 def _task_ik(robot: Robot, x: np.ndarray, task: str, q: np.ndarray) -> np.ndarray:
     """q with the task pose x_e = x (position [m], ZYZ angles [rad]), by Gauss-Newton from q
-    (the least-squares step, at most ``_IK_STEP`` on any joint: the nearest solution of a
-    redundant arm). A revolute joint ends within π of where it started (its angle modulo 2π:
-    the same pose); joint limits are not enforced otherwise: an equilibrium beyond them is
-    reported, not hidden."""
+    (the least-squares step: the nearest solution of a redundant arm). A revolute joint ends
+    within π of where it started (its angle modulo 2π: the same pose); joint limits are not
+    enforced otherwise: an equilibrium beyond them is reported, not hidden."""
     start = np.array(q, dtype=float)
     q = start.copy()
-    for _ in range(200):
+    for _ in range(100):
         state = RobotState(robot, q)
         error = state.task_error(x, task)
         if np.abs(error).max() < 1e-13:
             break
-        step = np.linalg.lstsq(state.task_jacobian(task), error, rcond=None)[0]
-        q = q + step
+        q = q + np.linalg.lstsq(state.task_jacobian(task), error, rcond=None)[0]
     if robot.nq == robot.nv:
         revolute = np.asarray([unit == "rad" for unit in robot.joint_units])
         turns = np.round((q - start) / (2 * np.pi)) * revolute
