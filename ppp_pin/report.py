@@ -436,7 +436,9 @@ def _breakable(text: str) -> str:
     return re.sub(r"([._])(?=[A-Za-z])", r"\1<wbr>", escaped)  # dynamics.<wbr>rnea, not 0.5
 
 
-def _verification_html(checks: Sequence[Any]) -> str:
+def _verification_html(checks: Sequence[Any], robot: str | None = None) -> str:
+    """The table of every check; ``robot``: the page of another robot (no printed numbers,
+    no errata: its model by two derivations, its runs against their theory)."""
     rows = (
         [
             _e(c.section),
@@ -452,12 +454,20 @@ def _verification_html(checks: Sequence[Any]) -> str:
         ]
         for c in sorted(checks, key=lambda c: _section_key(c.section))
     )
-    return (
-        '<section id="verification"><h2>Verification: every printed number</h2>'
+    intro = (
         "<p>In the report's section order. <b>pass</b>: the report is right; <b>erratum</b>: "
         "the report is wrong, as documented in the errata below (the link names the entry), "
         "and our value is confirmed by the independent reference named; <b>fail</b>: not as "
         "expected.</p>"
+        if robot is None
+        else f"<p>In section order, for {_e(robot)}: every model quantity by two independent "
+        "derivations, every run's steady state against the theory of its recorded gains and "
+        "its logged equations of motion. <b>pass</b>: within the tolerance; <b>fail</b>: "
+        "not.</p>"
+    )
+    return (
+        f'<section id="verification"><h2>{_verification_heading(robot)}</h2>'
+        + intro
         + _table(
             [
                 "§",
@@ -553,18 +563,47 @@ frames.forEach((frame) => observer.observe(frame));
 """
 
 
+#: The heading of a robot page's last section (where the PPP's page has its errata).
+_NOT_RUN = "Families not run on this robot"
+
+
+def _verification_heading(robot: str | None) -> str:
+    return "Verification: every printed number" if robot is None else "Verification: every check"
+
+
 def _page(
-    model: str, experiments: str, verification: str, errata: str, summary: str, toc: str
+    model: str,
+    experiments: str,
+    verification: str,
+    errata: str,
+    summary: str,
+    toc: str,
+    robot: str | None = None,
 ) -> str:
+    """The whole page; ``robot``: the name of another robot the page is for (None: the PPP's
+    report)."""
+    if robot is None:
+        title = "ppp-pin: the PPP report reproduced and verified"
+        heading = "The PPP manipulator: report reproduced and verified by ppp-pin"
+        runs = (
+            "Sections 6-15: control experiments (and, beyond the report, the same code on a "
+            "UR5 and a Panda)"
+        )
+    else:
+        title = f"ppp-pin: the report's sections 1-15 on {_e(robot)}"
+        heading = (
+            f"{_e(robot)}: the report's sections 1-15 on set-ups derived from it, verified "
+            "by ppp-pin"
+        )
+        runs = "Sections 6-15: control experiments"
     return (
         "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-        "<title>ppp-pin: the PPP report reproduced and verified</title>"
+        f"<title>{title}</title>"
         f"<style>{_STYLE}</style></head><body>"
-        '<h1 id="top">The PPP manipulator: report reproduced and verified by ppp-pin</h1>'
+        f'<h1 id="top">{heading}</h1>'
         f'{summary}<nav id="toc"><b>Contents</b>{toc}</nav>{model}'
-        '<section id="experiments"><h2>Sections 6-15: control experiments '
-        f"(and, beyond the report, the same code on a UR5 and a Panda)</h2>{experiments}"
+        f'<section id="experiments"><h2>{runs}</h2>{experiments}'
         f"</section>{verification}{errata}"
         '<a id="to-top" href="#top" title="back to the top">↑ top</a>'
         f"<script>{_LOAD_NEAR_VIEW}</script></body></html>\n"
@@ -596,9 +635,9 @@ def _experiments_html(
     return "\n".join(body), "<ol>" + "".join(toc) + "</ol>"
 
 
-def _toc_html(model: str, experiments_toc: str, errata: str) -> str:
+def _toc_html(model: str, experiments_toc: str, errata: str, robot: str | None = None) -> str:
     """Links to every model subsection, experiment section and experiment, the verification
-    and every erratum."""
+    and every erratum (for another ``robot``: the families not run on it)."""
     headings = re.findall(r'<h3 id="(s\d+-\d+)">([^<]+)</h3>', model)
     model_links = ", ".join(f'<a href="#{anchor}">{_e(text)}</a>' for anchor, text in headings)
     entries = re.findall(r'<h3 id="(e\d+)">(E\d+)\.', errata)
@@ -607,16 +646,37 @@ def _toc_html(model: str, experiments_toc: str, errata: str) -> str:
         "<ol>"
         f'<li><a href="#model">Sections 1-5: the model</a>: {model_links}</li>'
         f'<li><a href="#experiments">Sections 6-15: control experiments</a>{experiments_toc}</li>'
-        '<li><a href="#verification">Verification: every printed number</a></li>'
-        f'<li><a href="#errata">Errata</a>: {errata_links}</li>'
-        "</ol>"
+        f'<li><a href="#verification">{_verification_heading(robot)}</a></li>'
+        + (
+            f'<li><a href="#errata">Errata</a>: {errata_links}</li>'
+            if robot is None
+            else f'<li><a href="#errata">{_NOT_RUN}</a></li>'
+        )
+        + "</ol>"
     )
 
 
 def _summary_html(
-    checks: Sequence[Any], counts: dict[str, int], errata: str, experiments: int, seconds: float
+    checks: Sequence[Any],
+    counts: dict[str, int],
+    errata: str,
+    experiments: int,
+    seconds: float,
+    robot: str | None = None,
+    not_run: int = 0,
 ) -> str:
-    """The header line: the checks' verdicts and how they relate to the list of errata."""
+    """The header line: the checks' verdicts and how they relate to the list of errata (for
+    another ``robot``: the verdicts, and how many families do not fit it)."""
+    if robot is not None:
+        failed = counts.get("fail", 0)
+        return (
+            f'<p id="summary">{len(checks)} checks of {_e(robot)}\'s model (two derivations of '
+            "each quantity) and of every run (its theory, its equations of motion): "
+            f'<span class="pass">{counts.get("pass", 0)} pass</span>, '
+            f'<span class="{"fail" if failed else "none-failed"}">{failed} fail</span>. '
+            f"{not_run} of the report's families do not fit this robot (listed at the end). "
+            f"{experiments} experiments, built in {seconds:.1f} s.</p>"
+        )
     listed = re.findall(r'<h3 id="e\d+">(E\d+)\.', errata)
     confirmed = sorted(
         {c.erratum for c in checks if c.status == "erratum" and c.erratum},
@@ -699,7 +759,7 @@ def build_report(
         selected = list(experiments.names() if names is None else names)
         for name in selected:
             experiments.get(name)
-        choice = None
+        choice, skipped = None, []
     else:
         loaded, selected, skipped = _robot_families(robot, ee, names)
         choice = {"robot": robot, "ee": ee}
@@ -720,20 +780,25 @@ def build_report(
             *robot_verification.model_checks(loaded),
             *robot_verification.experiment_checks(results),
         ]
-        errata = "".join(f"<p>{_e(line)}</p>" for line in skipped) + (
-            "<p>The report's errata concern its PPP; this page is for another robot.</p>"
+        errata = (
+            f'<section id="errata"><h2>{_NOT_RUN}</h2>'
+            + ("".join(f"<p>{_e(line)}</p>" for line in skipped) or "<p>None.</p>")
+            + "<p>The report's errata concern its PPP; this page is for another robot.</p>"
+            + f"{_BACK_TO_TOP}</section>"
         )
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
     model = _model_html(sections)
     experiments_body, experiments_toc = _experiments_html(results, animate, theories)
+    name = None if choice is None else loaded.name
     page = _page(
         model,
         experiments_body,
-        _verification_html(checks),
+        _verification_html(checks, name),
         errata,
-        _summary_html(checks, counts, errata, len(results), seconds),
-        _toc_html(model, experiments_toc, errata),
+        _summary_html(checks, counts, errata, len(results), seconds, name, len(skipped)),
+        _toc_html(model, experiments_toc, errata, name),
+        name,
     )
     # both files are written only once the whole page is built, so that a failure (the
     # errata missing, say) leaves neither a new verification.json beside an old page nor half

@@ -8,6 +8,7 @@ numbers copied from a run.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -293,6 +294,12 @@ def test_report_for_another_robot(tmp_path):
     assert outcome.ok, [c for c in checks if c["status"] != "pass"]
     page = outcome.index.read_text()
     assert "compliance_contact" in page and "q1" in page
+    # the page is R's: its heading and summary name R, not the PPP's report and its errata
+    heading = re.search(r'<h1 id="top">(.*?)</h1>', page).group(1)
+    assert heading.startswith("rpr:") and "PPP" not in heading
+    summary = re.search(r'<p id="summary">(.*?)</p>', page, re.S).group(1)
+    assert f"{len(checks)} checks of rpr" in summary and "errata" not in summary
+    assert '<h2>Families not run on this robot</h2>' in page and "UR5 and a Panda" not in page
 
 
 def test_report_refuses_nothing_silently(tmp_path):
