@@ -341,11 +341,7 @@ def scope(result: ExperimentResult) -> Figure:
     width = 14.0 if columns == 3 else 11.0  # [in]; the report page shows it about 1100 px wide
     figure = Figure(figsize=(width, 2.2 * (rows + extra) + 0.8), layout="constrained")
     grid = figure.add_gridspec(rows + extra, columns)
-    title = f"{result.spec.title} ({result.name})"
-    if result.setup is not None:  # a set-up derived for another robot: say which
-        robot = str(result.setup.get("robot", result.robot))
-        named = title.replace("of the PPP", f"of {robot}")  # adaptive_ppp's title
-        title = named if named != title else f"{title} on {robot}"
+    title = f"{result.title} ({result.name})"
     if result.spec.section <= LAST_REPORT_SECTION:
         title = f"§{result.spec.section} {title}"
     figure.suptitle(title)

@@ -346,7 +346,7 @@ def _experiment_html(result: Any, animate: bool, theory: str) -> str:
     heading = f"§{section} " if section <= LAST_REPORT_SECTION else ""
     parts = [
         f'<section class="experiment" id="{_e(name)}">',
-        f"<h4>{heading}{_e(result.spec.title)} <code>{_e(name)}</code></h4>",
+        f"<h4>{heading}{_e(result.title)} <code>{_e(name)}</code></h4>",
         f"<p>{_e(_figures_text(section, result.spec.figures, extra))}. Integrator "
         f"{_e(summary['integrator'])}, dt = {_e(_numbers(summary['dt']))} s, duration "
         f"{_e(_numbers(summary['duration']))} s, torque limit "

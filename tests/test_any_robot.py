@@ -300,6 +300,10 @@ def test_report_for_another_robot(tmp_path):
     summary = re.search(r'<p id="summary">(.*?)</p>', page, re.S).group(1)
     assert f"{len(checks)} checks of rpr" in summary and "errata" not in summary
     assert '<h2>Families not run on this robot</h2>' in page and "UR5 and a Panda" not in page
+    # the runs' titles are R's: the PPP's rest position (0.4 m) is not R's plane
+    assert "Compliance control in contact on rpr" in page and "rest 0.4 m" not in page
+    on_rpr = json.loads((tmp_path / "compliance_contact.json").read_text())
+    assert on_rpr["title"] == "Compliance control in contact on rpr"
 
 
 def test_report_refuses_nothing_silently(tmp_path):

@@ -8,6 +8,7 @@ import itertools
 import json
 import math
 import os
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -483,6 +484,19 @@ class ExperimentResult:
     def name(self) -> str:
         return self.spec.name
 
+    @property
+    def title(self) -> str:
+        """The one-line title of the run: the experiment's, and for a set-up derived for
+        another robot that robot's (the report's PPP numbers in "(rest ... m)" dropped, "of the
+        PPP" read "of R", else "... on R")."""
+        title = self.spec.title
+        if self.setup is None:
+            return title
+        robot = str(self.setup.get("robot", self.robot))
+        title = re.sub(r" \(rest [^)]*\)", "", title)
+        named = title.replace("of the PPP", f"of {robot}")
+        return named if named != title else f"{title} on {robot}"
+
     def npz_arrays(self) -> dict[str, np.ndarray]:
         """Every array written to ``NAME.npz`` (INTERFACE.md), SI units, base frame."""
         out = {
@@ -513,7 +527,7 @@ class ExperimentResult:
         return _jsonable(
             {
                 "name": self.spec.name,
-                "title": self.spec.title,
+                "title": self.title,
                 "section": self.spec.section,
                 "figures": list(self.spec.figures),
                 "robot": self.robot,
