@@ -2,6 +2,7 @@
 
     python benchmarks/results.py --save DIR      # baseline, before a change
     python benchmarks/results.py --compare DIR   # after it: bits or rounding?
+    python benchmarks/results.py --robot rrp --save DIR   # the set-ups derived on robot rrp
 
 For each registered experiment, ``--save`` writes ``DIR/NAME.npz`` (every array of the
 result's npz) and ``DIR/NAME.json`` (the result's summary: metrics, gains, limit events).
@@ -29,10 +30,14 @@ def _summary(result: experiments.ExperimentResult) -> str:
     return json.dumps(result.summary(), sort_keys=True, default=str)
 
 
-def save(directory: Path, names: list[str]) -> None:
+def _run(name: str, robot: str | None) -> experiments.ExperimentResult:
+    return experiments.run(name) if robot is None else experiments.run(name, robot=robot)
+
+
+def save(directory: Path, names: list[str], robot: str | None = None) -> None:
     directory.mkdir(parents=True, exist_ok=True)
     for name in names:
-        result = experiments.run(name)
+        result = _run(name, robot)
         np.savez(directory / f"{name}.npz", **result.npz_arrays())
         (directory / f"{name}.json").write_text(_summary(result) + "\n")
         print(f"saved {name}")
@@ -78,13 +83,15 @@ def _summary_difference(current: dict, baseline: dict) -> tuple[float, str, list
     return worst, where, changed
 
 
-def compare(directory: Path, names: list[str], atol: float, rtol: float) -> int:
+def compare(
+    directory: Path, names: list[str], atol: float, rtol: float, robot: str | None = None
+) -> int:
     """Rerun ``names`` and compare them with the baseline in ``directory``: every array within
     ``atol`` (absolute, SI units), every number of the JSON summary within ``rtol`` (relative),
     every other JSON value equal. Returns the exit status (1 if anything is beyond)."""
     status = 0
     for name in names:
-        result = experiments.run(name)
+        result = _run(name, robot)
         current = result.npz_arrays()
         with np.load(directory / f"{name}.npz") as stored:
             baseline = {key: stored[key] for key in stored.files}
@@ -140,13 +147,24 @@ def main(argv: list[str] | None = None) -> int:
     group.add_argument("--compare", type=Path, metavar="DIR")
     parser.add_argument("--atol", type=float, default=1e-9, help="arrays: absolute, SI units")
     parser.add_argument("--rtol", type=float, default=1e-9, help="summary numbers: relative")
+    parser.add_argument(
+        "--robot",
+        help="run the set-ups derived on this robot (default: every experiment's own set-up)",
+    )
     parser.add_argument("names", nargs="*", help="experiments (default: all)")
     args = parser.parse_args(argv)
-    names = args.names or list(experiments.names())
+    if args.names:
+        names = args.names
+    elif args.robot is None:
+        names = list(experiments.names())
+    else:
+        from ppp_pin.experiments import derived
+
+        names = list(derived.families())
     if args.save is not None:
-        save(args.save, names)
+        save(args.save, names, args.robot)
         return 0
-    return compare(args.compare, names, args.atol, args.rtol)
+    return compare(args.compare, names, args.atol, args.rtol, args.robot)
 
 
 if __name__ == "__main__":
