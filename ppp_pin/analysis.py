@@ -1103,16 +1103,28 @@ def experiment_loop(
         InvalidArgumentError: an experiment the analysis does not cover.
     """
     from ppp_pin import experiments
-    from ppp_pin.experiments._base import is_derived
 
     config = experiments.config(name, robot, ee, derive, **overrides)
+    return config_loop(config, robot if isinstance(robot, Robot) else None, name)
+
+
+def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> ClosedLoop:
+    """The :class:`ClosedLoop` of an experiment's configuration ``config`` (e.g. the
+    ``config`` of an :class:`~ppp_pin.experiments.ExperimentResult`: the loop of the very
+    run), on ``robot`` for a set-up derived for it (None: the robot the configuration names).
+
+    Raises:
+        InvalidArgumentError: a configuration the analysis does not cover.
+    """
+    from ppp_pin.experiments._base import is_derived
+
     builder = _builder(config)
     if builder is None:
         raise InvalidArgumentError(
             f"no analysis for experiment {name!r} ({type(config).__name__}); analysed: "
             f"{', '.join(analysable())}"
         )
-    loop = builder(config, robot if is_derived(config) and isinstance(robot, Robot) else None)
+    loop = builder(config, robot if is_derived(config) else None)
     loop.dt, loop.duration = config.dt, config.duration
     loop.integrator, loop.joint_limits = config.integrator, config.joint_limits
     from ppp_pin.sim import _torque_limit

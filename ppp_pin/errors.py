@@ -56,3 +56,7 @@ class ResultFileError(PppPinError, OSError):
 
 class ViewerError(PppPinError, RuntimeError):
     """The meshcat viewer cannot start (no free loopback port) or cannot draw what it was given."""
+
+
+class MissingExtraError(PppPinError, ImportError):
+    """An optional dependency that is not installed; the message names the extra that has it."""

@@ -62,10 +62,13 @@ def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[st
 
 
 def _robot(result: ExperimentResult) -> Any:
-    """The simulated robot, or None where it cannot be rebuilt."""
+    """The simulated robot (the one the simulation holds, else rebuilt), or None where it
+    cannot be rebuilt."""
     from ppp_pin.robot import load_robot, urdf_path
 
-    if result.robot_load is not None:
+    if getattr(result.sim, "robot", None) is not None:
+        robot = result.sim.robot
+    elif result.robot_load is not None:
         robot = load_robot(**result.robot_load)
     elif result.robot == "ppp":
         robot = load_robot()
@@ -288,7 +291,7 @@ def _identity(result: ExperimentResult, figure: Figure, cell: Any) -> None:
     lhs, rhs = result.arrays["identity_lhs"], result.arrays["identity_rhs"]
     text = str(result.metrics.get("identity", "lhs = rhs"))
     left, _, right = text.partition(" = ")
-    unit = "N" if left.lstrip().startswith("K") else "m"
+    unit = identity_unit(result)
     cells = cell.subgridspec(1, lhs.shape[1])
     for i in range(lhs.shape[1]):
         component = _AXES[i] if i < len(_AXES) else str(i)
@@ -297,6 +300,13 @@ def _identity(result: ExperimentResult, figure: Figure, cell: Any) -> None:
         axis.plot(result.sim.t, rhs[:, i], "--", color="C1", label=right or "rhs")
         axis.set_title(f"{component} component", fontsize=LEGEND_FONTSIZE + 1)
         _finish(axis, f"{component} [{unit}]")
+
+
+def identity_unit(result: ExperimentResult) -> str:
+    """The unit of a steady-state identity (:func:`_identity`): N for a force identity
+    (K x_e = K x_r + f_d), m for a position identity (x_e = x_d + C_F(...))."""
+    left = str(result.metrics.get("identity", "lhs = rhs")).partition(" = ")[0]
+    return "N" if left.lstrip().startswith("K") else "m"
 
 
 def _orientation_panels(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None:
@@ -342,7 +352,7 @@ def scope(result: ExperimentResult) -> Figure:
     figure = Figure(figsize=(width, 2.2 * (rows + extra) + 0.8), layout="constrained")
     grid = figure.add_gridspec(rows + extra, columns)
     title = f"{result.title} ({result.name})"
-    if result.spec.section <= LAST_REPORT_SECTION:
+    if 1 <= result.spec.section <= LAST_REPORT_SECTION:  # a bare simulation is section 0
         title = f"§{result.spec.section} {title}"
     figure.suptitle(title)
     _positions(result, figure, [grid[i, 0] for i in range(coords)])

@@ -42,7 +42,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -53,6 +53,10 @@ from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import DimensionError, SimulationError
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 __all__ = [
     "INTEGRATORS",
@@ -193,6 +197,11 @@ class SimulationResult:
         limit_events: joints that left their range, per joint and side.
         joint_names: names of the moving joints.
         joint_units: ``"m"`` (prismatic) or ``"rad"`` per velocity coordinate.
+        robot: the simulated robot (what :meth:`plot` and the notebook view draw), or None.
+
+    A result shows itself (:mod:`ppp_pin.display`): :meth:`plot` draws its scope,
+    :meth:`to_pandas` tabulates it and, in Jupyter, it displays its summary, its scope and its
+    3D motion playing in the cell.
     """
 
     t: np.ndarray
@@ -209,6 +218,7 @@ class SimulationResult:
     limit_events: tuple[LimitEvent, ...] = field(default=())
     joint_names: tuple[str, ...] = field(default=())
     joint_units: tuple[str, ...] = field(default=())
+    robot: Robot | None = field(default=None, repr=False)
 
     @property
     def saturated(self) -> bool:
@@ -220,6 +230,42 @@ class SimulationResult:
         """Fraction of samples where at least one joint was saturated."""
         over = np.abs(self.tau_command) > self.torque_limit + 1e-12
         return float(np.mean(np.any(over, axis=1)))
+
+    def logged_arrays(self) -> dict[str, np.ndarray]:
+        """The logged arrays by name, one row per sample (SI units, base frame): ``t``, ``q``,
+        ``dq``, ``tau``, ``tau_command``, ``x``, ``h_e`` and the controller's signals."""
+        out = {
+            "t": self.t,
+            "q": self.q,
+            "dq": self.dq,
+            "tau": self.tau,
+            "tau_command": self.tau_command,
+            "x": self.x,
+            "h_e": self.h_e,
+        }
+        out.update({key: np.asarray(value) for key, value in self.signals.items()})
+        return out
+
+    def plot(self) -> Figure:
+        """The scope of the run (:func:`ppp_pin.display.plot`): positions (against their
+        references where the controller logged them) in the robot's joint units [m or rad],
+        torques [N or N m], and the contact force [N] where there is an environment."""
+        from ppp_pin import display
+
+        return display.plot(self)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One row per sample, one column per component, named with its unit
+        (:func:`ppp_pin.display.to_pandas`; needs the ``notebooks`` extra's pandas)."""
+        from ppp_pin import display
+
+        return display.to_pandas(self)
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: summary, scope and 3D motion (:func:`ppp_pin.display.html`)."""
+        from ppp_pin import display
+
+        return display.html(self)
 
 
 def _torque_limit(robot: Robot, settings: SimulationSettings) -> np.ndarray:
@@ -286,6 +332,7 @@ class _Log:
             limit_events=monitor.result(),
             joint_names=tuple(robot.joint_names),
             joint_units=tuple(robot.joint_units),
+            robot=robot,
         )
 
 

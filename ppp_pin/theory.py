@@ -22,7 +22,7 @@ import numpy as np
 
 from ppp_pin.errors import PppPinError
 
-__all__ = ["Beside", "beside", "html"]
+__all__ = ["Beside", "beside", "html", "of_run"]
 
 
 @dataclass(frozen=True)
@@ -62,11 +62,34 @@ def beside(
     choice = dict(choice or {})
     if getattr(result, "setup", None) is not None and not choice:
         return Beside(None, None, "none: the run's robot is not given (choice=)")
+    return _compared(result, lambda: analysis.analyze(name, **choice, **dict(overrides or {})))
+
+
+def of_run(result: Any, robot: Any = None) -> Beside:
+    """The theory of the very configuration ``result`` ran with (``result.config``, its
+    overrides included), on ``robot`` for a set-up derived for it (None: the robot the
+    configuration names); as :func:`beside` otherwise."""
+    from ppp_pin import analysis
+
+    return _compared(
+        result,
+        lambda: analysis.analyze_loop(
+            analysis.config_loop(result.config, robot, result.name), result.name
+        ),
+    )
+
+
+def _compared(result: Any, analyse: Any) -> Beside:
+    """``analyse()`` beside ``result``, or why there is none (no analysis of the experiment,
+    a prediction that is not finite, an analysis that fails)."""
+    from ppp_pin import analysis
+
+    name = result.name
     if name not in analysis.analysable():
         return Beside(None, None, f"no analysis of {name!r}")
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise"):
-            found = analysis.analyze(name, **choice, **dict(overrides or {}))
+            found = analyse()
             return Beside(found, analysis.compare(found, result))
     except FloatingPointError as exc:  # e.g. the sampled linear loop grows without bound
         return Beside(None, None, f"the linear prediction is not finite ({exc})")

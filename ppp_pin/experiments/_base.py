@@ -12,7 +12,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,10 @@ from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, SimulationSettings
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True)
@@ -499,16 +503,7 @@ class ExperimentResult:
 
     def npz_arrays(self) -> dict[str, np.ndarray]:
         """Every array written to ``NAME.npz`` (INTERFACE.md), SI units, base frame."""
-        out = {
-            "t": self.sim.t,
-            "q": self.sim.q,
-            "dq": self.sim.dq,
-            "tau": self.sim.tau,
-            "tau_command": self.sim.tau_command,
-            "x": self.sim.x,
-            "h_e": self.sim.h_e,
-        }
-        out.update({key: np.asarray(value) for key, value in self.sim.signals.items()})
+        out = self.sim.logged_arrays()
         out.update({key: np.asarray(value) for key, value in self.arrays.items()})
         return out
 
@@ -560,3 +555,24 @@ class ExperimentResult:
             ResultFileError: ``out_dir`` cannot be created or written.
         """
         return save_result(self, out_dir, plot=plot)
+
+    def plot(self) -> Figure:
+        """The scope of the run, the figure ``NAME.png`` holds (:func:`ppp_pin.display.plot`)."""
+        from ppp_pin import display
+
+        return display.plot(self)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The ``NAME.npz`` arrays as a table: one row per sample, one column per component,
+        named with its unit (:func:`ppp_pin.display.to_pandas`; needs the ``notebooks`` extra's
+        pandas)."""
+        from ppp_pin import display
+
+        return display.to_pandas(self)
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: title, summary and theory lines, the scope and the 3D motion playing
+        offline in the cell (:func:`ppp_pin.display.html`)."""
+        from ppp_pin import display
+
+        return display.html(self)

@@ -1,0 +1,305 @@
+"""Results that show themselves: the scope as a figure, a table, and the notebook view.
+
+Every run has ``plot()``, ``to_pandas()`` and ``_repr_html_()`` (Jupyter's rich display), which
+call the functions here: an experiment's :class:`~ppp_pin.experiments.ExperimentResult` (the
+catalogue's or one of a user's own :class:`~ppp_pin.experiments.ExperimentSpec`) and a bare
+:class:`~ppp_pin.sim.SimulationResult` of :func:`ppp_pin.sim.simulate` (a user's own law).
+
+- :func:`plot`: the scope of :func:`ppp_pin.plotting.scope`. A bare simulation is drawn with
+  the signals it has: positions (against ``q_d`` or ``x_d`` where its controller logged them)
+  in the robot's own joint units [m or rad], torques [N or N m], the contact force [N] where
+  there is an environment.
+- :func:`to_pandas`: one row per sample, indexed by ``t [s]``; one column per component of each
+  logged array, named ``NAME[COMPONENT] [UNIT]`` (``q[d1] [m]``, ``x[z] [m]``, ``tau[q2] [N m]``):
+  the values of the ``NAME.npz`` arrays (:meth:`ExperimentResult.npz_arrays`) column by column.
+- :func:`html`: the title, the run summary (:mod:`ppp_pin.run_summary`), the closed-loop theory
+  line (:mod:`ppp_pin.theory`), the notes, the scope as an inline PNG and the 3D motion: the
+  viewer's standalone animated page (:func:`ppp_pin.viewer.animation_html`, meshcat's bundle
+  inlined) in an ``<iframe srcdoc>``, which plays offline with no server. The page is kept
+  within :data:`MAX_VIEW_BYTES`: its frame rate is halved until it fits; a robot whose meshes
+  alone weigh more gets a line saying so (and how to write the full page) instead.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as html_escape
+import io
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ppp_pin.errors import MissingExtraError, PppPinError
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ppp_pin.robot import Robot
+    from ppp_pin.sim import SimulationResult
+
+__all__ = ["MAX_VIEW_BYTES", "PNG_DPI", "VIEW_HEIGHT", "html", "plot", "to_pandas", "view_page"]
+
+#: The most an embedded 3D view may weigh [bytes] (its ``srcdoc``, escaped).
+MAX_VIEW_BYTES = 2_000_000
+#: Resolution of the inline scope [dots per inch] (the saved PNG uses :data:`plotting.DPI`).
+PNG_DPI = 80
+#: Height of the 3D view in the cell [px].
+VIEW_HEIGHT = 420
+#: The frame rate the view starts from, and the lowest it is decimated to [1/s].
+VIEW_FPS, MIN_VIEW_FPS = 30.0, 2.0
+
+_AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class _Spec:
+    name: str
+    title: str
+    section: int = 0
+    figures: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class _BareRun:
+    """A bare simulation seen as a run (what the scope and the summary read): section 0, no
+    extra arrays, the robot the simulation holds."""
+
+    sim: SimulationResult
+    spec: _Spec
+    arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
+    controller: Mapping[str, Any] = field(default_factory=dict)
+    metrics: Mapping[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    robot_load: Mapping[str, Any] | None = None
+    setup: Mapping[str, Any] | None = None
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def title(self) -> str:
+        return self.spec.title
+
+    @property
+    def robot(self) -> str:
+        return "" if self.sim.robot is None else self.sim.robot.name
+
+
+def _run(result: Any) -> Any:
+    """An ExperimentResult as it is; a SimulationResult as a :class:`_BareRun`."""
+    from ppp_pin.sim import SimulationResult
+
+    if not isinstance(result, SimulationResult):
+        return result
+    robot = "" if result.robot is None else f" of {result.robot.name}"
+    settings = result.settings
+    title = (
+        f"simulation{robot}: {settings.duration:g} s, dt = {settings.dt:g} s, "
+        f"{settings.integrator}"
+    )
+    return _BareRun(sim=result, spec=_Spec(name="simulate", title=title))
+
+
+def plot(result: Any) -> Figure:
+    """The scope of ``result`` (an ExperimentResult or a SimulationResult) as a matplotlib
+    figure (:func:`ppp_pin.plotting.scope`)."""
+    from ppp_pin import plotting
+
+    return plotting.scope(_run(result))
+
+
+# --- the table ---------------------------------------------------------------------------------
+
+#: Units of the task-space arrays (N, 3) and (N, 3) orientation parts, by name.
+_TASK_UNITS = {
+    "x": "m", "x_d": "m", "x_t": "m", "x_F": "m", "dx_d": "m/s", "ddx_d": "m/s²",
+    "h_e": "N", "f_d": "N", "mu_d": "N m",
+    "phi": "rad", "phi_d": "rad", "dphi_d": "rad/s", "ddphi_d": "rad/s²",
+}  # fmt: skip
+#: Arrays per joint (N, nv): the power of the joint unit they carry ("" position, "/s" ...).
+_JOINT_RATES = {"q": "", "q_d": "", "dq": "/s", "dq_d": "/s", "ddq_d": "/s²", "sigma": "/s"}
+#: Units of the adaptive laws' parameters, by name (the 1-DoF link's I, F, G, eq. of §8.2)
+#: or by prefix (Pinocchio's ten inertial parameters per body: m_k, mc_*_k, I_**_k).
+_PARAMETER_UNITS = {"I": "kg m²", "F": "N m s", "G": "N m"}
+_PARAMETER_PREFIXES = (("mc_", "kg m"), ("m_", "kg"), ("I_", "kg m²"))
+#: What a column is marked with when its entries have no one unit (μ_min and δ² of J_A B⁻¹ J_Aᵀ).
+MIXED = "mixed"
+
+
+def _joint_labels(sim: SimulationResult, count: int) -> list[str]:
+    names = list(sim.joint_names)
+    return names if len(names) == count else [str(i + 1) for i in range(count)]
+
+
+def _torque_unit(unit: str) -> str:
+    return {"m": "N", "rad": "N m"}.get(unit, "N or N m")
+
+
+def _parameter_unit(name: str) -> str:
+    if name in _PARAMETER_UNITS:
+        return _PARAMETER_UNITS[name]
+    return next((unit for prefix, unit in _PARAMETER_PREFIXES if name.startswith(prefix)), MIXED)
+
+
+def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
+    """The column names of array ``name`` (N, k) of ``run``: ``NAME[COMPONENT] [UNIT]``."""
+    from ppp_pin import plotting
+
+    sim = run.sim
+    count = values.shape[1]
+    joint_units = list(sim.joint_units) if len(sim.joint_units) == count else ["m or rad"] * count
+    if name in _JOINT_RATES:
+        labels = _joint_labels(sim, count)
+        units = [f"{unit}{_JOINT_RATES[name]}" for unit in joint_units]
+    elif name in ("tau", "tau_command"):
+        labels, units = _joint_labels(sim, count), [_torque_unit(u) for u in joint_units]
+    elif name in _TASK_UNITS and count == 3:
+        labels, units = list(_AXES), [_TASK_UNITS[name]] * 3
+    elif name == "theta_hat":
+        names = [str(n) for n in run.controller.get("parameters", [])]
+        labels = names if len(names) == count else [str(i + 1) for i in range(count)]
+        units = [_parameter_unit(n) for n in labels]
+    elif name in ("identity_lhs", "identity_rhs"):
+        labels = list(_AXES[:count]) if count <= 3 else [str(i) for i in range(count)]
+        units = [plotting.identity_unit(run)] * count
+    else:
+        labels, units = [str(i + 1) for i in range(count)], [MIXED] * count
+    return [f"{name}[{label}] [{unit}]" for label, unit in zip(labels, units)]
+
+
+def _arrays(run: Any) -> dict[str, np.ndarray]:
+    if isinstance(run, _BareRun):
+        return run.sim.logged_arrays()
+    return run.npz_arrays()
+
+
+def to_pandas(result: Any) -> pd.DataFrame:
+    """One row per sample of ``result`` (an ExperimentResult or a SimulationResult), indexed by
+    ``t [s]``, one column per component of each per-sample array (see the module docstring);
+    arrays that are not per sample (θ of the adaptive runs, (p,)) are in ``frame.attrs``.
+
+    Raises:
+        MissingExtraError: pandas is not installed (``pip install "ppp-pin[notebooks]"``).
+    """
+    try:
+        import pandas as pd
+    except ImportError as exc:
+        raise MissingExtraError(
+            "to_pandas() needs pandas, which ppp-pin installs with its 'notebooks' extra: "
+            'pip install "ppp-pin[notebooks]" (or pip install pandas)'
+        ) from exc
+    run = _run(result)
+    arrays = _arrays(run)
+    t = np.asarray(arrays.pop("t"), dtype=float)
+    data: dict[str, np.ndarray] = {}
+    other: dict[str, Any] = {}
+    for name, value in arrays.items():
+        value = np.asarray(value)
+        if value.ndim == 0 or value.shape[0] != t.shape[0]:
+            other[name] = value.tolist()
+            continue
+        table = value.reshape(len(t), -1)
+        for j, column in enumerate(columns(run, name, table)):
+            data[column] = table[:, j]
+    frame = pd.DataFrame(data, index=pd.Index(t, name="t [s]"))
+    frame.attrs.update(other)
+    return frame
+
+
+# --- the notebook view -------------------------------------------------------------------------
+
+
+def _robot(run: Any) -> Robot:
+    """The robot to draw: the simulation's own, else the experiment's rebuilt
+    (:func:`ppp_pin.viewer.robot_of`)."""
+    if run.sim.robot is not None:
+        return run.sim.robot
+    if isinstance(run, _BareRun):
+        raise PppPinError("the simulation holds no robot")
+    from ppp_pin import viewer
+
+    return viewer.robot_of(run)
+
+
+def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None, str]:
+    """The standalone animated page of ``result`` escaped for an ``srcdoc`` attribute and what
+    it shows, or ``(None, why not)``.
+
+    The frame rate starts at :data:`VIEW_FPS` and is halved while the escaped page weighs more
+    than ``max_bytes`` [bytes], down to :data:`MIN_VIEW_FPS`.
+    """
+    from ppp_pin import viewer
+
+    run = _run(result)
+    try:
+        robot = _robot(run)
+    except PppPinError as exc:
+        return None, f"no 3D view: {exc}"
+    motion = viewer.experiment_motion(run, robot)
+    fps, size = VIEW_FPS, 0
+    while fps >= MIN_VIEW_FPS:
+        page = viewer.animation_html(robot, fps=fps, title=run.title, **motion)
+        escaped = html_escape.escape(page, quote=True)
+        size = len(escaped.encode("utf-8"))
+        if size <= max_bytes:
+            return escaped, f"3D motion at {fps:g} frames/s ({size / 1e6:.2f} MB)"
+        fps /= 2
+    return None, (
+        f"no 3D view in the cell: the page weighs {size / 1e6:.1f} MB at {2 * fps:g} frames/s, "
+        f"more than {max_bytes / 1e6:g} MB (the robot's meshes); write it whole with "
+        "ppp_pin.viewer.export_html(robot, path, result.t, result.q) or `ppp-pin view NAME --html`"
+    )
+
+
+def _scope_png(run: Any) -> str:
+    from ppp_pin import plotting
+
+    figure = plotting.scope(run)
+    stream = io.BytesIO()
+    figure.savefig(stream, format="png", dpi=PNG_DPI)
+    return base64.b64encode(stream.getvalue()).decode("ascii")
+
+
+def _theory_line(run: Any) -> str:
+    if isinstance(run, _BareRun):
+        return "theory: none for a bare simulation (ppp-pin analyze covers the experiments)"
+    from ppp_pin import theory
+
+    return theory.of_run(run, _robot(run) if run.setup is not None else None).line()
+
+
+def html(result: Any) -> str:
+    """Jupyter's view of ``result``: title, summary and theory lines, notes, the scope (inline
+    PNG) and the 3D motion (an ``<iframe srcdoc>`` that plays offline)."""
+    from ppp_pin import run_summary
+
+    run = _run(result)
+    summary = run_summary.summarize(run)
+    lines = [*summary.lines(), *(f"warning: {w}" for w in summary.warnings()), _theory_line(run)]
+    page, caption = view_page(run)
+    escape = html_escape.escape
+    title = run.title if isinstance(run, _BareRun) else f"{run.title} ({run.name})"
+    parts = [
+        f'<div class="ppp-pin-result" data-name="{escape(run.name)}">',
+        f"<h3>{escape(title)}</h3>",
+        *(f'<p class="ppp-pin-line">{escape(line)}</p>' for line in lines),
+    ]
+    if run.notes:
+        parts.append("<ul>" + "".join(f"<li>{escape(n)}</li>" for n in run.notes) + "</ul>")
+    parts.append(
+        f'<img class="ppp-pin-scope" alt="scope of {escape(run.name)}" style="max-width: 100%" '
+        f'src="data:image/png;base64,{_scope_png(run)}">'
+    )
+    if page is None:
+        parts.append(f'<p class="ppp-pin-line">{escape(caption)}</p>')
+    else:
+        parts.append(
+            f'<iframe class="ppp-pin-view" title="{escape(caption)}" srcdoc="{page}" '
+            f'style="width: 100%; height: {VIEW_HEIGHT}px; border: 1px solid #ccc"></iframe>'
+        )
+    parts.append("</div>")
+    return "\n".join(parts)
