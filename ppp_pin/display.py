@@ -230,7 +230,8 @@ def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None,
     it shows, or ``(None, why not)``.
 
     The frame rate starts at :data:`VIEW_FPS` and is halved while the escaped page weighs more
-    than ``max_bytes`` [bytes], down to :data:`MIN_VIEW_FPS`.
+    than ``max_bytes`` [bytes], down to :data:`MIN_VIEW_FPS`; a page too heavy even there
+    (the robot's meshes) is refused at once.
     """
     from ppp_pin import viewer
 
@@ -240,19 +241,33 @@ def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None,
     except PppPinError as exc:
         return None, f"no 3D view: {exc}"
     motion = viewer.experiment_motion(run, robot)
-    fps, size = VIEW_FPS, 0
-    while fps >= MIN_VIEW_FPS:
+
+    def attempt(fps: float) -> tuple[str, int]:
         page = viewer.animation_html(robot, fps=fps, title=run.title, **motion)
         escaped = html_escape.escape(page, quote=True)
-        size = len(escaped.encode("utf-8"))
+        return escaped, len(escaped.encode("utf-8"))
+
+    def shown(fps: float, size: int) -> str:
+        return f"3D motion at {fps:g} frames/s ({size / 1e6:.2f} MB)"
+
+    page, size = attempt(VIEW_FPS)
+    if size <= max_bytes:
+        return page, shown(VIEW_FPS, size)
+    floor, floor_size = attempt(MIN_VIEW_FPS)  # what no decimation goes below: the meshes
+    if floor_size > max_bytes:
+        return None, (
+            f"no 3D view in the cell: the page weighs {floor_size / 1e6:.1f} MB even at "
+            f"{MIN_VIEW_FPS:g} frames/s, more than {max_bytes / 1e6:g} MB (the robot's meshes); "
+            "write it whole with ppp_pin.viewer.export_html(robot, path, t, q) or "
+            "`ppp-pin view NAME --html FILE`"
+        )
+    fps = VIEW_FPS / 2
+    while fps > MIN_VIEW_FPS:
+        page, size = attempt(fps)
         if size <= max_bytes:
-            return escaped, f"3D motion at {fps:g} frames/s ({size / 1e6:.2f} MB)"
+            return page, shown(fps, size)
         fps /= 2
-    return None, (
-        f"no 3D view in the cell: the page weighs {size / 1e6:.1f} MB at {2 * fps:g} frames/s, "
-        f"more than {max_bytes / 1e6:g} MB (the robot's meshes); write it whole with "
-        "ppp_pin.viewer.export_html(robot, path, result.t, result.q) or `ppp-pin view NAME --html`"
-    )
+    return floor, shown(MIN_VIEW_FPS, floor_size)
 
 
 def _scope_png(run: Any) -> str:
