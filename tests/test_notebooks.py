@@ -169,3 +169,10 @@ def test_notebook_html_draws_each_scene_and_scope_in_chromium(name, executed, br
         assert local.errors == []
     finally:
         local.close()
+
+
+def test_readme_lists_every_notebook_and_how_to_open_them():
+    text = (NOTEBOOKS.parents[1] / "README.md").read_text(encoding="utf-8")
+    for name in NAMES:
+        assert f"`{name}.ipynb`" in text, name
+    assert 'pip install ".[notebooks]"' in text and "jupyter lab examples/notebooks" in text

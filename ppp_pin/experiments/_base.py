@@ -451,7 +451,8 @@ def _jsonable(value: Any) -> Any:
 
 @dataclass(frozen=True, eq=False)
 class ExperimentResult:
-    """One experiment's run: the simulation arrays and everything that made them.
+    """One experiment's run: the simulation arrays and everything that made them. It shows
+    itself: :meth:`plot`, :meth:`to_pandas` and, in Jupyter, its summary, scope and 3D motion.
 
     Attributes:
         spec: name, report section and figures.
