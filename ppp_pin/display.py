@@ -17,7 +17,8 @@ catalogue's or one of a user's own :class:`~ppp_pin.experiments.ExperimentSpec`)
   viewer's standalone animated page (:func:`ppp_pin.viewer.animation_html`, meshcat's bundle
   inlined) in an ``<iframe srcdoc>``, which plays offline with no server. The page is kept
   within :data:`MAX_VIEW_BYTES`: its frame rate is halved until it fits; a robot whose meshes
-  alone weigh more gets a line saying so (and how to write the full page) instead.
+  alone weigh more (the UR5's, the Panda's) is drawn with a box for each mesh
+  (:func:`bounding_boxes`), and the view says so and how to write the full page.
 """
 
 from __future__ import annotations
@@ -40,7 +41,16 @@ if TYPE_CHECKING:
     from ppp_pin.robot import Robot
     from ppp_pin.sim import SimulationResult
 
-__all__ = ["MAX_VIEW_BYTES", "PNG_DPI", "VIEW_HEIGHT", "html", "plot", "to_pandas", "view_page"]
+__all__ = [
+    "MAX_VIEW_BYTES",
+    "PNG_DPI",
+    "VIEW_HEIGHT",
+    "bounding_boxes",
+    "html",
+    "plot",
+    "to_pandas",
+    "view_page",
+]
 
 #: The most an embedded 3D view may weigh [bytes] (its ``srcdoc``, escaped).
 MAX_VIEW_BYTES = 2_000_000
@@ -229,9 +239,10 @@ def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None,
     """The standalone animated page of ``result`` escaped for an ``srcdoc`` attribute and what
     it shows, or ``(None, why not)``.
 
-    The frame rate starts at :data:`VIEW_FPS` and is halved while the escaped page weighs more
-    than ``max_bytes`` [bytes], down to :data:`MIN_VIEW_FPS`; a page too heavy even there
-    (the robot's meshes) is refused at once.
+    The page at the highest frame rate of :data:`VIEW_FPS`, half of it, a quarter, ... (not
+    below :data:`MIN_VIEW_FPS`) whose escaped text weighs at most ``max_bytes`` [bytes]; where
+    even the lowest rate does not fit (the robot's meshes: the UR5's, the Panda's), the same
+    with a box for each mesh (:func:`bounding_boxes`), and the caption says so.
     """
     from ppp_pin import viewer
 
@@ -241,33 +252,75 @@ def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None,
     except PppPinError as exc:
         return None, f"no 3D view: {exc}"
     motion = viewer.experiment_motion(run, robot)
+    page, fps, size = _fitted(robot, run.title, motion, max_bytes)
+    if page is not None:
+        return page, f"3D motion at {fps:g} frames/s ({size / 1e6:.2f} MB)"
+    meshes = size
+    page, fps, size = _fitted(bounding_boxes(robot), run.title, motion, max_bytes)
+    whole = "ppp_pin.viewer.export_html(robot, path, t, q) or `ppp-pin view NAME --html FILE`"
+    if page is None:
+        return None, (
+            f"no 3D view in the cell: even with a box for each mesh the page weighs "
+            f"{size / 1e6:.1f} MB at {MIN_VIEW_FPS:g} frames/s, more than {max_bytes / 1e6:g} MB; "
+            f"{whole} write it whole"
+        )
+    return page, (
+        f"3D motion at {fps:g} frames/s ({size / 1e6:.2f} MB), each mesh drawn as its bounding "
+        f"box (with the meshes the page weighs {meshes / 1e6:.1f} MB: {whole} write it whole)"
+    )
+
+
+def _fitted(
+    robot: Robot, title: str, motion: Mapping[str, Any], max_bytes: int
+) -> tuple[str | None, float, int]:
+    """``(escaped page, fps, size)`` at the highest frame rate that fits in ``max_bytes``
+    (see :func:`view_page`), or ``(None, MIN_VIEW_FPS, size there)`` when none does; the
+    lowest rate is tried right after the first miss, so a page that cannot fit costs two."""
+    from ppp_pin import viewer
 
     def attempt(fps: float) -> tuple[str, int]:
-        page = viewer.animation_html(robot, fps=fps, title=run.title, **motion)
+        page = viewer.animation_html(robot, fps=fps, title=title, **motion)
         escaped = html_escape.escape(page, quote=True)
         return escaped, len(escaped.encode("utf-8"))
 
-    def shown(fps: float, size: int) -> str:
-        return f"3D motion at {fps:g} frames/s ({size / 1e6:.2f} MB)"
-
     page, size = attempt(VIEW_FPS)
     if size <= max_bytes:
-        return page, shown(VIEW_FPS, size)
-    floor, floor_size = attempt(MIN_VIEW_FPS)  # what no decimation goes below: the meshes
+        return page, VIEW_FPS, size
+    floor, floor_size = attempt(MIN_VIEW_FPS)
     if floor_size > max_bytes:
-        return None, (
-            f"no 3D view in the cell: the page weighs {floor_size / 1e6:.1f} MB even at "
-            f"{MIN_VIEW_FPS:g} frames/s, more than {max_bytes / 1e6:g} MB (the robot's meshes); "
-            "write it whole with ppp_pin.viewer.export_html(robot, path, t, q) or "
-            "`ppp-pin view NAME --html FILE`"
-        )
+        return None, MIN_VIEW_FPS, floor_size
     fps = VIEW_FPS / 2
     while fps > MIN_VIEW_FPS:
         page, size = attempt(fps)
         if size <= max_bytes:
-            return page, shown(fps, size)
+            return page, fps, size
         fps /= 2
-    return floor, shown(MIN_VIEW_FPS, floor_size)
+    return floor, MIN_VIEW_FPS, floor_size
+
+
+def bounding_boxes(robot: Robot) -> Robot:
+    """``robot`` with each visual geometry drawn as its bounding box: a box of the same name,
+    colour and parent, at the centre of the geometry's local bounding box (mesh scale applied).
+    For a view whose meshes would weigh more than the page may (the UR5's, the Panda's)."""
+    import dataclasses
+
+    import coal
+    import pinocchio as pin
+
+    boxes = pin.GeometryModel()
+    for obj in robot.visual_model.geometryObjects:
+        obj.geometry.computeLocalAABB()
+        low = np.asarray(obj.geometry.aabb_local.min_, dtype=float)
+        high = np.asarray(obj.geometry.aabb_local.max_, dtype=float)
+        scale = np.asarray(obj.meshScale, dtype=float)
+        size = np.maximum(np.abs((high - low) * scale), 1e-4)  # [m]; a flat mesh stays visible
+        placement = obj.placement * pin.SE3(np.eye(3), 0.5 * (low + high) * scale)
+        box = pin.GeometryObject(
+            obj.name, obj.parentJoint, obj.parentFrame, placement, coal.Box(*size)
+        )
+        box.meshColor = np.asarray(obj.meshColor, dtype=float)
+        boxes.addGeometryObject(box)
+    return dataclasses.replace(robot, visual_model=boxes)
 
 
 def _scope_png(run: Any) -> str:

@@ -16,6 +16,7 @@ import sys
 
 import numpy as np
 import pytest
+from _browser import LocalPage, chromium_context, requires_chromium, wait_for_vertices
 
 import ppp_pin
 from ppp_pin import display, dynamics, experiments, run_summary, viewer
@@ -160,12 +161,12 @@ def test_theory_line_is_the_runs_own_configuration():
     """An override changes the theory: K_P of the run, not the report's."""
     default = experiments.run("joint_pd_gravity", duration=1.0)
     stiffer = experiments.run("joint_pd_gravity", duration=1.0, Kp=[900.0, 900.0, 900.0])
-    line = _parts(stiffer._repr_html_())[0][-1]
-    assert line != _parts(default._repr_html_())[0][-1]
+    line = display._theory_line(stiffer)  # the last line of the view (checked above)
+    assert line != display._theory_line(default)
     from ppp_pin import analysis, theory
 
     found = analysis.analyze("joint_pd_gravity", duration=1.0, Kp=[900.0, 900.0, 900.0])
-    assert line == html.escape(theory.Beside(found, analysis.compare(found, stiffer)).line())
+    assert line == theory.Beside(found, analysis.compare(found, stiffer)).line()
 
 
 def test_a_users_own_experiment_displays_itself(tmp_path):
@@ -215,13 +216,55 @@ def test_view_is_decimated_to_fit_and_refused_past_the_minimum(rrp):
     assert caption.startswith("3D motion at 15 frames/s")
     page, caption = display.view_page(long, max_bytes=100_000)  # less than meshcat's bundle
     assert page is None and "more than 0.1 MB" in caption and "2 frames/s" in caption
+    assert "even with a box for each mesh" in caption
     text = long._repr_html_()
     assert _scene(_parts(text)[2]) == _scene(html.unescape(full))  # 20 s at 30/s fits 2 MB
 
 
-def test_ur5_meshes_past_the_budget_leave_a_line_not_a_view():
+@pytest.fixture(scope="module")
+def ur5_view():
     result = experiments.run("ur5_joint_inverse_dynamics", duration=0.5)
-    page, caption = display.view_page(result)
-    assert page is None and "meshes" in caption and "--html" in caption
+    return result, *display.view_page(result)
+
+
+def test_ur5_meshes_past_the_budget_are_drawn_as_their_bounding_boxes(ur5_view):
+    result, page, caption = ur5_view
+    robot = result.sim.robot
+    assert page is not None and len(page.encode()) <= display.MAX_VIEW_BYTES
+    assert "each mesh drawn as its bounding box" in caption and "--html" in caption
+    with_meshes = html.escape(viewer.animation_html(robot, fps=2.0, **viewer.experiment_motion(
+        result, robot)))  # fmt: skip
+    assert len(with_meshes.encode()) > display.MAX_VIEW_BYTES  # why the boxes
+    boxes = display.bounding_boxes(robot).visual_model.geometryObjects
+    meshes = robot.visual_model.geometryObjects
+    assert [b.name for b in boxes] == [m.name for m in meshes]
+    for box, mesh in zip(boxes, meshes):  # the box holds the mesh's vertices, scaled, tightly
+        vertices = np.asarray(mesh.geometry.vertices()) * np.asarray(mesh.meshScale)
+        rotation = np.asarray(mesh.placement.rotation)
+        np.testing.assert_allclose(box.placement.rotation, rotation, atol=1e-12)
+        center = rotation.T @ (box.placement.translation - mesh.placement.translation)
+        half = np.asarray(box.geometry.halfSide)
+        np.testing.assert_allclose(
+            np.abs(vertices - center).max(axis=0), half, rtol=1e-9, atol=1e-9
+        )
     text = result._repr_html_()
-    assert 'class="ppp-pin-view"' not in text and html.escape(caption) in text
+    assert 'class="ppp-pin-view"' in text and html.escape(caption) in text
+
+
+@pytest.mark.browser
+@requires_chromium
+def test_ur5_boxes_are_drawn_in_chromium(ur5_view, tmp_path):
+    result, page, _ = ur5_view
+    path = tmp_path / "ur5_view.html"
+    path.write_text(html.unescape(page), encoding="utf-8")
+    visuals = [["meshcat", "pinocchio", "visuals", o.name]
+               for o in result.sim.robot.visual_model.geometryObjects]  # fmt: skip
+    with chromium_context() as context:
+        local = LocalPage(context)
+        local.page.goto(path.as_uri())
+        local.page.wait_for_function(
+            "() => window.viewer !== undefined && viewer.animator.duration > 0"
+        )
+        counts = wait_for_vertices(local.page, visuals)
+        assert len(counts) == len(visuals) and min(counts) > 0  # a box for every link
+        assert local.blocked == [] and local.errors == []
