@@ -31,6 +31,7 @@ __version__ = "0.1.0"
 
 _SUBMODULES = {
     "control",
+    "display",
     "dynamics",
     "environment",
     "experiments",
