@@ -304,8 +304,12 @@ def bounding_boxes(robot: Robot) -> Robot:
     For a view whose meshes would weigh more than the page may (the UR5's, the Panda's)."""
     import dataclasses
 
-    import coal
     import pinocchio as pin
+
+    try:
+        import coal
+    except ImportError:  # Pinocchio before 3.4 ships the same geometry as hppfcl
+        import hppfcl as coal
 
     boxes = pin.GeometryModel()
     for obj in robot.visual_model.geometryObjects:
