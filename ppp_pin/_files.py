@@ -27,6 +27,7 @@ import json
 import os
 import shutil
 import signal
+import stat
 import tempfile
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -37,6 +38,8 @@ import numpy as np
 
 __all__ = [
     "STAGING_DIR",
+    "check_target",
+    "check_targets",
     "locked",
     "output_directory",
     "publish",
@@ -73,6 +76,48 @@ def output_directory(path: str | os.PathLike[str]) -> Path:
     if not os.access(directory, os.W_OK):
         raise ResultFileError(f"output directory {directory} is not writable")
     return directory
+
+
+_KINDS = (
+    (stat.S_ISLNK, "a symbolic link"),
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISFIFO, "a fifo"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def check_target(target: str | os.PathLike[str]) -> Path:
+    """``target`` as a Path, if it is absent or a regular file: the only things a ppp-pin
+    output replaces. A symbolic link (even to a regular file), a folder, a fifo, a device or
+    a socket there is refused, so that nothing is replaced by, or written through, an output.
+
+    Raises:
+        OutputTargetError: ``target`` exists and is not a regular file (naming what it is).
+    """
+    from ppp_pin.errors import OutputTargetError, ResultFileError
+
+    path = Path(target)
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise ResultFileError(f"cannot write {path}: {exc}") from exc
+    if stat.S_ISREG(mode):
+        return path
+    kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+    raise OutputTargetError(
+        f"{path} is {kind}: ppp-pin replaces only regular files (and writes through no link); "
+        "remove it or choose another path"
+    )
+
+
+def check_targets(directory: Path, names: Sequence[str]) -> None:
+    """:func:`check_target` of each ``directory/name``."""
+    for name in names:
+        check_target(directory / name)
 
 
 def _default_mode() -> int:
@@ -209,6 +254,7 @@ def publish_set(
     names = [*files, *(name for name in remove if name not in files)]
     backups = stage / _BACKUPS
     with locked(directory):
+        check_targets(directory, names)
         backups.mkdir(exist_ok=True)
         for name in names:
             if (directory / name).exists():
@@ -230,7 +276,9 @@ def publish_set(
 
 
 def write_text(target: Path, text: str) -> None:
-    """Write ``text`` to ``target`` atomically; no partial file remains on failure."""
+    """Write ``text`` to ``target`` atomically; no partial file remains on failure. A target
+    that is not a regular file is refused (:func:`check_target`) before anything is written."""
+    check_target(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     with staging(target.parent) as stage:
         staged = stage / target.name
@@ -240,7 +288,9 @@ def write_text(target: Path, text: str) -> None:
 
 def write_with(target: Path, write: Callable[[Path], None]) -> None:
     """``write(path)`` into a staged file, then published onto ``target`` atomically (e.g. a
-    figure's ``savefig``); no partial file remains on failure."""
+    figure's ``savefig``); no partial file remains on failure, and a target that is not a
+    regular file is refused (:func:`check_target`) before ``write`` runs."""
+    check_target(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     with staging(target.parent) as stage:
         staged = stage / target.name
@@ -269,6 +319,7 @@ def save_result(
     name = result.name
     run_id = uuid.uuid4().hex
     names = {"npz": f"{name}.npz", "json": f"{name}.json", "png": f"{name}.png"}
+    check_targets(directory, list(names.values()))
     try:
         with staging(directory) as stage:
             staged = {names["npz"]: stage / names["npz"], names["json"]: stage / names["json"]}

@@ -14,7 +14,12 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from ppp_pin.errors import ExperimentError, PppPinError
+from ppp_pin.errors import (
+    ExperimentError,
+    InvalidArgumentError,
+    OutputTargetError,
+    PppPinError,
+)
 
 DEFAULT_OUT = "ppp-pin-out"
 
@@ -228,11 +233,23 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "--seed", type=int, default=0, metavar="S", help="seed of the draws (default 0)"
     )
     sweep.add_argument(
-        "--workers", type=int, metavar="N", help="local worker processes (default: all cores)"
+        "--workers", type=int, metavar="N",
+        help="local worker processes (default: all cores; never more than the variants, the "
+        "cores, or what --max-memory holds)",
+    )
+    sweep.add_argument(
+        "--oversubscribe", action="store_true",
+        help="allow --workers above the cores (variants that wait rather than compute)",
+    )
+    sweep.add_argument(
+        "--max-memory", default=None, metavar="SIZE",
+        help="the memory the sweep may take, e.g. 8G (default 2G): the workers at once x the "
+        "largest run's estimate; fewer workers run when more do not fit",
     )
     sweep.add_argument(
         "--scheduler", metavar="ADDRESS",
-        help="run on a Dask cluster, e.g. tcp://HOST:8786 (pip install 'ppp-pin[cluster]')",
+        help="run on a Dask cluster, e.g. tcp://HOST:8786 (pip install 'ppp-pin[cluster]'); "
+        "the scheduler must answer Dask's handshake within 10 s",
     )
     sweep.add_argument(
         "--save-runs", action="store_true", help="also write each variant's files to DIR/runs/"
@@ -263,8 +280,18 @@ def _parse_overrides(items: Sequence[str]) -> dict[str, object]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise UsageError(f"--set takes KEY=VALUE, got {item!r}")
+        _robot_key(key.strip())
         overrides[key.strip()] = value.strip()
     return overrides
+
+
+def _robot_key(key: str) -> None:
+    """``--set robot=...`` and ``--set ee=...`` name the robot, which --robot and --ee give."""
+    if key in ("robot", "ee"):
+        raise UsageError(
+            f"--set {key}=... is not a configuration field: give the robot with --robot and "
+            "its end-effector frame with --ee"
+        )
 
 
 def _check_names(names: Sequence[str]) -> None:
@@ -329,10 +356,12 @@ def _cmd_robots() -> int:
 
 def _cmd_urdf(card_path: str, output: str | None) -> int:
     from ppp_pin import cards
-    from ppp_pin._files import write_text
+    from ppp_pin._files import check_target, write_text
 
     if not _is_file(card_path):
         raise UsageError(f"no robot card {card_path!r} (a .toml file)")
+    if output is not None:
+        check_target(output)  # before reading the card: only a regular file is replaced
     text = cards.card_to_urdf(cards.load_card(card_path))
     if output is None:
         sys.stdout.write(text)
@@ -411,8 +440,11 @@ def _cmd_report(out: str, progress: bool, choice: dict[str, object] | None = Non
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from ppp_pin import experiments, resources, viewer
+    from ppp_pin._files import check_target
 
     _check_names([args.name])
+    if args.html:
+        check_target(args.html)  # before the run: only a regular file is replaced
     choice = _robot_choice(args)
     resources.check_fps(args.fps, experiments.config(args.name, **choice).dt)
     if not args.html:
@@ -444,7 +476,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     _check_names([args.name])
     grid = {key: sweep.parse_values(text) for key, text in _sweep_keys(args.set, "--set").items()}
     random = {
-        key: sweep.parse_range(text) for key, text in _sweep_keys(args.random, "--random").items()
+        key: sweep.parse_range(text, key)
+        for key, text in _sweep_keys(args.random, "--random").items()
     }
     for key, value in _robot_options_of(args).items():  # the robot: a key of every variant
         if value is not None:
@@ -453,11 +486,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             grid[key] = [value]
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise UsageError("--scheduler needs an address, e.g. tcp://HOST:8786 (omit it to run "
+                         "locally)")
+    if args.scheduler is not None and (args.workers is not None or args.oversubscribe):
+        raise UsageError("--workers and --oversubscribe set the local workers; with "
+                         "--scheduler the cluster's workers run the sweep")
     out = args.out or str(Path(DEFAULT_OUT) / f"sweep-{args.name}")
     limit = sweep.MAX_VARIANTS if args.max_variants is None else args.max_variants
     sweep.variants(args.name, grid, random, args.samples, args.seed, limit)  # before connecting
     client = None
-    if args.scheduler:
+    if args.scheduler is not None:
         try:
             from distributed import Client
         except ImportError as exc:
@@ -465,18 +504,28 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 "--scheduler needs Dask distributed: pip install 'ppp-pin[cluster]'"
             ) from exc
         try:
-            client = Client(args.scheduler, timeout=10)
+            sweep.check_scheduler(args.scheduler)  # before any work is sent
+            client = Client(args.scheduler, timeout=sweep.SCHEDULER_TIMEOUT)
+        except InvalidArgumentError as exc:  # names the address and what the peer did
+            raise UsageError(str(exc)) from exc
         except (OSError, TimeoutError, ValueError) as exc:
-            raise UsageError(f"cannot reach the Dask scheduler {args.scheduler}: {exc}") from exc
+            raise UsageError(f"cannot use the Dask scheduler {args.scheduler}: {exc}") from exc
     try:
         table = sweep.sweep(
             args.name, grid=grid, random=random, samples=args.samples, seed=args.seed,
             workers=args.workers, client=client, out=out, save_runs=args.save_runs,
             max_variants=limit, progress=False if args.no_progress else None,
+            max_memory=args.max_memory, oversubscribe=args.oversubscribe,
         )
     finally:
         if client is not None:
             client.close()
+    parallel = table.parallel
+    if "max_memory" in parallel.get("limited_by", ()) or (
+        parallel.get("asked") is not None and parallel["workers"] < parallel["asked"]
+    ):
+        print(f"ppp-pin: note: {table.parallel['workers']} worker(s) at once, limited by "
+              f"{table.parallel['reason']}", file=sys.stderr)
     failed = f", {table.failed} failed (see their status)" if table.failed else ""
     print(f"{args.name}: {len(table.rows)} variants{failed}: " + ", ".join(
         str(Path(out) / file) for file in sweep.FILES))
@@ -485,14 +534,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from ppp_pin import compare
-    from ppp_pin._files import write_with
+    from ppp_pin._files import check_target, write_with
 
+    target = check_target(args.output)  # before the work: only a regular file is replaced
+    if target.parent != Path() and not target.parent.is_dir():
+        raise UsageError(f"-o {target}: the folder {target.parent} does not exist")
     runs = compare.load(args.results)
     rows = compare.metric_table(runs)
     print(compare.render_table(rows, [run.label for run in runs]))
-    target = Path(args.output)
-    if target.parent != Path() and not target.parent.is_dir():
-        raise UsageError(f"-o {target}: the folder {target.parent} does not exist")
     figure = compare.figure(runs, rows)
     write_with(target, lambda path: figure.savefig(path, format="png", dpi=100))
     print(f"wrote {target}")
@@ -568,7 +617,7 @@ def _dispatch(argv: Sequence[str] | None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, ExperimentError) else 1
+        return 2 if isinstance(exc, (ExperimentError, OutputTargetError)) else 1
     parser.error(f"unknown command {args.command!r}")
     return 2
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import zipfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,13 +111,26 @@ def load(paths: Iterable[str | os.PathLike[str]]) -> list[SavedRun]:
             raise ExperimentError(f"{file} has no {beside.name} beside it (its metrics)")
         try:
             summary = json.loads(beside.read_text(encoding="utf-8"))
-            with np.load(file) as data:
+            with np.load(file, allow_pickle=False) as data:
                 arrays = {key: data[key] for key in data.files}
-        except (OSError, ValueError) as exc:
-            raise ExperimentError(f"cannot read the saved run {file}: {exc}") from exc
-        if not isinstance(summary, dict) or "t" not in arrays:
-            raise ExperimentError(f"{file} and {beside.name} are not a ppp-pin result")
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # truncated, not npz
+            raise ExperimentError(
+                f"cannot read the saved run {file}: {type(exc).__name__}: {exc}"
+            ) from exc
+        if not isinstance(summary, dict) or not _shaped(arrays):
+            raise ExperimentError(
+                f"{file} and {beside.name} are not a ppp-pin result (an npz with t (N,) and "
+                "q, tau (N, n) beside its json)"
+            )
+        _same_run(file, beside, summary, arrays)
         runs.append(SavedRun(label, file, summary, arrays))
+    joints = {run.arrays["q"].shape[1] for run in runs}
+    if len(joints) > 1:
+        listing = "; ".join(f"{run.label}: {run.arrays['q'].shape[1]}" for run in runs)
+        raise ExperimentError(
+            f"compare overlays runs with the same number of joints, got {sorted(joints)} "
+            f"({listing})"
+        )
     families = {run.family for run in runs}
     if len(families) > 1:
         listing = "; ".join(
@@ -129,6 +143,30 @@ def load(paths: Iterable[str | os.PathLike[str]]) -> list[SavedRun]:
             f"got {len(families)} families: {listing}"
         )
     return runs
+
+
+def _shaped(arrays: dict[str, np.ndarray]) -> bool:
+    """t (N,), and q and tau (N, n) with n >= 1: what the overlay draws."""
+    t = arrays.get("t")
+    if t is None or t.ndim != 1:
+        return False
+    return all(
+        key in arrays and arrays[key].ndim == 2 and arrays[key].shape[0] == t.shape[0]
+        and arrays[key].shape[1] >= 1
+        for key in ("q", "tau")
+    )
+
+
+def _same_run(file: Path, beside: Path, summary: dict[str, Any], arrays: dict[str, Any]) -> None:
+    """Refuse a json and an npz of two different saves (their ``run_id`` differ or only one
+    has one): one run's metrics would be compared with another's curves."""
+    json_id = summary.get("run_id")
+    npz_id = str(arrays["run_id"]) if "run_id" in arrays else None
+    if json_id != npz_id:
+        raise ExperimentError(
+            f"{file.name} (run_id {npz_id}) and {beside.name} (run_id {json_id}) are not one "
+            f"run's files: save the run again, or compare the files of one save ({file.parent})"
+        )
 
 
 def _is_number(value: Any) -> bool:

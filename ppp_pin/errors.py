@@ -56,3 +56,8 @@ class ResultFileError(PppPinError, OSError):
 
 class ViewerError(PppPinError, RuntimeError):
     """The meshcat viewer cannot start (no free loopback port) or cannot draw what it was given."""
+
+
+class OutputTargetError(ResultFileError, InvalidArgumentError):
+    """An output path that names something other than a regular file (a folder, a symlink, a
+    fifo, a device): ppp-pin replaces only regular files, and writes through nothing."""

@@ -26,7 +26,7 @@ import re
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
 
@@ -41,7 +41,9 @@ __all__ = [
     "check_fps",
     "check_port",
     "check_run",
+    "check_sweep",
     "estimate",
+    "format_size",
     "parse_size",
     "progress",
 ]
@@ -94,7 +96,8 @@ def parse_size(text: str | int | float) -> int:
     return int(value)
 
 
-def _size(n: float) -> str:
+def format_size(n: float) -> str:
+    """A size in bytes as text in binary units: ``512 B``, ``1.5 GiB``."""
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if abs(n) < 1024 or unit == "PiB":
             return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
@@ -171,11 +174,54 @@ def check_run(
         raise ExperimentError(
             f"{name}: duration = {config.duration:g} s at dt = {config.dt:g} s logs "
             f"{needed.rows:,} rows × {bound}{needed.columns} values × 8 B = "
-            f"{_size(needed.logged)}; with the run's overhead (×{OVERHEAD:g}) the estimate is "
-            f"{bound}{_size(needed.bytes)}, above the limit max_memory = {_size(limit)}; "
+            f"{format_size(needed.logged)}; with the run's overhead (×{OVERHEAD:g}) the "
+            f"estimate is {bound}{format_size(needed.bytes)}, above the limit max_memory = "
+            f"{format_size(limit)}; "
             f"shorten duration, raise dt, or raise the limit (--max-memory)"
         )
     return needed
+
+
+def check_sweep(
+    name: str,
+    configs: Sequence[Any],
+    workers: int,
+    max_memory: int | float | str | None = None,
+    group: Callable[[Any], Hashable] = lambda config: None,
+) -> tuple[int, MemoryEstimate]:
+    """How many runs of a sweep may go at once within ``max_memory``: the sweep's peak is
+    the workers that run at once times the largest run's estimate,
+
+    .. math:: \\text{workers} \\cdot \\max_v \\text{bytes}_v \\le \\text{max\\_memory},
+
+    so the workers are lowered to ``max_memory // max bytes`` when more do not fit.
+
+    The run estimate is the cheap bound of :func:`check_run` (rows × the most columns any
+    experiment logs) when it fits ``workers`` times; else the columns are counted (one probe
+    run per ``group`` of configurations, e.g. per robot, on the longest of the group).
+
+    Returns:
+        (workers, the largest run's estimate).
+
+    Raises:
+        ExperimentError: one run alone does not fit (the message of :func:`check_run`, with
+            the numbers), or a variant's dt or duration is out of range.
+    """
+    limit = DEFAULT_MAX_MEMORY if max_memory is None else parse_size(max_memory)
+    longest: dict[Hashable, Any] = {}
+    for config in configs:
+        _check_steps(config)
+        key = group(config)
+        if key not in longest or config.duration / config.dt > (
+            longest[key].duration / longest[key].dt
+        ):
+            longest[key] = config
+    needed = max((check_run(name, config, limit) for config in longest.values()),
+                 key=lambda e: e.bytes)
+    if needed.bytes * workers > limit and not needed.exact:  # the bound is too coarse: count
+        needed = max((estimate(name, config) for config in longest.values()),
+                     key=lambda e: e.bytes)
+    return max(1, min(workers, limit // max(needed.bytes, 1))), needed
 
 
 def check_fps(fps: float, dt: float) -> float:

@@ -51,13 +51,19 @@ import math
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ppp_pin.errors import ExperimentError, InvalidArgumentError, SimulationError
+from ppp_pin.errors import (
+    ExperimentError,
+    FrameNotFoundError,
+    InvalidArgumentError,
+    SimulationError,
+    URDFError,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -88,6 +94,12 @@ SETTLE_BAND = 0.02
 
 SETTLE_FLOOR = 1e-9
 """The narrowest band [the signal's unit], so a constant signal counts as settled."""
+
+SCHEDULER_TIMEOUT = 10.0
+"""[s] the longest wait for a Dask scheduler: to connect, and for its handshake."""
+
+HANDSHAKE_BYTES = 65536
+"""The largest handshake a Dask scheduler sends first (its comm options: about 60 bytes)."""
 
 FILES = ("sweep.csv", "sweep.json", "sweep_overlay.png", "sweep_metrics.png")
 
@@ -125,8 +137,9 @@ def parse_values(text: str) -> list[Any]:
     return values
 
 
-def parse_range(text: str) -> tuple[float, float]:
-    """``LOW:HIGH`` of ``--random KEY=LOW:HIGH`` as two finite numbers, low <= high."""
+def parse_range(text: str, key: str = "random") -> tuple[float, float]:
+    """``LOW:HIGH`` of ``--random KEY=LOW:HIGH`` as two finite numbers, low <= high, whose
+    difference is finite too (the message names ``key``)."""
     low, sep, high = text.partition(":")
     try:
         bounds = (float(low), float(high))
@@ -134,7 +147,7 @@ def parse_range(text: str) -> tuple[float, float]:
         bounds = None
     if not sep or bounds is None:
         raise ExperimentError(f"a random range is LOW:HIGH (two numbers), got {text!r}")
-    return _check_range("random", bounds)
+    return _check_range(key, bounds)
 
 
 def _check_range(key: str, bounds: Any) -> tuple[float, float]:
@@ -148,6 +161,11 @@ def _check_range(key: str, bounds: Any) -> tuple[float, float]:
     if not (math.isfinite(low) and math.isfinite(high)) or low > high:
         raise ExperimentError(
             f"random range of {key} must be finite numbers with low <= high, got {bounds!r}"
+        )
+    if not math.isfinite(high - low):  # numpy draws low + (high - low) u
+        raise ExperimentError(
+            f"random range of {key} is too wide: high - low = {high:g} - ({low:g}) overflows "
+            f"a float (at most {sys.float_info.max:.4g}); narrow it"
         )
     return low, high
 
@@ -177,6 +195,18 @@ def variants(
             (naming the variant), an empty value list, a key both in the grid and random, or
             more variants than ``max_variants``.
     """
+    return _variants(name, grid, random, samples, seed, max_variants)[0]
+
+
+def _variants(
+    name: str,
+    grid: Mapping[str, Sequence[Any]] | None,
+    random: Mapping[str, Sequence[float]] | None,
+    samples: int | None,
+    seed: int,
+    max_variants: int,
+) -> tuple[list[dict[str, Any]], list[Any]]:
+    """:func:`variants` and each variant's configuration."""
     from ppp_pin import experiments
 
     experiments.get(name)
@@ -214,15 +244,24 @@ def variants(
             overrides = dict(zip(grid, point))
             overrides.update({key: values[k] for key, values in random_draws.items()})
             out.append(overrides)
-    width = _id_width(len(out))
-    for index, overrides in enumerate(out):
+    return out, _configs(name, out)
+
+
+def _configs(name: str, overrides: Sequence[dict[str, Any]]) -> list[Any]:
+    """Each variant's configuration (:func:`ppp_pin.experiments.config`); a refused one raises
+    ExperimentError naming the variant."""
+    from ppp_pin import experiments
+
+    width = _id_width(len(overrides))
+    configs = []
+    for index, values in enumerate(overrides):
         try:
-            experiments.config(name, **overrides)
-        except ExperimentError as exc:
+            configs.append(experiments.config(name, **values))
+        except (ExperimentError, FrameNotFoundError, URDFError) as exc:  # a robot key's too
             raise ExperimentError(
-                f"variant {_variant_id(index, width)} ({_describe(overrides)}) refused: {exc}"
+                f"variant {_variant_id(index, width)} ({_describe(values)}) refused: {exc}"
             ) from exc
-    return out
+    return configs
 
 
 def _id_width(total: int) -> int:
@@ -304,7 +343,9 @@ def _decimate(t: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t[index].copy(), s[index].copy()
 
 
-def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> dict[str, Any]:
+def _run_variant(
+    name: str, overrides: dict[str, Any], runs_dir: str | None, max_memory: int | None = None
+) -> dict[str, Any]:
     """Run one variant; what comes back is small: its flags, scalar metrics, decimated signal."""
     import time
 
@@ -312,7 +353,7 @@ def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> 
 
     cpu_start = time.process_time()
     try:
-        result = experiments.run(name, **overrides)
+        result = experiments.run(name, max_memory=max_memory, **overrides)
         if runs_dir is not None:
             result.save(runs_dir, plot=False)
         summary = result.summary()
@@ -339,21 +380,17 @@ def _run_variant(name: str, overrides: dict[str, Any], runs_dir: str | None) -> 
 
 
 def _run_batch(
-    name: str, batch: Sequence[tuple[int, str, dict[str, Any]]], runs_dir: str | None
+    name: str,
+    batch: Sequence[tuple[int, str, dict[str, Any]]],
+    runs_dir: str | None,
+    max_memory: int | None = None,
 ) -> list[tuple[int, dict[str, Any]]]:
     """The variants of one task: ``(index, variant id, overrides)`` each."""
     return [
         (index, _run_variant(name, overrides, None if runs_dir is None else
-                             os.path.join(runs_dir, variant_id)))
+                             os.path.join(runs_dir, variant_id), max_memory))
         for index, variant_id, overrides in batch
     ]
-
-
-def _ignore_interrupt() -> None:
-    """Worker initializer: Ctrl-C is the main process's to handle (it cancels the workers)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 # --- the table -----------------------------------------------------------------------------
@@ -377,6 +414,13 @@ class SweepTable:
         traces: per row, (t [s], s) the main signal decimated, or None for a failed variant.
         elapsed: seconds: ``validate``, ``run`` and ``write`` (wall clock, this process),
             ``variants_cpu`` (the CPU time of the variants themselves, summed over workers).
+        sweep_id: the sweep's id (a uuid4 in hex), written into each of its files: the
+            ``sweep_id`` of sweep.json, the last column of sweep.csv and the ``sweep_id``
+            text chunk of both PNGs, so a file of another sweep is told apart.
+        parallel: how the variants ran: ``workers`` (at once), ``asked`` (the ``workers``
+            given, None for the default), ``cores``, ``run_bytes`` (the largest run's memory
+            estimate), ``max_memory`` [B], ``limited_by`` (``"variants"``, ``"cores"``,
+            ``"max_memory"``: what lowered the workers) and ``reason`` (the same in words).
     """
 
     name: str
@@ -389,6 +433,8 @@ class SweepTable:
     signal_label: str
     traces: tuple[tuple[np.ndarray, np.ndarray] | None, ...]
     elapsed: Mapping[str, float]
+    sweep_id: str = ""
+    parallel: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def failed(self) -> int:
@@ -400,6 +446,7 @@ class SweepTable:
         return _plain(
             {
                 "name": self.name,
+                "sweep_id": self.sweep_id,
                 "parameters": list(self.parameters),
                 "spec": dict(self.spec),
                 "variants": self.total,
@@ -415,17 +462,19 @@ class SweepTable:
                 "columns": list(self.columns),
                 "rows": list(self.rows),
                 "elapsed_s": dict(self.elapsed),
+                "parallel": dict(self.parallel),
             }
         )
 
     def csv_text(self) -> str:
-        """The table as CSV: a header of :attr:`columns`, one line per row; lists as JSON,
-        None as an empty cell, booleans as true/false."""
+        """The table as CSV: a header of :attr:`columns` and ``sweep_id``, one line per row;
+        lists as JSON, None as an empty cell, booleans as true/false, the sweep's id last."""
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(self.columns)
+        writer.writerow([*self.columns, "sweep_id"])
         for row in self.rows:
-            writer.writerow([_cell(row.get(column)) for column in self.columns])
+            writer.writerow([*(_cell(row.get(column)) for column in self.columns),
+                             self.sweep_id])
         return buffer.getvalue()
 
 
@@ -510,21 +559,28 @@ def _run_local(
     runs_dir: str | None,
     workers: int,
     collect: Callable[[list[tuple[int, dict[str, Any]]]], None],
+    max_memory: int | None = None,
 ) -> None:
+    """Run the batches here (one worker) or in ``workers`` processes started by "spawn", so
+    that each is this process's child and gets the report's set-up
+    (:func:`ppp_pin._signals.init_worker`): Ctrl-C is left to this process, SIGTERM ends a
+    worker at once, and Linux ends every worker when this process dies, even by SIGKILL."""
     workers = min(workers, len(batches))
     if workers <= 1:
         for batch in batches:
-            collect(_run_batch(name, batch, runs_dir))
+            collect(_run_batch(name, batch, runs_dir, max_memory))
         return
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupt)
+    from ppp_pin._signals import init_worker
+
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=init_worker, initargs=(os.getpid(),))
     try:
-        pending = {pool.submit(_run_batch, name, batch, runs_dir) for batch in batches}
+        pending = {pool.submit(_run_batch, name, batch, runs_dir, max_memory)
+                   for batch in batches}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
@@ -558,10 +614,12 @@ def _run_dask(
     runs_dir: str | None,
     client: Any,
     collect: Callable[[list[tuple[int, dict[str, Any]]]], None],
+    max_memory: int | None = None,
 ) -> None:
     from distributed import as_completed
 
-    futures = [client.submit(_run_batch, name, batch, runs_dir, pure=False) for batch in batches]
+    futures = [client.submit(_run_batch, name, batch, runs_dir, max_memory, pure=False)
+               for batch in batches]
     try:
         for future in as_completed(futures):
             collect(future.result())
@@ -586,13 +644,17 @@ def sweep(
     max_variants: int = MAX_VARIANTS,
     progress: bool | None = None,
     on_variant: Callable[[int, int], None] | None = None,
+    max_memory: int | str | None = None,
+    oversubscribe: bool = False,
 ) -> SweepTable:
     """Run experiment ``name`` over a grid and random samples of its overrides.
 
     Args:
         name, grid, random, samples, seed, max_variants: the variants, see :func:`variants`.
-        workers: local worker processes (default: all cores, ``os.cpu_count()``); 1 runs the
-            variants one after another in this process. Ignored with ``client``.
+        workers: local worker processes (default: all cores this process may run on); 1 runs
+            the variants one after another in this process. Never more than the variants,
+            nor (unless ``oversubscribe``) than the cores, nor than ``max_memory`` holds.
+            Ignored with ``client``.
         client: a ``dask.distributed.Client``: run the variants on its cluster instead.
         out: the folder for ``sweep.csv``, ``sweep.json``, ``sweep_overlay.png`` and
             ``sweep_metrics.png`` (each written whole or not at all); None writes nothing.
@@ -601,28 +663,49 @@ def sweep(
         progress: a progress bar on stderr; None shows it when stderr is a terminal.
         on_variant: called as ``on_variant(done, total)`` in this process after each
             finished variant.
+        max_memory: the memory [B] (or ``"8G"``) the local sweep may take, default
+            :data:`ppp_pin.resources.DEFAULT_MAX_MEMORY`: the workers that run at once times
+            the largest run's estimate (:func:`ppp_pin.resources.check_sweep`); fewer workers
+            run when more do not fit, and each run is held to it as well.
+        oversubscribe: allow more workers than cores (variants that wait rather than compute,
+            a measurement of the pool itself); the default caps them at the cores, since
+            more only share the same cores and take more memory.
 
     Returns:
         The :class:`SweepTable`.
 
     Raises:
-        ExperimentError: a refused sweep (see :func:`variants`), before anything runs.
+        ExperimentError: a refused sweep (see :func:`variants`), or one run alone above
+            ``max_memory``, before anything runs.
         InvalidArgumentError: ``workers`` < 1, or ``save_runs`` without ``out``.
+        OutputTargetError: one of the four files in ``out`` exists and is not a regular file
+            (before anything runs).
         KeyboardInterrupt: Ctrl-C: every worker is cancelled and, with ``out``, the files
             hold the variants finished so far with ``"complete": false`` in sweep.json.
         SimulationError: a worker process died (not a variant's error, which its row
             reports) or the Dask cluster failed; the files are written as for Ctrl-C.
+
+    The four files are one set (:func:`write`): a Ctrl-C while they are being written leaves
+    the folder as it was.
     """
     import time
+    import uuid
+
+    from ppp_pin import resources
 
     start = time.perf_counter()
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    asked = workers
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise InvalidArgumentError(f"workers must be a whole number >= 1, got {workers!r}")
     if save_runs and out is None:
         raise InvalidArgumentError("save_runs needs an output folder (out)")
-    overrides = variants(name, grid, random, samples, seed, max_variants)
+    limit = resources.DEFAULT_MAX_MEMORY if max_memory is None else resources.parse_size(
+        max_memory)
+    overrides, configs = _variants(name, grid, random, samples, seed, max_variants)
+    parallel = _parallel(name, configs, asked, limit, oversubscribe)
+    workers = parallel["workers"]
     grid, random = dict(grid or {}), dict(random or {})
     parameters = (*grid, *random)
     spec: dict[str, Any] = {key: {"grid": list(values)} for key, values in grid.items()}
@@ -631,9 +714,10 @@ def sweep(
         spec.update(samples=samples, seed=seed)
     directory = None
     if out is not None:
-        from ppp_pin._files import output_directory
+        from ppp_pin._files import check_targets, output_directory
 
         directory = output_directory(out)
+        check_targets(directory, FILES)  # before the run, not after it
     runs_dir = str(directory / "runs") if save_runs and directory is not None else None
     elapsed = {"validate": time.perf_counter() - start}
 
@@ -651,23 +735,142 @@ def sweep(
                 on_variant(len(outcomes), len(overrides))
 
     complete = False
+    sweep_id = uuid.uuid4().hex
     run_start = time.perf_counter()
     try:
         if client is not None:
-            _run_dask(name, _batches(overrides, _dask_workers(client)), runs_dir, client, collect)
+            _run_dask(name, _batches(overrides, _dask_workers(client)), runs_dir, client, collect,
+                      limit)
         else:
-            _run_local(name, _batches(overrides, workers), runs_dir, workers, collect)
+            _run_local(name, _batches(overrides, workers), runs_dir, workers, collect, limit)
         complete = True
     finally:
         bar.close()
         elapsed["run"] = time.perf_counter() - run_start
         elapsed["variants_cpu"] = sum(outcome.get("cpu_s", 0.0) for outcome in outcomes.values())
-        table = _table(name, overrides, outcomes, spec, parameters, complete, elapsed)
+        table = dataclasses.replace(
+            _table(name, overrides, outcomes, spec, parameters, complete, elapsed),
+            sweep_id=sweep_id, parallel=parallel if client is None else {"dask": True},
+        )
         if directory is not None:
             write_start = time.perf_counter()
             write(table, directory)
             elapsed["write"] = time.perf_counter() - write_start
     return dataclasses.replace(table, elapsed=dict(elapsed))
+
+
+def _cores() -> int:
+    """The cores this process may run on (its CPU affinity), at least 1."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):  # no affinity on this platform
+        return os.cpu_count() or 1
+
+
+def _parallel(
+    name: str,
+    configs: Sequence[Any],
+    asked: int | None,
+    limit: int,
+    oversubscribe: bool,
+) -> dict[str, Any]:
+    """The local workers: the asked number (default the cores), at most the variants, the
+    cores (unless ``oversubscribe``) and what ``limit`` holds of the largest run."""
+    from ppp_pin import resources
+
+    cores = _cores()
+    workers = cores if asked is None else asked
+    reasons: dict[str, str] = {}
+    if workers > len(configs):
+        workers = len(configs)
+        reasons["variants"] = f"{len(configs)} variant(s)"
+    if workers > cores and not oversubscribe:
+        workers = cores
+        reasons["cores"] = f"{cores} core(s) (oversubscribe=True, --oversubscribe, for more)"
+    fit, run = resources.check_sweep(
+        name, configs, workers, limit,
+        group=lambda config: (getattr(config, "robot", None), getattr(config, "ee", None)),
+    )
+    if fit < workers:
+        reasons["max_memory"] = (
+            f"max_memory = {resources.format_size(limit)}, which holds {fit} run(s) of "
+            f"{resources.format_size(run.bytes)} at once"
+        )
+        workers = fit
+    return {"workers": workers, "asked": asked, "cores": cores, "run_bytes": run.bytes,
+            "max_memory": limit, "limited_by": list(reasons), "reason": "; ".join(
+                reasons.values())}
+
+
+def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    """Check, before any work is sent, that a Dask scheduler answers at ``address``.
+
+    A TCP address (``tcp://HOST:PORT``, ``HOST:PORT`` or ``HOST``, port 8786 by default) is
+    connected to within ``timeout`` [s], and the first message, which a Dask scheduler sends
+    unasked (its comm handshake: a length, then msgpack frames, about 60 bytes), must arrive
+    within ``timeout`` too, be at most :data:`HANDSHAKE_BYTES` long and decode to Dask's
+    handshake (a mapping with ``compression`` and ``pickle-protocol``). So a server that
+    answers junk is refused without allocating what its first bytes claim, and one that
+    accepts and never answers is refused after ``timeout``. Other schemes (``tls://``, ...)
+    are left to Dask's own connection, with the same time-out.
+
+    Raises:
+        InvalidArgumentError: an empty address, or a peer that is not a Dask scheduler
+            (naming what it did).
+        OSError: no connection within ``timeout`` (refused, unreachable, timed out).
+    """
+    import socket
+    import struct
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    if not isinstance(address, str) or not address.strip():
+        raise InvalidArgumentError(
+            f"a Dask scheduler address is tcp://HOST:PORT, got {address!r}"
+        )
+    try:
+        scheme, location = parse_address(address.strip())
+        if scheme != "tcp":
+            return
+        host, port = parse_host_port(location, default_port=8786)
+    except ValueError as exc:
+        raise InvalidArgumentError(f"{address!r} is not a Dask scheduler address: {exc}") from exc
+
+    def refuse(what: str) -> InvalidArgumentError:
+        return InvalidArgumentError(f"{address} is not a Dask scheduler: {what}")
+
+    with socket.create_connection((host, port), timeout=timeout) as connection:
+        connection.settimeout(timeout)
+
+        def receive(size: int) -> bytes:
+            data = b""
+            while len(data) < size:
+                try:
+                    chunk = connection.recv(size - len(data))
+                except TimeoutError:
+                    raise refuse(f"no handshake within {timeout:g} s") from None
+                if not chunk:
+                    raise refuse(f"it closed the connection after {len(data)} byte(s)")
+                data += chunk
+            return data
+
+        (size,) = struct.unpack("Q", receive(8))  # as distributed.comm.tcp reads it
+        if not 0 < size <= HANDSHAKE_BYTES:
+            raise refuse(f"its first message claims {size:,} bytes (a Dask handshake is about "
+                         f"60, at most {HANDSHAKE_BYTES:,})")
+        body = receive(size)
+    try:
+        from distributed.protocol import loads
+        from distributed.protocol.utils import unpack_frames
+
+        frames, more = unpack_frames(body, partial=True)
+        handshake = loads(frames) if not more else None
+    except Exception as exc:  # whatever junk makes the decoder raise
+        raise refuse(f"its first message does not decode ({type(exc).__name__})") from None
+    if not isinstance(handshake, Mapping) or not {"compression", "pickle-protocol"} <= set(
+        handshake
+    ):
+        raise refuse("its first message is not a Dask handshake")
 
 
 def _dask_workers(client: Any) -> int:
@@ -681,17 +884,37 @@ def _dask_workers(client: Any) -> int:
 
 
 def write(table: SweepTable, directory: str | os.PathLike[str]) -> dict[str, Path]:
-    """Write the sweep's four files into ``directory``, each whole or not at all."""
-    from ppp_pin._files import output_directory, write_text, write_with
+    """Write the sweep's four files into ``directory`` as one set, as a run's files are
+    (:func:`ppp_pin._files.publish_set`: staged, then published under the folder's lock and
+    journal): two sweeps into one folder leave the four files of one of them, and a failure
+    or a Ctrl-C before the publication leaves the folder as it was. Each file carries
+    ``table.sweep_id``.
+
+    Raises:
+        OutputTargetError: a target exists and is not a regular file.
+        ResultFileError: the folder cannot be written (it then holds what it held).
+    """
+    from ppp_pin._files import check_targets, output_directory, publish_set, staging
+    from ppp_pin.errors import ResultFileError
 
     folder = output_directory(directory)
-    paths = {file: folder / file for file in FILES}
-    write_text(paths["sweep.csv"], table.csv_text())
-    write_text(paths["sweep.json"], json.dumps(table.summary(), indent=2, allow_nan=False) + "\n")
-    for file, figure in (("sweep_overlay.png", overlay_figure(table)),
-                         ("sweep_metrics.png", metrics_figure(table))):
-        write_with(paths[file], lambda path, f=figure: f.savefig(path, format="png", dpi=100))
-    return paths
+    check_targets(folder, FILES)
+    metadata = {"sweep_id": table.sweep_id, "Software": "ppp-pin"}
+    try:
+        with staging(folder) as stage:
+            staged = {file: stage / file for file in FILES}
+            staged["sweep.csv"].write_text(table.csv_text(), encoding="utf-8")
+            staged["sweep.json"].write_text(
+                json.dumps(table.summary(), indent=2, allow_nan=False) + "\n", encoding="utf-8"
+            )
+            for file, draw in (("sweep_overlay.png", overlay_figure),
+                               ("sweep_metrics.png", metrics_figure)):
+                draw(table).savefig(staged[file], format="png", dpi=100, metadata=metadata)
+            return publish_set(folder, stage, staged)
+    except ResultFileError:
+        raise
+    except OSError as exc:
+        raise ResultFileError(f"cannot write the sweep's files to {folder}: {exc}") from exc
 
 
 def _varying(table: SweepTable) -> list[str]:

@@ -87,8 +87,10 @@ def home_robot(name: str) -> str:
 
 
 def _on_home(name: str, robot: RobotArgument, ee: str | None, derive: bool | None) -> bool:
-    """Whether ``name`` runs its report set-up (True) or one derived from ``robot`` (False)."""
-    home = robot is None or (isinstance(robot, str) and robot == home_robot(name) and ee is None)
+    """Whether ``name`` runs its report set-up (True) or one derived from ``robot`` (False).
+    An ``ee`` is a frame of a chosen robot: with ``robot`` None it is the experiment's own
+    robot's, and the set-up is derived (an ``ee`` is never ignored)."""
+    home = ee is None and (robot is None or (isinstance(robot, str) and robot == home_robot(name)))
     if derive is None:
         derive = not home
     if home_robot(name) != "ppp" and name != "adaptive_1dof" and derive:
@@ -105,8 +107,9 @@ def _derived(
     from ppp_pin.robots import resolve_robot
 
     get(name)
+    robot = home_robot(name) if robot is None else robot
     loaded = resolve_robot(robot, ee=ee)
-    label = loaded.name if isinstance(robot, Robot) else os.fspath(robot or "ppp")
+    label = loaded.name if isinstance(robot, Robot) else os.fspath(robot)
     return derived.derived_config(name, loaded, label=label, ee=ee), loaded
 
 

@@ -178,6 +178,8 @@ def _write_atomically(path: Path, text: str) -> Path:
         raise ResultFileError(f"cannot write the page to {path}: it is a directory")
     try:
         write_text(path, text)
+    except ResultFileError:  # already names the path (a target that is not a regular file)
+        raise
     except OSError as exc:
         raise ResultFileError(f"cannot write the page to {path}: {exc.strerror or exc}") from exc
     return path
