@@ -779,7 +779,8 @@ def _render_any(sections: dict[str, Any]) -> str:
                 f"{_cell(row['a']):>8}  {row['d_text']}"
             )
     limits = ", ".join(
-        f"{name} in [{_bound(low, '-inf')}, {_bound(high, 'inf')}]"
+        f"{name} continuous (no limits)" if low is None and high is None else
+        f"{name} in [{_bound(low, 'no lower limit')}, {_bound(high, 'no upper limit')}]"
         for name, (low, high) in dh["joint_limits"].items()
     )
     lines.append(f"  joint limits [m or rad]: {limits}")

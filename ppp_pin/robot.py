@@ -163,7 +163,7 @@ class Robot:
         """Index of frame ``name``; raises :class:`FrameNotFoundError` listing valid names."""
         if not isinstance(name, str) or not self.model.existFrame(name):
             valid = [frame.name for frame in self.model.frames]
-            raise FrameNotFoundError(f"no frame {name!r} in {self.name!r}; frames are {valid}")
+            raise FrameNotFoundError(f"no frame {name!r} in {self.name!r}; {_frames(valid, name)}")
         return self.model.getFrameId(name)
 
     def neutral(self) -> np.ndarray:
@@ -392,12 +392,35 @@ def _check_tree(root: ET.Element, links: set[str | None], path: Path) -> None:
             f"URDF file {path}: the links must form one tree with one root link, "
             f"found root links {roots}"
         )
+    checked: set[str] = set()  # links whose way up ends at the root: each is walked once
     for link in parent_of:
-        chain = [link]
-        while chain[-1] in parent_of:
+        chain, seen = [link], {link}
+        while chain[-1] in parent_of and chain[-1] not in checked:
             chain.append(parent_of[chain[-1]])
-            if chain[-1] in chain[:-1]:
-                raise URDFError(f"URDF file {path}: the joints form a loop through {chain}")
+            if chain[-1] in seen:
+                loop = chain[chain.index(chain[-1]):]
+                raise URDFError(
+                    f"URDF file {path}: the joints form a loop through {_few(loop)}"
+                )
+            seen.add(chain[-1])
+        checked.update(chain)
+
+
+def _frames(valid: Sequence[str], asked: Any) -> str:
+    """``frames are [...]`` for a message, a long list cut (with the closest names first)."""
+    import difflib
+
+    close = difflib.get_close_matches(str(asked), valid, n=3) if len(valid) > 40 else []
+    hint = f"closest: {close}; " if close else ""
+    return f"{hint}frames are {_few(valid, 40)}"
+
+
+def _few(names: Sequence[Any], shown: int = 12) -> str:
+    """A list of names as text, the first ``shown`` of a long one and how many more."""
+    names = list(names)
+    if len(names) <= shown:
+        return str(names)
+    return f"{names[:shown]} ... and {len(names) - shown} more ({len(names)} in all)"
 
 
 def _inertia_matrix(inertia: ET.Element | None) -> np.ndarray:
@@ -468,6 +491,14 @@ def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
                 "(ppp-pin simulates fixed-base robots); make it a 'fixed' joint or remove it"
             )
         children.setdefault(str(joint.find("parent").get("link")), []).append(joint)  # type: ignore[union-attr]
+        mimic = joint.find("mimic")
+        if mimic is not None and kind in _MOVING and name not in locked:
+            raise URDFError(
+                f"URDF file {path}: joint {name!r} mimics joint {mimic.get('joint')!r} "
+                "(<mimic>): ppp-pin does not model coupled joints, and would otherwise move "
+                "and control it on its own; remove its <mimic> to make it an independent "
+                f"joint, or lock it (locked_joints=[{name!r}])"
+            )
 
     def moving(joint: ET.Element) -> bool:
         return joint.get("type") in _MOVING and joint.get("name") not in locked
@@ -482,8 +513,19 @@ def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
             stack.extend(child(j) for j in children.get(found[-1], []))
         return found
 
+    # below[link]: (a moving joint below it, the mass of it and its subtree), each link once
+    below: dict[str, tuple[bool, float]] = {}
+    children_links = {child(j) for joints in children.values() for j in joints}
+    roots = [link for link in links if link not in children_links]  # one: _check_tree
+    for link in reversed([name for root in roots for name in subtree(root)]):
+        joints = children.get(link, [])
+        below[link] = (
+            any(moving(j) or below[child(j)][0] for j in joints),
+            _link_mass(links[link]) + sum(below[child(j)][1] for j in joints),
+        )
+
     def has_moving(link: str) -> bool:
-        return any(moving(j) for other in subtree(link) for j in children.get(other, []))
+        return below[link][0]
 
     moving_joints = [j for js in children.values() for j in js if moving(j)]
     if not moving_joints:
@@ -506,8 +548,8 @@ def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
         if link.find("inertial") is not None:
             _check_inertia(link, path)
     for joint in moving_joints:
-        moved = subtree(child(joint))
-        if sum(_link_mass(links[name]) for name in moved) <= 0.0:
+        if below[child(joint)][1] <= 0.0:
+            moved = _few(subtree(child(joint)))
             raise URDFError(
                 f"URDF file {path}: joint {joint.get('name')!r} moves links {moved} and none has "
                 f"mass, so its dynamics are undefined (B(q) is singular); add an <inertial> with "
@@ -741,7 +783,9 @@ def load_robot(
     model, visual, collision = pin.Model(built.model), built.visual.copy(), built.collision.copy()
     if not model.existFrame(ee_frame):
         valid = [frame.name for frame in model.frames]
-        raise FrameNotFoundError(f"no frame {ee_frame!r} in {path.name}; frames are {valid}")
+        raise FrameNotFoundError(
+            f"no frame {ee_frame!r} in {path.name}; {_frames(valid, ee_frame)}"
+        )
     return Robot(
         model=model,
         data=model.createData(),

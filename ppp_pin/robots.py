@@ -15,6 +15,7 @@ tool frame), otherwise the last frame of the serial chain (:func:`default_ee_fra
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import os
@@ -109,6 +110,9 @@ def default_ee_frame(model: pin.Model) -> str:
     return (bodies or carried or list(model.frames))[-1].name
 
 
+_CACHE_NAME = 64  # characters of a card's name in its cached URDF's file name
+
+
 def card_urdf_path(card: Card) -> Path:
     """The URDF file of ``card``, written (once per card text) into a cache folder.
 
@@ -118,9 +122,12 @@ def card_urdf_path(card: Card) -> Path:
     """
     text = card_to_urdf(card)
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    # the name is cut (the hash tells cards apart): a file name has at most 255 bytes
+    name = f"{card.name[:_CACHE_NAME]}-{digest}.urdf"
     for folder in (Path.home() / ".cache" / "ppp-pin" / "cards",
                    Path(tempfile.gettempdir()) / f"ppp-pin-cards-{os.getuid()}"):  # fmt: skip
-        path = folder / f"{card.name}-{digest}.urdf"
+        path = folder / name
+        created = not folder.exists()
         try:
             if path.is_file() and path.read_text(encoding="utf-8") == text:
                 return path
@@ -128,8 +135,13 @@ def card_urdf_path(card: Card) -> Path:
             write_text(path, text)  # beside, then renamed: never a half-written file
             return path
         except OSError:
+            if created:  # leave no empty cache folder behind
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
             continue
-    raise URDFError(f"cannot write the URDF of robot card {card.name!r} to a cache folder")
+    raise URDFError(
+        f"cannot write the URDF of robot card {card.name[:_CACHE_NAME]!r} to a cache folder"
+    )
 
 
 def _is_name(spec: str) -> bool:

@@ -4,6 +4,7 @@ refused grids, the files and Ctrl-C."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import json
@@ -52,13 +53,13 @@ def _flat(metrics: dict) -> dict:
 
 @pytest.fixture(scope="module", autouse=True)
 def _no_helper_process_left():
-    """After this module, stop the forkserver and the resource tracker that the worker pools
-    started (multiprocessing keeps them for later pools), so later tests that count this
-    process's children (tests/test_viewer.py) find none. Private calls: tests only."""
+    """After this module, stop the resource tracker that the worker pools started
+    (multiprocessing keeps it for later pools), so later tests that count this process's
+    children (tests/test_viewer.py) find none. Private calls: tests only."""
     yield
-    from multiprocessing import forkserver, resource_tracker
+    from multiprocessing import resource_tracker
 
-    for helper in (forkserver._forkserver, resource_tracker._resource_tracker):
+    for helper in (resource_tracker._resource_tracker,):
         stop = getattr(helper, "_stop", None)
         if stop is not None:
             stop()
@@ -148,14 +149,23 @@ def test_rows_are_the_same_on_a_dask_local_cluster(one_process, two_workers, tmp
         assert main(command) == 0
     assert table.columns == one_process.columns
     assert table.rows == one_process.rows
-    assert (out / "sweep.csv").read_text() == (two_workers[1] / "sweep.csv").read_text()
+    assert _without_id(out / "sweep.csv") == _without_id(two_workers[1] / "sweep.csv")
+
+
+def _without_id(path: Path) -> list[list[str]]:
+    """The CSV's cells but its last column, the sweep's id (new at every sweep)."""
+    with open(path, newline="") as stream:
+        lines = list(csv.reader(stream))
+    assert lines[0][-1] == "sweep_id" and len({line[-1] for line in lines[1:]}) == 1
+    return [line[:-1] for line in lines]
 
 
 def test_files_hold_the_table(two_workers):
     table, out = two_workers
     with open(out / "sweep.csv", newline="") as stream:
         lines = list(csv.reader(stream))
-    header, body = lines[0], lines[1:]
+    assert lines[0][-1] == "sweep_id" and {line[-1] for line in lines[1:]} == {table.sweep_id}
+    header, body = [line[:-1] for line in lines[:1]][0], [line[:-1] for line in lines[1:]]
     metrics = experiments.run(NAME, Kp=100, Kd=20.0, q_d=[0.1, 0.1, 0.15],
                               duration=0.5).summary()["metrics"]
     reference = _flat({k: v for k, v in metrics.items() if k != "settled"})  # a fixed column
@@ -169,6 +179,7 @@ def test_files_hold_the_table(two_workers):
     failed = dict(zip(header, body[1]))
     assert failed["status"].startswith("SimulationError") and failed["final_error_norm"] == ""
     data = json.loads((out / "sweep.json").read_text())
+    assert data["sweep_id"] == table.sweep_id and len(table.sweep_id) == 32
     assert data["complete"] is True and data["variants"] == data["done"] == SIZE
     assert data["columns"] == header and data["failed"] == SIZE // 2
     assert data["rows"][0] == {**table.rows[0]}
@@ -275,12 +286,15 @@ def test_interrupt_leaves_a_partial_table_and_no_worker(tmp_path):
 
 
 def _workers_gone(timeout: float = 10.0) -> bool:
-    """No pool worker left: the forkserver's children (the workers) have all exited."""
+    """No pool worker left: no child of this process runs multiprocessing's spawn_main."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        servers = [p for p in psutil.Process().children()
-                   if "forkserver" in " ".join(p.cmdline())]
-        if not any(server.children() for server in servers):
+        workers = []
+        for child in psutil.Process().children():
+            with contextlib.suppress(psutil.Error):
+                if "spawn_main" in " ".join(child.cmdline()) and child.status() != "zombie":
+                    workers.append(child)
+        if not workers:
             return True
         time.sleep(0.1)
     return False
