@@ -802,12 +802,13 @@ def _parallel(
                 reasons.values())}
 
 
-def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+def check_scheduler(address: str, timeout: float | None = None) -> None:
     """Check, before any work is sent, that a Dask scheduler answers at ``address``.
 
     A TCP address (``tcp://HOST:PORT``, ``HOST:PORT`` or ``HOST``, port 8786 by default) is
-    connected to within ``timeout`` [s], and the first message, which a Dask scheduler sends
-    unasked (its comm handshake: a length, then msgpack frames, about 60 bytes), must arrive
+    connected to within ``timeout`` [s] (default :data:`SCHEDULER_TIMEOUT`), and the first
+    message, which a Dask scheduler sends unasked (its comm handshake: a length, then msgpack
+    frames, about 60 bytes), must arrive
     within ``timeout`` too, be at most :data:`HANDSHAKE_BYTES` long and decode to Dask's
     handshake (a mapping with ``compression`` and ``pickle-protocol``). So a server that
     answers junk is refused without allocating what its first bytes claim, and one that
@@ -824,6 +825,7 @@ def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
 
     from distributed.comm.addressing import parse_address, parse_host_port
 
+    timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
     if not isinstance(address, str) or not address.strip():
         raise InvalidArgumentError(
             f"a Dask scheduler address is tcp://HOST:PORT, got {address!r}"

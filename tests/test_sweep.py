@@ -165,7 +165,7 @@ def test_files_hold_the_table(two_workers):
     with open(out / "sweep.csv", newline="") as stream:
         lines = list(csv.reader(stream))
     assert lines[0][-1] == "sweep_id" and {line[-1] for line in lines[1:]} == {table.sweep_id}
-    header, body = [line[:-1] for line in lines[:1]][0], [line[:-1] for line in lines[1:]]
+    header, body = lines[0][:-1], [line[:-1] for line in lines[1:]]
     metrics = experiments.run(NAME, Kp=100, Kd=20.0, q_d=[0.1, 0.1, 0.15],
                               duration=0.5).summary()["metrics"]
     reference = _flat({k: v for k, v in metrics.items() if k != "settled"})  # a fixed column
