@@ -3,9 +3,12 @@
 Runs ``--count`` invocations (default 200), ``--parallel`` at a time, into three shared
 output folders (so that writers meet in one folder): short good runs with and without plots,
 bad usage (exit 2), diverging runs (exit 1), long runs stopped by SIGTERM, SIGINT or SIGKILL
-at a random time, and a few reports stopped the same way. Each command runs in its own
-session; its exit status must be the one its kind allows, and its peak memory (``wait4``'s
-``ru_maxrss``) is recorded.
+at a random time, a few reports stopped the same way, short sweeps (two workers, some with
+``--save-runs``) into one shared ``sweep`` folder per output folder, long sweeps stopped by a
+signal, and ``compare`` of the saved runs (exit 0, or 2 where a folder holds runs of several
+families). Each command runs in its own session, with ``TMPDIR`` a private folder; its exit
+status must be the one its kind allows, and its peak memory (``wait4``'s ``ru_maxrss``) is
+recorded.
 
 An invocation still running after 300 s is reported as hung (and its group killed).
 
@@ -13,8 +16,11 @@ Then one more short run into each folder and a report into each report folder (t
 runs" that remove what a SIGKILL left), and the audit:
 
 - no process of any invocation is alive;
-- no temporary: no ``.ppp-pin-tmp`` folder, no ``*.tmp`` file, anywhere;
+- no temporary: no ``.ppp-pin-tmp`` folder, no ``*.tmp`` file, anywhere, and nothing left
+  in the private ``TMPDIR``;
 - every result set is consistent: each NAME.json has its NAME.npz with the same ``run_id``;
+  each sweep folder holds its four files or none, all four with one ``sweep_id`` (the csv's
+  last column, sweep.json, the PNGs' text chunk);
 - memory bounded: the largest peak resident size of any invocation (wait4 reports the largest
   of the process and its reaped children, e.g. a report's workers) is below the default
   limit (2 GiB).
@@ -63,12 +69,21 @@ BAD_USAGE = [
     ["view", "joint_pd_gravity", "--fps", "0"],
     ["view", "joint_pd_gravity", "--fps", "1e9", "--html", "{out}/page.html"],
     ["view", "joint_pd_gravity", "--port", "70000"],
+    ["run", "joint_pd_gravity", "--robot", "rrp", "--set", "robot=rpr"],
+    ["sweep", "joint_pd_gravity", "--random", "Kd=-1e308:1e308", "--samples", "2",
+     "--out", "{out}/sweep"],
+    ["sweep", "joint_pd_gravity", "--set", "Kp=1", "--scheduler", "", "--out", "{out}/sweep"],
+    ["sweep", "joint_pd_gravity", "--set", "Kp=1,2", "--set", "duration=1e6",
+     "--out", "{out}/sweep"],
+    ["urdf", "{repo}/urdf/rrp.toml", "-o", "{out}"],
+    ["compare", "{out}/nowhere.npz", "{out}/nowhere.npz", "-o", "{out}/compare.png"],
 ]
 DIVERGING = [
     ["run", "joint_pd_gravity", "--set", "Kp=1e9", "--set", "Kd=0", "--set", "torque_limit=1e12"],
     ["run", "compliance_contact", "--set", "stiffness=1e9"],
 ]
-STATUS = {"good": {0}, "usage": {2}, "diverging": {1}}
+STATUS = {"good": {0}, "usage": {2}, "diverging": {1}, "compare": {0, 2}}
+SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_overlay.png", "sweep_metrics.png")
 KILLS = {"SIGTERM": signal.SIGTERM, "SIGINT": signal.SIGINT, "SIGKILL": signal.SIGKILL}
 HUNG = 300.0  # [s] an invocation still running then is hung: killed (group) and reported
 
@@ -103,6 +118,22 @@ def _plan(rng: random.Random, count: int, folders: list[Path]) -> list[Invocatio
             plan.append(Invocation("usage", list(rng.choice(BAD_USAGE)), out))
         elif roll < 0.62:
             plan.append(Invocation("diverging", list(rng.choice(DIVERGING)), out))
+        elif roll < 0.70:
+            kps = ",".join(str(rng.randint(50, 900)) for _ in range(rng.randint(1, 4)))
+            args = ["sweep", rng.choice(PPP[:3]), "--set", f"Kp={kps}", "--set",
+                    "duration=0.05", "--workers", "2", "--no-progress", "--out", "{out}/sweep"]
+            if rng.random() < 0.3:
+                args.append("--save-runs")
+            plan.append(Invocation("good", args, out))
+        elif roll < 0.76:
+            kps = ",".join(str(k) for k in range(100, 300))
+            args = ["sweep", "joint_pd_gravity", "--set", f"Kp={kps}", "--set", "duration=0.5",
+                    "--workers", "2", "--no-progress", "--out", "{out}/sweep"]
+            kill = rng.choice(list(KILLS))
+            plan.append(Invocation("killed", args, out, kill, rng.uniform(0.5, 8.0)))
+        elif roll < 0.80:
+            plan.append(Invocation("compare", ["compare", "{out}", "-o", "{out}/compare.png"],
+                                   out))
         elif roll < 0.96:
             name = rng.choice(PPP)
             args = ["run", name, "--set", f"duration={rng.choice([5, 20, 60])}"]
@@ -118,7 +149,9 @@ def _plan(rng: random.Random, count: int, folders: list[Path]) -> list[Invocatio
 
 
 def _start(item: Invocation, env: dict[str, str]) -> None:
-    args = [a.replace("{out}", str(item.out)) for a in item.args]
+    item.out.mkdir(parents=True, exist_ok=True)
+    repo = str(Path(__file__).resolve().parents[1])
+    args = [a.replace("{out}", str(item.out)).replace("{repo}", repo) for a in item.args]
     if item.args[0] in ("run", "report"):
         args += ["--out", str(item.out)]
     item.process = subprocess.Popen(
@@ -157,7 +190,8 @@ def _allowed(item: Invocation) -> set[int]:
     if item.kind != "killed":
         return STATUS[item.kind]
     signum = KILLS[item.kill or "SIGTERM"]
-    ending = {0, 1} if item.args[0] == "report" else {0}  # finished before the signal
+    # finished before the signal (a report may fail a check; a sweep ends 0)
+    ending = {0, 1} if item.args[0] == "report" else {0}
     if signum == signal.SIGKILL:
         return ending | {-9}
     # -signum: the signal came during the interpreter's start-up, before ppp-pin's main()
@@ -195,8 +229,14 @@ def _audit(root: Path) -> dict[str, object]:
     )
     sets = inconsistent = 0
     problems = []
+    sweeps, sweep_problems = 0, []
+    for folder in sorted({p.parent for p in root.rglob("sweep*") if p.name in SWEEP_FILES}):
+        sweeps += 1
+        problem = _sweep_set_problem(folder)
+        if problem:
+            sweep_problems.append(f"{folder.relative_to(root)}: {problem}")
     for summary in root.rglob("*.json"):
-        if summary.name == "verification.json":
+        if summary.name in ("verification.json", "sweep.json"):
             continue
         sets += 1
         npz = summary.with_suffix(".npz")
@@ -213,8 +253,37 @@ def _audit(root: Path) -> dict[str, object]:
             problems.append(f"{summary.relative_to(root)}: json {json_id} npz {npz_id}")
     orphans = [str(p.relative_to(root)) for p in root.rglob("*.npz")
                if not p.with_suffix(".json").exists()]
+    private_tmp = root / "tmp"
+    temporaries += sorted(f"tmp/{p.relative_to(private_tmp)}" for p in private_tmp.rglob("*"))
     return {"temporaries": temporaries, "sets": sets, "inconsistent": inconsistent,
-            "problems": problems + [f"{o}: no json" for o in orphans]}
+            "sweep_sets": sweeps, "problems": problems + sweep_problems + [
+                f"{o}: no json" for o in orphans]}
+
+
+def _sweep_set_problem(folder: Path) -> str | None:
+    """None when ``folder`` holds the four files of one sweep (or none of them)."""
+    import csv
+
+    from PIL import Image
+
+    present = [name for name in SWEEP_FILES if (folder / name).exists()]
+    if not present:
+        return None
+    if len(present) != len(SWEEP_FILES):
+        return f"only {present} of the sweep's four files"
+    try:
+        with open(folder / "sweep.csv", newline="") as stream:
+            lines = list(csv.reader(stream))
+        ids = {line[-1] for line in lines[1:]} | {
+            json.loads((folder / "sweep.json").read_text())["sweep_id"]}
+        for figure in ("sweep_overlay.png", "sweep_metrics.png"):
+            with Image.open(folder / figure) as image:
+                ids.add(image.text.get("sweep_id"))
+    except (OSError, KeyError, ValueError) as exc:
+        return f"unreadable: {exc}"
+    if lines[0][-1] != "sweep_id" or len(ids) != 1:
+        return f"files of several sweeps: {sorted(map(str, ids))}"
+    return None
 
 
 def main() -> int:
@@ -231,7 +300,9 @@ def main() -> int:
     root = Path(tempfile.mkdtemp(prefix="ppp-pin-soak-"))
     folders = [root / f"out{i}" for i in range(3)]
     repo = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "PYTHONPATH": str(repo), "PYTHONWARNINGS": "ignore"}
+    (root / "tmp").mkdir()
+    env = {**os.environ, "PYTHONPATH": str(repo), "PYTHONWARNINGS": "ignore",
+           "TMPDIR": str(root / "tmp")}
     plan = _plan(rng, args.count, folders)
     start = time.monotonic()
     pending, running, done = list(plan), [], []
@@ -253,6 +324,12 @@ def main() -> int:
         Invocation("good", ["report", "--no-progress"], folder / "report")
         for folder in folders
         if (folder / "report").is_dir()
+    ] + [
+        Invocation("good", ["sweep", "joint_pd_gravity", "--set", "Kp=100", "--set",
+                            "duration=0.05", "--workers", "1", "--no-progress", "--out",
+                            str(folder / "sweep")], folder)
+        for folder in folders
+        if (folder / "sweep").is_dir()
     ]
     for later in later_runs:
         _start(later, env)
@@ -287,6 +364,7 @@ def main() -> int:
         "temporaries_before_later_run": before_cleanup["temporaries"],
         "temporaries": audit["temporaries"],
         "result_sets": audit["sets"],
+        "sweep_sets": audit["sweep_sets"],
         "inconsistent_sets": audit["inconsistent"],
         "problems": audit["problems"],
         "peak_memory_bytes": peak,

@@ -27,7 +27,7 @@ import sys
 from collections.abc import Iterator
 from types import FrameType
 
-__all__ = ["Terminated", "exit_status", "handled", "init_worker"]
+__all__ = ["Terminated", "exit_status", "handled", "init_worker", "interrupt_blocked"]
 
 _HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
@@ -73,6 +73,20 @@ def handled() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+
+
+@contextlib.contextmanager
+def interrupt_blocked() -> Iterator[None]:
+    """Block SIGINT in this thread while worker processes are started ("spawn": fork, then
+    exec of a new interpreter): a worker inherits the blocked mask, so a Ctrl-C at the terminal
+    (which reaches the whole process group) during its start-up, before :func:`init_worker`
+    ignores SIGINT, is no KeyboardInterrupt traceback in the worker. A Ctrl-C meanwhile is
+    delivered here on exit."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def init_worker(parent: int) -> None:

@@ -574,13 +574,14 @@ def _run_local(
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    from ppp_pin._signals import init_worker
+    from ppp_pin._signals import init_worker, interrupt_blocked
 
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                initializer=init_worker, initargs=(os.getpid(),))
     try:
-        pending = {pool.submit(_run_batch, name, batch, runs_dir, max_memory)
-                   for batch in batches}
+        with interrupt_blocked():  # the workers are started by the first submissions
+            pending = {pool.submit(_run_batch, name, batch, runs_dir, max_memory)
+                       for batch in batches}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
