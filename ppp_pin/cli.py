@@ -1,7 +1,8 @@
 """The ``ppp-pin`` command (also ``python -m ppp_pin``).
 
-Exit status: 0 on success, 2 on bad usage (an unknown experiment lists the valid ones),
-1 on a failure reported in one readable line (a traceback only with ``--debug``).
+Exit status: 0 on success, 2 on bad usage or bad input (an unknown experiment lists the valid
+ones; a robot card that cannot be read; an output that is not a regular file), 1 on a failure
+reported in one readable line (a traceback only with ``--debug``).
 """
 
 from __future__ import annotations
@@ -617,7 +618,9 @@ def _dispatch(argv: Sequence[str] | None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, (ExperimentError, OutputTargetError)) else 1
+        from ppp_pin.cards import CardError  # a robot card that cannot be read: bad input
+
+        return 2 if isinstance(exc, (ExperimentError, OutputTargetError, CardError)) else 1
     parser.error(f"unknown command {args.command!r}")
     return 2
 

@@ -1,5 +1,5 @@
 """Bad input to cards, URDFs, ``run``, ``sweep``, ``compare`` and ``urdf -o`` (issue 25): a
-clear message and exit status 2 (1 for a card, as for every card error), never a traceback;
+clear message and exit status 2, never a traceback;
 the URDF a card writes is well-formed XML whatever the card says; outputs replace only
 regular files."""
 
@@ -63,10 +63,10 @@ def test_card_numbers_out_of_range_are_card_errors(tmp_path, capsys, edit, key, 
         cards.load_card(path)
     assert len(str(info.value)) < 300  # a 400-digit number is not repeated whole
     status, err = _status(capsys, "urdf", str(path))
-    assert status == 1 and key in err and len(err.splitlines()) == 1
+    assert status == 2 and key in err and len(err.splitlines()) == 1
     status, err = _status(capsys, "sweep", NAME, "--robot", str(path), "--set", "Kp=100",
                           "--out", str(tmp_path / "sweep"), "--no-progress")
-    assert status != 0 and key in err
+    assert status == 2 and key in err
     assert not (tmp_path / "sweep" / "sweep.json").exists()
 
 

@@ -235,7 +235,7 @@ def test_robots_and_urdf_commands(capsys, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("name = 'x'\n[[joints]]\nname = 'j'\ntype = 'screw'\n")
     status, _, err = _run(capsys, "urdf", str(bad))
-    assert status == 1 and "joints[0] lacks the key 'limits'" in err
+    assert status == 2 and "joints[0] lacks the key 'limits'" in err
 
 
 def test_continuous_joint_is_derived_in_its_angle(tmp_path):
