@@ -96,15 +96,13 @@ def check_target(target: str | os.PathLike[str]) -> Path:
     Raises:
         OutputTargetError: ``target`` exists and is not a regular file (naming what it is).
     """
-    from ppp_pin.errors import OutputTargetError, ResultFileError
+    from ppp_pin.errors import OutputTargetError
 
     path = Path(target)
     try:
         mode = os.lstat(path).st_mode
-    except FileNotFoundError:
+    except OSError:  # absent, or not reachable (a parent that is a file): the write says why
         return path
-    except OSError as exc:
-        raise ResultFileError(f"cannot write {path}: {exc}") from exc
     if stat.S_ISREG(mode):
         return path
     kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")

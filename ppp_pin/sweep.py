@@ -69,9 +69,12 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
+    "HANDSHAKE_BYTES",
     "MAX_VARIANTS",
+    "SCHEDULER_TIMEOUT",
     "SIGNAL_POINTS",
     "SweepTable",
+    "check_scheduler",
     "flatten_metrics",
     "main_signal",
     "parse_range",

@@ -25,6 +25,6 @@ def test_soak_leaves_no_process_no_temporary_and_consistent_results():
     assert verdict["processes_left"] == []
     assert verdict["temporaries"] == []
     assert verdict["inconsistent_sets"] == 0 and verdict["problems"] == []
-    assert verdict["result_sets"] > 0
+    assert verdict["result_sets"] > 0 and verdict["sweep_sets"] > 0
     assert verdict["peak_memory_bytes"] < verdict["memory_limit_bytes"]
     assert done.returncode == 0
