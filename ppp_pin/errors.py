@@ -60,3 +60,8 @@ class ViewerError(PppPinError, RuntimeError):
 
 class MissingExtraError(PppPinError, ImportError):
     """An optional dependency that is not installed; the message names the extra that has it."""
+
+
+class OutputTargetError(ResultFileError, InvalidArgumentError):
+    """An output path that names something other than a regular file (a folder, a symlink, a
+    fifo, a device): ppp-pin replaces only regular files, and writes through nothing."""
