@@ -136,7 +136,9 @@ class CardJoint:
         theta, alpha [rad], a, d [m]: the DH row at q = 0.
         lower, upper: joint limits [rad or m].
         effort: force/torque limit [N or N m]; 0 means no limit given (no saturation).
-        velocity: speed limit [rad/s or m/s] (informational).
+        velocity: speed limit [rad/s or m/s], informational: written into the URDF and
+            reported, never enforced by the simulator and never a failure of a run (a run is
+            called diverged only on evidence, :mod:`ppp_pin.envelope`).
         damping: viscous friction [N s/m or N m s/rad]; friction: Coulomb [N or N m].
         link: the link it moves.
     """

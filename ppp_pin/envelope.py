@@ -1,28 +1,37 @@
 """The physical envelope of a run: a state outside it is a divergence, never a result.
 
-:func:`check` is called on every :class:`~ppp_pin.sim.SimulationResult` before it is returned,
-under every joint-limit policy, and raises :class:`~ppp_pin.errors.SimulationError` naming
-the time, the joint (or the contact) and the value when
+A run is called diverged exactly when there is evidence of it, under every joint-limit
+policy and whether or not the robot has velocity limits:
 
-- a joint moves faster than its **velocity bound** ``VELOCITY_FACTOR`` × the URDF's velocity
-  limit (10×: every experiment of the report stays below 1.1× its limits; a joint whose URDF
-  gives no velocity limit, 0 or ∞, has no bound here beyond the simulator's runaway check).
-  The URDF's limit is what the robot's maker says its drives reach; an order of magnitude
-  beyond it is not a motion of that robot but an unstable integration;
-- under ``joint_limits="stop"`` a joint went beyond its limit by more than its velocity bound
-  × dt within one step: the end stop puts it back and zeroes its velocity, which would hide
-  the divergence, but from inside the range a step of dt moves a joint by at most
-  |q̇| dt, so a larger excess means a |q̇| beyond the bound;
-- an end effector **penetrates** the contact plane deeper than the energy allows: at depth d
-  the spring holds ½ K d²; the robot can bring at most its kinetic energy at the velocity
-  bound, T = ½ v̄ᵀ B(q) v̄, plus the work F̄ d of the largest static push along the normal that
-  its torque limits hold against gravity,
-  F̄ = minᵢ (τ̄ᵢ + |gᵢ(q)|) / |(J_Pᵀ n)ᵢ|, so
+- a **non-finite or runaway state** (|q̇| > 1e6), found by :func:`ppp_pin.sim.simulate` as
+  the run goes;
+- **energy beyond what the start, gravity, the actuators and the environment can supply**
+  (:func:`check`, on every :class:`~ppp_pin.sim.SimulationResult` before it is returned). At
+  row k the kinetic energy of the links and the energy held by the contact spring,
 
-  .. math:: \\tfrac12 K d^2 \\le T + \\bar F d \\;\\Rightarrow\\;
-            d \\le \\bar F / K + \\sqrt{(\\bar F / K)^2 + 2 T / K}
+  .. math:: E_k = T_k + \\tfrac12 K \\max(0, n^T (x_k - x_r))^2,
 
-  evaluated at the deepest logged state.
+  can at most be what was there at the start plus the potential energy gravity has released
+  plus the positive work of the applied (held) torques,
+
+  .. math:: A_k = E_0 + \\big(U_0 - \\min_{j \\le k} U_j\\big)
+            + \\sum_{j < k} \\max\\big(0, \\tau_j^T (q_{j+1} - q_j)\\big)
+
+  (damping, friction and the end stops only take energy away). A run with
+  E_k > ``ENERGY_FACTOR`` A_k + 1e-9 J (10×: an integration error of a stable run, even of
+  semi-implicit Euler near its step limit, stays well below) made energy out of nothing:
+  an unstable integration (e.g. a contact too stiff for the step), which an end stop or a
+  contact could otherwise hide;
+- a **sampled loop the analysis finds unstable at this dt** (ρ(Φ(dt)) > 1,
+  :mod:`ppp_pin.analysis`) while the run chatters between its end stops
+  (:func:`check_sampled_loop`, called by :func:`ppp_pin.experiments.run`): the actuators
+  really supply that energy, and under ``joint_limits="stop"`` the stops keep the state
+  bounded, so the run would look like a result.
+
+A joint's **velocity limit** (the URDF's ``velocity``, a card's ``velocity``) is
+**informational**: it is written into the URDF and reported, never enforced, and a run that
+exceeds it is not a failure (an order of magnitude beyond it is still a motion the
+actuators can produce, e.g. a stiff PD on a light joint).
 
 :func:`settled` says whether a run ended at rest (its metrics carry it as ``settled``).
 """
@@ -33,115 +42,133 @@ import math
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ppp_pin.errors import SimulationError
 
 __all__ = [
+    "ENERGY_FACTOR",
     "SETTLE_TOLERANCE",
     "SETTLE_WINDOW",
-    "VELOCITY_FACTOR",
+    "arrivals",
     "check",
-    "max_penetration",
+    "check_sampled_loop",
+    "energy_ledger",
     "settled",
-    "velocity_bound",
 ]
 
-VELOCITY_FACTOR = 10.0
+ENERGY_FACTOR = 10.0
+ENERGY_FLOOR = 1e-9  # [J]: below it, energies are rounding residues
 SETTLE_WINDOW = 0.1  # the last 10 % of the run
 SETTLE_TOLERANCE = 1e-2  # of the run's own motion
+_SCREEN_ROWS = 256  # rows of the energy screen (then every row up to the first beyond)
 
 
-def velocity_bound(robot: Any) -> np.ndarray:
-    """|q̇| bound per velocity coordinate [m/s or rad/s]: VELOCITY_FACTOR × the URDF's
-    velocity limit, ∞ where the URDF gives none (0 or ∞)."""
-    limit = np.asarray(robot.model.velocityLimit, dtype=float).reshape(-1)
-    return np.where((limit > 0) & np.isfinite(limit), VELOCITY_FACTOR * limit, np.inf)
+def energy_ledger(
+    robot: Any, result: Any, rows: Any = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The energy balance of the module docstring at ``rows`` of ``result`` (default: every
+    row; row 0 is always included): (rows, E_k [J], A_k [J]).
+
+    The actuators' work uses the displacement q_{j+1} − q_j (a model whose q is a vector
+    space, nq = nv); the potential energy released is the running minimum over ``rows``.
+    """
+    count = len(result.t)
+    rows = np.arange(count) if rows is None else np.union1d([0], np.asarray(rows, dtype=int))
+    model, data = robot.model, robot.data
+    q, dq = result.q, result.dq
+    kinetic = np.array([pin.computeKineticEnergy(model, data, q[r], dq[r]) for r in rows])
+    potential = np.array([pin.computePotentialEnergy(model, data, q[r]) for r in rows])
+    spring = np.zeros(len(rows))
+    environment = result.environment
+    if environment is not None:
+        normal = np.asarray(environment.normal, dtype=float)
+        normal = normal / np.linalg.norm(normal)
+        depth = (result.x[rows] - np.asarray(environment.rest_position, dtype=float)) @ normal
+        spring = 0.5 * float(environment.stiffness) * np.maximum(depth, 0.0) ** 2
+    power = np.einsum("ij,ij->i", result.tau[:-1], np.diff(q, axis=0))
+    work = np.concatenate(([0.0], np.cumsum(np.maximum(power, 0.0))))[rows]
+    held = kinetic + spring
+    released = potential[0] - np.minimum.accumulate(potential)
+    return rows, held, held[0] + released + work
 
 
-def _check_velocity(result: Any, names: tuple[str, ...], bound: np.ndarray) -> None:
-    speed = np.abs(result.dq)
-    over = speed > bound
-    if over.any():
-        row, joint = np.unravel_index(int(np.argmax(over)), over.shape)
-        raise SimulationError(
-            f"simulation diverged at t = {float(result.t[row]):.4f} s: joint "
-            f"{names[joint]!r} moves at |dq| = {speed[row, joint]:.6g}, beyond its bound "
-            f"{bound[joint]:.6g} ({VELOCITY_FACTOR:g} × the URDF's velocity limit; step dt = "
-            f"{result.settings.dt} s, integrator {result.settings.integrator!r})"
-        )
+def _check_energy(robot: Any, result: Any) -> None:
+    count = len(result.t)
+    screen = np.linspace(0, count - 1, min(count, _SCREEN_ROWS)).astype(int)
+    rows, held, available = energy_ledger(robot, result, screen)
+    beyond = held > ENERGY_FACTOR * available + ENERGY_FLOOR
+    if not beyond.any():
+        return
+    last = int(rows[int(np.argmax(beyond))])  # every row up to it: the first one beyond
+    rows, held, available = energy_ledger(robot, result, np.arange(last + 1))
+    row = int(np.argmax(held > ENERGY_FACTOR * available + ENERGY_FLOOR))
+    raise SimulationError(
+        f"simulation diverged at t = {float(result.t[row]):.4f} s: kinetic and contact energy "
+        f"{held[row]:.6g} J, more than {ENERGY_FACTOR:g} × the {available[row]:.6g} J the "
+        f"start, gravity and the actuators' work could supply (q = {result.q[row].tolist()}, "
+        f"dq = {result.dq[row].tolist()}; step dt = {result.settings.dt} s, integrator "
+        f"{result.settings.integrator!r}: an unstable integration, try a smaller dt)"
+    )
 
 
-def _check_stops(result: Any, names: tuple[str, ...], bound: np.ndarray) -> None:
+def arrivals(robot: Any, result: Any) -> dict[str, int]:
+    """How many times each joint arrived at one of its end stops (``joint_limits="stop"``:
+    a row on the limit, within the simulator's 1e-9, after a row off it), by joint name
+    (joints that never did left out)."""
+    from ppp_pin.sim import LIMIT_TOLERANCE
+
+    q = np.asarray(result.q)
+    if q.shape[1] != robot.nv:
+        return {}
+    on = (q <= robot.q_lower + LIMIT_TOLERANCE) | (q >= robot.q_upper - LIMIT_TOLERANCE)
+    counts = (on[1:] & ~on[:-1]).sum(axis=0)
+    names = tuple(result.joint_names) or tuple(robot.joint_names)
+    return {name: int(n) for name, n in zip(names, counts) if n}
+
+
+def check_sampled_loop(
+    robot: Any, result: Any, spectral_radius: float | None, max_stable_dt: float | None
+) -> None:
+    """Raise :class:`SimulationError` when the sampled loop is unstable at the run's dt
+    (``spectral_radius`` ρ(Φ(dt)) > 1, from :mod:`ppp_pin.analysis`) while the run
+    chatters between its end stops (a joint arrived at its stops at least twice): the
+    stops, not the loop, kept the state bounded.
+
+    Args:
+        robot: the simulated robot.
+        result: its :class:`~ppp_pin.sim.SimulationResult`.
+        spectral_radius: ρ(Φ(dt)) of the linearised sampled loop, or None (not analysed).
+        max_stable_dt: the largest stable step [s], or None.
+    """
+    if spectral_radius is None or not spectral_radius > 1.0:
+        return
     if result.settings.joint_limits != "stop":
         return
-    index = {name: i for i, name in enumerate(names)}
-    for event in result.limit_events:
-        tolerance = bound[index[event.joint]] * result.settings.dt
-        excess = abs(event.worst_value - event.limit)
-        if excess > tolerance:
-            raise SimulationError(
-                f"simulation diverged from t = {event.first_time:.4f} s: joint "
-                f"{event.joint!r} reached {event.worst_value:.6g}, {excess:.6g} beyond its "
-                f"{event.side} limit {event.limit:.6g} within one step under "
-                f"joint_limits='stop' (at most {tolerance:.6g} = velocity bound × dt); the "
-                f"end stop hid a runaway"
-            )
-
-
-def max_penetration(robot: Any, q: np.ndarray, environment: Any, torque_limit: Any) -> float:
-    """The deepest penetration [m] of ``environment`` that energy allows at state q (see the
-    module docstring); ∞ when a bound is missing."""
-    from ppp_pin import dynamics, kinematics
-
-    bound = velocity_bound(robot)
-    if not np.isfinite(bound).all():
-        return math.inf
-    stiffness = float(environment.stiffness)
-    normal = np.asarray(environment.normal, dtype=float)
-    kinetic = 0.5 * float(bound @ dynamics.mass_matrix(robot, q) @ bound)
-    lever = np.abs(kinematics.geometric_jacobian(robot, q)[:3].T @ normal)
-    hold = np.asarray(torque_limit, dtype=float) + np.abs(dynamics.gravity(robot, q))
-    pushing = lever > 1e-12
-    force = float(np.min(hold[pushing] / lever[pushing])) if pushing.any() else 0.0
-    if not math.isfinite(force):
-        return math.inf
-    static = force / stiffness
-    return static + math.sqrt(static**2 + 2.0 * kinetic / stiffness)
-
-
-def _check_contact(robot: Any, result: Any) -> None:
-    environment = result.environment
-    if environment is None:
+    counts = arrivals(robot, result)
+    chattering = {name: n for name, n in counts.items() if n >= 2}
+    if not chattering:
         return
-    normal = np.asarray(environment.normal, dtype=float)
-    depth = (result.x - np.asarray(environment.rest_position, dtype=float)) @ normal
-    row = int(np.argmax(depth))
-    if depth[row] <= 0.0:
-        return
-    limit = max_penetration(robot, result.q[row], environment, result.torque_limit)
-    if depth[row] > limit:
-        raise SimulationError(
-            f"simulation diverged at t = {float(result.t[row]):.4f} s: the end effector is "
-            f"{depth[row]:.6g} m inside the contact plane (stiffness {environment.stiffness:g} "
-            f"N/m), deeper than the {limit:.6g} m its energy allows (step dt = "
-            f"{result.settings.dt} s, integrator {result.settings.integrator!r})"
-        )
+    joints = ", ".join(f"{name!r} {n} times" for name, n in chattering.items())
+    stable = "" if max_stable_dt is None else f", max stable dt {max_stable_dt:.4g} s"
+    raise SimulationError(
+        f"simulation diverged: the sampled loop is unstable at dt = {result.settings.dt} s "
+        f"(spectral radius {spectral_radius:.4g} > 1{stable}) and only the end stops kept "
+        f"the run bounded (arrivals at the stops: {joints}); use a smaller dt or gentler gains"
+    )
 
 
 def check(robot: Any, result: Any) -> None:
-    """Raise :class:`SimulationError` if ``result`` left the physical envelope of ``robot``.
+    """Raise :class:`SimulationError` if ``result`` made energy out of nothing (the module
+    docstring's balance).
 
     Args:
         robot: the simulated :class:`~ppp_pin.robot.Robot`.
         result: its :class:`~ppp_pin.sim.SimulationResult` (settings inside).
     """
-    names = tuple(result.joint_names) or tuple(robot.joint_names)
-    bound = velocity_bound(robot)
-    if bound.shape != (result.dq.shape[1],):
-        return  # a model whose velocity coordinates are not its joints (e.g. a free flyer)
-    _check_stops(result, names, bound)
-    _check_velocity(result, names, bound)
-    _check_contact(robot, result)
+    if result.q.shape[1] != result.dq.shape[1]:
+        return  # a model whose q is not a vector space (e.g. a free flyer): no work ledger
+    _check_energy(robot, result)
 
 
 def settled(result: Any) -> bool:

@@ -214,6 +214,10 @@ def _torques(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None
         if sim.saturated:
             axis.plot(sim.t, sim.tau_command[:, i], color="C7", lw=0.8, alpha=0.6,
                       label="commanded")
+        reaction = sim.stop_reaction
+        if reaction is not None and np.any(reaction[:, i]):
+            axis.plot(sim.t, reaction[:, i], color="C4", lw=0.8,
+                      label=rf"end stop's reaction on joint {i + 1}")
         limit = sim.torque_limit[i]
         if np.isfinite(limit):
             for sign in (1, -1):

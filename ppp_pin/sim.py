@@ -17,11 +17,43 @@ with F_v, F_s the URDF's joint damping and friction, computed by Pinocchio's ABA
 
 Joint limits (``joint_limits``):
 
-- ``"stop"`` (default): a rigid, inelastic end stop. After a step that leaves the range the
-  joint is put back on its limit and its velocity into the limit is zeroed. Events are recorded.
+- ``"stop"`` (default): rigid, inelastic end stops, unilateral constraints of the plant
+  (below). Events are recorded.
 - ``"record"``: no end stop (the report's Simulink models had none); every excursion beyond
   the limits is recorded (first time, worst value) and the run goes on.
 - ``"error"``: the first excursion raises :class:`~ppp_pin.errors.SimulationError`.
+
+End stops (``"stop"``). Let E be the rows e_iᵀ of the joints at a stop (q_i on its limit,
+within 1e-9) and S = diag(s_i), s_i = +1 at a lower stop and −1 at an upper one (the direction
+away from the stop). The stops push the joints away only: the constrained dynamics is
+
+.. math:: B \\ddot q + n = \\tau + E^T S \\mu, \\qquad
+          w = S E \\ddot q \\ge 0, \\quad \\mu \\ge 0, \\quad w^T \\mu = 0
+
+(n = C q̇ + F_v q̇ + F_s sign q̇ + g + J_Pᵀ h_e). With the free acceleration
+q̈₀ = B⁻¹(τ − n), q̈ = q̈₀ + B⁻¹EᵀSμ and the Delassus matrix D = S E B⁻¹ Eᵀ S (positive
+definite), μ solves the linear complementarity problem w = S E q̈₀ + D μ: its active set is
+found exactly, by trying the joints pressed into their stops first and then every other
+subset (a P-matrix LCP has one solution; nv is small). A joint held this way keeps
+q̈_i = 0, q̇_i = 0 and q_i on its limit; a torque that pulls it away gives μ_i = 0 and
+releases it. The set of joints at a stop is fixed over a step and μ is solved at every
+evaluation of q̈ (each of RK4's four stages, Euler's one).
+
+An arrival: a step that ends beyond a stop puts the joints beyond it back on their limits
+by the projection in B's metric, q⁺ = q + B⁻¹Eᵀ(E B⁻¹ Eᵀ)⁻¹(q_lim − E q) (to first order
+in dt, where the joints would be had they been stopped at the instant of contact), and an
+inelastic impulse P = EᵀSμ_P, the same LCP on velocities (w = S E q̇ + D μ_P ≥ 0), stops
+the joints moving into their stops:
+
+.. math:: \\dot q^+ = \\dot q - B^{-1} E^T (E B^{-1} E^T)^{-1} E \\dot q
+
+for the joints E whose impulse is active. It leaves the generalized momentum (B q̇)_j of
+every other joint unchanged and never adds energy: T⁺ = T − ½ (Eq̇)ᵀ(E B⁻¹ Eᵀ)⁻¹(E q̇).
+On a diagonal B (the PPP) this is the old rule: the joint is put on its limit, its velocity
+into the limit zeroed, the other joints untouched.
+
+The reaction is recorded per joint, ``stop_reaction`` [N or N m], over the step that starts
+at t (as τ): EᵀSμ averaged with the integrator's weights, plus an arrival's impulse / dt.
 
 A run whose state becomes NaN, infinite or runs away (|q̇| > 1e6) stops with a
 :class:`~ppp_pin.errors.SimulationError` that names the time and the state; so does a
@@ -39,6 +71,7 @@ after the run. The same inputs give bit-identical arrays.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -67,7 +100,7 @@ __all__ = [
 INTEGRATORS = ("euler", "rk4")
 JOINT_LIMIT_POLICIES = ("stop", "record", "error")
 _RUNAWAY_VELOCITY = 1e6
-_LIMIT_TOL = 1e-9
+LIMIT_TOLERANCE = 1e-9
 _CHECK_EVERY = 128  # rows between the checks of the logged states and torques
 
 
@@ -193,6 +226,9 @@ class SimulationResult:
         limit_events: joints that left their range, per joint and side.
         joint_names: names of the moving joints.
         joint_units: ``"m"`` (prismatic) or ``"rad"`` per velocity coordinate.
+        stop_reaction: the end stops' reaction torque [N or N m] over the step starting at t
+            (``joint_limits="stop"``: the constraint torque EᵀSμ, an arrival's impulse / dt;
+            zeros otherwise), (N, nv); None when not given.
     """
 
     t: np.ndarray
@@ -209,6 +245,7 @@ class SimulationResult:
     limit_events: tuple[LimitEvent, ...] = field(default=())
     joint_names: tuple[str, ...] = field(default=())
     joint_units: tuple[str, ...] = field(default=())
+    stop_reaction: np.ndarray | None = field(default=None)
 
     @property
     def saturated(self) -> bool:
@@ -245,6 +282,7 @@ class _Log:
     cmd: np.ndarray
     x: np.ndarray
     h_e: np.ndarray
+    reaction: np.ndarray
 
     @classmethod
     def allocate(cls, robot: Robot, settings: SimulationSettings) -> _Log:
@@ -256,6 +294,7 @@ class _Log:
             cmd=np.empty((rows, robot.nv)),
             x=np.empty((rows, 3)),
             h_e=np.zeros((rows, 3)),
+            reaction=np.zeros((rows, robot.nv)),
         )
 
     def result(
@@ -286,6 +325,7 @@ class _Log:
             limit_events=monitor.result(),
             joint_names=tuple(robot.joint_names),
             joint_units=tuple(robot.joint_units),
+            stop_reaction=self.reaction,
         )
 
 
@@ -301,6 +341,11 @@ class _Plant:
         self.environment = environment
         self.additive = _additive(robot.model)
         self.stage = RobotState(robot, robot.neutral())  # RK4's intermediate states
+        #: The joints at an end stop over this step (empty: none) and their signs s_i (+1 at a
+        #: lower stop, −1 at an upper one), and the log's row of the reaction over the step.
+        self.held: list[int] = []
+        self.held_signs = np.zeros(0)
+        self.reaction = np.zeros(robot.nv)
         #: ``step(state, tau, q_next, dq_next)``: (q, q̇) at t + dt from ``state`` under the
         #: held τ, written into the log's rows ``q_next``, ``dq_next``.
         self.step = self._rk4_step if settings.integrator == "rk4" else self._euler_step
@@ -314,7 +359,10 @@ class _Plant:
         self, state: RobotState, tau: np.ndarray, q_next: np.ndarray, dq_next: np.ndarray
     ) -> None:
         dt = self.dt_vector  # semi-implicit Euler: q̇ + dt q̈, then q + dt q̇_next
-        np.multiply(state.forward_dynamics(tau), dt, out=dq_next)
+        acceleration = state.forward_dynamics(tau)
+        if self.held:
+            acceleration = self._held(state, acceleration, 1.0)
+        np.multiply(acceleration, dt, out=dq_next)
         dq_next += state.dq
         if self.additive:
             np.multiply(dq_next, dt, out=q_next)
@@ -322,25 +370,44 @@ class _Plant:
         else:
             q_next[:] = pin.integrate(self.model, state.q, dq_next * dt)
 
-    def _acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ at an intermediate (q, q̇), with the environment's force there."""
+    def _acceleration(
+        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, weight: float
+    ) -> np.ndarray:
+        """q̈ at an intermediate (q, q̇), with the environment's force there (and the stops'
+        reaction, of RK4 weight ``weight``)."""
         stage = self.stage.update(q, dq, check=False)
         if self.environment is not None:
             force = self.environment.contact_force(stage.position)
             if force is not None:
                 stage.set_force(force, check=False)
-        return stage.forward_dynamics(tau)
+        acceleration = stage.forward_dynamics(tau)
+        return self._held(stage, acceleration, weight) if self.held else acceleration
+
+    def _held(self, state: RobotState, acceleration: np.ndarray, weight: float) -> np.ndarray:
+        """q̈ with the reaction of the stops in :attr:`held` (module docstring), the reaction
+        times ``weight`` (the integrator's weight of this evaluation) added to the row."""
+        joints, signs = self.held, self.held_signs
+        pressed = signs * acceleration[joints]
+        if pressed.min() >= 0.0:
+            return acceleration
+        mu, response, active = unilateral(state.B, joints, signs, pressed)
+        acceleration = acceleration + response @ mu
+        acceleration[[j for j, on in zip(joints, active) if on]] = 0.0
+        self.reaction[joints] += weight * signs * mu
+        return acceleration
 
     def _rk4(self, state: RobotState, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Classical RK4 from the state under the held τ."""
         model, q, dq, dt = self.model, state.q, state.dq, self.dt
         k1a = state.forward_dynamics(tau)
+        if self.held:
+            k1a = self._held(state, k1a, 1.0 / 6.0)
         q2, dq2 = pin.integrate(model, q, 0.5 * dt * dq), dq + 0.5 * dt * k1a
-        k2a = self._acceleration(q2, dq2, tau)
+        k2a = self._acceleration(q2, dq2, tau, 2.0 / 6.0)
         q3, dq3 = pin.integrate(model, q, 0.5 * dt * dq2), dq + 0.5 * dt * k2a
-        k3a = self._acceleration(q3, dq3, tau)
+        k3a = self._acceleration(q3, dq3, tau, 2.0 / 6.0)
         q4, dq4 = pin.integrate(model, q, dt * dq3), dq + dt * k3a
-        k4a = self._acceleration(q4, dq4, tau)
+        k4a = self._acceleration(q4, dq4, tau, 1.0 / 6.0)
         velocity = (dq + 2.0 * dq2 + 2.0 * dq3 + dq4) / 6.0
         acceleration = (k1a + 2.0 * k2a + 2.0 * k3a + k4a) / 6.0
         return pin.integrate(model, q, dt * velocity), dq + dt * acceleration
@@ -368,6 +435,88 @@ def _within(values: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool
     return True
 
 
+def unilateral(
+    B: np.ndarray, joints: list[int], signs: np.ndarray, pressed: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stops' reaction μ ≥ 0 on ``joints`` (sign s_i: +1 pushes up, −1 down) for the free
+    rates ``pressed`` = S E v₀ (accelerations or velocities; < 0: into the stop).
+
+    Solves the LCP w = S E v₀ + D μ ≥ 0, μ ≥ 0, wᵀμ = 0 with D = S E B⁻¹ Eᵀ S exactly, by its
+    active set: the joints pressed first, then every subset by size (D is positive definite,
+    so exactly one set solves it).
+
+    Returns:
+        μ (m,), the response B⁻¹ Eᵀ S (nv, m) (v = v₀ + B⁻¹EᵀS μ) and the active set (m,).
+    """
+    m = len(joints)
+    response = np.linalg.inv(B)[:, joints] * signs  # B⁻¹ Eᵀ S
+    delassus = response[joints] * signs[:, None]  # S E B⁻¹ Eᵀ S
+    if m == 1:  # one stop, pressed: μ = −w₀ / D
+        return -pressed / delassus[0], response, np.ones(1, dtype=bool)
+    tolerance = 1e-12 * float(np.abs(pressed).max())
+    first = tuple(np.flatnonzero(pressed < 0.0).tolist())
+    sets = itertools.chain(
+        (first,),
+        (c for size in range(1, m + 1) for c in itertools.combinations(range(m), size)),
+    )
+    for chosen in sets:
+        active = list(chosen)
+        mu = np.zeros(m)
+        mu[active] = np.linalg.solve(delassus[np.ix_(active, active)], -pressed[active])
+        if mu.min() >= 0.0 and (pressed + delassus @ mu).min() >= -tolerance:
+            mask = np.zeros(m, dtype=bool)
+            mask[active] = True
+            return mu, response, mask
+    raise SimulationError(  # unreachable for a positive definite B: the LCP has a solution
+        f"no end-stop reaction solves the joints {joints} at rates {pressed.tolist()}"
+    )
+
+
+class _EndStops:
+    """The ``"stop"`` policy's end stops after a step: the projection of the joints beyond a
+    stop, the arrival's impulse, and the joints held over the next step (module docstring)."""
+
+    def __init__(self, robot: Robot, monitor: _LimitMonitor, plant: _Plant) -> None:
+        self.lower, self.upper = monitor.lower, monitor.upper
+        self.lower_tol, self.upper_tol = monitor.lower_tol, monitor.upper_tol
+        self.near_lower = self.lower + LIMIT_TOLERANCE
+        self.near_upper = self.upper - LIMIT_TOLERANCE
+        self.monitor, self.plant, self.dt = monitor, plant, plant.dt
+        #: The per-step screen: a state within these bounds touches no stop.
+        self.inner = tuple(zip(self.near_lower.tolist(), self.near_upper.tolist()))
+        self.columns = np.eye(robot.nv)  # the columns e_i of Eᵀ
+
+    def after_step(
+        self, t: float, q: np.ndarray, dq: np.ndarray, reaction: np.ndarray
+    ) -> None:
+        """Put the joints beyond a stop on it, stop the ones moving into one (the impulse / dt
+        added to ``reaction``) and set the plant's held joints for the next step."""
+        self.monitor.check(t, q, dq)  # the events, from the state before the stops act
+        stage = self.plant.stage
+        beyond = np.flatnonzero((q < self.lower_tol) | (q > self.upper_tol))
+        if beyond.size:
+            limit = np.where(q[beyond] < self.lower[beyond], self.lower[beyond], self.upper[beyond])
+            response = np.linalg.solve(stage.update(q, dq, check=False).B, self.columns[:, beyond])
+            q += response @ np.linalg.solve(response[beyond], limit - q[beyond])  # B⁻¹Eᵀ(EB⁻¹Eᵀ)⁻¹
+            q[beyond] = limit
+        at_lower, at_upper = q <= self.near_lower, q >= self.near_upper
+        touching = np.flatnonzero(at_lower | at_upper)
+        signs = np.where(at_lower[touching], 1.0, -1.0)
+        joints = touching.tolist()
+        pressed = signs * dq[joints]
+        if joints and pressed.min() < 0.0:
+            B = stage.update(q, dq, check=False).B
+            mu, response, active = unilateral(B, joints, signs, pressed)
+            dq += response @ mu
+            dq[[j for j, on in zip(joints, active) if on]] = 0.0
+            reaction[joints] += signs * mu / self.dt
+            pressed = signs * dq[joints]
+        staying = pressed <= 0.0  # a joint leaving its stop is free
+        self.plant.held = touching[staying].tolist()
+        self.plant.held_signs = signs[staying]
+
+
+
 class _LimitMonitor:
     """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_within` with ``bounds``),
     on blocks of logged rows for ``"error"``, on the whole log after the run for ``"record"``."""
@@ -379,8 +528,8 @@ class _LimitMonitor:
         self.policy = policy
         self.events: dict[tuple[int, str], list[float]] = {}
         self.bounded = bool(robot.nq == robot.nv)
-        self.lower_tol = self.lower - _LIMIT_TOL
-        self.upper_tol = self.upper + _LIMIT_TOL
+        self.lower_tol = self.lower - LIMIT_TOLERANCE
+        self.upper_tol = self.upper + LIMIT_TOLERANCE
         self.per_step = self.bounded and policy == "stop"
         #: The per-step screen of the end stops ("stop" only; empty otherwise).
         self.bounds = (
@@ -412,10 +561,6 @@ class _LimitMonitor:
             worse = q[index] < event[1] if side == "lower" else q[index] > event[1]
             if worse:
                 event[1] = q[index]
-            if self.policy == "stop":
-                q[index] = limit
-                if (side == "lower" and dq[index] < 0) or (side == "upper" and dq[index] > 0):
-                    dq[index] = 0.0
 
     def outside(self, q_rows: np.ndarray) -> np.ndarray:
         """Per row of ``q_rows``, whether a joint is beyond its limits (the rows' policy check)."""
@@ -598,9 +743,13 @@ def simulate(
     runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * robot.nv
     log.q[0], log.dq[0] = state.q, state.dq
     controller.reset(log.t)
-    rows, nv, dt, stops = len(log.t), robot.nv, settings.dt, monitor.bounds
+    rows, nv, dt = len(log.t), robot.nv, settings.dt
+    end_stops = _EndStops(robot, monitor, plant) if monitor.per_step else None
+    stops = end_stops.inner if end_stops is not None else ()
     step, q_log, dq_log, x_log, cmd_log = (nv,), log.q, log.dq, log.x, log.cmd
     q, dq = q_log[0], dq_log[0]  # row views: the state of row k; step k writes row k + 1
+    if stops and not _within(q, stops):  # a start on (or beyond) a stop: held from step 0
+        end_stops.after_step(0.0, q, dq, log.reaction[0])  # type: ignore[union-attr]
     k = complete = 0  # the row in progress (its state logged); the rows with their torque too
     try:
         for k in range(rows):
@@ -620,11 +769,15 @@ def simulate(
             if complete == rows:
                 break
             q, dq = q_log[complete], dq_log[complete]
+            if stops:
+                plant.reaction = log.reaction[k]
             plant.step(state, tau, q, dq)
             if stops and not _within(q, stops):  # "stop": a runaway first, else the end stop
                 if not _within(dq, runaway):
                     checks.rows(complete + 1, state_rows=complete)
-                monitor.check(t + dt, q, dq)
+                end_stops.after_step(t + dt, q, dq, log.reaction[k])  # type: ignore[union-attr]
+            elif plant.held:
+                plant.held = []
             if complete % _CHECK_EVERY == 0:
                 checks.rows(complete)
         checks.rows(complete)

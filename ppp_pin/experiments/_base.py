@@ -508,6 +508,8 @@ class ExperimentResult:
             "x": self.sim.x,
             "h_e": self.sim.h_e,
         }
+        if self.sim.stop_reaction is not None and np.any(self.sim.stop_reaction):
+            out["stop_reaction"] = self.sim.stop_reaction  # where an end stop acted
         out.update({key: np.asarray(value) for key, value in self.sim.signals.items()})
         out.update({key: np.asarray(value) for key, value in self.arrays.items()})
         return out
