@@ -925,7 +925,15 @@ def force_loop_margin(loop: ClosedLoop, X_star: np.ndarray) -> dict[str, float]:
 
 def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
     """Equilibrium, linearisation (analytical and finite differences), modes, the sampled
-    loop and the validity of the linear prediction of ``loop`` (module docstring)."""
+    loop and the validity of the linear prediction of ``loop`` (module docstring).
+
+    numpy's floating-point warnings are silenced: an unstable loop's predicted response
+    overflows to ∞ or NaN, and the analysis says so in words (``valid``, ``notes``)."""
+    with np.errstate(all="ignore"):
+        return _analyze_loop(loop, name)
+
+
+def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
     notes = list(loop.notes)
     q_theory, rule, x_theory = _theory(loop)
     X_theory = np.zeros(loop.n)
@@ -986,6 +994,12 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         discrete = discrete[np.argsort(-np.abs(discrete))]
         radius = float(np.abs(discrete).max())
         max_dt = max_stable_dt(loop, A)
+        if radius >= 1.0:
+            stable = "" if max_dt is None else f"; max stable dt {max_dt:.4g} s"
+            reasons.append(
+                f"the sampled loop is unstable at dt = {loop.dt:g} s (spectral radius "
+                f"{radius:.4g} >= 1{stable})"
+            )
     else:
         Phi = None
         notes.append(f"integrator {loop.integrator!r}: the discrete map is derived for 'euler'")

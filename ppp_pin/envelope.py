@@ -114,15 +114,16 @@ def _check_energy(robot: Any, result: Any) -> None:
 
 def arrivals(robot: Any, result: Any) -> dict[str, int]:
     """How many times each joint arrived at one of its end stops (``joint_limits="stop"``:
-    a row on the limit, within the simulator's 1e-9, after a row off it), by joint name
-    (joints that never did left out)."""
+    a row on a limit, within the simulator's 1e-9, after a row off that limit, e.g. on the
+    other one), by joint name (joints that never did left out)."""
     from ppp_pin.sim import LIMIT_TOLERANCE
 
     q = np.asarray(result.q)
     if q.shape[1] != robot.nv:
         return {}
-    on = (q <= robot.q_lower + LIMIT_TOLERANCE) | (q >= robot.q_upper - LIMIT_TOLERANCE)
-    counts = (on[1:] & ~on[:-1]).sum(axis=0)
+    counts = np.zeros(q.shape[1], dtype=int)
+    for on in (q <= robot.q_lower + LIMIT_TOLERANCE, q >= robot.q_upper - LIMIT_TOLERANCE):
+        counts += (on[1:] & ~on[:-1]).sum(axis=0)
     names = tuple(result.joint_names) or tuple(robot.joint_names)
     return {name: int(n) for name, n in zip(names, counts) if n}
 

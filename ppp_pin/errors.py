@@ -6,6 +6,8 @@ who do not know this package, and every message names what was given and what is
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class PppPinError(Exception):
     """Base class of every error raised by ppp-pin."""
@@ -56,3 +58,9 @@ class ResultFileError(PppPinError, OSError):
 
 class ViewerError(PppPinError, RuntimeError):
     """The meshcat viewer cannot start (no free loopback port) or cannot draw what it was given."""
+
+
+class SingularMatrixError(PppPinError, np.linalg.LinAlgError):
+    """A law met a singular matrix (J_A at a singular configuration, ...): the message names
+    the matrix, q, its smallest singular value and what to change (and, from the simulator,
+    the law and the time)."""

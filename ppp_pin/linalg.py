@@ -15,7 +15,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-__all__ = ["smallest_eigenvalue", "solve"]
+from ppp_pin.errors import SingularMatrixError
+
+__all__ = ["singular_matrix", "smallest_eigenvalue", "solve"]
 
 
 def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -43,3 +45,14 @@ def smallest_eigenvalue(A: np.ndarray) -> float:
     if info != 0:
         raise np.linalg.LinAlgError(f"eigenvalues did not converge (dsyev info {info})")
     return float(w[0])
+
+
+def singular_matrix(name: str, A: np.ndarray, q: np.ndarray, advice: str) -> SingularMatrixError:
+    """The error of a law that met the singular matrix ``name`` (e.g. ``"J_A"``) A at the
+    configuration q: it names the matrix, q, A's smallest singular value and ``advice``."""
+    sigma = np.linalg.svd(np.asarray(A, dtype=float), compute_uv=False)
+    return SingularMatrixError(
+        f"{name} ({A.shape[0]}x{A.shape[1]}) is singular at q = "
+        f"{np.round(np.asarray(q, dtype=float), 6).tolist()} (smallest singular value "
+        f"{sigma.min():.3g}); {advice}"
+    )

@@ -83,7 +83,7 @@ import pinocchio as pin
 from ppp_pin import envelope
 from ppp_pin.control.controller import Controller, as_controller
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import DimensionError, SimulationError
+from ppp_pin.errors import DimensionError, SimulationError, SingularMatrixError
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState
 
@@ -783,6 +783,9 @@ def simulate(
         checks.rows(complete)
     except Exception as error:
         checks.report_runaway_first(error, k, complete)
+        if isinstance(error, SingularMatrixError):
+            law = type(getattr(controller, "law", controller)).__name__
+            raise SingularMatrixError(f"{law} at t = {k * dt:.4f} s: {error}") from error
         raise
     monitor.record(log.t, log.q, settings.dt)
     signals = _signals(controller, rows)

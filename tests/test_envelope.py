@@ -1,5 +1,6 @@
-"""A state outside the physical envelope is a SimulationError, and `settled` is honest
-(ppp_pin.envelope). References: the URDF read by yourdfpy, closed forms for the PPP."""
+"""A run is called diverged exactly on evidence, and `settled` is honest (ppp_pin.envelope):
+energy made out of nothing, a sampled loop unstable at its dt while the stops hold it; a
+velocity limit is informational. References: the analysis, closed forms for the PPP."""
 
 from __future__ import annotations
 
@@ -8,12 +9,10 @@ import math
 
 import numpy as np
 import pytest
-import yourdfpy
 
 from ppp_pin import envelope, experiments, load_robot
 from ppp_pin.cli import main
 from ppp_pin.errors import SimulationError
-from ppp_pin.sim import LimitEvent
 
 
 @pytest.fixture(scope="module")
@@ -21,31 +20,109 @@ def ppp():
     return load_robot()
 
 
-@pytest.fixture(scope="module")
-def urdf(ppp):
-    return yourdfpy.URDF.load(str(ppp.urdf), load_meshes=False, build_scene_graph=True)
-
-
-def _moving(urdf):
-    return [joint for joint in urdf.robot.joints if joint.type == "prismatic"]
-
-
-def test_the_two_reported_divergences_exit_1_naming_time_joint_and_value(tmp_path, capsys):
+def test_the_two_reported_divergences_exit_1_naming_the_evidence(tmp_path, capsys):
     out = str(tmp_path)
     stiff = ["--set", "Kp=1e9", "--set", "Kd=0", "--set", "torque_limit=1e12"]
     assert main(["run", "joint_pd_gravity", "--out", out, *stiff]) == 1
     err = capsys.readouterr().err
-    assert "diverged" in err and "t = 0.0020 s" in err and "'d1'" in err and "-12.68" in err
+    assert "diverged" in err and "dt = 0.001 s" in err and "spectral radius" in err
+    assert "'d1'" in err and "end stops" in err
     assert main(["run", "compliance_contact", "--out", out, "--set", "stiffness=1e9"]) == 1
     err = capsys.readouterr().err
-    assert "diverged" in err and "'d3'" in err and "|dq| = 46.04" in err
+    assert "diverged at t = " in err and "energy" in err and "smaller dt" in err
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []  # no result of a diverged run
 
 
-def test_velocity_bound_is_ten_times_the_urdf_velocity_limit(ppp, urdf):
-    limits = [joint.limit.velocity for joint in _moving(urdf)]
-    assert envelope.velocity_bound(ppp).tolist() == [10.0 * v for v in limits]
+@pytest.mark.parametrize("dt", ["0.1", "0.5"])
+def test_a_sampled_loop_unstable_at_its_dt_held_by_the_stops_is_a_divergence(
+    tmp_path, capsys, dt
+):
+    # The PPP's joint PD is unstable when sampled at dt = 0.1 s or 0.5 s (ρ(Φ) 4.65, 68: the
+    # report's gains, max stable dt 0.045 s); the end stops keep the state bounded, so only
+    # the analysis is evidence. Under "record" the same run runs away.
+    args = ["run", "joint_pd_gravity", "--out", str(tmp_path), "--set", f"dt={dt}",
+            "--set", "torque_limit=1e9"]
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err and "spectral radius" in err and "max stable dt 0.04" in err
+    assert main([*args, "--set", "joint_limits=record"]) == 1
+    assert "diverged" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def _card(tmp_path, source, velocity):
+    """The built-in card ``source`` with every joint's velocity limit replaced (None: removed,
+    the card's default)."""
+    from ppp_pin.robot import data_dir
+
+    lines = (data_dir() / source).read_text().splitlines()
+    kept = [line for line in lines if not line.startswith("velocity")]
+    if velocity is not None:
+        kept = [
+            f"{line}\nvelocity = {velocity}" if line.startswith("effort") else line
+            for line in kept
+        ]
+    path = tmp_path / f"v{velocity}_{source}"
+    path.write_text("\n".join(kept) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("velocity", [0.0, None])
+def test_chattering_between_the_stops_without_velocity_limits_is_a_divergence(
+    tmp_path, capsys, velocity
+):
+    # A card whose joints have velocity 0 or none: Kd = 1e7 makes the sampled loop unstable
+    # (Kd dt / m ≫ 2) and the joints jump between their stops with 1e8 N; no velocity bound
+    # is needed to call it diverged.
+    card = _card(tmp_path, "ppp.toml", velocity)
+    args = ["run", "joint_pd_gravity", "--robot", str(card), "--out", str(tmp_path / "out"),
+            "--set", "Kd=1e7", "--set", "torque_limit=1e12"]
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err and "spectral radius" in err and "arrivals at the stops" in err
+    assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
+
+
+STUDENT_RR = """
+name = "rr"
+gravity = [0.0, 0.0, -9.81]
+[[joints]]
+name = "q1"
+type = "revolute"
+theta = 0.0
+alpha = 0.0
+a = 0.3
+d = 0.1
+limits = [-3.0, 3.0]
+effort = 50.0
+link = { shape = "box", size = [0.3, 0.03, 0.03], center = [-0.15, 0.0, 0.0], density = 2700.0 }
+[[joints]]
+name = "q2"
+type = "revolute"
+theta = 0.0
+alpha = 0.0
+a = 0.25
+d = 0.0
+limits = [-3.0, 3.0]
+effort = 50.0
+link = { shape = "box", size = [0.25, 0.03, 0.03], center = [-0.125, 0.0, 0.0], density = 2700.0 }
+"""
+
+
+def test_a_stable_pd_faster_than_the_informational_velocity_limit_succeeds(tmp_path, capsys):
+    # A student's RR card without velocity (default 1 rad/s): PD Kp 50, Kd 5 to a set point
+    # 1.9 rad away. Its sampled loop is stable (the analysis: ρ < 1) and the elbow moves at
+    # over 10 rad/s; the velocity limit is informational, so the run is a result.
+    card = tmp_path / "rr.toml"
+    card.write_text(STUDENT_RR)
+    sets = ["--set", "Kp=50", "--set", "Kd=5", "--set", "q_d=[2.5,2.5]"]
+    assert main(["run", "joint_pd_gravity", "--robot", str(card), "--out", str(tmp_path),
+                 "--no-plot", *sets]) == 0
+    assert "diverged" not in capsys.readouterr().err
+    with np.load(tmp_path / "joint_pd_gravity.npz") as arrays:
+        assert np.abs(arrays["dq"]).max() > 10.0  # beyond 10 × the card's default limit
+        np.testing.assert_allclose(arrays["q"][-1], [2.5, 2.5], atol=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -53,78 +130,51 @@ def short():
     return experiments.run("joint_pd_gravity", duration=0.05).sim
 
 
-def test_a_joint_faster_than_its_bound_is_a_divergence_under_every_policy(ppp, short):
-    bound = envelope.velocity_bound(ppp)
+def test_energy_made_out_of_nothing_is_a_divergence_under_every_policy(ppp, short):
+    # 100 m/s on d3 at t = 0.03 s: kinetic energy ½ m v² of thousands of J, where the start
+    # (at rest), gravity and the ±50 N actuators over millimetres supplied a few J at most.
+    envelope.check(ppp, short)
     for policy in ("stop", "record", "error"):
         settings = dataclasses.replace(short.settings, joint_limits=policy)
         dq = short.dq.copy()
-        dq[30, 2] = bound[2] * (1 - 1e-9)
-        envelope.check(ppp, dataclasses.replace(short, dq=dq, settings=settings))
-        dq[30, 2] = -bound[2] * (1 + 1e-9)
-        with pytest.raises(SimulationError, match=r"t = 0\.0300 s: joint 'd3' moves at"):
+        dq[30, 2] = 100.0
+        with pytest.raises(SimulationError, match=r"diverged at t = 0\.0300 s: kinetic"):
             envelope.check(ppp, dataclasses.replace(short, dq=dq, settings=settings))
 
 
-def test_an_end_stop_excess_beyond_one_step_at_the_bound_is_a_divergence(ppp, short):
-    tolerance = 10.0 * 2.0 * short.settings.dt  # velocity bound × dt, d2's URDF velocity 2 m/s
-    upper = ppp.q_upper[1]
-
-    def event(excess):
-        return LimitEvent("d2", 0.012, upper + excess, upper, "upper")
-
-    envelope.check(ppp, dataclasses.replace(short, limit_events=(event(0.99 * tolerance),)))
-    with pytest.raises(SimulationError, match=r"t = 0\.0120 s: joint 'd2' reached"):
-        envelope.check(ppp, dataclasses.replace(short, limit_events=(event(1.01 * tolerance),)))
-    record = dataclasses.replace(short.settings, joint_limits="record")  # no stop hides it
-    envelope.check(
-        ppp, dataclasses.replace(short, settings=record, limit_events=(event(1.0),))
-    )
-
-
-def _penetration_limit_closed_form(urdf, torque_limit, stiffness, normal):
-    """For the PPP (prismatic joints of constant direction): link k moves at Σ_(j ≤ k) a_j q̇_j,
-    so B = Σ_k m_k A_kᵀ A_k, J_P = [a_1 a_2 a_3], |g_i| = |a_i · g| Σ_(k ≥ i) m_k."""
-    joints = _moving(urdf)
-    axes = []
-    for joint in joints:
-        rotation = urdf.get_transform(frame_to=joint.child)[:3, :3]
-        axes.append(rotation @ np.asarray(joint.axis, dtype=float))
-    masses = [urdf.link_map[joint.child].inertial.mass for joint in joints]
-    n = len(joints)
-    B = np.zeros((n, n))
-    for k in range(n):
-        A = np.zeros((3, n))
-        A[:, : k + 1] = np.column_stack(axes[: k + 1])
-        B += masses[k] * A.T @ A
-    v = 10.0 * np.array([joint.limit.velocity for joint in joints])
-    kinetic = 0.5 * v @ B @ v
-    gravity = np.array([abs(a @ np.array([0, 0, 9.81])) * sum(masses[i:]) for i, a in
-                        enumerate(axes)])
-    lever = np.abs(np.column_stack(axes).T @ normal)
-    pushing = lever > 1e-12
-    force = np.min((torque_limit + gravity)[pushing] / lever[pushing])
-    static = force / stiffness
-    return static + math.sqrt(static**2 + 2 * kinetic / stiffness)
-
-
-def test_a_penetration_deeper_than_the_energy_allows_is_a_divergence(ppp, urdf):
+def test_a_penetration_the_energy_cannot_pay_for_is_a_divergence(ppp):
+    # In contact at rest: ½ K d² of the spring at a depth d that 10 × every joule the run was
+    # given (its start, gravity, the actuators' positive work: summed here from its arrays)
+    # cannot pay for.
     sim = experiments.run("compliance_contact", duration=0.05).sim
     env = sim.environment
-    normal = np.asarray(env.normal)
-    row = 20
-    limit = _penetration_limit_closed_form(urdf, sim.torque_limit, env.stiffness, normal)
-    assert envelope.max_penetration(ppp, sim.q[row], env, sim.torque_limit) == pytest.approx(
-        limit, rel=1e-9
-    )
+    normal = np.asarray(env.normal) / np.linalg.norm(env.normal)
+    work = np.sum(np.maximum(np.einsum("ij,ij->i", sim.tau[:-1], np.diff(sim.q, axis=0)), 0))
+    masses = [inertia.mass for inertia in list(ppp.model.inertias)[1:]]
+    released = 9.81 * sum(masses) * 0.5  # more than falling the whole range
+    start = 0.5 * env.stiffness * max(0.0, (sim.x[0] - env.rest_position) @ normal) ** 2
+    available = start + released + work
+    deep = math.sqrt(2.0 * 10.0 * available / env.stiffness) * 1.5
+    x = sim.x.copy()
+    x[20] = np.asarray(env.rest_position) + deep * normal
+    with pytest.raises(SimulationError, match=r"t = 0\.0200 s: kinetic and contact energy"):
+        envelope.check(ppp, dataclasses.replace(sim, x=x))
 
-    def at_depth(depth):
-        x = sim.x.copy()
-        x[row] = np.asarray(env.rest_position) + depth * normal  # only the deepest row moves
-        return dataclasses.replace(sim, x=x)
 
-    envelope.check(ppp, at_depth(0.99 * limit))
-    with pytest.raises(SimulationError, match=r"t = 0\.0200 s: the end effector is .* inside"):
-        envelope.check(ppp, at_depth(1.01 * limit))
+def test_the_sampled_loop_verdict_needs_both_instability_and_chatter(short, ppp):
+    q = short.q.copy()
+    q[10:20, 0] = ppp.q_upper[0]  # one arrival at d1's upper stop
+    once = dataclasses.replace(short, q=q)
+    envelope.check_sampled_loop(ppp, once, 1.5, 0.01)  # unstable, but no chatter
+    q[25:30, 0] = ppp.q_lower[0]  # and a second, at its lower stop
+    twice = dataclasses.replace(short, q=q)
+    envelope.check_sampled_loop(ppp, twice, 0.99, 0.01)  # chatter, but a stable loop
+    envelope.check_sampled_loop(ppp, twice, None, None)  # not analysed: no evidence
+    with pytest.raises(SimulationError, match=r"'d1' 2 times"):
+        envelope.check_sampled_loop(ppp, twice, 1.5, 0.01)
+    record = dataclasses.replace(twice, settings=dataclasses.replace(
+        short.settings, joint_limits="record"))
+    envelope.check_sampled_loop(ppp, record, 1.5, 0.01)  # no stops: a runaway shows itself
 
 
 def _with_motion(sim, q):

@@ -192,7 +192,15 @@ def resolved_acceleration_torque(
     J_A = state.task_jacobian(task)
     reduced = acceleration - state.task_bias(task)
     if redundancy is None:
-        tau = state.required_torque(linalg.solve(J_A, reduced))
+        try:
+            y = linalg.solve(J_A, reduced)
+        except np.linalg.LinAlgError as exc:
+            raise linalg.singular_matrix(
+                "J_A", J_A, state.q,
+                "start away from the singularity (e.g. another q_start) or give the law a "
+                "Redundancy, the damped inverse J_A# the arms use",
+            ) from exc
+        tau = state.required_torque(y)
     else:
         inverse = redundancy.inverse(J_A, state.B)
         tau = state.required_torque(inverse.J_sharp.dot(reduced))

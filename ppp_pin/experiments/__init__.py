@@ -23,6 +23,8 @@ from __future__ import annotations
 import os
 from typing import Any
 
+import numpy as np
+
 from ppp_pin import resources
 from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments import adaptive, arms, derived, interaction, joint, operational
@@ -158,13 +160,42 @@ def run(
     if _on_home(name, robot, ee, derive):
         chosen = apply_overrides(spec.config(), overrides, name, spec.configure)
         resources.check_run(name, chosen, max_memory)
-        return spec.run(chosen)
-    base, loaded = _derived(name, robot, ee)
-    chosen = apply_overrides(base, overrides, name)
-    resources.check_run(name, chosen, max_memory)
-    family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
-    runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
-    return runner(spec, chosen, loaded)  # type: ignore[call-arg]
+        result = spec.run(chosen)
+    else:
+        base, loaded = _derived(name, robot, ee)
+        chosen = apply_overrides(base, overrides, name)
+        resources.check_run(name, chosen, max_memory)
+        family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
+        runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
+        result = runner(spec, chosen, loaded)  # type: ignore[call-arg]
+    _check_sampled_loop(name, robot, ee, derive, overrides, result)
+    return result
+
+
+def _check_sampled_loop(
+    name: str,
+    robot: RobotArgument,
+    ee: str | None,
+    derive: bool | None,
+    overrides: dict[str, Any],
+    result: ExperimentResult,
+) -> None:
+    """A run that reached its end stops under ``"stop"``: the verdict of
+    :func:`ppp_pin.envelope.check_sampled_loop` from the analysis of its loop at its dt (an
+    experiment the analysis does not cover, or cannot linearise, has no such evidence)."""
+    sim = result.sim
+    if sim.settings.joint_limits != "stop" or not sim.limit_events:
+        return
+    from ppp_pin import analysis, envelope
+    from ppp_pin.errors import PppPinError
+
+    try:
+        with np.errstate(all="ignore"):
+            loop = analysis.experiment_loop(name, robot, ee, derive, **overrides)
+            found = analysis.analyze_loop(loop, name)
+    except (PppPinError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return
+    envelope.check_sampled_loop(loop.robot, sim, found.spectral_radius, found.max_stable_dt)
 
 
 def sweep(name: str, **options: Any) -> Any:
