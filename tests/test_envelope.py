@@ -84,30 +84,17 @@ def test_chattering_between_the_stops_without_velocity_limits_is_a_divergence(
     assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
 
 
-STUDENT_RR = """
-name = "rr"
-gravity = [0.0, 0.0, -9.81]
-[[joints]]
-name = "q1"
-type = "revolute"
-theta = 0.0
-alpha = 0.0
-a = 0.3
-d = 0.1
-limits = [-3.0, 3.0]
-effort = 50.0
-link = { shape = "box", size = [0.3, 0.03, 0.03], center = [-0.15, 0.0, 0.0], density = 2700.0 }
-[[joints]]
-name = "q2"
-type = "revolute"
-theta = 0.0
-alpha = 0.0
-a = 0.25
-d = 0.0
-limits = [-3.0, 3.0]
-effort = 50.0
-link = { shape = "box", size = [0.25, 0.03, 0.03], center = [-0.125, 0.0, 0.0], density = 2700.0 }
-"""
+def _student_joint(name, a, d):
+    """A card joint: revolute about a vertical axis, an aluminium box link of length a."""
+    link = (f'{{ shape = "box", size = [{a}, 0.03, 0.03], center = [{-a / 2}, 0.0, 0.0], '
+            f'density = 2700.0 }}')
+    fields = {"name": f'"{name}"', "type": '"revolute"', "theta": 0.0, "alpha": 0.0, "a": a,
+              "d": d, "limits": [-3.0, 3.0], "effort": 50.0, "link": link}
+    return "[[joints]]\n" + "".join(f"{key} = {value}\n" for key, value in fields.items())
+
+
+STUDENT_RR = ('name = "rr"\ngravity = [0.0, 0.0, -9.81]\n' + _student_joint("q1", 0.3, 0.1)
+              + _student_joint("q2", 0.25, 0.0))
 
 
 def test_a_stable_pd_faster_than_the_informational_velocity_limit_succeeds(tmp_path, capsys):
