@@ -263,6 +263,11 @@ def _parse_overrides(items: Sequence[str]) -> dict[str, object]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise UsageError(f"--set takes KEY=VALUE, got {item!r}")
+        if key.strip() in ("robot", "ee"):  # options, not fields of the configuration
+            raise UsageError(
+                f"--set {key.strip()}=... cannot be set: the {key.strip()} is chosen with "
+                f"--{key.strip()}"
+            )
         overrides[key.strip()] = value.strip()
     return overrides
 

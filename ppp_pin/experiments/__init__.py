@@ -131,8 +131,16 @@ def config(
     """
     if _on_home(name, robot, ee, derive):
         return apply_overrides(get(name).config(), overrides, name, get(name).configure)
-    base, _ = _derived(name, robot, ee)
-    return apply_overrides(base, overrides, name)
+    return _derived_run(name, robot, ee, overrides)[0]
+
+
+def _derived_run(
+    name: str, robot: RobotArgument, ee: str | None, overrides: dict[str, Any]
+) -> tuple[RunConfig, Robot]:
+    """The derived configuration with ``overrides`` (its start-derived values recomputed,
+    :func:`~ppp_pin.experiments.derived.follow_start`) and the loaded robot."""
+    base, loaded = _derived(name, robot, ee)
+    return derived.follow_start(apply_overrides(base, overrides, name), loaded), loaded
 
 
 def run(
@@ -162,8 +170,7 @@ def run(
         resources.check_run(name, chosen, max_memory)
         result = spec.run(chosen)
     else:
-        base, loaded = _derived(name, robot, ee)
-        chosen = apply_overrides(base, overrides, name)
+        chosen, loaded = _derived_run(name, robot, ee, overrides)
         resources.check_run(name, chosen, max_memory)
         family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
         runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm

@@ -86,6 +86,12 @@ class RunConfig(SimulationSettings):
         """The five settings as keyword arguments of :func:`ppp_pin.sim.simulate`."""
         return dataclasses.asdict(self.simulation_settings())
 
+    def refused_overrides(self) -> dict[str, str]:
+        """The fields an override may not set on this configuration, each with why and what
+        to set instead (:func:`apply_overrides` refuses them): a field the run does not use
+        here, or one derived from others. None on the report's set-ups."""
+        return {}
+
 
 @dataclass(frozen=True)
 class OnRobot:
@@ -109,6 +115,21 @@ class OnRobot:
         """The robot's nv: the size of the derived start (an override of ``q_start`` is
         checked against the robot when the run starts, :func:`start_of`)."""
         return len(self.setup.get("q_start", self.q_start))
+
+    def refused_overrides(self) -> dict[str, str]:
+        """The robot, its frame and the derivation's record are not settable (they are what
+        the set-up was derived from); plus those of the family (:meth:`RunConfig.
+        refused_overrides`)."""
+        refused = dict(super().refused_overrides())  # type: ignore[misc]
+        refused.update(
+            robot="the robot is chosen with --robot ROBOT (experiments.run(name, robot=...))",
+            ee="the end-effector frame is chosen with --ee FRAME (experiments.run(name, ee=...))",
+            setup=(
+                "it is the record of the derivation, written to NAME.json; set the fields it "
+                "derived instead (q_start, the set points, the gains, ...)"
+            ),
+        )
+        return refused
 
 
 def is_derived(config: RunConfig) -> bool:
@@ -412,6 +433,12 @@ def apply_overrides(
     if unknown:
         raise ExperimentError(
             f"unknown override(s) {unknown} for experiment {name!r}; valid: {sorted(valid)}"
+        )
+    refusals = config.refused_overrides()
+    refused = sorted(set(overrides) & set(refusals))
+    if refused:
+        raise ExperimentError(
+            "; ".join(f"{key} cannot be set for {name!r}: {refusals[key]}" for key in refused)
         )
     changes = {}
     for key, value in overrides.items():

@@ -220,12 +220,31 @@ class ArmConfig(RunConfig):
             ) from exc
 
     def _check_posture(self) -> None:
-        """The null-space posture q_posture [rad] (or None) and its gains, nv of them."""
+        """The null-space posture q_posture [rad] (or None) and its gains, nv of them; a
+        posture only on a redundant arm (nv > 6), its gains only with a posture."""
         nv = self.nv
         if nv is None:
             return
-        check_vector(self, "q_posture", nv, optional=True)
+        try:
+            check_vector(self, "q_posture", nv, optional=True)
+        except ValueError as exc:
+            raise ValueError(
+                f"{exc} (for arm {self.label!r}, nv = {nv}: give q_posture for that arm, or "
+                "null)"
+            ) from exc
         check_gains(self, "K_null", "D_null", size=nv)
+        q_posture = getattr(self, "q_posture", None)
+        if q_posture is not None and nv <= POSE:
+            raise ValueError(
+                f"q_posture: {self.label!r} has nv = {nv} joints for the pose task's m = {POSE}, "
+                "no null space for a posture; leave q_posture null (and K_null, D_null 0)"
+            )
+        gains = [getattr(self, key, 0.0) for key in ("K_null", "D_null")]
+        if q_posture is None and any(np.any(np.asarray(gain, dtype=float)) for gain in gains):
+            raise ValueError(
+                "K_null and D_null act on the null-space posture only: set q_posture too "
+                "(a redundant arm's posture [rad]), or leave them 0"
+            )
 
     def redundancy(self, kind: type[Redundancy] = Redundancy) -> Redundancy:
         """How the laws invert J_A (μ_0 = ``singular_threshold``) and, where the configuration
@@ -261,6 +280,15 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
         if self.nv is not None:
             self._check_waypoints(self.nv)
             check_gains(self, "Kp", "Kd", size=self.nv)
+
+    def refused_overrides(self) -> dict[str, str]:
+        """The joint-space law inverts no J_A and follows no pose reference."""
+        unused = "the joint-space law inverts no J_A and follows no pose reference"
+        return {
+            **super().refused_overrides(),
+            "singular_threshold": unused,
+            "min_sin_theta": unused,
+        }
 
     def law(self, robot: Robot) -> JointInverseDynamics:
         """§7's law on the arm."""
@@ -335,6 +363,7 @@ class ArmComplianceConfig(ArmPDConfig):
             Kp=self.Kp,
             Kd=self.Kd,
             task="pose",
+            gravity_compensation=self.gravity_compensation,
             null_space=redundancy if redundancy.q_posture is not None else None,
         )
 
@@ -489,6 +518,14 @@ class ArmForceConfig(ArmConfig):
     K_null: float = 20.0
     D_null: float = 5.0
 
+    def refused_overrides(self) -> dict[str, str]:
+        """Force control follows no pose reference (its position loop holds x_F): nothing
+        for ``min_sin_theta`` to check (the parallel law's set point has one)."""
+        return {
+            **super().refused_overrides(),
+            "min_sin_theta": "force control follows no pose reference for it to check",
+        }
+
     def __post_init__(self) -> None:
         super().__post_init__()
         check_plane(self)
@@ -528,6 +565,12 @@ class ArmParallelConfig(ArmForceConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_vector(self, "x_d", POSE, optional=True)
+
+    def refused_overrides(self) -> dict[str, str]:
+        """The parallel law's pose set point is checked against ``min_sin_theta``."""
+        refused = super().refused_overrides()
+        refused.pop("min_sin_theta")
+        return refused
 
 # --- helpers ---------------------------------------------------------------------------------
 

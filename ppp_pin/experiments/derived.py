@@ -123,6 +123,7 @@ each of these runs' closed loop.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -176,6 +177,7 @@ __all__ = [
     "derive_task",
     "derived_config",
     "families",
+    "follow_start",
 ]
 
 MARGIN = 0.15
@@ -709,6 +711,18 @@ class JointInverseDynamicsOnRobot(OnRobot, JointInverseDynamicsConfig):
 
         check_times(self)
         check_matrix(self, "waypoints", len(self.times), self.nv)
+        object.__setattr__(self, "q_start", tuple(self.waypoints[0]))  # the run starts there
+
+    def refused_overrides(self) -> dict[str, str]:
+        """The report's per-joint way points (``qk1``..) and ``q_start`` (the run starts on
+        the first way point, ``q_start`` is recomputed from it) are not this set-up's."""
+        rows = "waypoints (one row of nv joint values per time; its first row is the start)"
+        return {
+            **super().refused_overrides(),
+            **{key: f"the way points on a derived set-up are {rows}" for key in
+               ("qk1", "qk2", "qk3")},
+            "q_start": f"the run starts on its first way point: set {rows}",
+        }
 
     def reference(self) -> Trajectory:
         return CubicSpline(times=self.times, waypoints=self.waypoints, velocities=self.velocities)
@@ -724,13 +738,33 @@ class AdaptiveOnRobot(OnRobot, AdaptivePPPConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_vector(self, "offset", self.nv)
+        start = np.asarray(self.reference()(0.0)[0], dtype=float)
+        object.__setattr__(self, "q_start", _tuple(start))  # the run starts on its reference
+
+    def refused_overrides(self) -> dict[str, str]:
+        return {
+            **super().refused_overrides(),
+            "q_start": "the run starts on its reference, q_d(0) = offset: set offset",
+        }
 
     def reference(self) -> Trajectory:
         return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
 
 
+class _StartsAtQStart:
+    """A derived position-task family: it starts at q_start, and x_0 = FK(q_start) is derived
+    (recomputed from an overridden q_start by :func:`follow_start`), never set."""
+
+    def refused_overrides(self) -> dict[str, str]:
+        return {
+            **super().refused_overrides(),  # type: ignore[misc]
+            "x_0": "a derived set-up starts at q_start and x_0 = FK(q_start) follows it: set "
+            "q_start",
+        }
+
+
 @dataclass(frozen=True)
-class OperationalPDOnRobot(OnRobot, OperationalPDConfig):
+class OperationalPDOnRobot(_StartsAtQStart, OnRobot, OperationalPDConfig):
     """§9 on a 3-DoF robot: from x_0 = FK(q_s) to x_d = FK(q_d) (module docstring)."""
 
 
@@ -740,29 +774,29 @@ class OperationalInverseDynamicsOnRobot(OnRobot, OperationalInverseDynamicsConfi
 
 
 @dataclass(frozen=True)
-class ComplianceOnRobot(OnRobot, ComplianceConfig):
+class ComplianceOnRobot(_StartsAtQStart, OnRobot, ComplianceConfig):
     """§11 on a 3-DoF robot (module docstring for the plane)."""
 
     joint_limits: str = "stop"
 
 
 @dataclass(frozen=True)
-class ImpedanceOnRobot(OnRobot, ImpedanceConfig):
+class ImpedanceOnRobot(_StartsAtQStart, OnRobot, ImpedanceConfig):
     """§12 on a 3-DoF robot (module docstring)."""
 
 
 @dataclass(frozen=True)
-class AdmittanceOnRobot(OnRobot, AdmittanceConfig):
+class AdmittanceOnRobot(_StartsAtQStart, OnRobot, AdmittanceConfig):
     """§13 on a 3-DoF robot (module docstring)."""
 
 
 @dataclass(frozen=True)
-class ForceControlOnRobot(OnRobot, ForceControlConfig):
+class ForceControlOnRobot(_StartsAtQStart, OnRobot, ForceControlConfig):
     """§14 on a 3-DoF robot (module docstring)."""
 
 
 @dataclass(frozen=True)
-class ParallelForcePositionOnRobot(OnRobot, ParallelForcePositionConfig):
+class ParallelForcePositionOnRobot(_StartsAtQStart, OnRobot, ParallelForcePositionConfig):
     """§15 on a 3-DoF robot (module docstring)."""
 
 
@@ -787,6 +821,12 @@ class OnArm(OnRobot):
             object.__setattr__(self, "q0", start)
             object.__setattr__(self, "q_start", start)
         super().__post_init__()  # type: ignore[misc]
+
+    def refused_overrides(self) -> dict[str, str]:
+        return {
+            **super().refused_overrides(),
+            "arm": "the robot of a derived set-up is chosen with --robot ROBOT",
+        }
 
 
 @dataclass(frozen=True)
@@ -1032,6 +1072,18 @@ _VARIANTS: dict[str, dict[str, Any]] = {
 def families() -> tuple[str, ...]:
     """The experiment names that run on any robot (sections 6-15)."""
     return tuple(_CLASSES)
+
+
+def follow_start(config: RunConfig, robot: Robot) -> RunConfig:
+    """``config`` with the values derived from its start recomputed for its ``q_start`` (after
+    overrides): x_0 = FK(q_start) of a position-task family (the rest of the set-up is the
+    derivation's, or the overrides')."""
+    if not isinstance(config, _StartsAtQStart):
+        return config
+    from ppp_pin.experiments._base import start_of
+
+    x_0 = _tuple(RobotState(robot, start_of(config, robot)).position)
+    return config if x_0 == tuple(config.x_0) else dataclasses.replace(config, x_0=x_0)
 
 
 def derived_config(
