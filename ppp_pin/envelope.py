@@ -23,10 +23,12 @@ policy and whether or not the robot has velocity limits:
   an unstable integration (e.g. a contact too stiff for the step), which an end stop or a
   contact could otherwise hide;
 - a **sampled loop the analysis finds unstable at this dt** (ρ(Φ(dt)) > 1,
-  :mod:`ppp_pin.analysis`) while the run chatters between its end stops
-  (:func:`check_sampled_loop`, called by :func:`ppp_pin.experiments.run`): the actuators
-  really supply that energy, and under ``joint_limits="stop"`` the stops keep the state
-  bounded, so the run would look like a result.
+  :mod:`ppp_pin.analysis`) while the run chatters between its end stops and its torques stay
+  within their limits (:func:`check_sampled_loop`, called by
+  :func:`ppp_pin.experiments.run`): the actuators really supply that energy, and under
+  ``joint_limits="stop"`` the stops keep the state bounded, so the run would look like a
+  result. A run whose torque saturates is bounded by its actuators: its chatter is a limit
+  cycle of the saturated loop (a result, with the saturation in its notes), not a divergence.
 
 A joint's **velocity limit** (the URDF's ``velocity``, a card's ``velocity``) is
 **informational**: it is written into the URDF and reported, never enforced, and a run that
@@ -133,8 +135,8 @@ def check_sampled_loop(
 ) -> None:
     """Raise :class:`SimulationError` when the sampled loop is unstable at the run's dt
     (``spectral_radius`` ρ(Φ(dt)) > 1, from :mod:`ppp_pin.analysis`) while the run
-    chatters between its end stops (a joint arrived at its stops at least twice): the
-    stops, not the loop, kept the state bounded.
+    chatters between its end stops (a joint arrived at its stops at least twice) and never
+    saturated: the stops, not the loop or the actuators, kept the state bounded.
 
     Args:
         robot: the simulated robot.
@@ -144,7 +146,7 @@ def check_sampled_loop(
     """
     if spectral_radius is None or not spectral_radius > 1.0:
         return
-    if result.settings.joint_limits != "stop":
+    if result.settings.joint_limits != "stop" or result.saturated:
         return
     counts = arrivals(robot, result)
     chattering = {name: n for name, n in counts.items() if n >= 2}

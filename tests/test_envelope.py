@@ -151,10 +151,11 @@ def test_a_penetration_the_energy_cannot_pay_for_is_a_divergence(ppp):
 def test_the_sampled_loop_verdict_needs_both_instability_and_chatter(short, ppp):
     q = short.q.copy()
     q[10:20, 0] = ppp.q_upper[0]  # one arrival at d1's upper stop
-    once = dataclasses.replace(short, q=q)
+    unsaturated = dataclasses.replace(short, tau_command=np.zeros_like(short.tau_command))
+    once = dataclasses.replace(unsaturated, q=q)
     envelope.check_sampled_loop(ppp, once, 1.5, 0.01)  # unstable, but no chatter
     q[25:30, 0] = ppp.q_lower[0]  # and a second, at its lower stop
-    twice = dataclasses.replace(short, q=q)
+    twice = dataclasses.replace(unsaturated, q=q)
     envelope.check_sampled_loop(ppp, twice, 0.99, 0.01)  # chatter, but a stable loop
     envelope.check_sampled_loop(ppp, twice, None, None)  # not analysed: no evidence
     with pytest.raises(SimulationError, match=r"'d1' 2 times"):
@@ -162,6 +163,10 @@ def test_the_sampled_loop_verdict_needs_both_instability_and_chatter(short, ppp)
     record = dataclasses.replace(twice, settings=dataclasses.replace(
         short.settings, joint_limits="record"))
     envelope.check_sampled_loop(ppp, record, 1.5, 0.01)  # no stops: a runaway shows itself
+    command = twice.tau_command.copy()
+    command[5, 1] = 2.0 * twice.torque_limit[1]
+    saturated = dataclasses.replace(twice, tau_command=command)
+    envelope.check_sampled_loop(ppp, saturated, 1.5, 0.01)  # the actuators bound it
 
 
 def _with_motion(sim, q):
