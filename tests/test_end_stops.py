@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ppp_pin import dynamics
+from ppp_pin import dynamics, experiments
 from ppp_pin.robots import resolve_robot
 from ppp_pin.sim import simulate
 
@@ -264,3 +264,25 @@ def test_held_reaction_agrees_with_mujoco():
     sim = simulate(robot, lambda t, q, dq, h_e: push, q0, duration=0.3, dt=dt)
     np.testing.assert_allclose(sim.stop_reaction[-2], data.qfrc_constraint, atol=2e-3)
     np.testing.assert_allclose(sim.q[-1], data.qpos, atol=2e-3)
+
+
+def test_the_reaction_is_saved_and_drawn_where_a_stop_acted(tmp_path):
+    # The RRP's joint PD driven to a set point on q1's upper stop from 0.3 rad below it: q1
+    # arrives at the stop (the impulse) and rests there; the reaction is in the npz and in the
+    # scope's τ1 panel, on joint 1 only.
+    from ppp_pin.plotting import scope
+
+    rrp = resolve_robot("rrp")
+    middle = _inside(rrp, 0.5).tolist()
+    q_d = [float(rrp.q_upper[0]), *middle[1:]]
+    result = experiments.run("joint_pd_gravity", robot="rrp", q_d=q_d,
+                             q_start=[2.3, *middle[1:]], duration=1.0)
+    reaction = result.sim.stop_reaction
+    assert np.any(reaction[:, 0]) and not np.any(reaction[:, 1:])
+    assert "stop_reaction" in result.npz_arrays()
+    figure = scope(result)
+    labels = [line.get_label() for axis in figure.axes for line in axis.get_lines()]
+    assert "end stop's reaction on joint 1" in labels
+    assert "end stop's reaction on joint 2" not in labels
+    free = experiments.run("joint_pd_gravity", robot="rrp", duration=0.1)
+    assert "stop_reaction" not in free.npz_arrays()  # no stop reached: not written
