@@ -390,7 +390,7 @@ class _Plant:
         pressed = signs * acceleration[joints]
         if pressed.min() >= 0.0:
             return acceleration
-        mu, response, active = unilateral(state.B, joints, signs, pressed)
+        mu, response, active = _unilateral(state.B, joints, signs, pressed)
         acceleration = acceleration + response @ mu
         acceleration[[j for j, on in zip(joints, active) if on]] = 0.0
         self.reaction[joints] += weight * signs * mu
@@ -435,7 +435,7 @@ def _within(values: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool
     return True
 
 
-def unilateral(
+def _unilateral(
     B: np.ndarray, joints: list[int], signs: np.ndarray, pressed: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The stops' reaction μ ≥ 0 on ``joints`` (sign s_i: +1 pushes up, −1 down) for the free
@@ -486,9 +486,7 @@ class _EndStops:
         self.inner = tuple(zip(self.near_lower.tolist(), self.near_upper.tolist()))
         self.columns = np.eye(robot.nv)  # the columns e_i of Eᵀ
 
-    def after_step(
-        self, t: float, q: np.ndarray, dq: np.ndarray, reaction: np.ndarray
-    ) -> None:
+    def after_step(self, t: float, q: np.ndarray, dq: np.ndarray, reaction: np.ndarray) -> None:
         """Put the joints beyond a stop on it, stop the ones moving into one (the impulse / dt
         added to ``reaction``) and set the plant's held joints for the next step."""
         self.monitor.check(t, q, dq)  # the events, from the state before the stops act
@@ -506,7 +504,7 @@ class _EndStops:
         pressed = signs * dq[joints]
         if joints and pressed.min() < 0.0:
             B = stage.update(q, dq, check=False).B
-            mu, response, active = unilateral(B, joints, signs, pressed)
+            mu, response, active = _unilateral(B, joints, signs, pressed)
             dq += response @ mu
             dq[[j for j, on in zip(joints, active) if on]] = 0.0
             reaction[joints] += signs * mu / self.dt
@@ -514,7 +512,6 @@ class _EndStops:
         staying = pressed <= 0.0  # a joint leaving its stop is free
         self.plant.held = touching[staying].tolist()
         self.plant.held_signs = signs[staying]
-
 
 
 class _LimitMonitor:

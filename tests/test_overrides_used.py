@@ -25,10 +25,9 @@ DURATION = 0.05  # s: 50 steps, enough for every gain, reference and plane to sh
 CONTACT = ("stiffness", "normal", "rest_position", "Mt", "Kdt", "Kpt", "Kf")
 #: Keys that matter only together with another (the perturbation also moves the other).
 COMPANIONS = {"x_d_ramp": "x_d"}
-#: Keys not perturbed here, with the test that shows their use.
-ELSEWHERE = {
-    "joint_limits": "acts when a joint reaches its limit: tests/test_end_stops.py, test_sim.py",
-}
+#: Keys whose effect on the arrays needs a joint at its limit (tests/test_end_stops.py,
+#: test_sim.py): here the run's own settings must carry the value.
+SETTINGS_ONLY = ("joint_limits",)
 
 
 def _cases():
@@ -114,7 +113,11 @@ def test_every_key_changes_the_run_or_is_refused(name, robot):
     ignored = []
     for field in describe(name, **kwargs):
         key = field.name
-        if key in ELSEWHERE:
+        if key in SETTINGS_ONLY:
+            value = "record" if json.loads(field.default) != "record" else "error"
+            run = experiments.run(name, **kwargs, **base, **{key: value})
+            if getattr(run.sim.settings, key) != value:
+                ignored.append(f"{key} = {value!r} did not reach the simulator")
             continue
         if key in ("robot", "ee"):  # run()'s own arguments: refused by the command line
             args = ["run", name, "--robot", robot, "--set", f"{key}=x", "--out", "unused"]
