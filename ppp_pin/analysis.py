@@ -1015,6 +1015,12 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
     for k in range(steps):
         delta[k + 1] = step_map @ delta[k]
     t = np.arange(steps + 1) * loop.dt
+    finite = np.isfinite(delta).all(axis=1)
+    if not finite.all():
+        reasons.append(
+            f"the sampled linear response overflows from t = {t[np.argmin(finite)]:.3f} s "
+            "(the loop is unstable as sampled)"
+        )
     error = delta @ C.T
     settle = settling_time(t, error)
     over = overshoot(error)
@@ -1043,8 +1049,11 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
             )
     if loop.environment is not None:
         env = loop.environment
-        x_path = np.array(
-            [RobotState(loop.robot, q).position for q in q_path[:: max(1, steps // 200)]]
+        x_path = np.array(  # the finite part of the response (an unstable one overflows)
+            [
+                RobotState(loop.robot, q).position
+                for q in q_path[finite][:: max(1, steps // 200)]
+            ]
         )
         depth = (x_path - np.asarray(env.rest_position)) @ env.n
         inside = depth > 0.0

@@ -37,3 +37,14 @@ def test_analysis_of_an_unstable_sampled_loop_warns_in_words_not_numpy():
         found = analysis.analyze("joint_pd_gravity", dt=0.1)
     assert found.spectral_radius > 1.0 and not found.valid
     assert any("unstable at dt = 0.1 s" in reason for reason in found.reasons)
+
+
+def test_analysis_of_a_response_that_overflows_reports_it_in_words():
+    # Force control with K_F = 10 m/N: ρ(Φ(1 ms)) > 1, the predicted response overflows to
+    # ∞ / NaN within the run; the analysis stops its contact check at the overflow instead of
+    # failing on a NaN configuration.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        found = analysis.analyze("force_control", Kf=10.0)
+    assert found.spectral_radius > 1.0 and not found.valid
+    assert any("overflows" in reason for reason in found.reasons)
