@@ -192,9 +192,12 @@ def describe(name: str, **robot: Any) -> list[FieldHelp]:
 
     config = experiments.config(name, **robot)
     cls = type(config)
+    refused = config.refused_overrides()
     out = []
     for field in dataclasses.fields(config):
         unit, meaning = _lookup(cls, field.name)
+        if field.name in refused:  # shown for what it is, with why it cannot be set
+            meaning = f"{meaning} (not settable here: {refused[field.name]})"
         out.append(FieldHelp(field.name, _json(getattr(config, field.name)), unit, meaning))
     return out
 
