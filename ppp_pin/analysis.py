@@ -925,7 +925,15 @@ def force_loop_margin(loop: ClosedLoop, X_star: np.ndarray) -> dict[str, float]:
 
 def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
     """Equilibrium, linearisation (analytical and finite differences), modes, the sampled
-    loop and the validity of the linear prediction of ``loop`` (module docstring)."""
+    loop and the validity of the linear prediction of ``loop`` (module docstring).
+
+    numpy's floating-point warnings are silenced: an unstable loop's predicted response
+    overflows to ∞ or NaN, and the analysis says so in words (``valid``, ``notes``)."""
+    with np.errstate(all="ignore"):
+        return _analyze_loop(loop, name)
+
+
+def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
     notes = list(loop.notes)
     q_theory, rule, x_theory = _theory(loop)
     X_theory = np.zeros(loop.n)
@@ -986,6 +994,12 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
         discrete = discrete[np.argsort(-np.abs(discrete))]
         radius = float(np.abs(discrete).max())
         max_dt = max_stable_dt(loop, A)
+        if radius >= 1.0:
+            stable = "" if max_dt is None else f"; max stable dt {max_dt:.4g} s"
+            reasons.append(
+                f"the sampled loop is unstable at dt = {loop.dt:g} s (spectral radius "
+                f"{radius:.4g} >= 1{stable})"
+            )
     else:
         Phi = None
         notes.append(f"integrator {loop.integrator!r}: the discrete map is derived for 'euler'")
@@ -1001,6 +1015,12 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
     for k in range(steps):
         delta[k + 1] = step_map @ delta[k]
     t = np.arange(steps + 1) * loop.dt
+    finite = np.isfinite(delta).all(axis=1)
+    if not finite.all():
+        reasons.append(
+            f"the sampled linear response overflows from t = {t[np.argmin(finite)]:.3f} s "
+            "(the loop is unstable as sampled)"
+        )
     error = delta @ C.T
     settle = settling_time(t, error)
     over = overshoot(error)
@@ -1029,8 +1049,11 @@ def analyze_loop(loop: ClosedLoop, name: str = "loop") -> Analysis:
             )
     if loop.environment is not None:
         env = loop.environment
-        x_path = np.array(
-            [RobotState(loop.robot, q).position for q in q_path[:: max(1, steps // 200)]]
+        x_path = np.array(  # the finite part of the response (an unstable one overflows)
+            [
+                RobotState(loop.robot, q).position
+                for q in q_path[finite][:: max(1, steps // 200)]
+            ]
         )
         depth = (x_path - np.asarray(env.rest_position)) @ env.n
         inside = depth > 0.0

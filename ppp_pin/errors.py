@@ -6,6 +6,8 @@ who do not know this package, and every message names what was given and what is
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class PppPinError(Exception):
     """Base class of every error raised by ppp-pin."""
@@ -65,3 +67,9 @@ class MissingExtraError(PppPinError, ImportError):
 class OutputTargetError(ResultFileError, InvalidArgumentError):
     """An output path that names something other than a regular file (a folder, a symlink, a
     fifo, a device): ppp-pin replaces only regular files, and writes through nothing."""
+
+
+class SingularMatrixError(PppPinError, np.linalg.LinAlgError):
+    """A law met a singular matrix (J_A at a singular configuration, ...): the message names
+    the matrix, q, its smallest singular value and what to change (and, from the simulator,
+    the law and the time)."""
