@@ -165,7 +165,7 @@ def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
     if name in _JOINT_RATES:
         labels = _joint_labels(sim, count)
         units = [f"{unit}{_JOINT_RATES[name]}" for unit in joint_units]
-    elif name in ("tau", "tau_command"):
+    elif name in ("tau", "tau_command", "stop_reaction"):
         labels, units = _joint_labels(sim, count), [_torque_unit(u) for u in joint_units]
     elif name in _TASK_UNITS and count == 3:
         labels, units = list(_AXES), [_TASK_UNITS[name]] * 3
