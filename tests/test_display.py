@@ -268,3 +268,24 @@ def test_ur5_boxes_are_drawn_in_chromium(ur5_view, tmp_path):
         counts = wait_for_vertices(local.page, visuals)
         assert len(counts) == len(visuals) and min(counts) > 0  # a box for every link
         assert local.blocked == [] and local.errors == []
+
+
+def test_to_pandas_tabulates_the_stop_reaction_in_joint_torque_units():
+    # The RRP's first joint (revolute) held on its upper stop by 0.3 N m beyond gravity's
+    # compensation: the reaction -0.3 N m is a column in N m, equal to the simulation's array.
+    pytest.importorskip("pandas")
+    from ppp_pin import dynamics
+    from ppp_pin.robots import resolve_robot
+    from ppp_pin.sim import simulate
+
+    robot = resolve_robot("rrp")
+    q0 = robot.q_lower + 0.3 * (robot.q_upper - robot.q_lower)
+    q0[0] = robot.q_upper[0]
+    push = 0.3 * np.eye(robot.nv)[0]
+    sim = simulate(robot, lambda t, q, dq, h_e: dynamics.gravity(robot, q) + push, q0,
+                   duration=0.05, dt=1e-3)
+    frame = sim.to_pandas()
+    column = f"stop_reaction[{robot.joint_names[0]}] [N m]"
+    assert column in frame.columns
+    np.testing.assert_array_equal(frame[column].to_numpy(), sim.stop_reaction[:, 0])
+    assert frame[column].iloc[0] == pytest.approx(-0.3, abs=1e-9)
