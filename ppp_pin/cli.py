@@ -17,6 +17,9 @@ from pathlib import Path
 from ppp_pin.errors import ExperimentError, PppPinError
 
 DEFAULT_OUT = "ppp-pin-out"
+_DEFAULT_BUDGET = 8.0  # [s], ppp_pin.modelinfo.DEFAULT_SYMBOLIC_BUDGET (not imported: sympy)
+#: Options whose value is a list of numbers that may start with '-' (--q -0.5,0.1).
+_VECTOR_OPTIONS = ("--q", "--dq")
 
 
 class UsageError(Exception):
@@ -48,8 +51,22 @@ def _parser() -> argparse.ArgumentParser:
     model.add_argument(
         "--q",
         metavar="V1,V2,...",
-        help="joint values [m or rad] of the numeric quantities (default: 0 where it is inside "
-        "each joint's range, else the middle of the range)",
+        help="joint values [m or rad] of the numeric quantities, e.g. --q -0.5,0.1,0.2 "
+        "(default: 0 where it is inside each joint's range, else the middle of the range, "
+        "moved off a singularity of the position Jacobian; the output says which)",
+    )
+    model.add_argument(
+        "--dq",
+        metavar="V1,V2,...",
+        help="joint rates [m/s or rad/s] of C dq, tau and C_A xdot (default 0)",
+    )
+    model.add_argument(
+        "--symbolic-budget",
+        metavar="SECONDS",
+        default=None,
+        help="time limit of the symbolic derivation of a robot other than the PPP (default "
+        f"{_DEFAULT_BUDGET:g} s; 'inf': none); the numeric sections are always given, the "
+        "symbolic parts not derived in time are named with the reason",
     )
     commands.add_parser("robots", help="the built-in robots (names for --robot)")
     urdf = commands.add_parser(
@@ -93,7 +110,31 @@ def _parser() -> argparse.ArgumentParser:
     _robot_options(view)
     _analyze_parser(commands)
     _add_sweep_parsers(commands)
+    for command in commands.choices.values():  # --debug before or after the command
+        command.add_argument(
+            "--debug", action="store_true", default=argparse.SUPPRESS,
+            help="show tracebacks on failure",
+        )  # fmt: skip
     return parser
+
+
+def _join_vectors(argv: Sequence[str]) -> list[str]:
+    """``--q -0.5,0.1`` as ``--q=-0.5,0.1``: argparse takes a value that starts with '-' and
+    is not one number for an option, and would say "expected one argument"."""
+    out: list[str] = []
+    tokens = list(argv)
+    index = 0
+    while index < len(tokens):
+        token = tokens[index]
+        following = tokens[index + 1] if index + 1 < len(tokens) else None
+        if (token in _VECTOR_OPTIONS and following is not None and following.startswith("-")
+                and following[1:2] in tuple("0123456789.")):  # fmt: skip
+            out.append(f"{token}={following}")
+            index += 2
+            continue
+        out.append(token)
+        index += 1
+    return out
 
 
 def _analyze_parser(commands: argparse._SubParsersAction) -> None:
@@ -164,7 +205,7 @@ def _is_file(path: str) -> bool:
         return False
 
 
-def _resolve(args: argparse.Namespace):  # -> Robot (imported lazily: nothing heavy at start)
+def _resolve(args: argparse.Namespace, kinematics_only: bool = False):  # -> Robot (lazy import)
     from ppp_pin import robots
     from ppp_pin.errors import FrameNotFoundError
 
@@ -175,20 +216,35 @@ def _resolve(args: argparse.Namespace):  # -> Robot (imported lazily: nothing he
             f"({', '.join(robots.builtin_robots())}) and not a URDF or robot card (.toml) file"
         )
     try:
-        return robots.resolve_robot(spec, ee=args.ee)
+        return robots.resolve_robot(spec, ee=args.ee, kinematics_only=kinematics_only)
     except FrameNotFoundError as exc:
         raise UsageError(str(exc)) from exc
 
 
-def _parse_q(text: str | None) -> list[float] | None:
+def _parse_q(text: str | None, option: str = "--q") -> list[float] | None:
     if text is None:
         return None
     try:
         return [float(value) for value in text.split(",")]
     except ValueError as exc:
         raise UsageError(
-            f"--q takes comma-separated numbers, e.g. --q 0.1,0,0.2; got {text!r}"
+            f"{option} takes comma-separated numbers, e.g. {option} -0.1,0,0.2; got {text!r}"
         ) from exc
+
+
+def _parse_budget(text: str | None) -> float | None:
+    """``--symbolic-budget``: seconds > 0, or 'inf' for no limit."""
+    if text is None:
+        return _DEFAULT_BUDGET
+    try:
+        seconds = float(text)
+    except ValueError:
+        seconds = float("nan")
+    if seconds == float("inf"):
+        return None
+    if not seconds > 0 or seconds != seconds:
+        raise UsageError(f"--symbolic-budget takes seconds > 0 or 'inf', got {text!r}")
+    return seconds
 
 
 def _version() -> str:
@@ -304,16 +360,16 @@ def _cmd_model(args: argparse.Namespace) -> int:
     from ppp_pin import modelinfo, robots
     from ppp_pin.errors import DimensionError, NonFiniteError
 
-    q = _parse_q(args.q)
-    if args.robot is None and args.ee is None and q is None:
-        sections = modelinfo.model_sections()
-    else:
-        robot = _resolve(args)
-        card = robots.robot_card(args.robot)
-        try:
-            sections = modelinfo.model_sections(robot, q=q, card=card)
-        except (DimensionError, NonFiniteError) as exc:
-            raise UsageError(f"--q: {exc}") from exc
+    q, dq = _parse_q(args.q), _parse_q(args.dq, "--dq")
+    budget = _parse_budget(args.symbolic_budget)
+    robot = _resolve(args, kinematics_only=True)  # a URDF without masses: its kinematics
+    card = robots.robot_card(args.robot)
+    try:
+        sections = modelinfo.model_sections(
+            robot, q=q, dq=dq, card=card, symbolic_budget=budget
+        )
+    except (DimensionError, NonFiniteError) as exc:
+        raise UsageError(f"--q/--dq: {exc}") from exc
     print(json.dumps(sections, indent=2) if args.json else modelinfo.render_text(sections))
     return 0
 
@@ -526,7 +582,7 @@ def _say(message: str) -> None:
 
 def _dispatch(argv: Sequence[str] | None) -> int:
     parser = _parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_vectors(sys.argv[1:] if argv is None else argv))
     try:
         if args.command == "list":
             return _cmd_list(args)

@@ -19,9 +19,15 @@ import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
 from ppp_pin.cards import Card
+from ppp_pin.errors import URDFError
 from ppp_pin.robot import Robot, configuration, load_robot
 
-__all__ = ["default_q", "model_sections", "render_text"]
+__all__ = ["DEFAULT_SYMBOLIC_BUDGET", "default_configuration", "default_q", "model_sections",
+           "render_text"]  # fmt: skip
+
+#: Default wall-clock limit [s] of the symbolic derivation of ``ppp-pin model`` (and of the
+#: report page's model sections) for a robot other than the report's PPP.
+DEFAULT_SYMBOLIC_BUDGET = 8.0
 
 
 def default_q(robot: Robot) -> np.ndarray:
@@ -37,6 +43,50 @@ def default_q(robot: Robot) -> np.ndarray:
             if np.isfinite(low) and np.isfinite(high) and not low < 0.0 < high:
                 values[joint.idx_v + k] = (low + high) / 2.0
     return values
+
+
+#: Rank tolerance of the position Jacobian (as :func:`_operational_numbers` uses it).
+_RANK_TOL = 1e-9
+
+
+def _position_rank(robot: Robot, q: np.ndarray) -> tuple[int, float]:
+    """Rank and smallest singular value of the position Jacobian J_P(q) (3, nv)."""
+    J = kinematics.geometric_jacobian(robot, configuration(robot, q))[:3]
+    sigma = np.linalg.svd(J, compute_uv=False)
+    return int(np.sum(sigma > _RANK_TOL)), float(sigma[-1])
+
+
+def default_configuration(robot: Robot) -> tuple[np.ndarray, str]:
+    """Where ``ppp-pin model`` evaluates the numbers, and why there, ((nv,), text).
+
+    :func:`default_q` if the position Jacobian has full rank min(3, nv) there (so that B_A
+    exists when nv = 3); else the first of default_q + k δ, k = 1 ... 8, with full rank, where
+    δ is 0.3 rad on a revolute joint and a tenth of the range (0.05 m without one) on a
+    prismatic joint, kept inside the range.
+    """
+    base = default_q(robot)
+    full = min(3, robot.nv)
+    rank, sigma = _position_rank(robot, base)
+    if rank == full:
+        return base, "default: 0 where 0 is inside a joint's range, else its middle"
+    lower, upper = _limits(robot)
+    revolute = np.array([np.linalg.norm(row[3:]) > 0.5 for row in
+                         kinematics.geometric_jacobian(robot, configuration(robot, base)).T])
+    span = np.where(np.isfinite(upper - lower), upper - lower, np.inf)
+    step = np.where(revolute, 0.3, np.where(np.isfinite(span), span / 10.0, 0.05))
+    margin = np.where(np.isfinite(span), span / 100.0, 0.0)
+    for k in range(1, 9):
+        candidate = np.clip(base + k * step, lower + margin, upper - margin)
+        if _position_rank(robot, candidate)[0] == full:
+            return candidate, (
+                f"default {_q_text(base)} is singular (position Jacobian rank {rank} < {full}, "
+                f"sigma_min = {sigma:.3g}): moved every joint by {k} x (0.3 rad, or a tenth of "
+                "a prismatic joint's range) to the first configuration of full rank"
+            )
+    return base, (
+        f"default: 0 where 0 is inside a joint's range, else its middle (singular there: "
+        f"position Jacobian rank {rank} < {full}, and no nearby configuration has full rank)"
+    )
 
 
 def _q_text(q: Any) -> str:
@@ -114,7 +164,12 @@ def _tau_text(
 
 
 def model_sections(
-    robot: Robot | None = None, *, q: Any = None, card: Card | None = None
+    robot: Robot | None = None,
+    *,
+    q: Any = None,
+    card: Card | None = None,
+    dq: Any = None,
+    symbolic_budget: float | None = DEFAULT_SYMBOLIC_BUDGET,
 ) -> dict[str, Any]:
     """Every result of report sections 1-5 as JSON-serialisable data, for any serial robot.
 
@@ -123,8 +178,14 @@ def model_sections(
             with other inertial data (the report's derivation from Table 1); or any serial
             robot (:func:`ppp_pin.robots.resolve_robot`), derived from its URDF chain.
         q: joint values [m or rad] (nv,) at which every numeric quantity is evaluated
-            (default :func:`default_q`: 0 where 0 is inside a joint's range, else the middle);
-            the keys keep their report names (``at_q0``...), top-level ``q`` says where.
+            (default :func:`default_configuration`: 0 where 0 is inside a joint's range, else
+            the middle, moved off a singularity of the position Jacobian); the keys keep their
+            report names (``at_q0``...), top-level ``q`` says where (``q_choice`` why).
+        dq: joint rates [m/s or rad/s] (nv,) of C q̇, τ and C_A ẋ (default 0); top-level
+            ``dq``.
+        symbolic_budget: wall-clock limit [s] of the symbolic derivation of a robot other than
+            the report's PPP (None: no limit); the parts not derived in time are strings
+            saying so, and ``robot["symbolic_skipped"]`` names them.
         card: the robot card the robot came from: its DH table is section 1.2 (otherwise
             the URDF's joint table is).
 
@@ -139,17 +200,20 @@ def model_sections(
         string saying why it is skipped.
 
     Raises:
-        DimensionError, NonFiniteError: ``q`` is not nv finite numbers.
+        DimensionError, NonFiniteError: ``q`` or ``dq`` is not nv finite numbers.
     """
     robot = load_robot() if robot is None else robot
-    values = default_q(robot) if q is None else _validate.vector("q", q, robot.nv)
+    if q is None:
+        values, choice = default_configuration(robot)
+    else:
+        values, choice = _validate.vector("q", q, robot.nv), "given"
+    rates = np.zeros(robot.nv) if dq is None else _validate.vector("dq", dq, robot.nv)
     if not _is_report_ppp(robot):
-        return _any_robot_sections(robot, values, card)
+        return _any_robot_sections(robot, values, card, rates, choice, symbolic_budget)
     from ppp_pin import symbolic
 
     model = symbolic.derive(robot.urdf)
     q0 = values
-    zero = np.zeros(robot.nv)
 
     table = kinematics.dh_table()
     dh_rows = [
@@ -185,8 +249,8 @@ def model_sections(
             "rebuild_error": float(rebuild_error),
         }
 
-    rne = dynamics.rne_model(robot, q0, zero)
-    operational = dynamics.operational_space(robot, q0, zero)
+    rne = dynamics.rne_model(robot, q0, rates)
+    operational = dynamics.operational_space(robot, q0, rates)
     gravity = np.array(robot.model.gravity.linear, dtype=float)
 
     return {
@@ -198,6 +262,8 @@ def model_sections(
             "gravity": _numeric(gravity),
         },
         "q": _numeric(q0),
+        "q_choice": choice,
+        "dq": _numeric(rates),
         "dh_table": {
             "section": "1.2",
             "convention": "standard DH, A = Rz(theta) Tz(d) Tx(a) Rx(alpha); angles rad, m",
@@ -258,7 +324,8 @@ def model_sections(
         },
         "rne": {
             "section": "4.2",
-            "source": f"Pinocchio RNEA at q = {_q_text(q0)}: g = tau(q,0,0), "
+            "source": f"Pinocchio RNEA at q = {_q_text(q0)}"
+            + (f", dq = {_q_text(rates)}" if rates.any() else "") + ": g = tau(q,0,0), "
             "C dq = tau(q,dq,0) - g, "
             "B e_i = tau(q,0,e_i) - g",
             "B": _numeric(rne.B),
@@ -526,20 +593,22 @@ def _body_frame(robot: Robot, joint_id: int) -> str | None:
     return next((name for name in bodies if name in massive), bodies[0] if bodies else None)
 
 
-def _operational_numbers(robot: Robot, q: np.ndarray) -> tuple[Any, str | None]:
-    """B_A, C_A ẋ, g_A at q (q̇ = 0), or a reason where the position task has no model."""
-    zero = np.zeros(robot.nv)
+def _operational_numbers(
+    robot: Robot, q: np.ndarray, dq: np.ndarray
+) -> tuple[Any, str | None]:
+    """B_A, C_A ẋ, g_A at (q, q̇), or the reason the position task has no model there."""
     J = kinematics.geometric_jacobian(robot, q)[:3]
-    rank = int(np.linalg.matrix_rank(J, tol=1e-9))
+    sigma = np.linalg.svd(J, compute_uv=False)
+    rank = int(np.sum(sigma > _RANK_TOL))
     if rank < 3:
         where = "a singular configuration: give another --q" if robot.nv >= 3 else (
             f"the robot has {robot.nv} joint(s) for a 3-coordinate task"
         )
         return None, (
             f"B_A = (J_A B^-1 J_A^T)^-1 does not exist: the position Jacobian has rank "
-            f"{rank} < 3 at this q ({where})"
+            f"{rank} < 3 at this q, sigma_min = {sigma[-1]:.3g} ({where})"
         )
-    operational = dynamics.operational_space(robot, q, zero)
+    operational = dynamics.operational_space(robot, q, dq)
     numbers = {
         "B_A": _numeric(operational.B_A),
         "C_A_xdot": _numeric(operational.C_A_xdot),
@@ -548,23 +617,83 @@ def _operational_numbers(robot: Robot, q: np.ndarray) -> tuple[Any, str | None]:
     return numbers, None
 
 
-def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> dict[str, Any]:
+def dynamics_reason(robot: Robot) -> str | None:
+    """Why the dynamics of ``robot`` (loaded with ``kinematics_only=True``) are undefined, as
+    :func:`ppp_pin.robot.load_robot` says it (a moving joint that moves no mass), or None."""
+    from ppp_pin.robot import check_dynamics
+
+    try:
+        check_dynamics(robot)
+    except URDFError as exc:
+        return f"not given: {exc}"
+    return None
+
+
+def _inertias(robot: Robot) -> list[dict[str, Any]]:
+    """Each body's mass [kg], centre of mass [m] and inertia about it [kg m²], in its link
+    frame (a card's DH frame Σ_i): what the URDF (or the card) gives, read back from the model.
+    """
+    import pinocchio as pin
+
+    bodies = []
+    for j in range(1, robot.model.njoints):
+        body = robot.model.inertias[j]
+        if body.mass <= 0.0:
+            continue
+        name = _body_frame(robot, j)
+        placement = pin.SE3.Identity() if name is None else robot.model.frames[
+            robot.model.getFrameId(name)].placement  # fmt: skip
+        R, p = placement.rotation, placement.translation
+        bodies.append({
+            "link": name or robot.model.names[j],
+            "mass": _number(body.mass),
+            "com": _numeric(R.T @ (body.lever - p)),
+            "inertia": _numeric(R.T @ body.inertia @ R),
+            "frame": f"link frame {name}" if name else f"joint frame {robot.model.names[j]}",
+        })  # fmt: skip
+    return bodies
+
+
+def _any_robot_sections(
+    robot: Robot,
+    values: np.ndarray,
+    card: Card | None,
+    rates: np.ndarray,
+    choice: str,
+    budget: float | None,
+) -> dict[str, Any]:
     """:func:`model_sections` of a robot other than the report's PPP."""
     from ppp_pin import ik, symbolic
 
     q = configuration(robot, values)
-    zero = np.zeros(robot.nv)
     frames = _frame_keys(robot, card)
-    skip = symbolic.symbolic_skip_reason(robot.model)
-    chain = None if skip else symbolic.derive_chain(robot, frames)
+    skip = unsupported = symbolic.symbolic_skip_reason(robot.model)
+    no_dynamics = dynamics_reason(robot)
+    chain = None
+    if not skip:
+        try:
+            chain = symbolic.derive_chain(robot, frames, budget=budget)
+        except URDFError as exc:  # not even the kinematics within the budget
+            skip = str(exc)
 
-    def sym(get: Any) -> Any:
+    def sym(field: str, dynamic: bool = True) -> Any:
+        """A symbolic field as data, or the reason it is missing."""
+        if dynamic and no_dynamics:
+            return no_dynamics
         if chain is None:
             return skip
-        value = get(chain)
-        return skip_note if value is None else _symbolic(value)
+        value = getattr(chain, field)
+        if value is None:
+            return chain.missing(field) or chain.notes[-1]
+        if isinstance(value, tuple):
+            return [_symbolic(item) for item in value]
+        if field in ("T", "U"):
+            return symbolic.to_text(value, unicode=False)
+        return _symbolic(value)
 
-    skip_note = chain.notes[-1] if chain is not None and chain.B_A is None else None
+    def numeric(value: Any) -> Any:
+        return no_dynamics if no_dynamics else value
+
     T_base_ee = kinematics.forward(robot, q)
     R_E = T_base_ee[:3, :3]
     branches = {}
@@ -587,18 +716,13 @@ def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> 
         analytical = _numeric(kinematics.analytical_jacobian(robot, q))
     except ValueError as exc:
         analytical = f"not defined at this q: {exc}"
-    rne = dynamics.rne_model(robot, q, zero)
-    operational, operational_reason = _operational_numbers(robot, q)
-    masses = [
-        _number(robot.model.inertias[j].mass)
-        for j in range(1, robot.model.njoints)
-        if robot.model.inertias[j].mass > 0
-    ]
-    body_names = [
-        _body_frame(robot, j) or robot.model.names[j]
-        for j in range(1, robot.model.njoints)
-        if robot.model.inertias[j].mass > 0
-    ]
+    if no_dynamics:
+        rne = operational = None
+        operational_reason = no_dynamics
+    else:
+        rne = dynamics.rne_model(robot, q, rates)
+        operational, operational_reason = _operational_numbers(robot, q, rates)
+    inertias = _inertias(robot)
     if card is not None:
         dh = {
             "section": "1.2",
@@ -620,6 +744,20 @@ def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> 
                _number(high) if np.isfinite(high) else None]
         for name, low, high in zip(robot.joint_names, *_limits(robot))
     }  # fmt: skip
+    if chain is not None:
+        skipped = dict(chain.skipped)
+    else:
+        skipped = {stage: str(skip) for stage in symbolic.CHAIN_STAGES}
+    if unsupported:
+        symbolic_line = unsupported
+    else:
+        symbolic_line = "derived with sympy from the URDF chain" + (
+            f" within {budget:g} s" if budget is not None else ""
+        )
+        if skipped:
+            parts = "; ".join(f"{symbolic.STAGE_TITLES[stage]}" for stage in skipped)
+            symbolic_line += f"; not derived: {parts} ({next(iter(skipped.values()))}; "
+            symbolic_line += "raise --symbolic-budget to derive them)"
     return {
         "robot": {
             "name": robot.name,
@@ -628,12 +766,17 @@ def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> 
             "joints": robot.joint_names,
             "gravity": _numeric(robot.model.gravity.linear),
             "card": None if card is None or card.source is None else str(card.source),
-            "symbolic": skip or "derived with sympy from the URDF chain",
+            "symbolic": symbolic_line,
+            "symbolic_budget": budget,
+            "symbolic_skipped": skipped,
+            "dynamics": no_dynamics or "given (every moving joint moves mass)",
             "effort_limits": [
                 None if not np.isfinite(e) else _number(e) for e in robot.effort_limit
             ],
         },
         "q": _numeric(values),
+        "q_choice": choice,
+        "dq": _numeric(rates),
         "dh_table": dh,
         "direct_kinematics": {
             "section": "1.3",
@@ -666,57 +809,59 @@ def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> 
         "differential_kinematics": {
             "section": "1.5",
             "euler_angles": "ZYZ",
-            "position_jacobian": sym(lambda m: m.J_A),
+            "position_jacobian": sym("J_A", dynamic=False),
             "geometric_jacobian_at_q0": _numeric(kinematics.geometric_jacobian(robot, q)),
             "analytical_jacobian_at_q0": analytical,
         },
         "kinetic_energy": {
             "section": "2.1",
-            "links": body_names,
-            "masses": masses,
-            "com_positions": skip if chain is None else [_symbolic(p) for p in chain.com_positions],
-            "partial_jacobians": skip if chain is None else [_symbolic(J) for J in chain.J_P],
-            "angular_jacobians": skip if chain is None else [_symbolic(J) for J in chain.J_O],
-            "B_rotational": sym(lambda m: m.B_rotational),
-            "B": sym(lambda m: m.B),
-            "T": skip if chain is None else symbolic.to_text(chain.T, unicode=False),
-            "T_at_q0": "T = 1/2 dq^T B(q) dq: B at q in section 4.2",
+            "links": [body["link"] for body in inertias],
+            "masses": [body["mass"] for body in inertias],
+            "inertias": inertias,
+            "com_positions": sym("com_positions"),
+            "partial_jacobians": sym("J_P"),
+            "angular_jacobians": sym("J_O"),
+            "B_rotational": sym("B_rotational"),
+            "B": sym("B"),
+            "T": sym("T"),
+            "T_at_q0": numeric("T = 1/2 dq^T B(q) dq: B at q in section 4.2"),
         },
         "potential_energy": {
             "section": "2.2",
             "g0": _numeric(robot.model.gravity.linear),
-            "U": skip if chain is None else symbolic.to_text(chain.U, unicode=False),
-            "U_at_q0": _number(dynamics.potential_energy(robot, q)),
+            "U": sym("U"),
+            "U_at_q0": numeric(_number(dynamics.potential_energy(robot, q))),
         },
         "lagrangian": {
             "section": "3.2",
-            "B": sym(lambda m: m.B),
-            "C": sym(lambda m: m.C),
-            "g": sym(lambda m: m.g),
-            "tau": sym(lambda m: m.tau),
-            "christoffel_nonzero": None if chain is None else sum(
+            "B": sym("B"),
+            "C": sym("C"),
+            "g": sym("g"),
+            "tau": sym("tau"),
+            "christoffel_nonzero": None if chain is None or chain.christoffel is None
+            or no_dynamics else sum(
                 1 for c in np.array(chain.christoffel.tolist(), dtype=object).flat if c != 0
             ),
         },
         "rne": {
             "section": "4.2",
-            "source": "Pinocchio RNEA at q (top-level 'q'), dq = 0: g = tau(q,0,0), "
-            "C dq = tau(q,dq,0) - g, B e_i = tau(q,0,e_i) - g",
-            "B": _numeric(rne.B),
-            "C_dq": _numeric(rne.C_dq),
-            "g": _numeric(rne.g),
-            "tau": _tau_text(rne.B, rne.C_dq, rne.g, robot.joint_names),
+            "source": "Pinocchio RNEA at q (top-level 'q') and dq (top-level 'dq'): "
+            "g = tau(q,0,0), C dq = tau(q,dq,0) - g, B e_i = tau(q,0,e_i) - g",
+            "B": numeric(rne and _numeric(rne.B)),
+            "C_dq": numeric(rne and _numeric(rne.C_dq)),
+            "g": numeric(rne and _numeric(rne.g)),
+            "tau": numeric(rne and _tau_text(rne.B, rne.C_dq, rne.g, robot.joint_names)),
         },
         "operational_space": {
             "section": "5.2",
             "task": "position x = (x1, x2, x3) of the end effector, base frame",
-            "J_A": sym(lambda m: m.J_A),
-            "B_A": sym(lambda m: m.B_A),
-            "C_A_xdot": sym(lambda m: m.C_A_xdot),
-            "g_A": sym(lambda m: m.g_A),
-            "u": sym(lambda m: m.u),
+            "J_A": sym("J_A", dynamic=False),
+            "B_A": sym("B_A"),
+            "C_A_xdot": sym("C_A_xdot"),
+            "g_A": sym("g_A"),
+            "u": sym("u"),
             "pinocchio_at_q0": operational if operational is not None else operational_reason,
-            "note": "symbolic B_A, C_A xdot, g_A in q (x = p_E(q)); numbers at q, dq = 0",
+            "note": "symbolic B_A, C_A xdot, g_A in q (x = p_E(q)); numbers at q and dq",
         },
     }
 
@@ -741,9 +886,13 @@ def _block(label: str, value: Any) -> list[str]:
     return _matrix_lines(label, value)
 
 
+#: How the text of a part that is not given starts (the rest says why).
+_NOTES = ("skipped", "not given", "failed", "stopped", "symbolic operational space skipped")
+
+
 def _expression(value: str) -> str:
     """An expression as the report prints it, or the note of a skipped derivation as is."""
-    return value if value.startswith("skipped") else _cell(value)
+    return value if value.startswith(_NOTES) else _cell(value)
 
 
 def _bound(value: float | None, infinite: str) -> str:
@@ -758,7 +907,9 @@ def _render_any(sections: dict[str, Any]) -> str:
         f"Model of {robot['name']!r} (report sections 1-5)",
         f"URDF {robot['urdf']}" + (f", card {robot['card']}" if robot["card"] else ""),
         f"end effector {robot['ee_frame']!r}, gravity g0 = {robot['gravity']} m/s^2",
-        f"numbers at q: {q_text} (dq = 0)",
+        f"numbers at q: {q_text} ({sections['q_choice']}), "
+        + "dq = " + ", ".join(f"{v:g}" for v in sections["dq"]),
+        f"dynamics: {robot['dynamics']}",
         f"symbolic: {robot['symbolic']}",
     ]
     dh = sections["dh_table"]
@@ -819,15 +970,23 @@ def _render_any(sections: dict[str, Any]) -> str:
     lines += _heading("2.1", "Kinetic energy")
     lines.append(
         "  masses [kg]: "
-        + ", ".join(f"{link} {m:g}" for link, m in zip(kinetic["links"], kinetic["masses"]))
-    )
+        + (", ".join(f"{link} {m:g}" for link, m in zip(kinetic["links"], kinetic["masses"]))
+           or "none")
+    )  # fmt: skip
+    for body in kinetic["inertias"]:
+        com = ", ".join(_cell(v) for v in body["com"])
+        lines.append(f"  {body['link']}: m = {body['mass']:g} kg, centre of mass ({com}) m, "
+                     f"inertia about it [kg m^2] in the {body['frame']}:")  # fmt: skip
+        lines += _matrix_lines("I", body["inertia"])
     lines += _block("B", kinetic["B"])
     lines.append(f"  T = {_expression(kinetic['T'])}")
 
     potential = sections["potential_energy"]
     lines += _heading("2.2", "Potential energy")
     lines.append(f"  g0 = {potential['g0']} m/s^2")
-    lines.append(f"  U = {_expression(potential['U'])}   (at q: {potential['U_at_q0']:g} J)")
+    at_q = potential["U_at_q0"]
+    at_q = f"   (at q: {at_q:g} J)" if isinstance(at_q, float) else ""
+    lines.append(f"  U = {_expression(potential['U'])}{at_q}")
 
     lagrangian = sections["lagrangian"]
     lines += _heading("3.2", "Lagrangian formulation")
@@ -836,7 +995,7 @@ def _render_any(sections: dict[str, Any]) -> str:
     lines.pop()
 
     rne = sections["rne"]
-    lines += _heading("4.2", "RNE formulation (Pinocchio RNEA) at q")
+    lines += _heading("4.2", "RNE formulation (Pinocchio RNEA) at q, dq")
     for key, label in (("B", "B"), ("C_dq", "C dq"), ("g", "g"), ("tau", "tau")):
         lines += [*_block(label, rne[key]), ""]
     lines.pop()
@@ -850,5 +1009,6 @@ def _render_any(sections: dict[str, Any]) -> str:
     if isinstance(numbers, str):
         lines.append(f"  at q: {numbers}")
     else:
-        lines += [*_block("B_A(q)", numbers["B_A"]), "", *_block("g_A(q)", numbers["g_A"])]
+        lines += [*_block("B_A(q)", numbers["B_A"]), "", *_block("g_A(q)", numbers["g_A"]),
+                  "", *_block("C_A xdot(q, dq)", numbers["C_A_xdot"])]
     return "\n".join(lines)

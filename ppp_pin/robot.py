@@ -27,6 +27,7 @@ __all__ = [
     "Robot",
     "RobotCache",
     "angles_from_q",
+    "check_dynamics",
     "configuration",
     "data_dir",
     "effort_limit_notes",
@@ -453,10 +454,11 @@ def _with_default_limits(path: Path) -> str | None:
     return ET.tostring(tree.getroot(), encoding="unicode") if changed else None
 
 
-def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
+def _check_mechanics(path: Path, locked: Sequence[str], masses: bool = True) -> None:
     """What the dynamics need beyond a well-formed file: a fixed base, one serial chain of
     moving joints (fixed branches such as sensor frames are fine), at least one moving joint,
-    mass on everything a joint moves and physical inertias. ``locked`` joints count as fixed."""
+    mass on everything a joint moves (unless ``masses`` is False: kinematics only) and
+    physical inertias. ``locked`` joints count as fixed."""
     root = ET.parse(path).getroot()
     links = {str(link.get("name")): link for link in root.findall("link")}
     children: dict[str, list[ET.Element]] = {}
@@ -505,7 +507,7 @@ def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
     for link in links.values():
         if link.find("inertial") is not None:
             _check_inertia(link, path)
-    for joint in moving_joints:
+    for joint in moving_joints if masses else []:
         moved = subtree(child(joint))
         if sum(_link_mass(links[name]) for name in moved) <= 0.0:
             raise URDFError(
@@ -513,6 +515,12 @@ def _check_mechanics(path: Path, locked: Sequence[str]) -> None:
                 f"mass, so its dynamics are undefined (B(q) is singular); add an <inertial> with "
                 f"<mass value='...'/> > 0 and an <inertia> to link {child(joint)!r}"
             )
+
+
+def check_dynamics(robot: Robot) -> None:
+    """Raise the :class:`URDFError` :func:`load_robot` raises for a robot whose dynamics are
+    undefined (a moving joint that moves no mass: add an ``<inertial>``), else nothing."""
+    _check_mechanics(robot.urdf, robot.locked_joints)
 
 
 def _lock_joints(
@@ -583,9 +591,12 @@ class RobotCache:
         """Forget every built robot."""
         self._entries.clear()
 
-    def built(self, path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
+    def built(
+        self, path: Path, dirs: list[str], locked: tuple[str, ...], masses: bool = True
+    ) -> _Built:
         """The build of the URDF at ``path``: the kept one if the file's text and meshes are
-        unchanged, else a new checked build (kept)."""
+        unchanged, else a new checked build (kept); ``masses`` as :func:`load_robot`'s
+        ``not kinematics_only``."""
         try:
             text = path.read_bytes()
         except OSError as exc:
@@ -595,11 +606,12 @@ class RobotCache:
             hashlib.sha256(text).hexdigest(),
             tuple(str(Path(d).resolve()) for d in dirs),
             locked,
+            masses,
         )
         entries = self._entries
         built = entries.get(key)
         if built is None or not built.current():
-            built = _build(path, dirs, locked)
+            built = _build(path, dirs, locked, masses)
             entries[key] = built
             while len(entries) > self.size:
                 entries.popitem(last=False)
@@ -612,7 +624,7 @@ class RobotCache:
 ROBOT_CACHE = RobotCache()
 
 
-def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
+def _build(path: Path, dirs: list[str], locked: tuple[str, ...], masses: bool = True) -> _Built:
     """The checked URDF's model and visual and collision geometry, ``locked`` joints fixed."""
     _check_urdf_file(path)
     patched = _with_default_limits(path)
@@ -636,7 +648,7 @@ def _build(path: Path, dirs: list[str], locked: tuple[str, ...]) -> _Built:
         ) from exc
     if locked:
         model, (visual, collision) = _lock_joints(model, [visual, collision], locked, path)
-    _check_mechanics(path, locked)
+    _check_mechanics(path, locked, masses)
     meshes = sorted(
         {
             os.path.abspath(obj.meshPath)
@@ -691,6 +703,8 @@ def load_robot(
     package_dirs: Sequence[str | Path] | None = None,
     locked_joints: Sequence[str] | None = None,
     cache: RobotCache | None = ROBOT_CACHE,
+    *,
+    kinematics_only: bool = False,
 ) -> Robot:
     """Load a URDF robot with a fixed base.
 
@@ -704,6 +718,9 @@ def load_robot(
             reduced model (``pin.buildReducedModel``, geometry included), whose bodies keep
             their inertias rigidly attached.
         cache: where checked, built robots are kept (:class:`RobotCache`); None builds anew.
+        kinematics_only: accept links without mass (a student's first URDF): the kinematics
+            are defined, the dynamics not (:func:`check_dynamics` says why); ``ppp-pin model``
+            loads so, every simulation loads with masses required.
 
     Raises:
         URDFError: the file is missing or malformed, or a locked joint is not one of its
@@ -736,7 +753,12 @@ def load_robot(
         found = False
     if not found:
         raise URDFError(f"URDF file not found: {path}")
-    built = _build(path, dirs, locked) if cache is None else cache.built(path, dirs, locked)
+    masses = not kinematics_only
+    built = (
+        _build(path, dirs, locked, masses)
+        if cache is None
+        else cache.built(path, dirs, locked, masses)
+    )
     # Copies: every robot owns its model and geometry (the cache keeps the originals).
     model, visual, collision = pin.Model(built.model), built.visual.copy(), built.collision.copy()
     if not model.existFrame(ee_frame):

@@ -9,7 +9,8 @@ the reference derivation, ``computed`` ppp-pin's), status ``"pass"`` or ``"fail"
 Model quantities, at ``STATES`` = 5 seeded configurations inside the joint box:
 
 - B(q): CRBA against the columns of RNEA (B e_i = RNEA(q, 0, e_i) − g(q)), and against the
-  sympy Lagrangian (:func:`ppp_pin.symbolic.derive_chain`, up to 4 joints);
+  sympy Lagrangian (:func:`ppp_pin.symbolic.derive_chain`, up to 4 joints,
+  within the symbolic time budget of the model sections);
 - g(q): RNEA(q, 0, 0) against the finite-difference gradient of the potential energy, and
   against sympy's ∂U/∂q;
 - C(q, q̇): Pinocchio's Coriolis matrix against RNEA (C q̇ = RNEA(q, q̇, 0) − g without the
@@ -149,7 +150,11 @@ def model_checks(robot: Robot) -> list[Check]:
     reason = symbolic.symbolic_skip_reason(robot.model)
     if reason is not None:
         return checks
-    chain = symbolic.derive_chain(robot, {})
+    from ppp_pin.modelinfo import DEFAULT_SYMBOLIC_BUDGET
+
+    chain = symbolic.derive_chain(robot, {}, budget=DEFAULT_SYMBOLIC_BUDGET)
+    if chain.C is None:  # not derived within the budget (the model section says so)
+        return checks
     symbols = (*chain.q, *chain.dq)
 
     def numeric(expr: Any) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:

@@ -187,7 +187,10 @@ def _with_ee(robot: Robot, ee: str | None) -> Robot:
 
 
 def resolve_robot(
-    spec: str | os.PathLike[str] | Robot | None = None, ee: str | None = None
+    spec: str | os.PathLike[str] | Robot | None = None,
+    ee: str | None = None,
+    *,
+    kinematics_only: bool = False,
 ) -> Robot:
     """The robot ``spec`` names: a built-in name, a robot card (``.toml``) or a URDF path.
 
@@ -196,6 +199,7 @@ def resolve_robot(
             a path to a ``.toml`` robot card or to a URDF file; or a loaded :class:`Robot`.
         ee: the end-effector frame; ``None`` takes the built-in's tool frame, else ``ee`` if
             the model has a frame named so, else the last frame of the serial chain.
+        kinematics_only: accept a URDF or card without masses (:func:`~ppp_pin.robot.load_robot`).
 
     Raises:
         URDFError: not a built-in name and not a readable URDF or card file (the message lists
@@ -232,6 +236,7 @@ def resolve_robot(
     path = _checked_path(text)
     if path.suffix.lower() == ".toml":
         card = load_card(path)
-        robot = _with_ee(load_robot(card_urdf_path(card), ee_frame="universe"), ee)
-        return _with_gravity(robot, card)
-    return _with_ee(load_robot(path, ee_frame="universe"), ee)
+        robot = load_robot(card_urdf_path(card), ee_frame="universe",
+                           kinematics_only=kinematics_only)  # fmt: skip
+        return _with_gravity(_with_ee(robot, ee), card)
+    return _with_ee(load_robot(path, ee_frame="universe", kinematics_only=kinematics_only), ee)

@@ -35,7 +35,7 @@ This module imports sympy and yourdfpy; it is only loaded on demand.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 from types import MappingProxyType
@@ -536,6 +536,10 @@ class ChainModel:
     joint's moving link with its fixed children merged, as Pinocchio builds it) and
     ``masses`` theirs. ``B_A``, ``C_A_xdot``, ``g_A``, ``u`` are None (with ``notes`` saying
     why) when the position task's Jacobian is not square.
+
+    A derivation under a time budget (``derive_chain(..., budget=s)``) fills the fields
+    stage by stage (:data:`CHAIN_STAGES`); the fields of the stages it did not reach are None
+    and ``skipped`` names those stages with the reason.
     """
 
     joint_names: tuple[str, ...]
@@ -544,27 +548,59 @@ class ChainModel:
     ddq: sp.ImmutableMatrix
     transforms: Mapping[str, sp.ImmutableMatrix]
     inverse_kinematics: Mapping[str, sp.Expr]
-    links: tuple[str, ...]
-    masses: tuple[sp.Expr, ...]
-    com_positions: tuple[sp.ImmutableMatrix, ...]
-    J_P: tuple[sp.ImmutableMatrix, ...]
-    J_O: tuple[sp.ImmutableMatrix, ...]
-    B_rotational: sp.ImmutableMatrix
-    B: sp.ImmutableMatrix
-    christoffel: sp.Array
-    C: sp.ImmutableMatrix
-    g: sp.ImmutableMatrix
-    tau: sp.ImmutableMatrix
-    T: sp.Expr
-    U: sp.Expr
     J_A: sp.ImmutableMatrix
-    B_A: sp.ImmutableMatrix | None
-    C_A_xdot: sp.ImmutableMatrix | None
-    g_A: sp.ImmutableMatrix | None
-    u: sp.ImmutableMatrix | None
     gravity: sp.ImmutableMatrix
-    notes: tuple[str, ...]
+    links: tuple[str, ...] | None = None
+    masses: tuple[sp.Expr, ...] | None = None
+    com_positions: tuple[sp.ImmutableMatrix, ...] | None = None
+    J_P: tuple[sp.ImmutableMatrix, ...] | None = None
+    J_O: tuple[sp.ImmutableMatrix, ...] | None = None
+    B_rotational: sp.ImmutableMatrix | None = None
+    B: sp.ImmutableMatrix | None = None
+    christoffel: sp.Array | None = None
+    C: sp.ImmutableMatrix | None = None
+    g: sp.ImmutableMatrix | None = None
+    tau: sp.ImmutableMatrix | None = None
+    T: sp.Expr | None = None
+    U: sp.Expr | None = None
+    B_A: sp.ImmutableMatrix | None = None
+    C_A_xdot: sp.ImmutableMatrix | None = None
+    g_A: sp.ImmutableMatrix | None = None
+    u: sp.ImmutableMatrix | None = None
+    notes: tuple[str, ...] = ()
+    skipped: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
 
+    def missing(self, field_name: str) -> str | None:
+        """Why ``field_name`` is None: the skipped stage that gives it (None if derived)."""
+        for stage, fields in CHAIN_STAGES.items():
+            if field_name in fields and stage in self.skipped:
+                return self.skipped[stage]
+        return None
+
+
+#: The stages of :func:`derive_chain`, in order, and the :class:`ChainModel` fields each gives.
+CHAIN_STAGES: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "kinematics": ("joint_names", "q", "dq", "ddq", "transforms", "inverse_kinematics",
+                       "J_A", "gravity"),
+        "inertia": ("links", "masses", "com_positions", "J_P", "J_O", "B_rotational", "B",
+                    "U", "g", "T"),
+        "coriolis": ("christoffel", "C", "tau"),
+        "operational": ("B_A", "g_A"),
+        "operational_coriolis": ("C_A_xdot", "u"),
+    }
+)  # fmt: skip
+
+#: What each stage is, for the line that says which were skipped.
+STAGE_TITLES: Mapping[str, str] = MappingProxyType(
+    {
+        "kinematics": "direct kinematics and J_A",
+        "inertia": "centres of mass, J_P, J_O, B, T, U and g",
+        "coriolis": "Christoffel symbols, C and tau",
+        "operational": "B_A and g_A",
+        "operational_coriolis": "C_A xdot and u",
+    }
+)
 
 def _motion_subspace(joint: Any) -> np.ndarray:
     """The 1-DoF joint's axis twist S (6,), linear part first, in the joint frame."""
@@ -596,7 +632,11 @@ def symbolic_skip_reason(model: Any) -> str | None:
 
 
 def derive_chain(
-    robot: Any, frames: Mapping[str, str], ee_frame: str | None = None
+    robot: Any,
+    frames: Mapping[str, str],
+    ee_frame: str | None = None,
+    *,
+    budget: float | None = None,
 ) -> ChainModel:
     """Derive B, C, g, the energies and the operational-space model of a serial robot.
 
@@ -619,14 +659,115 @@ def derive_chain(
             most :data:`MAX_SYMBOLIC_JOINTS` of them (:func:`symbolic_skip_reason`).
         frames: output key (``"B_T_1"``) to frame name, for ``transforms``.
         ee_frame: the task frame (default the robot's end effector).
+        budget: wall-clock limit [s] of the derivation, or None (no limit). With a budget the
+            stages (:data:`CHAIN_STAGES`) run in a child process that is killed at the
+            deadline: the stages finished by then are returned, the others are None and
+            named in ``skipped`` (sympy cannot be interrupted safely within a process).
+
+    Raises:
+        URDFError: the robot cannot be derived (:func:`symbolic_skip_reason`), or the budget
+            ended before the kinematics stage.
+        InvalidArgumentError: ``budget`` is not a positive number.
     """
+    reason = symbolic_skip_reason(robot.model)
+    if reason is not None:
+        raise URDFError(reason)
+    stages = _chain_stages(robot, frames, ee_frame)
+    if budget is None:
+        derived = dict(stages)
+        skipped: dict[str, str] = {}
+    else:
+        derived, skipped = _within(stages, budget)
+    fields: dict[str, Any] = {}
+    for values in derived.values():
+        fields.update(values)
+    if "kinematics" not in derived:
+        raise URDFError(skipped["kinematics"])
+    fields["transforms"] = MappingProxyType(fields["transforms"])
+    fields["inverse_kinematics"] = MappingProxyType(fields["inverse_kinematics"])
+    fields["notes"] = tuple(fields.get("notes", ()))
+    return ChainModel(**fields, skipped=MappingProxyType(skipped))
+
+
+def _within(stages: Any, budget: float) -> tuple[dict[str, Any], dict[str, str]]:
+    """Run the generator ``stages`` in a forked child for at most ``budget`` seconds.
+
+    The child sends each finished stage through a pipe; at the deadline it is killed (and
+    reaped), so no process outlives the call; it also dies with its parent
+    (:func:`ppp_pin._signals.init_worker`). Returns the stages received and, for the others,
+    why they are missing.
+    """
+    import multiprocessing
+    import os
+    import time
+
+    from ppp_pin.errors import InvalidArgumentError
+
+    if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
+        raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, got "
+                                   f"{budget!r}")  # fmt: skip
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_stage_child, args=(stages, send, os.getpid()), daemon=True)
+    deadline = time.monotonic() + budget
+    derived: dict[str, Any] = {}
+    failure = None
+    child.start()
+    send.close()
+    try:
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not receive.poll(remaining):
+                break
+            try:
+                name, values = receive.recv()
+            except EOFError:
+                failure = f"stopped: the derivation process ended (exit {child.exitcode})"
+                break
+            if name == "done":
+                break
+            if name == "error":
+                failure = f"failed: {values}"
+                break
+            derived[name] = values
+    finally:
+        child.kill()
+        child.join()
+        receive.close()
+    reason = failure or f"skipped: beyond the symbolic time budget of {budget:g} s"
+    skipped = {stage: reason for stage in CHAIN_STAGES if stage not in derived}
+    if failure is None and skipped:
+        first = next(iter(skipped))
+        skipped = {
+            stage: (f"{reason} (the {first} stage did not finish in time)"
+                    if stage == first else f"skipped: after the {first} stage, which did not "
+                    f"finish within the symbolic time budget of {budget:g} s")
+            for stage in skipped
+        }  # fmt: skip
+    return derived, skipped
+
+
+def _stage_child(stages: Any, send: Any, parent: int) -> None:
+    """The child of :func:`_within`: each stage sent as it ends, then ``("done", None)``."""
+    from ppp_pin._signals import init_worker
+
+    init_worker(parent)
+    try:
+        for name, values in stages:
+            send.send((name, values))
+        send.send(("done", None))
+    except Exception as exc:  # reported by the parent as the reason of the missing stages
+        send.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        send.close()
+
+
+def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -> Any:
+    """The stages of :func:`derive_chain`, a generator of ``(stage, {field: value})``."""
     import pinocchio as pin
 
     BODY = pin.FrameType.BODY
     model = robot.model
-    reason = symbolic_skip_reason(model)
-    if reason is not None:
-        raise URDFError(reason)
     names = tuple(model.names[1:])
     q = sp.Matrix([sp.Symbol(name, real=True) for name in names])
     dq = sp.Matrix([sp.Symbol(f"{name}_dot", real=True) for name in names])
@@ -661,6 +802,25 @@ def derive_chain(
     transforms = {key: sp.ImmutableMatrix(frame_T(name)) for key, name in frames.items()}
     n = len(names)
     g0 = sp.Matrix([_exact(v) for v in np.asarray(model.gravity.linear, dtype=float)])
+    position = frame_T(ee_frame or robot.ee_frame)[:3, 3]
+    J_A = _simplify(position.jacobian(q))
+    inverse_kinematics: dict[str, sp.Expr] = {}
+    if not any(revolute[1:]):  # affine in q: solve exactly
+        task = sp.Matrix(sp.symbols("x y z", real=True))
+        solution = sp.solve(list(position - task), list(q), dict=True)
+        if len(solution) == 1 and all(qi in solution[0] for qi in q):
+            inverse_kinematics = {str(qi): solution[0][qi] for qi in q}
+    yield "kinematics", {
+        "joint_names": names,
+        "q": sp.ImmutableMatrix(q),
+        "dq": sp.ImmutableMatrix(dq),
+        "ddq": sp.ImmutableMatrix(ddq),
+        "transforms": transforms,
+        "inverse_kinematics": inverse_kinematics,
+        "J_A": sp.ImmutableMatrix(J_A),
+        "gravity": sp.ImmutableMatrix(g0),
+    }
+
     links, masses, com_positions, J_P, J_O = [], [], [], [], []
     B_translational, B_rotational, U = sp.zeros(n, n), sp.zeros(n, n), sp.Integer(0)
     for j in range(1, model.njoints):
@@ -689,69 +849,68 @@ def derive_chain(
         J_O.append(sp.ImmutableMatrix(_simplify(J_o)))
     B_rotational = _simplify(B_rotational)
     B = _simplify(B_translational + B_rotational)
-    christoffel = christoffel_symbols(B, list(q))
-    C = _simplify(coriolis_from_christoffel(christoffel, list(dq)))
     U = simplify(U)
     g = _simplify(sp.Matrix([sp.diff(U, qi) for qi in q]))
-    tau = _simplify(B @ ddq + C @ dq + g)
-    T = simplify((dq.T @ B @ dq)[0, 0] / 2)
+    yield "inertia", {
+        "links": tuple(links),
+        "masses": tuple(masses),
+        "com_positions": tuple(com_positions),
+        "J_P": tuple(J_P),
+        "J_O": tuple(J_O),
+        "B_rotational": sp.ImmutableMatrix(B_rotational),
+        "B": sp.ImmutableMatrix(B),
+        "U": U,
+        "g": sp.ImmutableMatrix(g),
+        "T": simplify((dq.T @ B @ dq)[0, 0] / 2),
+    }
 
-    position = frame_T(ee_frame or robot.ee_frame)[:3, 3]
-    J_A = _simplify(position.jacobian(q))
-    inverse_kinematics: dict[str, sp.Expr] = {}
-    if not any(revolute[1:]):  # affine in q: solve exactly
-        task = sp.Matrix(sp.symbols("x y z", real=True))
-        solution = sp.solve(list(position - task), list(q), dict=True)
-        if len(solution) == 1 and all(qi in solution[0] for qi in q):
-            inverse_kinematics = {str(qi): solution[0][qi] for qi in q}
-    notes: list[str] = []
-    B_A = C_A_xdot = g_A = u = None
-    if J_A.shape == (3, 3) and simplify(J_A.det()) != 0:
-        J_A_inv = _simplify(J_A.inv())
-        B_A = _simplify(J_A_inv.T @ B @ J_A_inv)
-        g_A = _simplify(J_A_inv.T @ g)
-        J_A_dot = sp.zeros(3, n)
-        for k in range(n):
-            J_A_dot += sp.diff(J_A, q[k]) * dq[k]
-        dx = sp.Matrix(sp.symbols("x1_dot x2_dot x3_dot", real=True))
-        ddx = sp.Matrix(sp.symbols("x1_ddot x2_ddot x3_ddot", real=True))
-        u_e = sp.Matrix(sp.symbols("u_e1 u_e2 u_e3", real=True))
-        C_A_xdot = J_A_inv.T @ C @ dq - B_A @ J_A_dot @ dq
-        C_A_xdot = _simplify(C_A_xdot.subs(dict(zip(dq, J_A_inv @ dx)), simultaneous=True))
-        u = sp.expand(B_A @ ddx + C_A_xdot + g_A + u_e)
-        notes.append("operational space in q (x = p_E(q) has no closed-form inverse in general)")
-    else:
-        notes.append(
+    christoffel = christoffel_symbols(B, list(q))
+    C = _simplify(coriolis_from_christoffel(christoffel, list(dq)))
+    yield "coriolis", {
+        "christoffel": christoffel,
+        "C": sp.ImmutableMatrix(C),
+        "tau": sp.ImmutableMatrix(_simplify(B @ ddq + C @ dq + g)),
+    }
+
+    det = simplify(J_A.det(method="berkowitz")) if J_A.shape == (3, 3) else sp.Integer(0)
+    if det == 0:
+        note = (
             f"symbolic operational space skipped: the position task's Jacobian is "
             f"{J_A.shape[0]}x{J_A.shape[1]}"
             + (" and singular" if J_A.shape == (3, 3) else " (not square)")
             + "; B_A = (J_A B^-1 J_A^T)^-1 is given numerically"
         )
-    return ChainModel(
-        joint_names=names,
-        q=sp.ImmutableMatrix(q),
-        dq=sp.ImmutableMatrix(dq),
-        ddq=sp.ImmutableMatrix(ddq),
-        transforms=MappingProxyType(transforms),
-        inverse_kinematics=MappingProxyType(inverse_kinematics),
-        links=tuple(links),
-        masses=tuple(masses),
-        com_positions=tuple(com_positions),
-        J_P=tuple(J_P),
-        J_O=tuple(J_O),
-        B_rotational=sp.ImmutableMatrix(B_rotational),
-        B=sp.ImmutableMatrix(B),
-        christoffel=christoffel,
-        C=sp.ImmutableMatrix(C),
-        g=sp.ImmutableMatrix(g),
-        tau=sp.ImmutableMatrix(tau),
-        T=T,
-        U=U,
-        J_A=sp.ImmutableMatrix(J_A),
-        B_A=None if B_A is None else sp.ImmutableMatrix(B_A),
-        C_A_xdot=None if C_A_xdot is None else sp.ImmutableMatrix(C_A_xdot),
-        g_A=None if g_A is None else sp.ImmutableMatrix(g_A),
-        u=None if u is None else sp.ImmutableMatrix(u),
-        gravity=sp.ImmutableMatrix(g0),
-        notes=tuple(notes),
-    )
+        yield "operational", {"notes": [note]}
+        yield "operational_coriolis", {"notes": [note]}
+        return
+    # J_A^-1 = adj(J_A) / det J_A: the numerators are polynomials in cos q, sin q, reduced
+    # exactly; the common denominator is written once, factored (no rational-function cancel,
+    # whose gcds take minutes on a general 3-R arm).
+    adjugate = _simplify(J_A.adjugate(method="berkowitz"))
+    denominator = sp.factor(det)
+    B_A_numerator = _simplify(adjugate.T @ B @ adjugate)
+    g_A_numerator = _simplify(adjugate.T @ g)
+    yield "operational", {
+        "B_A": sp.ImmutableMatrix(B_A_numerator / denominator**2),
+        "g_A": sp.ImmutableMatrix(g_A_numerator / denominator),
+        "notes": ["operational space in q (x = p_E(q) has no closed-form inverse in general)"],
+    }
+    J_A_dot = sp.zeros(3, n)
+    for k in range(n):
+        J_A_dot += sp.diff(J_A, q[k]) * dq[k]
+    dx = sp.Matrix(sp.symbols("x1_dot x2_dot x3_dot", real=True))
+    ddx = sp.Matrix(sp.symbols("x1_ddot x2_ddot x3_ddot", real=True))
+    u_e = sp.Matrix(sp.symbols("u_e1 u_e2 u_e3", real=True))
+    # C_A xdot = J^-T C dq - B_A Jdot dq with dq = v / det, v = adj dx; C dq and Jdot dq are
+    # quadratic in dq, so C_A xdot = (det adj^T C(v) v - num(B_A) Jdot(v) v) / det^4
+    at_v = dict(zip(dq, adjugate @ dx))
+    C_v = (C @ dq).subs(at_v, simultaneous=True)
+    J_A_dot_v = (J_A_dot @ dq).subs(at_v, simultaneous=True)
+    C_A_numerator = _simplify(det * adjugate.T @ C_v - B_A_numerator @ J_A_dot_v)
+    C_A_xdot = C_A_numerator / denominator**4
+    yield "operational_coriolis", {
+        "C_A_xdot": sp.ImmutableMatrix(C_A_xdot),
+        "u": sp.ImmutableMatrix(
+            B_A_numerator @ ddx / denominator**2 + C_A_xdot + g_A_numerator / denominator + u_e
+        ),
+    }

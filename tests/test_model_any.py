@@ -175,10 +175,19 @@ def test_model_json_of_the_rrp_at_q(capsys, ppp_sections):
     assert sections["lagrangian"]["B"][0][0].count("cos(q2)") == 1
 
 
-def test_model_default_q_is_zero_inside_else_the_middle(capsys):
+def test_model_default_q_is_zero_inside_else_the_middle_off_a_singularity(capsys):
+    robot = robots.resolve_robot("rrp")
+    base = modelinfo.default_q(robot)
+    assert base.tolist() == [0.0, 0.0, 0.125]  # d3 in [0, 0.25]: 0 is not inside
+    # the stretched arm (q2 = 0) is singular: the model moves every joint by one step
+    assert np.linalg.matrix_rank(kinematics.geometric_jacobian(robot, base)[:3]) == 2
     status, out, _ = _run(capsys, "model", "--robot", "rrp", "--json")
     assert status == 0
-    assert json.loads(out)["q"] == [0.0, 0.0, 0.125]  # d3 in [0, 0.25]: 0 is not inside
+    sections = json.loads(out)
+    assert sections["q"] == [0.3, 0.3, 0.15]  # + 0.3 rad, + a tenth of d3's 0.25 m range
+    assert "is singular" in sections["q_choice"] and "sigma_min = 0" in sections["q_choice"]
+    assert np.linalg.svd(kinematics.geometric_jacobian(robot, sections["q"])[:3])[1][-1] > 0.01
+    assert isinstance(sections["operational_space"]["pinocchio_at_q0"], dict)  # B_A at q
 
 
 def test_model_text_of_a_six_joint_arm_skips_the_symbolic_parts(capsys):

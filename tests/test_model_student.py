@@ -1,0 +1,127 @@
+"""A student's robot (issue 21) and the time bound of ``ppp-pin model`` (issue 25): a
+hand-written 3-R URDF with general axes, a URDF without masses, the model at (q, q̇)."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+
+import numpy as np
+import pinocchio as pin
+
+from ppp_pin import cli, kinematics, robots, symbolic
+
+# Three revolute joints about z, y, z with unit masses, as a student writes it by hand.
+ARM = """<robot name="arm">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="ee"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="tip" type="fixed"><parent link="l3"/><child link="ee"/>
+    <origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+
+
+def _model_json(capsys, *argv):
+    status = cli.main(["model", *argv, "--json"])
+    out = capsys.readouterr()
+    assert status == 0, out.err
+    return json.loads(out.out)
+
+
+def test_general_3r_arm_answers_with_the_numbers_and_names_the_skipped_parts(capsys, tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_text(ARM)
+    # 3 s cannot hold its symbolic operational space (minutes of sympy): it is skipped, named
+    sections = _model_json(capsys, "--robot", str(path), "--symbolic-budget", "3")
+    assert not multiprocessing.active_children()  # the derivation's process is gone
+    skipped = sections["robot"]["symbolic_skipped"]
+    assert "operational" in skipped and "operational_coriolis" in skipped
+    assert "not derived" in sections["robot"]["symbolic"]
+    assert "B_A and g_A" in sections["robot"]["symbolic"]
+    assert "budget of 3 s" in sections["operational_space"]["B_A"]
+    # the numeric sections are all there, and right (CRBA, RNEA, FK written independently)
+    robot = robots.resolve_robot(path)
+    q = np.array(sections["q"])
+    np.testing.assert_allclose(sections["rne"]["B"], pin.crba(robot.model, robot.data, q),
+                               atol=1e-11)  # fmt: skip
+    c1, s1, c2, s2, c3, s3 = np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1]), \
+        np.cos(q[2]), np.sin(q[2])  # fmt: skip
+    # p_E = Rz(q1) [Tz(0.3) Ry(q2) (0.4 x + Rz(q3) 0.3 x)]
+    r = np.array([0.4 + 0.3 * c3, 0.3 * s3, 0.0])
+    r = np.array([c2 * r[0] + s2 * r[2], r[1], -s2 * r[0] + c2 * r[2] + 0.3])
+    p = np.array([c1 * r[0] - s1 * r[1], s1 * r[0] + c1 * r[1], r[2]])
+    np.testing.assert_allclose(sections["inverse_kinematics"]["target"], p, atol=1e-11)
+    assert isinstance(sections["operational_space"]["pinocchio_at_q0"], dict)
+
+
+def test_budget_keeps_the_stages_it_finished():
+    robot = robots.resolve_robot("rpr")
+    full = symbolic.derive_chain(robot, {"B_T_E": "ee"})
+    bounded = symbolic.derive_chain(robot, {"B_T_E": "ee"}, budget=60.0)
+    assert not bounded.skipped
+    for field in ("B", "C", "g", "J_A", "B_A", "g_A", "C_A_xdot"):
+        assert getattr(bounded, field) == getattr(full, field), field
+    assert not multiprocessing.active_children()
+
+
+def test_bad_budget_is_bad_usage(capsys):
+    for value in ("0", "-1", "abc", "nan"):
+        assert cli.main(["model", "--robot", "rrp", "--symbolic-budget", value]) == 2
+        assert "--symbolic-budget takes seconds > 0" in capsys.readouterr().err
+
+
+def test_massless_urdf_gives_its_kinematics_and_says_why_no_dynamics(capsys, tmp_path):
+    path = tmp_path / "massless.urdf"
+    text = ARM
+    for index in (1, 2, 3):
+        start = text.index(f'<link name="l{index}">') + len(f'<link name="l{index}">')
+        text = text[:start] + text[text.index("</link>", start):]
+    path.write_text(text)
+    sections = _model_json(capsys, "--robot", str(path))
+    robot = robots.resolve_robot(path, kinematics_only=True)
+    q = sections["q"]
+    np.testing.assert_allclose(
+        sections["differential_kinematics"]["geometric_jacobian_at_q0"],
+        kinematics.geometric_jacobian(robot, q), atol=1e-12,
+    )
+    assert sections["direct_kinematics"]["symbolic"]["B_T_E"]
+    assert sections["inverse_kinematics"]["solutions"]
+    for section, key in (("kinetic_energy", "B"), ("lagrangian", "C"), ("rne", "g"),
+                         ("operational_space", "B_A"), ("operational_space", "pinocchio_at_q0")):
+        reason = sections[section][key]
+        assert reason.startswith("not given") and "<inertial>" in reason, (section, key)
+    # run refuses the dynamics with the same reason
+    assert cli.main(["run", "joint_pd_gravity", "--robot", str(path)]) == 1
+    assert "none has mass" in capsys.readouterr().err
+
+
+def test_negative_q_in_either_spelling_and_dq(capsys):
+    a = _model_json(capsys, "--robot", "rpr", "--q", "-0.5,0.1,0.2", "--dq", "-0.1,0.1,0.1")
+    b = _model_json(capsys, "--robot", "rpr", "--q=-0.5,0.1,0.2", "--dq=-0.1,0.1,0.1")
+    assert a["q"] == b["q"] == [-0.5, 0.1, 0.2] and a["dq"] == [-0.1, 0.1, 0.1]
+    robot = robots.resolve_robot("rpr")
+    q, dq = np.array(a["q"]), np.array(a["dq"])
+    zero = np.zeros(3)
+    C_dq = pin.rnea(robot.model, robot.data, q, dq, zero) - pin.rnea(
+        robot.model, robot.data, q, zero, zero)
+    np.testing.assert_allclose(a["rne"]["C_dq"], C_dq, atol=1e-11)
+    assert np.abs(C_dq).max() > 1e-4  # not the q̇ = 0 of before
+
+
+def test_debug_before_or_after_the_command(capsys):
+    assert cli.main(["robots", "--debug"]) == 0
+    assert cli.main(["--debug", "robots"]) == 0
