@@ -3,7 +3,11 @@
 A card is a small TOML file a student writes from the DH table of their robot: one
 ``[[joints]]`` entry per row (standard DH, A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i); the joint
 variable adds to θ for a revolute joint, to d for a prismatic one), with its limits, effort
-and damping and the link it moves (a box or a cylinder, mass or density, centre of mass);
+and damping and the link it moves: a solid (box, cylinder, hollow cylinder, sphere) with
+its mass or density, or a mass with an explicit ``inertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]``
+[kg m²] about the centre of mass (in Σ_i, or in the frame ``inertia_rpy`` turns Σ_i to),
+checked positive definite and within the triangle inequalities; or no mass at all (the
+kinematics only: ``ppp-pin model``); its centre of mass ``com``;
 an optional ``[base]`` offset (Σ_B to Σ_0), an optional ``[ee]`` offset (Σ_n to Σ_E) and the
 gravity. :func:`card_to_urdf` writes the URDF whose link frames *are* the DH frames, as the
 packaged ``urdf/ppp.urdf`` is built:
@@ -70,7 +74,9 @@ class CardError(URDFError):
 
 
 JOINT_TYPES = ("revolute", "prismatic")
-SHAPES = ("box", "cylinder")
+SHAPES = ("box", "cylinder", "hollow_cylinder", "sphere")
+#: The explicit inertia's six numbers, in this order (URDF's ixx ... : the tensor's entries).
+INERTIA_KEYS = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 AXES = ("x", "y", "z")
 
 _TOP_KEYS = ("name", "description", "gravity", "base", "ee", "joints")
@@ -81,7 +87,7 @@ _JOINT_KEYS = (
 )  # fmt: skip
 _LINK_KEYS = (
     "name", "shape", "size", "radius", "length", "axis", "center", "mass", "density", "com",
-    "color",
+    "color", "inner_radius", "inertia", "inertia_rpy",
 )  # fmt: skip
 _ANGLE = re.compile(
     r"^\s*([+-])?\s*(\d+(?:\.\d*)?|\.\d+)?\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$"
@@ -106,12 +112,17 @@ class CardLink:
 
     Attributes:
         name: URDF link name (the DH frame Σ_i).
-        shape: ``"box"`` or ``"cylinder"``.
+        shape: ``"box"``, ``"cylinder"``, ``"hollow_cylinder"``, ``"sphere"``, or ``""`` (no
+            solid: an explicit ``inertia``, or no mass at all).
         size: box edge lengths (x, y, z) [m] along the axes of Σ_i.
-        radius, length: cylinder dimensions [m]; ``axis`` the axis of Σ_i it lies along.
+        radius, length: cylinder dimensions [m] (sphere: radius); ``axis`` the axis of Σ_i
+            it lies along; ``inner_radius`` the bore of a hollow cylinder [m].
         center: centre of the shape in Σ_i [m].
-        mass: m [kg] (given, or density × volume).
+        mass: m [kg] (given, or density × volume); 0 for a link without mass (kinematics only).
         com: centre of mass in Σ_i [m] (default: ``center``).
+        inertia: explicit (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) [kg m²] about the centre of mass, the
+            tensor's entries (I_xy = −∫ x y dm) in the frame ``inertia_rpy`` [rad] turns Σ_i
+            to (URDF roll-pitch-yaw; default 0: the DH frame); None: the shape's.
     """
 
     name: str
@@ -124,6 +135,9 @@ class CardLink:
     mass: float
     com: tuple[float, float, float]
     color: str
+    inner_radius: float = 0.0
+    inertia: tuple[float, float, float, float, float, float] | None = None
+    inertia_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -289,56 +303,155 @@ def _offset(table: Any, card: str, key: str, default_name: str) -> Offset:
     return Offset(matrix, None, name)
 
 
-def _volume(shape: str, size: Sequence[float], radius: float, length: float) -> float:
-    return size[0] * size[1] * size[2] if shape == "box" else math.pi * radius**2 * length
+def _volume(
+    shape: str, size: Sequence[float], radius: float, length: float, inner: float = 0.0
+) -> float:
+    """The solid's volume [m³]."""
+    if shape == "box":
+        return size[0] * size[1] * size[2]
+    if shape == "sphere":
+        return 4.0 / 3.0 * math.pi * radius**3
+    return math.pi * (radius**2 - inner**2) * length
+
+
+def inertia_matrix(values: Sequence[float]) -> np.ndarray:
+    """The symmetric tensor of (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) [kg m²], (3, 3)."""
+    ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in values)
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
+def inertia_problem(values: Sequence[float]) -> str | None:
+    """Why (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) is not a rigid body's inertia about its centre of
+    mass, or None: it must be positive definite (principal moments λ > 0) and each principal
+    moment at most the sum of the other two (λ1 + λ2 ≥ λ3, the triangle inequality; also
+    Ixx + Iyy ≥ Izz ... for the diagonal)."""
+    ixx, iyy, izz = (float(v) for v in values[:3])
+    moments = np.linalg.eigvalsh(inertia_matrix(values))
+    tol = 1e-9 * max(float(np.abs(moments).max()), 1e-300)
+    if moments[0] <= tol:
+        return (
+            f"it is not positive definite: its principal moments are "
+            f"{[float(f'{m:.6g}') for m in moments]} kg m^2 (all must be > 0)"
+        )
+    for (a, b, c), (na, nb, nc) in (
+        ((ixx, iyy, izz), ("Ixx", "Iyy", "Izz")),
+        ((ixx, izz, iyy), ("Ixx", "Izz", "Iyy")),
+        ((iyy, izz, ixx), ("Iyy", "Izz", "Ixx")),
+    ):
+        if a + b < c - tol:
+            return f"it violates the triangle inequality {na} + {nb} >= {nc}: {a:g} + {b:g} < {c:g}"
+    l1, l2, l3 = (float(m) for m in moments)
+    if l1 + l2 < l3 - tol:
+        return (
+            f"it violates the triangle inequality of its principal moments l1 + l2 >= l3: "
+            f"{l1:.6g} + {l2:.6g} < {l3:.6g}"
+        )
+    return None
+
+
+def _explicit_inertia(table: Mapping[str, Any], card: str, key: str, name: str) -> Any:
+    """``inertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` (or a table of those keys), checked."""
+    value = table["inertia"]
+    if isinstance(value, Mapping):
+        _unknown(value, INERTIA_KEYS, card, f"{key}.inertia")
+        value = [value.get(k, 0.0) for k in INERTIA_KEYS]
+    if not isinstance(value, (list, tuple)) or len(value) != 6:
+        raise CardError(
+            f"{_where(card, key)}.inertia must be [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] [kg m^2] about "
+            f"the centre of mass (or a table of those keys), got {value!r}"
+        )
+    numbers = tuple(_number(v, card, f"{key}.inertia[{i}]") for i, v in enumerate(value))
+    problem = inertia_problem(numbers)
+    if problem:
+        raise CardError(
+            f"{_where(card, key)}.inertia of link {name!r} is not physical: {problem}"
+        )
+    return numbers
 
 
 def _link(table: Any, card: str, key: str, default_name: str, index: int) -> CardLink:
     if not isinstance(table, Mapping):
         raise CardError(
-            f"{_where(card, key)} must be a table with shape, dimensions and mass or density, "
-            f"got {table!r}"
+            f"{_where(card, key)} must be a table with shape, dimensions and mass or density "
+            f"(or mass and inertia), got {table!r}"
         )
     _unknown(table, _LINK_KEYS, card, key)
     name = _name(table.get("name", default_name), card, f"{key}.name")
-    shape = table.get("shape")
-    if shape not in SHAPES:
+    shape = table.get("shape", "")
+    if shape not in SHAPES and not (shape == "" and "shape" not in table):
         raise CardError(f"{_where(card, key)}.shape must be one of {list(SHAPES)}, got {shape!r}")
     size: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    radius = length = 0.0
+    radius = length = inner = 0.0
     axis = "z"
+    given = set(table)
     if shape == "box":
-        extra = sorted({"radius", "length", "axis"} & set(table))
+        extra = sorted({"radius", "length", "axis", "inner_radius"} & given)
         if extra:
             raise CardError(f"{_where(card, key)}: a box takes size = [x, y, z], not {extra}")
         size = _triple(table.get("size"), card, f"{key}.size")
         if min(size) <= 0.0:
             raise CardError(f"{_where(card, key)}.size must be > 0 [m], got {list(size)}")
-    else:
-        if "size" in table:
-            raise CardError(f"{_where(card, key)}: a cylinder takes radius, length, axis; not size")
+    elif shape == "sphere":
+        extra = sorted({"size", "length", "axis", "inner_radius"} & given)
+        if extra:
+            raise CardError(f"{_where(card, key)}: a sphere takes radius, not {extra}")
+        radius = _positive(table.get("radius"), card, f"{key}.radius")
+    elif shape:
+        takes = "radius, inner_radius, length, axis" if shape == "hollow_cylinder" else (
+            "radius, length, axis")
+        extra = sorted(({"size"} | ({"inner_radius"} if shape == "cylinder" else set())) & given)
+        if extra:
+            raise CardError(f"{_where(card, key)}: a {shape} takes {takes}; not {extra}")
         radius = _positive(table.get("radius"), card, f"{key}.radius")
         length = _positive(table.get("length"), card, f"{key}.length")
+        if shape == "hollow_cylinder":
+            inner = _positive(table.get("inner_radius"), card, f"{key}.inner_radius")
+            if not inner < radius:
+                raise CardError(
+                    f"{_where(card, key)}.inner_radius must be < radius ({radius:g} m), got "
+                    f"{table.get('inner_radius')!r}"
+                )
         axis = table.get("axis", "z")
         if axis not in AXES:
             raise CardError(f"{_where(card, key)}.axis must be one of {list(AXES)}, got {axis!r}")
+    else:
+        extra = sorted({"size", "radius", "length", "axis", "inner_radius", "density"} & given)
+        if extra:
+            raise CardError(
+                f"{_where(card, key)} has {extra} but no shape: give shape = one of "
+                f"{list(SHAPES)}, or only mass, com and inertia"
+            )
     center = _triple(table.get("center", [0, 0, 0]), card, f"{key}.center")
-    if ("mass" in table) == ("density" in table):
+    if "mass" in given and "density" in given:
         raise CardError(
             f"{_where(card, key)} needs exactly one of mass [kg] or density [kg/m^3], "
-            f"got {sorted({'mass', 'density'} & set(table)) or 'neither'}"
+            "got both"
         )
-    if "mass" in table:
+    if "inertia" in given and "mass" not in given:
+        raise CardError(f"{_where(card, key)}: an explicit inertia needs the mass [kg] too")
+    if not shape and "mass" in given and "inertia" not in given:
+        raise CardError(
+            f"{_where(card, key)} has a mass but neither a shape nor an inertia: give shape = "
+            f"one of {list(SHAPES)} or inertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]"
+        )
+    if "mass" in given:
         mass = _positive(table["mass"], card, f"{key}.mass")
-    else:
+    elif "density" in given:
         mass = _positive(table["density"], card, f"{key}.density") * _volume(
-            shape, size, radius, length
+            shape, size, radius, length, inner
         )
+    else:
+        mass = 0.0  # no mass given: the card's kinematics only (``ppp-pin model``)
+    inertia = _explicit_inertia(table, card, key, name) if "inertia" in given else None
+    if "inertia_rpy" in given and inertia is None:
+        raise CardError(f"{_where(card, key)}.inertia_rpy orients an explicit inertia: give one")
+    inertia_rpy = _triple(table.get("inertia_rpy", [0, 0, 0]), card, f"{key}.inertia_rpy", True)
     com = _triple(table.get("com", list(center)), card, f"{key}.com")
     color = table.get("color", _COLORS[index % len(_COLORS)])
     if not isinstance(color, str) or len(color.split()) != 4:
         raise CardError(f"{_where(card, key)}.color must be 'r g b a' in [0, 1], got {color!r}")
-    return CardLink(name, shape, size, radius, length, axis, center, mass, com, color)
+    return CardLink(name, shape, size, radius, length, axis, center, mass, com, color, inner,
+                    inertia, inertia_rpy)  # fmt: skip
 
 
 def _joint(table: Any, card: str, index: int) -> CardJoint:
@@ -463,18 +576,28 @@ def card_dh_chain(card: Card, q: Sequence[float]) -> dict[str, np.ndarray]:
 
 
 def shape_inertia(link: CardLink) -> np.ndarray:
-    """Rotational inertia of the solid shape about its centre [kg m²], axes of Σ_i, (3, 3).
+    """Rotational inertia of the link about its centre of mass [kg m²], (3, 3): the explicit
+    ``inertia`` (in its frame, ``inertia_rpy`` from Σ_i), else the solid's in the axes of Σ_i.
 
     Box of edges (a, b, c): diag(b² + c², a² + c², a² + b²) m / 12. Cylinder of radius r,
-    length h along ``axis``: m r² / 2 about the axis, m (3 r² + h²) / 12 across it.
+    length h along ``axis``: m r² / 2 about the axis, m (3 r² + h²) / 12 across it; hollow, of
+    bore r_i: m (r² + r_i²) / 2 and m (3 (r² + r_i²) + h²) / 12. Sphere: 2 m r² / 5.
+    A link without mass: zero.
     """
     m = link.mass
+    if link.inertia is not None:
+        return inertia_matrix(link.inertia)
     if link.shape == "box":
         a, b, c = link.size
         return np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0
-    across = m * (3.0 * link.radius**2 + link.length**2) / 12.0
+    if link.shape == "sphere":
+        return np.eye(3) * 2.0 * m * link.radius**2 / 5.0
+    if not link.shape:
+        return np.zeros((3, 3))
+    squares = link.radius**2 + link.inner_radius**2
+    across = m * (3.0 * squares + link.length**2) / 12.0
     moments = [across, across, across]
-    moments[AXES.index(link.axis)] = m * link.radius**2 / 2.0
+    moments[AXES.index(link.axis)] = m * squares / 2.0
     return np.diag(moments)
 
 
@@ -500,25 +623,40 @@ def _origin(matrix: np.ndarray) -> str:
 
 
 def _geometry(link: CardLink) -> tuple[str, str]:
-    """(URDF geometry, rpy of the visual) of the link's shape."""
+    """(URDF geometry, rpy of the visual) of the link's shape (a hollow cylinder is drawn
+    as its outer cylinder)."""
     if link.shape == "box":
         return f'<box size="{_xyz(link.size)}"/>', "0 0 0"
+    if link.shape == "sphere":
+        return f'<sphere radius="{_f(link.radius)}"/>', "0 0 0"
     rpy = {"x": f"0 {_f(math.pi / 2)} 0", "y": f"{_f(math.pi / 2)} 0 0", "z": "0 0 0"}[link.axis]
     return f'<cylinder radius="{_f(link.radius)}" length="{_f(link.length)}"/>', rpy
 
 
+def _inertial_xml(link: CardLink) -> list[str]:
+    """The ``<inertial>`` of the link, its numbers exactly as the card gives them (none for a
+    link without mass)."""
+    if link.mass <= 0.0:
+        return []
+    I = shape_inertia(link)  # noqa: E741 - the report's notation
+    return [
+        "    <inertial>",
+        f'      <origin xyz="{_xyz(link.com)}" rpy="{_xyz(link.inertia_rpy)}"/>',
+        f'      <mass value="{_f(link.mass)}"/>',
+        f'      <inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" '
+        f'iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>',
+        "    </inertial>",
+    ]
+
+
 def _link_xml(link: CardLink) -> list[str]:
-    inertia = shape_inertia(link)
+    if not link.shape:
+        return [f"  <link name={quoteattr(link.name)}>", *_inertial_xml(link), "  </link>"]
     geometry, rpy = _geometry(link)
     center = _xyz(link.center)
     return [
         f"  <link name={quoteattr(link.name)}>",
-        "    <inertial>",
-        f'      <origin xyz="{_xyz(link.com)}" rpy="0 0 0"/>',
-        f'      <mass value="{_f(link.mass)}"/>',
-        f'      <inertia ixx="{_f(inertia[0, 0])}" ixy="0" ixz="0" iyy="{_f(inertia[1, 1])}" '
-        f'iyz="0" izz="{_f(inertia[2, 2])}"/>',
-        "    </inertial>",
+        *_inertial_xml(link),
         "    <visual>",
         f'      <origin xyz="{center}" rpy="{rpy}"/>',
         f"      <geometry>{geometry}</geometry>",

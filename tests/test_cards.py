@@ -231,7 +231,7 @@ def test_shipped_urdf_is_the_cards(name):
         (("type = \"prismatic\"", "type = \"helical\""), "['revolute', 'prismatic']"),
         (("effort = 0\n", "effort = 0\nstiffness = 3\n"), "valid keys"),
         (("density = 1000", "mass = 2, density = 1000"), "exactly one of mass [kg] or density"),
-        (("shape = \"box\"", "shape = \"sphere\""), "['box', 'cylinder']"),
+        (("shape = \"box\"", "shape = \"torus\""), "'hollow_cylinder', 'sphere']"),
         (("axis = \"x\"", "axis = \"w\""), "['x', 'y', 'z']"),
         (("limits = [0, 0.3]", "limits = [0.3, 0]"), "lower < upper"),
         (("alpha = 0.7", "alpha = \"pi/zero\""), "multiple of pi"),
