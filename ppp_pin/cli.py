@@ -100,6 +100,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     report.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     report.add_argument("--no-progress", action="store_true", help="no progress bar")
+    report.add_argument(
+        "--q", metavar="V1,V2,...",
+        help="joint values [m or rad] of the numbers of sections 1-5 (default as 'model')",
+    )  # fmt: skip
     _robot_options(report)
     view = commands.add_parser("view", help="play an experiment in the meshcat viewer")
     view.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
@@ -454,10 +458,23 @@ def _print_summary(result: object) -> None:
         print(f"ppp-pin: warning: {warning}", file=sys.stderr)
 
 
-def _cmd_report(out: str, progress: bool, choice: dict[str, object] | None = None) -> int:
+def _cmd_report(
+    out: str, progress: bool, choice: dict[str, object] | None = None,
+    q: list[float] | None = None,
+) -> int:
     from ppp_pin import report
+    from ppp_pin.errors import DimensionError, NonFiniteError
 
-    outcome = report.build_report(Path(out), progress=progress, **(choice or {}))  # type: ignore[arg-type]
+    if q is not None:  # checked before any experiment runs
+        from ppp_pin import _validate, robots
+
+        given = choice or {}
+        robot = robots.resolve_robot(given.get("robot"), ee=given.get("ee"))  # type: ignore[arg-type]
+        try:
+            _validate.vector("q", q, robot.nv)
+        except (DimensionError, NonFiniteError) as exc:
+            raise UsageError(f"--q: {exc}") from exc
+    outcome = report.build_report(Path(out), progress=progress, q=q, **(choice or {}))  # type: ignore[arg-type]
     print(f"report: {outcome.index}")
     if not outcome.ok:
         print(f"ppp-pin: {outcome.failures} verification(s) failed", file=sys.stderr)
@@ -604,7 +621,9 @@ def _dispatch(argv: Sequence[str] | None) -> int:
                 _robot_choice(args),
             )
         if args.command == "report":
-            return _cmd_report(args.out, not args.no_progress, _robot_options_of(args))
+            return _cmd_report(
+                args.out, not args.no_progress, _robot_options_of(args), _parse_q(args.q)
+            )
         if args.command == "view":
             return _cmd_view(args)
         if args.command == "analyze":

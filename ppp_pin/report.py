@@ -176,6 +176,10 @@ def _format(value: Any) -> str:
     return str(value)
 
 
+def _format_list(values: Sequence[Any]) -> str:
+    return "(" + ", ".join(_format(float(v)) for v in values) + ")"
+
+
 def _math_matrix(name: str, rows: Any) -> str:
     """A matrix (nested lists of numbers or expression strings) as MathML.
 
@@ -260,16 +264,30 @@ def _model_html(sections: dict[str, Any]) -> str:
             f"<p>ZYZ angles ({_e(label)}): ({_e(angles)}), rebuild error "
             f"{branch['rebuild_error']:.1e}</p>"
         )
+    if "solutions" in ik:  # every solution, as `ppp-pin model` lists them
+        joints = sections["robot"]["joints"]
+        parts.append(
+            f"<p>Position target p_E(q) = {_e(_format_list(ik['target']))}: "
+            f"{len(ik['solutions'])} solution(s) in the joint box ({_e(ik['method'])})</p>"
+        )
+        parts.append(_table(joints, ([_e(_format(v)) for v in s] for s in ik["solutions"])))
     parts.append(f"<p>{_e(ik['note'])}</p>")
     dk = sections["differential_kinematics"]
+    q = sections.get("q", [0.0])
+    at = "q = 0" if not any(q) else "q = " + _format_list(q)
     parts.append('<h3 id="s1-5">1.5 Differential kinematics</h3>')
-    parts.append(_math_matrix("J (q = 0)", dk["geometric_jacobian_at_q0"]))
-    parts.append(_math_matrix("J_A (q = 0)", dk["analytical_jacobian_at_q0"]))
+    if "q_choice" in sections and any(q):
+        parts.append(f"<p>Numbers at {_e(at)} ({_e(sections['q_choice'])}).</p>")
+    parts.append(_math_matrix(f"J ({at})", dk["geometric_jacobian_at_q0"]))
+    parts.append(_math_matrix(f"J_A ({at})", dk["analytical_jacobian_at_q0"]))
     ke = sections["kinetic_energy"]
     parts.append('<h3 id="s2-1">2.1 Kinetic energy</h3>')
     parts.append(f"<p>Link masses [kg]: {_e(', '.join(_format(m) for m in ke['masses']))}</p>")
-    for i, (p, J) in enumerate(zip(ke["com_positions"], ke["partial_jacobians"]), start=1):
-        parts.append(_math_matrix(f"p_l{i}", p) + _math_matrix(f"J_P{i}", J))
+    if isinstance(ke["com_positions"], str):  # not derived: the reason
+        parts.append(_math_matrix("p_l", ke["com_positions"]))
+    else:
+        for i, (p, J) in enumerate(zip(ke["com_positions"], ke["partial_jacobians"]), start=1):
+            parts.append(_math_matrix(f"p_l{i}", p) + _math_matrix(f"J_P{i}", J))
     parts.append(_math_matrix("B", ke["B"]))
     parts.append(_math_line("T", ke["T"]))
     parts.append('<h3 id="s2-2">2.2 Potential energy</h3>')
@@ -292,6 +310,14 @@ def _model_html(sections: dict[str, Any]) -> str:
     parts.append(f"<p>{_e(op['task'])}</p>")
     for key in ("J_A", "B_A", "C_A_xdot", "g_A", "u"):
         parts.append(_math_matrix({"C_A_xdot": "C_A ẋ"}.get(key, key), op[key]))
+    numbers = op.get("pinocchio_at_q0")
+    if isinstance(numbers, dict):
+        parts.append(f"<p>At {_e(at)}:</p>" + "".join(
+            _math_matrix(f"{label}", numbers[key])
+            for key, label in (("B_A", "B_A(q)"), ("g_A", "g_A(q)"), ("C_A_xdot", "C_A ẋ"))
+        ))  # fmt: skip
+    elif numbers is not None:
+        parts.append(f"<p>At {_e(at)}: {_e(numbers)}</p>")
     parts.append(f"<p>{_e(op['note'])}</p></section>")
     return "\n".join(parts)
 
@@ -726,6 +752,7 @@ def build_report(
     workers: int | None = None,
     robot: str | None = None,
     ee: str | None = None,
+    q: Sequence[float] | None = None,
 ) -> ReportOutcome:
     """Reproduce and verify the whole report into ``out_dir``.
 
@@ -742,6 +769,8 @@ def build_report(
         names: experiments to run (default: all, in report order).
         animate: bake a meshcat animation per experiment.
         workers: processes running experiments (default: the machine's cores, at most 2).
+        q: joint values [m or rad] of the numeric parts of sections 1-5 (default: those of
+            :func:`ppp_pin.modelinfo.default_configuration`).
 
     Raises:
         ResultFileError: the folder cannot be written.
@@ -769,13 +798,13 @@ def build_report(
     results = {name: result for name, (result, _) in runs.items()}
     theories = {name: fragment for name, (_, fragment) in runs.items()}
     if choice is None:
-        sections = modelinfo.model_sections()
+        sections = modelinfo.model_sections(q=q)
         checks = [*verification.model_checks(), *verification.experiment_checks(results)]
         errata = _errata_html()
     else:
         from ppp_pin.robots import robot_card
 
-        sections = modelinfo.model_sections(loaded, card=robot_card(robot))
+        sections = modelinfo.model_sections(loaded, card=robot_card(robot), q=q)
         checks = [
             *robot_verification.model_checks(loaded),
             *robot_verification.experiment_checks(results),

@@ -125,3 +125,24 @@ def test_negative_q_in_either_spelling_and_dq(capsys):
 def test_debug_before_or_after_the_command(capsys):
     assert cli.main(["robots", "--debug"]) == 0
     assert cli.main(["--debug", "robots"]) == 0
+
+
+def test_report_page_at_q_shows_b_a_and_every_ik_solution(tmp_path):
+    from ppp_pin import dynamics, ik, report
+
+    q = [0.5, -1.0, 0.1]
+    outcome = report.build_report(
+        tmp_path, progress=False, robot="rrp", animate=False, workers=1, names=[], q=q
+    )
+    page = outcome.index.read_text()
+    robot = robots.resolve_robot("rrp")
+    B_A = dynamics.operational_space(robot, q, np.zeros(3)).B_A
+    section = page[page.index('id="s5-2"'):]
+    assert "B_A(q)" in section and f"{B_A[0, 0]:.6g}" in section
+    target = kinematics.forward(robot, q)[:3, 3]
+    solutions = ik.inverse_all(robot, target)
+    ik_part = page[page.index('id="s1-4"'):page.index('id="s1-5"')]
+    assert f"{len(solutions)} solution(s)" in ik_part
+    for solution in solutions:
+        assert f"{solution[1]:.6g}" in ik_part
+    assert "J (q = (0.5, -1, 0.1))" in page
