@@ -137,6 +137,31 @@ def _symbolic(matrix: Any) -> Any:
     return to_text(expr, unicode=False)
 
 
+#: The symbolic fields whose exact expressions the JSON keeps beside the printed ones.
+_FULL_PRECISION = ("transforms", "J_A", "B", "C", "g", "T", "U", "B_A", "g_A")
+
+
+def _full_precision(model: Any) -> dict[str, Any]:
+    """The exact expressions (rationals: every digit) of the derived symbolic fields, as
+    sympy strings, nested as the printed ones: the JSON's ``full_precision``."""
+    import sympy as sp
+
+    def exact(value: Any) -> Any:
+        if isinstance(value, sp.MatrixBase):
+            rows = [[sp.sstr(value[i, j]) for j in range(value.cols)] for i in range(value.rows)]
+            return [row[0] for row in rows] if value.cols == 1 else rows
+        return sp.sstr(value)
+
+    out: dict[str, Any] = {}
+    for field in _FULL_PRECISION:
+        value = getattr(model, field, None)
+        if value is None:
+            continue
+        out[field] = {k: exact(v) for k, v in value.items()} if field == "transforms" else (
+            exact(value))  # fmt: skip
+    return out
+
+
 def _angle_text(value: float) -> str:
     ratio = value / (np.pi / 2)
     if abs(ratio - round(ratio)) < 1e-12:
@@ -195,7 +220,9 @@ def model_sections(
         ``kinetic_energy`` (2.1), ``potential_energy`` (2.2), ``lagrangian`` (3.2), ``rne``
         (4.2), ``operational_space`` (5.2), plus ``robot`` and ``q``. Matrices are nested
         lists; an entry is a float where it is a number and a sympy string (``"d1 + 0.2"``,
-        ``"7.76*d1_ddot"``) where it depends on the state. Above
+        ``"7.76*d1_ddot"``) where it depends on the state, written as a hand derivation
+        (:func:`ppp_pin.symbolic.readable`: cos(q1 + q2), 6 significant digits unless the
+        number is short); ``full_precision`` holds the exact expressions beside them. Above
         :data:`~ppp_pin.symbolic.MAX_SYMBOLIC_JOINTS` moving joints each symbolic entry is a
         string saying why it is skipped.
 
@@ -264,6 +291,7 @@ def model_sections(
         "q": _numeric(q0),
         "q_choice": choice,
         "dq": _numeric(rates),
+        "full_precision": _full_precision(model),
         "dh_table": {
             "section": "1.2",
             "convention": "standard DH, A = Rz(theta) Tz(d) Tx(a) Rx(alpha); angles rad, m",
@@ -777,6 +805,7 @@ def _any_robot_sections(
         "q": _numeric(values),
         "q_choice": choice,
         "dq": _numeric(rates),
+        "full_precision": {} if chain is None or no_dynamics else _full_precision(chain),
         "dh_table": dh,
         "direct_kinematics": {
             "section": "1.3",

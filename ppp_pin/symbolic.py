@@ -57,6 +57,7 @@ __all__ = [
     "derive",
     "derive_chain",
     "read_link_inertias",
+    "readable",
     "symbolic_skip_reason",
     "to_text",
 ]
@@ -406,8 +407,55 @@ def derive(urdf: str | Path | None = None, gravity: Sequence[float] = GRAVITY) -
     )
 
 
+#: Above this many operations an expression is printed as it is (no trigonometric
+#: combination): a bound on the time the text of a big expression takes.
+_COMBINE_OPS = 300
+
+#: A number with at most this many significant digits is printed exactly (what a file or a
+#: student writes, 0.3, 27.511164); any other to 6 significant digits.
+_EXACT_DIGITS = 9
+
+
+def _short(value: sp.Number) -> sp.Float:
+    """``value`` as printed: its exact decimal when it has at most :data:`_EXACT_DIGITS`
+    significant digits, else rounded to 6."""
+    number = float(value)
+    for digits in range(1, _EXACT_DIGITS + 1):
+        text = f"{number:.{digits}g}"
+        if (sp.Rational(text) == value) if value.is_Rational else float(text) == number:
+            return sp.Float(text, 15)
+    return sp.Float(f"{number:.6g}", 15)
+
+
+def _shortened(expr: sp.Expr) -> sp.Expr:
+    """Every non-integer number of ``expr`` by :func:`_short`; exponents, π and surds kept."""
+    if expr.is_Number:
+        return expr if expr.is_Integer else _short(expr)
+    if expr.is_Pow:
+        return sp.Pow(_shortened(expr.base), expr.exp)
+    if not expr.args or isinstance(expr, sp.NumberSymbol):
+        return expr
+    if expr.is_Mul and any(isinstance(arg, sp.NumberSymbol) for arg in expr.args):
+        return expr.func(*[arg if arg.is_Rational else _shortened(arg) for arg in expr.args])
+    return expr.func(*[_shortened(arg) for arg in expr.args])
+
+
+def readable(expr: Any) -> sp.Expr:
+    """``expr`` as a hand derivation writes it: products of sines and cosines of joint angles
+    combined into those of sums (cos q1 cos q2 − sin q1 sin q2 → cos(q1 + q2), sympy's fu
+    rule TR10i) where the expression is small (< 300 operations), numbers by :func:`_short`.
+    The value is unchanged up to that rounding (6 significant digits)."""
+    from sympy.simplify.fu import TR10i
+
+    expr = sp.sympify(expr)
+    if expr.has(sp.sin, sp.cos) and sp.count_ops(expr) < _COMBINE_OPS:
+        expr = TR10i(expr)
+    return _shortened(expr)
+
+
 def to_text(expr: Any, unicode: bool = True) -> str:
-    """An expression as the report prints it: decimals, no ``*``, ḋ1 and d̈1 for rates.
+    """An expression as the report prints it (:func:`readable`): decimals, no ``*``, ḋ1 and
+    d̈1 for rates.
 
     A matrix becomes one bracketed, column-aligned line per row. ``unicode=False`` keeps
     sympy's plain names (``3.88*d1_dot**2 + ...``), which is what the JSON output uses.
@@ -425,7 +473,7 @@ def to_text(expr: Any, unicode: bool = True) -> str:
     import re
     import unicodedata
 
-    text = sp.sstr(sp.N(sp.sympify(expr), 15), full_prec=False)
+    text = sp.sstr(readable(expr), full_prec=False)
     text = re.sub(r"(?<![\d.])(\d+)\.0(?![\d])", r"\1", text)  # 2.0*d3_ddot -> 2*d3_ddot
     if not unicode:
         return text

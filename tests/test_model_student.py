@@ -11,6 +11,8 @@ import pinocchio as pin
 
 from ppp_pin import cli, kinematics, robots, symbolic
 
+RNG = np.random.default_rng(2125)
+
 # Three revolute joints about z, y, z with unit masses, as a student writes it by hand.
 ARM = """<robot name="arm">
   <link name="base"/>
@@ -146,3 +148,48 @@ def test_report_page_at_q_shows_b_a_and_every_ik_solution(tmp_path):
     for solution in solutions:
         assert f"{solution[1]:.6g}" in ik_part
     assert "J (q = (0.5, -1, 0.1))" in page
+
+
+def _evaluate(text, values):
+    import sympy as sp
+
+    return float(sp.sympify(text).subs(values))
+
+
+def test_printed_expressions_are_combined_and_equal_their_exact_values(capsys):
+    import sympy as sp
+
+    sections = _model_json(capsys, "--robot", "rrp", "--symbolic-budget", "60")
+    B_T_E = sections["direct_kinematics"]["symbolic"]["B_T_E"]
+    assert B_T_E[0][0] == "cos(q1 + q2)"  # not cos(q1)*cos(q2) - sin(q1)*sin(q2)
+    assert B_T_E[0][3] == "0.35*cos(q1) + 0.3*cos(q1 + q2)"  # the card's 0.35 and 0.3, exact
+    full = sections["full_precision"]
+    robot = robots.resolve_robot("rrp")
+    names = [sp.Symbol(n) for n in robot.joint_names]  # as sympify reads them
+    for _ in range(5):
+        q = RNG.uniform(robot.q_lower, robot.q_upper)
+        values = dict(zip(names, q))
+        B = np.array([[_evaluate(e, values) if isinstance(e, str) else e for e in row]
+                      for row in sections["lagrangian"]["B"]])  # fmt: skip
+        B_exact = np.array([[_evaluate(e, values) for e in row] for row in full["B"]])
+        np.testing.assert_allclose(B_exact, pin.crba(robot.model, robot.data, q), atol=1e-9)
+        np.testing.assert_allclose(B, B_exact, rtol=1e-5, atol=1e-5)  # 6 significant digits
+        g = [_evaluate(e, values) if isinstance(e, str) else e for e in sections["lagrangian"]["g"]]
+        zero = np.zeros(3)
+        np.testing.assert_allclose(g, pin.rnea(robot.model, robot.data, q, zero, zero),
+                                   rtol=1e-5, atol=1e-5)  # fmt: skip
+        T = np.array([[_evaluate(e, values) if isinstance(e, str) else e for e in row]
+                      for row in B_T_E])  # fmt: skip
+        np.testing.assert_allclose(T, kinematics.forward(robot, q), atol=1e-12)
+
+
+def test_numbers_are_printed_short_or_exact():
+    import sympy as sp
+
+    q1, q2, x = sp.symbols("q1 q2 x", real=True)
+    assert symbolic.to_text(sp.Rational("0.55997519174415") * x, unicode=False) == "0.559975*x"
+    assert symbolic.to_text(sp.Rational("27.511164") + x, unicode=False) == "x + 27.511164"
+    assert symbolic.to_text(sp.pi / 2 + x, unicode=False) == "x + pi/2"
+    assert symbolic.to_text(x**sp.Rational(1, 2) / 3, unicode=False) == "0.333333*sqrt(x)"
+    expanded = sp.cos(q1) * sp.cos(q2) - sp.sin(q1) * sp.sin(q2)
+    assert symbolic.to_text(expanded, unicode=False) == "cos(q1 + q2)"
