@@ -12,6 +12,7 @@ JSON data (floats, strings, lists, dicts). :func:`render_text` prints it.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -682,45 +683,13 @@ def _inertias(robot: Robot) -> list[dict[str, Any]]:
     return bodies
 
 
-def _any_robot_sections(
-    robot: Robot,
-    values: np.ndarray,
-    card: Card | None,
-    rates: np.ndarray,
-    choice: str,
-    budget: float | None,
-) -> dict[str, Any]:
-    """:func:`model_sections` of a robot other than the report's PPP."""
-    from ppp_pin import ik, symbolic
-
-    q = configuration(robot, values)
-    frames = _frame_keys(robot, card)
-    skip = unsupported = symbolic.symbolic_skip_reason(robot.model)
-    no_dynamics = dynamics_reason(robot)
-    chain = None
-    if not skip:
-        try:
-            chain = symbolic.derive_chain(robot, frames, budget=budget)
-        except URDFError as exc:  # not even the kinematics within the budget
-            skip = str(exc)
-
-    def sym(field: str, dynamic: bool = True) -> Any:
-        """A symbolic field as data, or the reason it is missing."""
-        if dynamic and no_dynamics:
-            return no_dynamics
-        if chain is None:
-            return skip
-        value = getattr(chain, field)
-        if value is None:
-            return chain.missing(field) or chain.notes[-1]
-        if isinstance(value, tuple):
-            return [_symbolic(item) for item in value]
-        if field in ("T", "U"):
-            return symbolic.to_text(value, unicode=False)
-        return _symbolic(value)
-
-    def numeric(value: Any) -> Any:
-        return no_dynamics if no_dynamics else value
+def _any_robot_numbers(
+    robot: Robot, q: np.ndarray, rates: np.ndarray, no_dynamics: str | None
+) -> tuple[Any, ...]:
+    """The numeric parts of :func:`_any_robot_sections`: ZYZ branches, IK target and
+    solutions, J_A, RNE and operational-space numbers at (q, q̇), (branches, R_E, target,
+    solutions, prismatic, analytical, rne, operational, operational_reason)."""
+    from ppp_pin import ik
 
     T_base_ee = kinematics.forward(robot, q)
     R_E = T_base_ee[:3, :3]
@@ -750,6 +719,58 @@ def _any_robot_sections(
     else:
         rne = dynamics.rne_model(robot, q, rates)
         operational, operational_reason = _operational_numbers(robot, q, rates)
+    return (branches, R_E, target, solutions, prismatic, analytical, rne, operational,
+            operational_reason)
+
+
+def _any_robot_sections(
+    robot: Robot,
+    values: np.ndarray,
+    card: Card | None,
+    rates: np.ndarray,
+    choice: str,
+    budget: float | None,
+) -> dict[str, Any]:
+    """:func:`model_sections` of a robot other than the report's PPP."""
+    from ppp_pin import symbolic
+
+    q = configuration(robot, values)
+    frames = _frame_keys(robot, card)
+    skip = unsupported = symbolic.symbolic_skip_reason(robot.model)
+    no_dynamics = dynamics_reason(robot)
+    with contextlib.ExitStack() as stack:
+        # the symbolic derivation runs (in a child process, within its budget) while the
+        # numeric sections are computed here
+        result = None if skip else stack.enter_context(
+            symbolic.chain_derivation(robot, frames, budget=budget))  # fmt: skip
+        numbers = _any_robot_numbers(robot, q, rates, no_dynamics)
+        chain = None
+        if result is not None:
+            try:
+                chain = result()
+            except URDFError as exc:  # not even the kinematics within the budget
+                skip = str(exc)
+    (branches, R_E, target, solutions, prismatic, analytical, rne, operational,
+     operational_reason) = numbers  # fmt: skip
+
+    def sym(field: str, dynamic: bool = True) -> Any:
+        """A symbolic field as data, or the reason it is missing."""
+        if dynamic and no_dynamics:
+            return no_dynamics
+        if chain is None:
+            return skip
+        value = getattr(chain, field)
+        if value is None:
+            return chain.missing(field) or chain.notes[-1]
+        if isinstance(value, tuple):
+            return [_symbolic(item) for item in value]
+        if field in ("T", "U"):
+            return symbolic.to_text(value, unicode=False)
+        return _symbolic(value)
+
+    def numeric(value: Any) -> Any:
+        return no_dynamics if no_dynamics else value
+
     inertias = _inertias(robot)
     if card is not None:
         dh = {

@@ -34,7 +34,8 @@ This module imports sympy and yourdfpy; it is only loaded on demand.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import contextlib
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -52,6 +53,7 @@ __all__ = [
     "ChainModel",
     "LinkInertia",
     "SymbolicModel",
+    "chain_derivation",
     "christoffel_symbols",
     "coriolis_from_christoffel",
     "derive",
@@ -717,15 +719,38 @@ def derive_chain(
             ended before the kinematics stage.
         InvalidArgumentError: ``budget`` is not a positive number.
     """
+    with chain_derivation(robot, frames, ee_frame, budget=budget) as result:
+        return result()
+
+
+@contextlib.contextmanager
+def chain_derivation(
+    robot: Any,
+    frames: Mapping[str, str],
+    ee_frame: str | None = None,
+    *,
+    budget: float | None = None,
+) -> Iterator[Callable[[], ChainModel]]:
+    """:func:`derive_chain` started now, its result asked for later: within the block the
+    caller computes other things (the numeric sections) while the child process derives;
+    the function the block gets returns the :class:`ChainModel`, waiting at most until the
+    deadline (``budget`` seconds after the start). Leaving the block kills and reaps the
+    child whatever happened. Raises as :func:`derive_chain`."""
     reason = symbolic_skip_reason(robot.model)
     if reason is not None:
         raise URDFError(reason)
     stages = _chain_stages(robot, frames, ee_frame)
     if budget is None:
-        derived = dict(stages)
-        skipped: dict[str, str] = {}
-    else:
-        derived, skipped = _within(stages, budget)
+        yield lambda: _chain_model(dict(stages), {})
+        return
+    within = _Within(stages, budget)
+    try:
+        yield lambda: _chain_model(*within.collect())
+    finally:
+        within.close()
+
+
+def _chain_model(derived: dict[str, Any], skipped: dict[str, str]) -> ChainModel:
     fields: dict[str, Any] = {}
     for values in derived.values():
         fields.update(values)
@@ -737,40 +762,48 @@ def derive_chain(
     return ChainModel(**fields, skipped=MappingProxyType(skipped))
 
 
-def _within(stages: Any, budget: float) -> tuple[dict[str, Any], dict[str, str]]:
-    """Run the generator ``stages`` in a forked child for at most ``budget`` seconds.
+class _Within:
+    """The generator ``stages`` run in a forked child for at most ``budget`` seconds.
 
-    The child sends each finished stage through a pipe; at the deadline it is killed (and
-    reaped), so no process outlives the call; it also dies with its parent
-    (:func:`ppp_pin._signals.init_worker`). Returns the stages received and, for the others,
-    why they are missing.
+    The child sends each finished stage through a pipe; :meth:`collect` receives them until
+    the deadline, :meth:`close` kills and reaps the child, so no process outlives the
+    derivation; the child also dies with its parent (:func:`ppp_pin._signals.init_worker`).
     """
-    import multiprocessing
-    import os
-    import time
 
-    from ppp_pin.errors import InvalidArgumentError
+    def __init__(self, stages: Any, budget: float) -> None:
+        import multiprocessing
+        import os
+        import time
 
-    if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
-        raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, got "
-                                   f"{budget!r}")  # fmt: skip
-    context = multiprocessing.get_context("fork")
-    receive, send = context.Pipe(duplex=False)
-    child = context.Process(target=_stage_child, args=(stages, send, os.getpid()), daemon=True)
-    deadline = time.monotonic() + budget
-    derived: dict[str, Any] = {}
-    failure = None
-    child.start()
-    send.close()
-    try:
+        from ppp_pin.errors import InvalidArgumentError
+
+        if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
+            raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, "
+                                       f"got {budget!r}")  # fmt: skip
+        self.budget = float(budget)
+        context = multiprocessing.get_context("fork")
+        self.receive, send = context.Pipe(duplex=False)
+        self.child = context.Process(
+            target=_stage_child, args=(stages, send, os.getpid()), daemon=True
+        )
+        self.deadline = time.monotonic() + self.budget
+        self.child.start()
+        send.close()
+
+    def collect(self) -> tuple[dict[str, Any], dict[str, str]]:
+        """The stages received by the deadline and, for the others, why they are missing."""
+        import time
+
+        derived: dict[str, Any] = {}
+        failure = None
         while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0 or not receive.poll(remaining):
+            remaining = self.deadline - time.monotonic()
+            if remaining <= 0 or not self.receive.poll(remaining):
                 break
             try:
-                name, values = receive.recv()
+                name, values = self.receive.recv()
             except EOFError:
-                failure = f"stopped: the derivation process ended (exit {child.exitcode})"
+                failure = f"stopped: the derivation process ended (exit {self.child.exitcode})"
                 break
             if name == "done":
                 break
@@ -778,25 +811,30 @@ def _within(stages: Any, budget: float) -> tuple[dict[str, Any], dict[str, str]]
                 failure = f"failed: {values}"
                 break
             derived[name] = values
-    finally:
-        child.kill()
-        child.join()
-        receive.close()
-    reason = failure or f"skipped: beyond the symbolic time budget of {budget:g} s"
-    skipped = {stage: reason for stage in CHAIN_STAGES if stage not in derived}
-    if failure is None and skipped:
-        first = next(iter(skipped))
-        skipped = {
-            stage: (f"{reason} (the {first} stage did not finish in time)"
-                    if stage == first else f"skipped: after the {first} stage, which did not "
-                    f"finish within the symbolic time budget of {budget:g} s")
-            for stage in skipped
-        }  # fmt: skip
-    return derived, skipped
+        self.close()
+        budget = self.budget
+        reason = failure or f"skipped: beyond the symbolic time budget of {budget:g} s"
+        skipped = {stage: reason for stage in CHAIN_STAGES if stage not in derived}
+        if failure is None and skipped:
+            first = next(iter(skipped))
+            skipped = {
+                stage: (f"{reason} (the {first} stage did not finish in time)"
+                        if stage == first else f"skipped: after the {first} stage, which did "
+                        f"not finish within the symbolic time budget of {budget:g} s")
+                for stage in skipped
+            }  # fmt: skip
+        return derived, skipped
+
+    def close(self) -> None:
+        """Kill and reap the child (again: harmless)."""
+        if self.child.pid is not None and self.child.exitcode is None:
+            self.child.kill()
+        self.child.join()
+        self.receive.close()
 
 
 def _stage_child(stages: Any, send: Any, parent: int) -> None:
-    """The child of :func:`_within`: each stage sent as it ends, then ``("done", None)``."""
+    """The child of :class:`_Within`: each stage sent as it ends, then ``("done", None)``."""
     from ppp_pin._signals import init_worker
 
     init_worker(parent)
