@@ -642,6 +642,7 @@ def _operational_numbers(
         "B_A": _numeric(operational.B_A),
         "C_A_xdot": _numeric(operational.C_A_xdot),
         "g_A": _numeric(operational.g_A),
+        "J_A_dot_dq": _numeric(dynamics.task_jacobian_dot_times_dq(robot, q, dq)),
     }
     return numbers, None
 
@@ -900,6 +901,7 @@ def _any_robot_sections(
             "B": numeric(rne and _numeric(rne.B)),
             "C_dq": numeric(rne and _numeric(rne.C_dq)),
             "g": numeric(rne and _numeric(rne.g)),
+            "n": numeric(rne and _numeric(rne.C_dq + rne.g)),
             "tau": numeric(rne and _tau_text(rne.B, rne.C_dq, rne.g, robot.joint_names)),
         },
         "operational_space": {
@@ -1046,7 +1048,8 @@ def _render_any(sections: dict[str, Any]) -> str:
 
     rne = sections["rne"]
     lines += _heading("4.2", "RNE formulation (Pinocchio RNEA) at q, dq")
-    for key, label in (("B", "B"), ("C_dq", "C dq"), ("g", "g"), ("tau", "tau")):
+    for key, label in (("B", "B"), ("C_dq", "C dq"), ("g", "g"), ("n", "n = C dq + g"),
+                       ("tau", "tau")):  # fmt: skip
         lines += [*_block(label, rne[key]), ""]
     lines.pop()
 
@@ -1060,5 +1063,6 @@ def _render_any(sections: dict[str, Any]) -> str:
         lines.append(f"  at q: {numbers}")
     else:
         lines += [*_block("B_A(q)", numbers["B_A"]), "", *_block("g_A(q)", numbers["g_A"]),
-                  "", *_block("C_A xdot(q, dq)", numbers["C_A_xdot"])]
+                  "", *_block("C_A xdot(q, dq)", numbers["C_A_xdot"]),
+                  "", *_block("J_A' dq", numbers["J_A_dot_dq"])]
     return "\n".join(lines)

@@ -122,6 +122,12 @@ def test_negative_q_in_either_spelling_and_dq(capsys):
         robot.model, robot.data, q, zero, zero)
     np.testing.assert_allclose(a["rne"]["C_dq"], C_dq, atol=1e-11)
     assert np.abs(C_dq).max() > 1e-4  # not the q̇ = 0 of before
+    np.testing.assert_allclose(a["rne"]["n"], pin.rnea(robot.model, robot.data, q, dq, zero),
+                               atol=1e-11)  # fmt: skip
+    h = 1e-6  # J̇_A q̇ = d/dt J_A(q + t q̇) q̇ at t = 0, central differences
+    J = [kinematics.geometric_jacobian(robot, q + s * h * dq)[:3] for s in (1, -1)]
+    at_q = a["operational_space"]["pinocchio_at_q0"]
+    np.testing.assert_allclose(at_q["J_A_dot_dq"], (J[0] - J[1]) @ dq / (2 * h), atol=1e-7)
 
 
 def test_debug_before_or_after_the_command(capsys):
