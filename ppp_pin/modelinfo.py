@@ -387,10 +387,10 @@ def model_sections(
 
 
 def _cell(value: Any) -> str:
-    if isinstance(value, str):
-        from ppp_pin.symbolic import to_text
+    if isinstance(value, str):  # an expression of model_sections: already readable
+        from ppp_pin.symbolic import unicode_text
 
-        return to_text(value)
+        return unicode_text(value)
     if isinstance(value, (int, float)):
         text = f"{value:.6g}"
         return "0" if text == "-0" else text

@@ -62,6 +62,7 @@ __all__ = [
     "readable",
     "symbolic_skip_reason",
     "to_text",
+    "unicode_text",
 ]
 
 #: Gravity acceleration of the report and of Pinocchio's default model [m/s²], base frame.
@@ -473,12 +474,17 @@ def to_text(expr: Any, unicode: bool = True) -> str:
             for row in cells
         )
     import re
-    import unicodedata
 
     text = sp.sstr(readable(expr), full_prec=False)
     text = re.sub(r"(?<![\d.])(\d+)\.0(?![\d])", r"\1", text)  # 2.0*d3_ddot -> 2*d3_ddot
-    if not unicode:
-        return text
+    return unicode_text(text) if unicode else text
+
+
+def unicode_text(text: str) -> str:
+    """The plain text of :func:`to_text` (``unicode=False``: what the JSON holds) as the
+    report prints it: ḋ1, d̈1 for rates, superscript powers, no ``*``."""
+    import re
+    import unicodedata
 
     def rate(match: re.Match[str]) -> str:
         letter, index, kind = match.group(1), match.group(2), match.group(3)
@@ -973,12 +979,18 @@ def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -
     # exactly; the common denominator is written once, factored (no rational-function cancel,
     # whose gcds take minutes on a general 3-R arm).
     adjugate = _simplify(J_A.adjugate(method="berkowitz"))
-    denominator = sp.factor(det)
+    # det = c D with c a number: c goes into the numerators (no leading 1/c^k in the text)
+    scale, denominator = sp.factor(det).as_coeff_Mul()
+
+    def over(numerator: sp.Matrix, power: int) -> sp.Matrix:
+        """numerator / det^power as (numerator / c^power) / D^power."""
+        return (numerator / scale**power).applyfunc(sp.expand) / denominator**power
+
     B_A_numerator = _simplify(adjugate.T @ B @ adjugate)
     g_A_numerator = _simplify(adjugate.T @ g)
     yield "operational", {
-        "B_A": sp.ImmutableMatrix(B_A_numerator / denominator**2),
-        "g_A": sp.ImmutableMatrix(g_A_numerator / denominator),
+        "B_A": sp.ImmutableMatrix(over(B_A_numerator, 2)),
+        "g_A": sp.ImmutableMatrix(over(g_A_numerator, 1)),
         "notes": ["operational space in q (x = p_E(q) has no closed-form inverse in general)"],
     }
     J_A_dot = sp.zeros(3, n)
@@ -993,10 +1005,10 @@ def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -
     C_v = (C @ dq).subs(at_v, simultaneous=True)
     J_A_dot_v = (J_A_dot @ dq).subs(at_v, simultaneous=True)
     C_A_numerator = _simplify(det * adjugate.T @ C_v - B_A_numerator @ J_A_dot_v)
-    C_A_xdot = C_A_numerator / denominator**4
+    C_A_xdot = over(C_A_numerator, 4)
     yield "operational_coriolis", {
         "C_A_xdot": sp.ImmutableMatrix(C_A_xdot),
         "u": sp.ImmutableMatrix(
-            B_A_numerator @ ddx / denominator**2 + C_A_xdot + g_A_numerator / denominator + u_e
+            over(B_A_numerator @ ddx, 2) + C_A_xdot + over(g_A_numerator, 1) + u_e
         ),
     }
