@@ -199,3 +199,23 @@ def test_numbers_are_printed_short_or_exact():
     assert symbolic.to_text(x**sp.Rational(1, 2) / 3, unicode=False) == "0.333333*sqrt(x)"
     expanded = sp.cos(q1) * sp.cos(q2) - sp.sin(q1) * sp.sin(q2)
     assert symbolic.to_text(expanded, unicode=False) == "cos(q1 + q2)"
+
+
+def test_symbolic_operational_coriolis_term_equals_the_numeric_formula():
+    import sympy as sp
+
+    from ppp_pin import dynamics
+
+    robot = robots.resolve_robot("rpr")
+    chain = symbolic.derive_chain(robot, {"B_T_E": "ee"})
+    dx = sp.symbols("x1_dot x2_dot x3_dot", real=True)
+    C_A_xdot = sp.lambdify([*chain.q, *dx], chain.C_A_xdot, "numpy")
+    checked = 0
+    while checked < 4:
+        q, dq = RNG.uniform(robot.q_lower, robot.q_upper), RNG.normal(size=3)
+        J = kinematics.geometric_jacobian(robot, q)[:3]
+        if np.linalg.svd(J, compute_uv=False)[-1] < 0.05:
+            continue  # away from the singularities
+        expected = dynamics.operational_space(robot, q, dq).C_A_xdot
+        np.testing.assert_allclose(np.ravel(C_A_xdot(*q, *(J @ dq))), expected, atol=1e-9)
+        checked += 1
