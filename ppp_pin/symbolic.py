@@ -34,8 +34,9 @@ This module imports sympy and yourdfpy; it is only loaded on demand.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+import contextlib
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 from types import MappingProxyType
@@ -52,13 +53,16 @@ __all__ = [
     "ChainModel",
     "LinkInertia",
     "SymbolicModel",
+    "chain_derivation",
     "christoffel_symbols",
     "coriolis_from_christoffel",
     "derive",
     "derive_chain",
     "read_link_inertias",
+    "readable",
     "symbolic_skip_reason",
     "to_text",
+    "unicode_text",
 ]
 
 #: Gravity acceleration of the report and of Pinocchio's default model [m/s²], base frame.
@@ -406,8 +410,55 @@ def derive(urdf: str | Path | None = None, gravity: Sequence[float] = GRAVITY) -
     )
 
 
+#: Above this many operations an expression is printed as it is (no trigonometric
+#: combination): a bound on the time the text of a big expression takes.
+_COMBINE_OPS = 300
+
+#: A number with at most this many significant digits is printed exactly (what a file or a
+#: student writes, 0.3, 27.511164); any other to 6 significant digits.
+_EXACT_DIGITS = 9
+
+
+def _short(value: sp.Number) -> sp.Float:
+    """``value`` as printed: its exact decimal when it has at most :data:`_EXACT_DIGITS`
+    significant digits, else rounded to 6."""
+    number = float(value)
+    for digits in range(1, _EXACT_DIGITS + 1):
+        text = f"{number:.{digits}g}"
+        if (sp.Rational(text) == value) if value.is_Rational else float(text) == number:
+            return sp.Float(text, 15)
+    return sp.Float(f"{number:.6g}", 15)
+
+
+def _shortened(expr: sp.Expr) -> sp.Expr:
+    """Every non-integer number of ``expr`` by :func:`_short`; exponents, π and surds kept."""
+    if expr.is_Number:
+        return expr if expr.is_Integer else _short(expr)
+    if expr.is_Pow:
+        return sp.Pow(_shortened(expr.base), expr.exp)
+    if not expr.args or isinstance(expr, sp.NumberSymbol):
+        return expr
+    if expr.is_Mul and any(isinstance(arg, sp.NumberSymbol) for arg in expr.args):
+        return expr.func(*[arg if arg.is_Rational else _shortened(arg) for arg in expr.args])
+    return expr.func(*[_shortened(arg) for arg in expr.args])
+
+
+def readable(expr: Any) -> sp.Expr:
+    """``expr`` as a hand derivation writes it: products of sines and cosines of joint angles
+    combined into those of sums (cos q1 cos q2 − sin q1 sin q2 → cos(q1 + q2), sympy's fu
+    rule TR10i) where the expression is small (< 300 operations), numbers by :func:`_short`.
+    The value is unchanged up to that rounding (6 significant digits)."""
+    from sympy.simplify.fu import TR10i
+
+    expr = sp.sympify(expr)
+    if expr.has(sp.sin, sp.cos) and sp.count_ops(expr) < _COMBINE_OPS:
+        expr = TR10i(expr)
+    return _shortened(expr)
+
+
 def to_text(expr: Any, unicode: bool = True) -> str:
-    """An expression as the report prints it: decimals, no ``*``, ḋ1 and d̈1 for rates.
+    """An expression as the report prints it (:func:`readable`): decimals, no ``*``, ḋ1 and
+    d̈1 for rates.
 
     A matrix becomes one bracketed, column-aligned line per row. ``unicode=False`` keeps
     sympy's plain names (``3.88*d1_dot**2 + ...``), which is what the JSON output uses.
@@ -423,12 +474,17 @@ def to_text(expr: Any, unicode: bool = True) -> str:
             for row in cells
         )
     import re
-    import unicodedata
 
-    text = sp.sstr(sp.N(sp.sympify(expr), 15), full_prec=False)
+    text = sp.sstr(readable(expr), full_prec=False)
     text = re.sub(r"(?<![\d.])(\d+)\.0(?![\d])", r"\1", text)  # 2.0*d3_ddot -> 2*d3_ddot
-    if not unicode:
-        return text
+    return unicode_text(text) if unicode else text
+
+
+def unicode_text(text: str) -> str:
+    """The plain text of :func:`to_text` (``unicode=False``: what the JSON holds) as the
+    report prints it: ḋ1, d̈1 for rates, superscript powers, no ``*``."""
+    import re
+    import unicodedata
 
     def rate(match: re.Match[str]) -> str:
         letter, index, kind = match.group(1), match.group(2), match.group(3)
@@ -536,6 +592,10 @@ class ChainModel:
     joint's moving link with its fixed children merged, as Pinocchio builds it) and
     ``masses`` theirs. ``B_A``, ``C_A_xdot``, ``g_A``, ``u`` are None (with ``notes`` saying
     why) when the position task's Jacobian is not square.
+
+    A derivation under a time budget (``derive_chain(..., budget=s)``) fills the fields
+    stage by stage (:data:`CHAIN_STAGES`); the fields of the stages it did not reach are None
+    and ``skipped`` names those stages with the reason.
     """
 
     joint_names: tuple[str, ...]
@@ -544,27 +604,59 @@ class ChainModel:
     ddq: sp.ImmutableMatrix
     transforms: Mapping[str, sp.ImmutableMatrix]
     inverse_kinematics: Mapping[str, sp.Expr]
-    links: tuple[str, ...]
-    masses: tuple[sp.Expr, ...]
-    com_positions: tuple[sp.ImmutableMatrix, ...]
-    J_P: tuple[sp.ImmutableMatrix, ...]
-    J_O: tuple[sp.ImmutableMatrix, ...]
-    B_rotational: sp.ImmutableMatrix
-    B: sp.ImmutableMatrix
-    christoffel: sp.Array
-    C: sp.ImmutableMatrix
-    g: sp.ImmutableMatrix
-    tau: sp.ImmutableMatrix
-    T: sp.Expr
-    U: sp.Expr
     J_A: sp.ImmutableMatrix
-    B_A: sp.ImmutableMatrix | None
-    C_A_xdot: sp.ImmutableMatrix | None
-    g_A: sp.ImmutableMatrix | None
-    u: sp.ImmutableMatrix | None
     gravity: sp.ImmutableMatrix
-    notes: tuple[str, ...]
+    links: tuple[str, ...] | None = None
+    masses: tuple[sp.Expr, ...] | None = None
+    com_positions: tuple[sp.ImmutableMatrix, ...] | None = None
+    J_P: tuple[sp.ImmutableMatrix, ...] | None = None
+    J_O: tuple[sp.ImmutableMatrix, ...] | None = None
+    B_rotational: sp.ImmutableMatrix | None = None
+    B: sp.ImmutableMatrix | None = None
+    christoffel: sp.Array | None = None
+    C: sp.ImmutableMatrix | None = None
+    g: sp.ImmutableMatrix | None = None
+    tau: sp.ImmutableMatrix | None = None
+    T: sp.Expr | None = None
+    U: sp.Expr | None = None
+    B_A: sp.ImmutableMatrix | None = None
+    C_A_xdot: sp.ImmutableMatrix | None = None
+    g_A: sp.ImmutableMatrix | None = None
+    u: sp.ImmutableMatrix | None = None
+    notes: tuple[str, ...] = ()
+    skipped: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
 
+    def missing(self, field_name: str) -> str | None:
+        """Why ``field_name`` is None: the skipped stage that gives it (None if derived)."""
+        for stage, fields in CHAIN_STAGES.items():
+            if field_name in fields and stage in self.skipped:
+                return self.skipped[stage]
+        return None
+
+
+#: The stages of :func:`derive_chain`, in order, and the :class:`ChainModel` fields each gives.
+CHAIN_STAGES: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "kinematics": ("joint_names", "q", "dq", "ddq", "transforms", "inverse_kinematics",
+                       "J_A", "gravity"),
+        "inertia": ("links", "masses", "com_positions", "J_P", "J_O", "B_rotational", "B",
+                    "U", "g", "T"),
+        "coriolis": ("christoffel", "C", "tau"),
+        "operational": ("B_A", "g_A"),
+        "operational_coriolis": ("C_A_xdot", "u"),
+    }
+)  # fmt: skip
+
+#: What each stage is, for the line that says which were skipped.
+STAGE_TITLES: Mapping[str, str] = MappingProxyType(
+    {
+        "kinematics": "direct kinematics and J_A",
+        "inertia": "centres of mass, J_P, J_O, B, T, U and g",
+        "coriolis": "Christoffel symbols, C and tau",
+        "operational": "B_A and g_A",
+        "operational_coriolis": "C_A xdot and u",
+    }
+)
 
 def _motion_subspace(joint: Any) -> np.ndarray:
     """The 1-DoF joint's axis twist S (6,), linear part first, in the joint frame."""
@@ -596,7 +688,11 @@ def symbolic_skip_reason(model: Any) -> str | None:
 
 
 def derive_chain(
-    robot: Any, frames: Mapping[str, str], ee_frame: str | None = None
+    robot: Any,
+    frames: Mapping[str, str],
+    ee_frame: str | None = None,
+    *,
+    budget: float | None = None,
 ) -> ChainModel:
     """Derive B, C, g, the energies and the operational-space model of a serial robot.
 
@@ -619,14 +715,151 @@ def derive_chain(
             most :data:`MAX_SYMBOLIC_JOINTS` of them (:func:`symbolic_skip_reason`).
         frames: output key (``"B_T_1"``) to frame name, for ``transforms``.
         ee_frame: the task frame (default the robot's end effector).
+        budget: wall-clock limit [s] of the derivation, or None (no limit). With a budget the
+            stages (:data:`CHAIN_STAGES`) run in a child process that is killed at the
+            deadline: the stages finished by then are returned, the others are None and
+            named in ``skipped`` (sympy cannot be interrupted safely within a process).
+
+    Raises:
+        URDFError: the robot cannot be derived (:func:`symbolic_skip_reason`), or the budget
+            ended before the kinematics stage.
+        InvalidArgumentError: ``budget`` is not a positive number.
     """
+    with chain_derivation(robot, frames, ee_frame, budget=budget) as result:
+        return result()
+
+
+@contextlib.contextmanager
+def chain_derivation(
+    robot: Any,
+    frames: Mapping[str, str],
+    ee_frame: str | None = None,
+    *,
+    budget: float | None = None,
+) -> Iterator[Callable[[], ChainModel]]:
+    """:func:`derive_chain` started now, its result asked for later: within the block the
+    caller computes other things (the numeric sections) while the child process derives;
+    the function the block gets returns the :class:`ChainModel`, waiting at most until the
+    deadline (``budget`` seconds after the start). Leaving the block kills and reaps the
+    child whatever happened. Raises as :func:`derive_chain`."""
+    reason = symbolic_skip_reason(robot.model)
+    if reason is not None:
+        raise URDFError(reason)
+    stages = _chain_stages(robot, frames, ee_frame)
+    if budget is None:
+        yield lambda: _chain_model(dict(stages), {})
+        return
+    within = _Within(stages, budget)
+    try:
+        yield lambda: _chain_model(*within.collect())
+    finally:
+        within.close()
+
+
+def _chain_model(derived: dict[str, Any], skipped: dict[str, str]) -> ChainModel:
+    fields: dict[str, Any] = {}
+    for values in derived.values():
+        fields.update(values)
+    if "kinematics" not in derived:
+        raise URDFError(skipped["kinematics"])
+    fields["transforms"] = MappingProxyType(fields["transforms"])
+    fields["inverse_kinematics"] = MappingProxyType(fields["inverse_kinematics"])
+    fields["notes"] = tuple(fields.get("notes", ()))
+    return ChainModel(**fields, skipped=MappingProxyType(skipped))
+
+
+class _Within:
+    """The generator ``stages`` run in a forked child for at most ``budget`` seconds.
+
+    The child sends each finished stage through a pipe; :meth:`collect` receives them until
+    the deadline, :meth:`close` kills and reaps the child, so no process outlives the
+    derivation; the child also dies with its parent (:func:`ppp_pin._signals.init_worker`).
+    """
+
+    def __init__(self, stages: Any, budget: float) -> None:
+        import multiprocessing
+        import os
+        import time
+
+        from ppp_pin.errors import InvalidArgumentError
+
+        if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
+            raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, "
+                                       f"got {budget!r}")  # fmt: skip
+        self.budget = float(budget)
+        context = multiprocessing.get_context("fork")
+        self.receive, send = context.Pipe(duplex=False)
+        self.child = context.Process(
+            target=_stage_child, args=(stages, send, os.getpid()), daemon=True
+        )
+        self.deadline = time.monotonic() + self.budget
+        self.child.start()
+        send.close()
+
+    def collect(self) -> tuple[dict[str, Any], dict[str, str]]:
+        """The stages received by the deadline and, for the others, why they are missing."""
+        import time
+
+        derived: dict[str, Any] = {}
+        failure = None
+        while True:
+            remaining = self.deadline - time.monotonic()
+            if remaining <= 0 or not self.receive.poll(remaining):
+                break
+            try:
+                name, values = self.receive.recv()
+            except EOFError:
+                failure = f"stopped: the derivation process ended (exit {self.child.exitcode})"
+                break
+            if name == "done":
+                break
+            if name == "error":
+                failure = f"failed: {values}"
+                break
+            derived[name] = values
+        self.close()
+        budget = self.budget
+        reason = failure or f"skipped: beyond the symbolic time budget of {budget:g} s"
+        skipped = {stage: reason for stage in CHAIN_STAGES if stage not in derived}
+        if failure is None and skipped:
+            first = next(iter(skipped))
+            skipped = {
+                stage: (f"{reason} (the {first} stage did not finish in time)"
+                        if stage == first else f"skipped: after the {first} stage, which did "
+                        f"not finish within the symbolic time budget of {budget:g} s")
+                for stage in skipped
+            }  # fmt: skip
+        return derived, skipped
+
+    def close(self) -> None:
+        """Kill and reap the child (again: harmless)."""
+        if self.child.pid is not None and self.child.exitcode is None:
+            self.child.kill()
+        self.child.join()
+        self.receive.close()
+
+
+def _stage_child(stages: Any, send: Any, parent: int) -> None:
+    """The child of :class:`_Within`: each stage sent as it ends, then ``("done", None)``."""
+    from ppp_pin._signals import init_worker
+
+    init_worker(parent)
+    try:
+        for name, values in stages:
+            send.send((name, values))
+        send.send(("done", None))
+    except Exception as exc:  # reported by the parent as the reason of the missing stages
+        send.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        send.close()
+
+
+def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -> Any:
+    """The stages of :func:`derive_chain`, a generator of ``(stage, {field: value})``."""
     import pinocchio as pin
 
     BODY = pin.FrameType.BODY
     model = robot.model
-    reason = symbolic_skip_reason(model)
-    if reason is not None:
-        raise URDFError(reason)
     names = tuple(model.names[1:])
     q = sp.Matrix([sp.Symbol(name, real=True) for name in names])
     dq = sp.Matrix([sp.Symbol(f"{name}_dot", real=True) for name in names])
@@ -661,6 +894,25 @@ def derive_chain(
     transforms = {key: sp.ImmutableMatrix(frame_T(name)) for key, name in frames.items()}
     n = len(names)
     g0 = sp.Matrix([_exact(v) for v in np.asarray(model.gravity.linear, dtype=float)])
+    position = frame_T(ee_frame or robot.ee_frame)[:3, 3]
+    J_A = _simplify(position.jacobian(q))
+    inverse_kinematics: dict[str, sp.Expr] = {}
+    if not any(revolute[1:]):  # affine in q: solve exactly
+        task = sp.Matrix(sp.symbols("x y z", real=True))
+        solution = sp.solve(list(position - task), list(q), dict=True)
+        if len(solution) == 1 and all(qi in solution[0] for qi in q):
+            inverse_kinematics = {str(qi): solution[0][qi] for qi in q}
+    yield "kinematics", {
+        "joint_names": names,
+        "q": sp.ImmutableMatrix(q),
+        "dq": sp.ImmutableMatrix(dq),
+        "ddq": sp.ImmutableMatrix(ddq),
+        "transforms": transforms,
+        "inverse_kinematics": inverse_kinematics,
+        "J_A": sp.ImmutableMatrix(J_A),
+        "gravity": sp.ImmutableMatrix(g0),
+    }
+
     links, masses, com_positions, J_P, J_O = [], [], [], [], []
     B_translational, B_rotational, U = sp.zeros(n, n), sp.zeros(n, n), sp.Integer(0)
     for j in range(1, model.njoints):
@@ -689,69 +941,74 @@ def derive_chain(
         J_O.append(sp.ImmutableMatrix(_simplify(J_o)))
     B_rotational = _simplify(B_rotational)
     B = _simplify(B_translational + B_rotational)
-    christoffel = christoffel_symbols(B, list(q))
-    C = _simplify(coriolis_from_christoffel(christoffel, list(dq)))
     U = simplify(U)
     g = _simplify(sp.Matrix([sp.diff(U, qi) for qi in q]))
-    tau = _simplify(B @ ddq + C @ dq + g)
-    T = simplify((dq.T @ B @ dq)[0, 0] / 2)
+    yield "inertia", {
+        "links": tuple(links),
+        "masses": tuple(masses),
+        "com_positions": tuple(com_positions),
+        "J_P": tuple(J_P),
+        "J_O": tuple(J_O),
+        "B_rotational": sp.ImmutableMatrix(B_rotational),
+        "B": sp.ImmutableMatrix(B),
+        "U": U,
+        "g": sp.ImmutableMatrix(g),
+        "T": simplify((dq.T @ B @ dq)[0, 0] / 2),
+    }
 
-    position = frame_T(ee_frame or robot.ee_frame)[:3, 3]
-    J_A = _simplify(position.jacobian(q))
-    inverse_kinematics: dict[str, sp.Expr] = {}
-    if not any(revolute[1:]):  # affine in q: solve exactly
-        task = sp.Matrix(sp.symbols("x y z", real=True))
-        solution = sp.solve(list(position - task), list(q), dict=True)
-        if len(solution) == 1 and all(qi in solution[0] for qi in q):
-            inverse_kinematics = {str(qi): solution[0][qi] for qi in q}
-    notes: list[str] = []
-    B_A = C_A_xdot = g_A = u = None
-    if J_A.shape == (3, 3) and simplify(J_A.det()) != 0:
-        J_A_inv = _simplify(J_A.inv())
-        B_A = _simplify(J_A_inv.T @ B @ J_A_inv)
-        g_A = _simplify(J_A_inv.T @ g)
-        J_A_dot = sp.zeros(3, n)
-        for k in range(n):
-            J_A_dot += sp.diff(J_A, q[k]) * dq[k]
-        dx = sp.Matrix(sp.symbols("x1_dot x2_dot x3_dot", real=True))
-        ddx = sp.Matrix(sp.symbols("x1_ddot x2_ddot x3_ddot", real=True))
-        u_e = sp.Matrix(sp.symbols("u_e1 u_e2 u_e3", real=True))
-        C_A_xdot = J_A_inv.T @ C @ dq - B_A @ J_A_dot @ dq
-        C_A_xdot = _simplify(C_A_xdot.subs(dict(zip(dq, J_A_inv @ dx)), simultaneous=True))
-        u = sp.expand(B_A @ ddx + C_A_xdot + g_A + u_e)
-        notes.append("operational space in q (x = p_E(q) has no closed-form inverse in general)")
-    else:
-        notes.append(
+    christoffel = christoffel_symbols(B, list(q))
+    C = _simplify(coriolis_from_christoffel(christoffel, list(dq)))
+    yield "coriolis", {
+        "christoffel": christoffel,
+        "C": sp.ImmutableMatrix(C),
+        "tau": sp.ImmutableMatrix(_simplify(B @ ddq + C @ dq + g)),
+    }
+
+    det = simplify(J_A.det(method="berkowitz")) if J_A.shape == (3, 3) else sp.Integer(0)
+    if det == 0:
+        note = (
             f"symbolic operational space skipped: the position task's Jacobian is "
             f"{J_A.shape[0]}x{J_A.shape[1]}"
             + (" and singular" if J_A.shape == (3, 3) else " (not square)")
             + "; B_A = (J_A B^-1 J_A^T)^-1 is given numerically"
         )
-    return ChainModel(
-        joint_names=names,
-        q=sp.ImmutableMatrix(q),
-        dq=sp.ImmutableMatrix(dq),
-        ddq=sp.ImmutableMatrix(ddq),
-        transforms=MappingProxyType(transforms),
-        inverse_kinematics=MappingProxyType(inverse_kinematics),
-        links=tuple(links),
-        masses=tuple(masses),
-        com_positions=tuple(com_positions),
-        J_P=tuple(J_P),
-        J_O=tuple(J_O),
-        B_rotational=sp.ImmutableMatrix(B_rotational),
-        B=sp.ImmutableMatrix(B),
-        christoffel=christoffel,
-        C=sp.ImmutableMatrix(C),
-        g=sp.ImmutableMatrix(g),
-        tau=sp.ImmutableMatrix(tau),
-        T=T,
-        U=U,
-        J_A=sp.ImmutableMatrix(J_A),
-        B_A=None if B_A is None else sp.ImmutableMatrix(B_A),
-        C_A_xdot=None if C_A_xdot is None else sp.ImmutableMatrix(C_A_xdot),
-        g_A=None if g_A is None else sp.ImmutableMatrix(g_A),
-        u=None if u is None else sp.ImmutableMatrix(u),
-        gravity=sp.ImmutableMatrix(g0),
-        notes=tuple(notes),
-    )
+        yield "operational", {"notes": [note]}
+        yield "operational_coriolis", {"notes": [note]}
+        return
+    # J_A^-1 = adj(J_A) / det J_A: the numerators are polynomials in cos q, sin q, reduced
+    # exactly; the common denominator is written once, factored (no rational-function cancel,
+    # whose gcds take minutes on a general 3-R arm).
+    adjugate = _simplify(J_A.adjugate(method="berkowitz"))
+    # det = c D with c a number: c goes into the numerators (no leading 1/c^k in the text)
+    scale, denominator = sp.factor(det).as_coeff_Mul()
+
+    def over(numerator: sp.Matrix, power: int) -> sp.Matrix:
+        """numerator / det^power as (numerator / c^power) / D^power."""
+        return (numerator / scale**power).applyfunc(sp.expand) / denominator**power
+
+    B_A_numerator = _simplify(adjugate.T @ B @ adjugate)
+    g_A_numerator = _simplify(adjugate.T @ g)
+    yield "operational", {
+        "B_A": sp.ImmutableMatrix(over(B_A_numerator, 2)),
+        "g_A": sp.ImmutableMatrix(over(g_A_numerator, 1)),
+        "notes": ["operational space in q (x = p_E(q) has no closed-form inverse in general)"],
+    }
+    J_A_dot = sp.zeros(3, n)
+    for k in range(n):
+        J_A_dot += sp.diff(J_A, q[k]) * dq[k]
+    dx = sp.Matrix(sp.symbols("x1_dot x2_dot x3_dot", real=True))
+    ddx = sp.Matrix(sp.symbols("x1_ddot x2_ddot x3_ddot", real=True))
+    u_e = sp.Matrix(sp.symbols("u_e1 u_e2 u_e3", real=True))
+    # C_A xdot = J^-T C dq - B_A Jdot dq with dq = v / det, v = adj dx; C dq and Jdot dq are
+    # quadratic in dq, so C_A xdot = (det adj^T C(v) v - num(B_A) Jdot(v) v) / det^4
+    at_v = dict(zip(dq, adjugate @ dx))
+    C_v = (C @ dq).subs(at_v, simultaneous=True)
+    J_A_dot_v = (J_A_dot @ dq).subs(at_v, simultaneous=True)
+    C_A_numerator = _simplify(det * adjugate.T @ C_v - B_A_numerator @ J_A_dot_v)
+    C_A_xdot = over(C_A_numerator, 4)
+    yield "operational_coriolis", {
+        "C_A_xdot": sp.ImmutableMatrix(C_A_xdot),
+        "u": sp.ImmutableMatrix(
+            over(B_A_numerator @ ddx, 2) + C_A_xdot + over(g_A_numerator, 1) + u_e
+        ),
+    }
