@@ -70,7 +70,7 @@ the configuration's ``law(robot)``); a family that does not fit R raises the
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -85,6 +85,7 @@ from ppp_pin.control.references import ForceReference, JointReference, TaskRefer
 from ppp_pin.control.task import task_error
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import InvalidArgumentError
+from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState, task_dimension
 
@@ -705,7 +706,8 @@ class Analysis:
         jacobian_check: {"max_abs_difference", "relative_difference", "analytical"}.
         valid: whether the linear prediction should hold for the run; notes: why not
             (``reasons``, first) and what else to know.
-        force_loop_margin: the outer force loop's margins (force laws), else None.
+        force_loop_margin: the outer force loop's margins (force laws; ∞ without a crossing),
+            else None.
     """
 
     name: str
@@ -724,7 +726,7 @@ class Analysis:
     jacobian_check: dict[str, Any]
     valid: bool
     notes: list[str]
-    force_loop_margin: dict[str, float | None] | None = None
+    force_loop_margin: dict[str, float] | None = None
     reasons: list[str] = field(default_factory=list)
     predicted: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
@@ -736,13 +738,13 @@ class Analysis:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the keys of issue 15, plus ``experiment``, ``state``, ``dt`` and
-        ``force_loop_margin``; infinite numbers are null."""
-        return _jsonable(
+        ``force_loop_margin``; by :mod:`ppp_pin.jsonable` (NaN null, ±∞ "inf"/"-inf")."""
+        return jsonable(
             {
                 "experiment": self.name,
                 "state": self.loop.state_names(),
                 "dt": self.loop.dt,
-                "equilibrium": _jsonable(self.equilibrium),
+                "equilibrium": jsonable(self.equilibrium),
                 "A": self.A.tolist(),
                 "eigenvalues": _complex_list(self.eigenvalues),
                 "modes": self.modes,
@@ -753,7 +755,7 @@ class Analysis:
                 else _complex_list(self.discrete_eigenvalues),
                 "spectral_radius": self.spectral_radius,
                 "max_stable_dt": self.max_stable_dt,
-                "jacobian_check": _jsonable(self.jacobian_check),
+                "jacobian_check": jsonable(self.jacobian_check),
                 "valid": self.valid,
                 "notes": list(self.notes),
                 "force_loop_margin": self.force_loop_margin,
@@ -806,24 +808,11 @@ class Analysis:
 
 
 def _fmt(value: float | None) -> str:
-    return "none" if value is None else f"{value:.4g}"
+    return "none" if value is None or math.isnan(value) else f"{value:.4g}"
 
 
 def _complex_list(values: np.ndarray) -> list[list[float]]:
     return [[float(v.real), float(v.imag)] for v in values]
-
-
-def _jsonable(value: Any) -> Any:
-    """JSON's types; a non-finite number (an infinite time constant or margin) becomes null."""
-    if isinstance(value, Mapping):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (np.ndarray, list, tuple)):
-        return [_jsonable(v) for v in (value.tolist() if isinstance(value, np.ndarray) else value)]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _modes(eigenvalues: np.ndarray) -> list[dict[str, float]]:
@@ -912,14 +901,14 @@ def force_loop_margin(loop: ClosedLoop, X_star: np.ndarray) -> dict[str, float]:
     C_F = control.tf([float(n @ law.Kf @ n), float(n @ law.Ki @ n)], [1.0, 0.0])
     gm, pm, wcg, wcp = control.margin(control.series(C_F, P))
 
-    def finite(value: float) -> float | None:  # no crossing: an infinite margin (JSON null)
-        return float(value) if math.isfinite(value) and abs(value) < 1e10 else None
+    def margin(value: float) -> float:  # no crossing: an infinite margin, no frequency (NaN)
+        return math.inf if abs(value) >= 1e10 else float(value)
 
     return {
-        "gain_margin": finite(gm),
-        "phase_margin_deg": finite(pm),
-        "phase_crossover_rad_s": finite(wcg),
-        "gain_crossover_rad_s": finite(wcp),
+        "gain_margin": margin(gm),
+        "phase_margin_deg": margin(pm),
+        "phase_crossover_rad_s": margin(wcg),
+        "gain_crossover_rad_s": margin(wcp),
     }
 
 
@@ -1394,8 +1383,8 @@ class Comparison(NamedTuple):
     agrees: bool
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (arrays as lists, infinite numbers null)."""
-        return _jsonable(self._asdict())
+        """JSON-ready (arrays as lists, NaN null, ±∞ "inf"/"-inf": :mod:`ppp_pin.jsonable`)."""
+        return jsonable(self._asdict())
 
     def summary(self) -> str:
         """One line: predicted vs measured settling and overshoot, the final gap, the verdict."""

@@ -311,12 +311,20 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from ppp_pin.plotting import LAST_REPORT_SECTION
 
     if args.robot is not None or args.ee is not None:
-        _resolve(args)  # the experiments are the same for every robot: only check it
-
+        _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
+    robot = "ppp" if args.robot is None and args.ee is not None else args.robot
+    elsewhere: dict[str, list[str]] = {}
     for spec in experiments.specs():
+        if not experiments.runs_on(spec.name, robot):
+            elsewhere.setdefault(experiments.home_robot(spec.name), []).append(spec.name)
+            continue
         figures = ", ".join(str(f) for f in spec.figures) or "-"
         section = f"§{spec.section}" if spec.section <= LAST_REPORT_SECTION else "extra"
-        print(f"{spec.name:34s} {section:5s} fig. {figures:8s} {spec.title}")
+        title = experiments.title(spec.name, robot=robot, ee=args.ee)
+        print(f"{spec.name:34s} {section:5s} fig. {figures:8s} {title}")
+    for home, names in elsewhere.items():
+        print(f"(not on {robot}: {', '.join(names)} run on the {home} only: "
+              f"ppp-pin list --robot {home})")
     return 0
 
 

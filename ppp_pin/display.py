@@ -145,10 +145,6 @@ def _joint_labels(sim: SimulationResult, count: int) -> list[str]:
     return names if len(names) == count else [str(i + 1) for i in range(count)]
 
 
-def _torque_unit(unit: str) -> str:
-    return {"m": "N", "rad": "N m"}.get(unit, "N or N m")
-
-
 def _parameter_unit(name: str) -> str:
     if name in _PARAMETER_UNITS:
         return _PARAMETER_UNITS[name]
@@ -158,6 +154,7 @@ def _parameter_unit(name: str) -> str:
 def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
     """The column names of array ``name`` (N, k) of ``run``: ``NAME[COMPONENT] [UNIT]``."""
     from ppp_pin import plotting
+    from ppp_pin.robot import joint_quantity_units
 
     sim = run.sim
     count = values.shape[1]
@@ -166,7 +163,7 @@ def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
         labels = _joint_labels(sim, count)
         units = [f"{unit}{_JOINT_RATES[name]}" for unit in joint_units]
     elif name in ("tau", "tau_command"):
-        labels, units = _joint_labels(sim, count), [_torque_unit(u) for u in joint_units]
+        labels, units = _joint_labels(sim, count), joint_quantity_units(joint_units, "effort")
     elif name in _TASK_UNITS and count == 3:
         labels, units = list(_AXES), [_TASK_UNITS[name]] * 3
     elif name == "theta_hat":

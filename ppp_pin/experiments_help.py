@@ -16,15 +16,23 @@ from dataclasses import dataclass
 from typing import Any
 
 from ppp_pin.errors import ExperimentError
+from ppp_pin.jsonable import jsonable
 
 __all__ = ["BY_CONFIG", "FIELDS", "FieldHelp", "describe", "render"]
+
+#: A joint quantity's unit, resolved per joint from the robot's joint types (m or rad) by
+#: :func:`ppp_pin.robot.joint_quantity_units`; "{joints}" in a meaning reads the joint names.
+_POSITION, _EFFORT, _STIFFNESS, _DAMPING = (
+    "joint position", "joint effort", "joint stiffness", "joint damping"
+)
 
 #: field name -> (unit, meaning), for every field of every experiment's configuration.
 FIELDS: dict[str, tuple[str, str]] = {
     # the fields every set-up derived for another robot adds (experiments._base.OnRobot)
     "robot": ("-", "the robot the set-up was derived for (a built-in name, URDF or card path)"),
     "ee": ("-", "its end-effector frame (null: the robot's default)"),
-    "q_start": ("m or rad", "start configuration q_s of the derived set-up, one value per joint"),
+    "q_start": (_POSITION, "start configuration q_s of the derived set-up, one value per joint "
+                "({joints})"),
     "setup": ("-", "the numbers of the derivation rule, as written to NAME.json"),
     "duration": ("s", "simulated time"),
     "dt": ("s", "fixed step of the simulation and of the digital controller"),
@@ -33,12 +41,12 @@ FIELDS: dict[str, tuple[str, str]] = {
         "-",
         '"stop" (rigid end stops), "record" (run through, record the excursion) or "error"',
     ),
-    "torque_limit": ("N or N m", "saturation of every joint; null: each joint's URDF effort"),
-    "q_d": ("m", "joint set point (d1, d2, d3)"),
+    "torque_limit": (_EFFORT, "saturation of every joint; null: each joint's URDF effort"),
+    "q_d": (_POSITION, "joint set point ({joints})"),
     "Kp": ("N/m", "proportional gain K_P"),
     "Kd": ("N s/m", "derivative gain K_D"),
     "gravity_compensation": ("-", "true: the law adds g(q)"),
-    "amplitude": ("m", "amplitude A of the reference q_d = A sin(ω t), per joint"),
+    "amplitude": (_POSITION, "amplitude A of the reference q_d = A sin(ω t), per joint ({joints})"),
     "omega": ("rad/s", "angular frequency ω of the sinusoidal reference"),
     "times": ("s", "instants of the waypoints, strictly increasing"),
     "qk1": ("m", "waypoints of joint d1 at `times`"),
@@ -50,9 +58,9 @@ FIELDS: dict[str, tuple[str, str]] = {
         '"heuristic" (zero where the slope changes sign)',
     ),
     "mass_scale": ("-", "factor on every link's mass and inertia in the law's model (1: exact)"),
-    "offset": ("rad", "mean of the reference q_d = offset + A sin(ω t)"),
+    "offset": (_POSITION, "mean of the reference q_d = offset + A sin(ω t) ({joints})"),
     "Lambda": ("1/s", "Λ of the sliding surface σ = ė + Λ e"),
-    "KD": ("N m s/rad", "gain K_D on the sliding variable σ"),
+    "KD": (_DAMPING, "gain K_D on the sliding variable σ ({joints})"),
     "Gamma": ("θ²/(N m s)", "adaptation gains Γ = diag(γ1, γ2, γ3)"),
     "theta0_fraction": ("-", "initial estimates θ̂(0) = fraction × true θ"),
     "columns": ("-", "columns of Pinocchio's joint-torque regressor that are estimated"),
@@ -74,18 +82,22 @@ FIELDS: dict[str, tuple[str, str]] = {
     "x_I0": ("m", "initial state x_I(0) of the force integrator; null: bumpless start"),
     "x_d_ramp": ("s", "duration of the rest-to-rest cubic from x_0 to x_d (0: a step)"),
     "arm": ("-", '"ur5" or "panda"'),
-    "q0": ("rad", "start configuration, one angle per joint"),
+    "q0": (_POSITION, "start configuration, one value per joint ({joints})"),
     "singular_threshold": ("-", "μ_0: below μ_min = λ_min(J_A B⁻¹ J_Aᵀ) the inverse is damped"),
     "min_sin_theta": ("-", "smallest |sin θ| of the ZYZ angles a pose reference may reach"),
     "waypoints": ("m, rad", "pose waypoints (x, y, z [m], φ, θ, ψ [rad]) at `times`"),
-    "q_posture": ("rad", "null-space posture; null: no posture term"),
-    "K_null": ("N m/rad", "stiffness of the null-space posture term"),
-    "D_null": ("N m s/rad", "damping of the null-space posture term"),
+    "q_posture": (_POSITION, "null-space posture ({joints}); null: no posture term"),
+    "K_null": (_STIFFNESS, "stiffness of the null-space posture term"),
+    "D_null": (_DAMPING, "damping of the null-space posture term"),
 }
 
 _ACCELERATION = {
     "Kp": ("1/s²", "proportional gain K_P (the law multiplies it by the model's inertia)"),
     "Kd": ("1/s", "derivative gain K_D (the law multiplies it by the model's inertia)"),
+}
+_JOINT_PD = {
+    "Kp": (_STIFFNESS, "proportional gain K_P"),
+    "Kd": (_DAMPING, "derivative gain K_D"),
 }
 _INNER_LOOP = {
     "Kp": ("N/m", "stiffness K_P of the inner position loop (with M_d)"),
@@ -97,14 +109,14 @@ BY_CONFIG: dict[str, dict[str, tuple[str, str]]] = {
     "JointInverseDynamicsConfig": _ACCELERATION,
     "JointInverseDynamicsOnRobot": {
         **_ACCELERATION,
-        "waypoints": ("m or rad", "joint waypoints of the derived spline, one row per time"),
+        "waypoints": (_POSITION, "joint waypoints of the derived spline, one row per time"),
     },
     "OperationalInverseDynamicsOnRobot": _ACCELERATION,
     "OperationalInverseDynamicsConfig": _ACCELERATION,
     "ArmPoseConfig": _ACCELERATION,
     "ArmJointInverseDynamicsConfig": {
         **_ACCELERATION,
-        "waypoints": ("rad", "joint waypoints, one configuration per time after q0"),
+        "waypoints": (_POSITION, "joint waypoints, one configuration per time after q0"),
     },
     "AdmittanceConfig": {
         "Kp": ("1/s²", "proportional gain K_P of the inner motion loop"),
@@ -142,10 +154,14 @@ BY_CONFIG: dict[str, dict[str, tuple[str, str]]] = {
         "f_d": ("N", "desired force along the table's normal"),
     },
     "AdaptivePPPConfig": {
-        "KD": ("N s/m", "gain K_D on the sliding variable σ"),
         "Gamma": ("kg²/(N s)", "adaptation gains Γ = diag(γ1, γ2, γ3) of the three masses"),
     },
-    "Adaptive1DoFConfig": {"amplitude": ("rad", "amplitude A of q_d = offset + A sin(ω t)")},
+    "Adaptive1DoFConfig": {"amplitude": (_POSITION, "amplitude A of q_d = offset + A sin(ω t)")},
+    "AdaptiveOnRobot": {
+        "Gamma": ("θ²/(τ s)", "adaptation gains Γ, one per estimated regressor column"),
+    },
+    "JointPDConfig": _JOINT_PD,
+    "JointPDSineConfig": _JOINT_PD,
 }
 
 
@@ -174,15 +190,26 @@ def _lookup(config_class: type, name: str) -> tuple[str, str]:
 
 
 def _json(value: Any) -> str:
-    try:
-        return json.dumps(value)
-    except TypeError:
-        return repr(value)
+    """A default as JSON text, by the package's one rule (:mod:`ppp_pin.jsonable`)."""
+    return json.dumps(jsonable(value), default=repr)
+
+
+def _unit(unit: str, joint_units: list[str]) -> str:
+    """``unit`` itself, or for a joint quantity (:data:`_POSITION`, ...) its unit on each joint
+    of the robot (one unit when they agree, else one per joint, comma-separated)."""
+    from ppp_pin.robot import joint_quantity_units
+
+    if not unit.startswith("joint "):
+        return unit
+    units = joint_quantity_units(joint_units, unit.removeprefix("joint "))
+    return units[0] if len(set(units)) == 1 else ", ".join(units)
 
 
 def describe(name: str, **robot: Any) -> list[FieldHelp]:
     """Every settable key of experiment ``name`` with its default, unit and meaning;
     ``robot=``, ``ee=`` as :func:`ppp_pin.experiments.config` (the defaults derived for it).
+    A joint quantity's unit (a set point in m or rad, a gain in N/m or N m/rad) and the joint
+    names come from the robot the experiment runs on (:func:`ppp_pin.experiments.robot_for`).
 
     Raises:
         ExperimentError: an unknown experiment (the message lists the valid names), or a
@@ -191,10 +218,13 @@ def describe(name: str, **robot: Any) -> list[FieldHelp]:
     from ppp_pin import experiments
 
     config = experiments.config(name, **robot)
+    on = experiments.robot_for(name, config)
     cls = type(config)
     out = []
     for field in dataclasses.fields(config):
         unit, meaning = _lookup(cls, field.name)
+        unit = _unit(unit, on.joint_units)
+        meaning = meaning.replace("{joints}", ", ".join(on.joint_names))
         out.append(FieldHelp(field.name, _json(getattr(config, field.name)), unit, meaning))
     return out
 
@@ -206,6 +236,7 @@ def render(name: str, **robot: Any) -> str:
 
     spec = experiments.get(name)
     rows = describe(name, **robot)
+    title = experiments.title(name, robot=robot.get("robot"), ee=robot.get("ee"))
     if not rows:
         raise ExperimentError(f"experiment {name!r} has no settable keys")
     key_width = max(len(r.name) for r in rows)
@@ -213,7 +244,7 @@ def render(name: str, **robot: Any) -> str:
     unit_width = max(len(r.unit) for r in rows)
     lines = [
         f"{name}: " + (f"§{spec.section} " if spec.section <= LAST_REPORT_SECTION else "")
-        + spec.title,
+        + title,
         "set with --set KEY=VALUE; values as JSON (2.0, [0, 0.1, 0.2], null, true), strings"
         " bare (integrator=rk4)",
         "",

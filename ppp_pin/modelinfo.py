@@ -195,6 +195,7 @@ def model_sections(
             "urdf": str(robot.urdf),
             "ee_frame": robot.ee_frame,
             "joints": robot.joint_names,
+            "joint_units": robot.joint_units,
             "gravity": _numeric(gravity),
         },
         "q": _numeric(q0),
@@ -626,6 +627,7 @@ def _any_robot_sections(robot: Robot, values: np.ndarray, card: Card | None) -> 
             "urdf": str(robot.urdf),
             "ee_frame": robot.ee_frame,
             "joints": robot.joint_names,
+            "joint_units": robot.joint_units,
             "gravity": _numeric(robot.model.gravity.linear),
             "card": None if card is None or card.source is None else str(card.source),
             "symbolic": skip or "derived with sympy from the URDF chain",
@@ -778,12 +780,7 @@ def _render_any(sections: dict[str, Any]) -> str:
                 f"  {row['frames']:5}{row['theta_text']:>14}{row['alpha_text']:>10}"
                 f"{_cell(row['a']):>8}  {row['d_text']}"
             )
-    limits = ", ".join(
-        f"{name} continuous (no limits)" if low is None and high is None else
-        f"{name} in [{_bound(low, 'no lower limit')}, {_bound(high, 'no upper limit')}]"
-        for name, (low, high) in dh["joint_limits"].items()
-    )
-    lines.append(f"  joint limits [m or rad]: {limits}")
+    lines.append(f"  {joint_limits_text(sections)}")
 
     kin = sections["direct_kinematics"]
     lines += _heading("1.3", "Direct kinematics (frames in the base frame)")
@@ -853,3 +850,19 @@ def _render_any(sections: dict[str, Any]) -> str:
     else:
         lines += [*_block("B_A(q)", numbers["B_A"]), "", *_block("g_A(q)", numbers["g_A"])]
     return "\n".join(lines)
+
+
+def joint_limits_text(sections: dict[str, Any]) -> str:
+    """``joint limits [UNIT]: NAME in [low, high], ...`` of :func:`model_sections`, in each
+    joint's own unit (m or rad, from the robot's joint types: ``robot.joint_units``), one unit
+    per joint where they differ; a joint without limits reads "continuous"."""
+    units = sections["robot"]["joint_units"]
+    uniform = len(set(units)) == 1
+    parts = []
+    for (name, (low, high)), unit in zip(sections["dh_table"]["joint_limits"].items(), units):
+        if low is None and high is None:
+            parts.append(f"{name} continuous (no limits)")
+            continue
+        bounds = f"[{_bound(low, 'no lower limit')}, {_bound(high, 'no upper limit')}]"
+        parts.append(f"{name} in {bounds}" + ("" if uniform else f" {unit}"))
+    return ("joint limits" + (f" [{units[0]}]" if uniform else "") + ": " + ", ".join(parts))

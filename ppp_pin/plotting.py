@@ -221,8 +221,10 @@ def _torques(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None
         if np.isfinite(limit):
             for sign in (1, -1):
                 axis.axhline(sign * limit, color="k", ls=":", lw=0.8)
+        from ppp_pin.robot import joint_quantity_units
+
         unit = sim.joint_units[i] if i < len(sim.joint_units) else ""
-        _finish(axis, f"τ{i + 1} [{ {'m': 'N', 'rad': 'N m'}.get(unit, 'N or N m') }]")
+        _finish(axis, f"τ{i + 1} [{joint_quantity_units([unit], 'effort')[0]}]")
 
 
 def _force(result: ExperimentResult, figure: Figure, cell: Any) -> None:

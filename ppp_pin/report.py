@@ -213,10 +213,10 @@ def _table(header: Sequence[str], rows: Iterable[Sequence[Any]], cls: str = "") 
 
 
 def _model_html(sections: dict[str, Any]) -> str:
+    from ppp_pin import modelinfo
+
     if not isinstance(sections["direct_kinematics"]["symbolic"], dict):
         # symbolic parts skipped (more than 4 joints): the text of `ppp-pin model`
-        from ppp_pin import modelinfo
-
         return (
             '<section id="model"><h2>Sections 1-5: the model</h2><pre>'
             f"{_e(modelinfo.render_text(sections))}</pre></section>"
@@ -244,8 +244,8 @@ def _model_html(sections: dict[str, Any]) -> str:
                 ),
             )
         )
-    limits = ", ".join(f"{k} ∈ [{v[0]}, {v[1]}]" for k, v in dh["joint_limits"].items())
-    parts.append(f"<p>Joint limits [m]: {_e(limits)}</p>")
+    limits = modelinfo.joint_limits_text(sections)
+    parts.append(f"<p>{_e(limits[0].upper() + limits[1:])}</p>")
     parts.append('<h3 id="s1-3">1.3 Direct kinematics</h3>')
     for key, matrix in sections["direct_kinematics"]["symbolic"].items():
         parts.append(_math_matrix(key, matrix))

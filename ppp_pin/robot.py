@@ -23,6 +23,7 @@ import pinocchio as pin
 from ppp_pin.errors import DimensionError, FrameNotFoundError, InvalidArgumentError, URDFError
 
 __all__ = [
+    "JOINT_QUANTITY_UNITS",
     "ROBOT_CACHE",
     "Robot",
     "RobotCache",
@@ -31,6 +32,7 @@ __all__ = [
     "data_dir",
     "effort_limit_notes",
     "example_robot_data_dir",
+    "joint_quantity_units",
     "load_robot",
     "q_from_angles",
     "urdf_path",
@@ -169,6 +171,26 @@ class Robot:
     def neutral(self) -> np.ndarray:
         """The neutral configuration (q = 0 for the PPP)."""
         return np.array(pin.neutral(self.model), dtype=float)
+
+
+#: The unit of a joint quantity on a prismatic (``"m"``) and a revolute (``"rad"``) coordinate
+#: (:attr:`Robot.joint_units`): the one table every label of a joint quantity reads.
+JOINT_QUANTITY_UNITS: dict[str, dict[str, str]] = {
+    "position": {"m": "m", "rad": "rad"},
+    "velocity": {"m": "m/s", "rad": "rad/s"},
+    "acceleration": {"m": "m/s²", "rad": "rad/s²"},
+    "effort": {"m": "N", "rad": "N m"},
+    "stiffness": {"m": "N/m", "rad": "N m/rad"},
+    "damping": {"m": "N s/m", "rad": "N m s/rad"},
+}
+
+
+def joint_quantity_units(joint_units: Sequence[str], quantity: str) -> list[str]:
+    """The unit of ``quantity`` (a key of :data:`JOINT_QUANTITY_UNITS`) for each joint unit
+    ``"m"`` / ``"rad"`` of ``joint_units``; an unknown joint unit gives both ("N or N m")."""
+    table = JOINT_QUANTITY_UNITS[quantity]
+    either = f"{table['m']} or {table['rad']}"
+    return [table.get(unit, either) for unit in joint_units]
 
 
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")

@@ -64,6 +64,7 @@ from ppp_pin.errors import (
     SimulationError,
     URDFError,
 )
+from ppp_pin.jsonable import jsonable
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -213,7 +214,7 @@ def _variants(
     from ppp_pin import experiments
 
     experiments.get(name)
-    grid = {key: _plain(v) if isinstance(v, np.ndarray) else v for key, v in (grid or {}).items()}
+    grid = {key: jsonable(v) if isinstance(v, np.ndarray) else v for key, v in (grid or {}).items()}
     random = dict(random or {})
     for key, values in grid.items():
         if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
@@ -276,7 +277,8 @@ def _variant_id(index: int, width: int) -> str:
 
 
 def _describe(overrides: Mapping[str, Any]) -> str:
-    return ", ".join(f"{key}={json.dumps(_plain(v))}" for key, v in overrides.items()) or "defaults"
+    described = (f"{key}={json.dumps(jsonable(v))}" for key, v in overrides.items())
+    return ", ".join(described) or "defaults"
 
 
 # --- one variant, in a worker ----------------------------------------------------------------
@@ -446,7 +448,7 @@ class SweepTable:
 
     def summary(self) -> dict[str, Any]:
         """The content of ``sweep.json`` (strict JSON: NaN as null, ±∞ as "inf"/"-inf")."""
-        return _plain(
+        return jsonable(
             {
                 "name": self.name,
                 "sweep_id": self.sweep_id,
@@ -486,23 +488,7 @@ def _cell(value: Any) -> str:
         return ""
     if isinstance(value, str):
         return value
-    return json.dumps(_plain(value))
-
-
-def _plain(value: Any) -> Any:
-    """``value`` in JSON's types: numpy scalars and arrays as numbers and lists, tuples as
-    lists, NaN as None and ±∞ as the strings "inf"/"-inf" (as ``NAME.json`` writes them)."""
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        return _plain(value.item())
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    return value
+    return json.dumps(jsonable(value))
 
 
 def _table(
@@ -523,7 +509,7 @@ def _table(
     label = next((o["signal_label"] for o in outcomes.values() if "signal_label" in o), "")
     for index in sorted(outcomes):
         outcome = outcomes[index]
-        row = {"variant": _variant_id(index, width), **_plain(overrides[index])}
+        row = {"variant": _variant_id(index, width), **jsonable(overrides[index])}
         row.update({key: outcome.get(key) for key in _FIXED_COLUMNS})
         metrics = outcome.get("metrics", {})
         row.update({key: metrics.get(key) for key in metric_columns})

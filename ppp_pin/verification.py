@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import dynamics, kinematics
+from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot, load_robot
 
 __all__ = ["Check", "model_checks", "summarize"]
@@ -74,13 +75,10 @@ class Check:
 
 
 def _plain(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return np.round(value, 10).tolist()
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
+    """``value``, its arrays rounded to 10 decimals, in JSON's types (:mod:`ppp_pin.jsonable`)."""
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
-    return value
+    return jsonable(np.round(value, 10) if isinstance(value, np.ndarray) else value)
 
 
 def make_check(

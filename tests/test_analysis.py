@@ -418,7 +418,9 @@ def test_cli_analyze(capsys):
     assert main(argv) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["comparison"]["verdict"].startswith("not comparable")  # contact switching
-    assert data["force_loop_margin"]["gain_margin"] is None  # the phase never reaches -180°
+    # the phase never reaches -180°: an infinite gain margin, "inf" by ppp_pin.jsonable's rule
+    # (the copy analysis.py had wrote null, as for a missing number)
+    assert data["force_loop_margin"]["gain_margin"] == "inf"
     assert main(["analyze", "no_such_experiment"]) == 2
     assert "valid names" in capsys.readouterr().err
     assert main(["analyze", "joint_pd_gravity", "--set", "Kp=abc"]) == 2

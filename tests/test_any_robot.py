@@ -294,6 +294,8 @@ def test_report_for_another_robot(tmp_path):
     assert outcome.ok, [c for c in checks if c["status"] != "pass"]
     page = outcome.index.read_text()
     assert "compliance_contact" in page and "q1" in page
+    # the limits in each joint's unit (rpr.urdf: revolute q1, q3, prismatic d2)
+    assert "Joint limits: q1 in [-3, 3] rad, d2 in [0, 0.4] m, q3 in [-2.5, 2.5] rad" in page
     # the page is R's: its heading and summary name R, not the PPP's report and its errata
     heading = re.search(r'<h1 id="top">(.*?)</h1>', page).group(1)
     assert heading.startswith("rpr:") and "PPP" not in heading

@@ -14,6 +14,7 @@ from ppp_pin import _files, dynamics, experiments, load_robot
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError, ResultFileError
 from ppp_pin.experiments import _base, arms, interaction, joint, operational
+from ppp_pin.jsonable import jsonable
 
 
 @pytest.mark.parametrize(
@@ -186,7 +187,7 @@ def test_jsonable_makes_non_finite_numbers_valid_json():
         "c": [float("inf"), (np.float32(-np.inf),)],
         "d": np.array([[np.nan, 2.0]]),
     }
-    out = _base._jsonable(value)
+    out = jsonable(value)
     text = json.dumps(out, allow_nan=False)
     assert json.loads(text) == {
         "a": [1.0, "inf", "-inf", None],

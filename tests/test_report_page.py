@@ -200,3 +200,10 @@ def test_header_explains_the_errata_count_and_zero_fail_is_calm(built):
 def test_no_section_16(built):
     text, _, _ = built
     assert "§16" not in text
+
+
+def test_model_section_gives_the_ppps_limits_in_metres(built):
+    """The PPP's three prismatic joints (urdf/ppp.urdf): one unit, m, for all."""
+    text, _, _ = built
+    limits = "d1 in [-0.2, 0.2], d2 in [-0.2502, 0.1498], d3 in [-0.2, 0.2]"
+    assert f"<p>Joint limits [m]: {limits}</p>" in text

@@ -31,6 +31,9 @@ from ppp_pin.experiments._base import (
     ExperimentSpec,
     RunConfig,
     apply_overrides,
+    derived_title,
+    is_derived,
+    robot_of,
 )
 from ppp_pin.robot import Robot
 
@@ -42,9 +45,12 @@ __all__ = [
     "config",
     "get",
     "names",
+    "robot_for",
     "run",
+    "runs_on",
     "specs",
     "sweep",
+    "title",
 ]
 
 #: Every experiment by name, in report order.
@@ -84,6 +90,32 @@ def home_robot(name: str) -> str:
         if name.startswith(f"{arm}_"):
             return arm
     return "ppp"
+
+
+def robot_for(name: str, config: RunConfig) -> Robot:
+    """The robot experiment ``name`` runs on with ``config`` (of :func:`config`): a derived
+    set-up's robot, else the experiment's own (:func:`home_robot`)."""
+    from ppp_pin.robots import resolve_robot
+
+    return robot_of(config) if is_derived(config) else resolve_robot(home_robot(name))
+
+
+def runs_on(name: str, robot: RobotArgument = None) -> bool:
+    """Whether ``run(name, robot=robot)`` has a set-up: on the experiment's own robot
+    (``robot`` None: its own), and on any robot for :func:`ppp_pin.experiments.derived.families`."""
+    own = robot is None or (isinstance(robot, str) and robot == home_robot(name))
+    return own or name in derived.families()
+
+
+def title(name: str, robot: RobotArgument = None, ee: str | None = None) -> str:
+    """The title of ``run(name, robot=robot, ee=ee)``: the catalogue's on the experiment's own
+    set-up, else :func:`~ppp_pin.experiments._base.derived_title` for the robot (as
+    :attr:`ExperimentResult.title` reads it)."""
+    spec = get(name)
+    if _on_home(name, robot, ee, None):
+        return spec.title
+    robot = home_robot(name) if robot is None else robot
+    return derived_title(spec.title, robot.name if isinstance(robot, Robot) else os.fspath(robot))
 
 
 def _on_home(name: str, robot: RobotArgument, ee: str | None, derive: bool | None) -> bool:

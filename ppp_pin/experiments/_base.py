@@ -21,6 +21,7 @@ from ppp_pin._files import save_result
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError
+from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, SimulationSettings
 
@@ -193,7 +194,7 @@ def _example(config: RunConfig, name: str) -> str:
     default = next(f.default for f in dataclasses.fields(config) if f.name == name)
     if default is None or default is dataclasses.MISSING or default == ():
         return ""
-    return f" (e.g. the default {_jsonable(default)!r})"
+    return f" (e.g. the default {jsonable(default)!r})"
 
 
 def _numbers(value: Any) -> tuple[float, ...] | None:
@@ -431,22 +432,19 @@ def apply_overrides(
         raise ExperimentError(f"invalid override for {name!r}: {exc}") from exc
 
 
-def _jsonable(value: Any) -> Any:
-    """``value`` in JSON's types; non-finite numbers (bare, in lists or in numpy arrays) become
-    ``null`` for NaN and the strings ``"inf"`` / ``"-inf"`` for ±∞, so the file is valid JSON."""
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return _jsonable(value.item())
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return _jsonable(dataclasses.asdict(value))
-    if isinstance(value, float) and not np.isfinite(value):
-        return None if np.isnan(value) else ("inf" if value > 0 else "-inf")
-    return value
+#: How a catalogue title names the robot it was written for (read "of R" on robot R).
+_OWN_ROBOT = re.compile(r"of (the PPP|a 1-DoF link under gravity)")
+
+
+def derived_title(title: str, robot: str) -> str:
+    """Catalogue ``title`` for its set-up derived for ``robot`` (a label: ``"rrp"``, a path):
+    the home robot's own numbers ("(rest 0.4 m)") and "(beyond the report)" dropped, the robot
+    it names ("of the PPP", "of a 1-DoF link under gravity") read "of R", else "... on R".
+    So ``adaptive_1dof`` and ``adaptive_ppp``, one derived set-up on any robot, both read
+    "Slotine-Li adaptive control of R"."""
+    title = re.sub(r" \((rest [^)]*|beyond the report)\)", "", title)
+    named = _OWN_ROBOT.sub(f"of {robot}", title)
+    return named if named != title else f"{title} on {robot}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -492,15 +490,10 @@ class ExperimentResult:
     @property
     def title(self) -> str:
         """The one-line title of the run: the experiment's, and for a set-up derived for
-        another robot that robot's (the report's PPP numbers in "(rest ... m)" dropped, "of the
-        PPP" read "of R", else "... on R")."""
-        title = self.spec.title
+        another robot that robot's (:func:`derived_title`)."""
         if self.setup is None:
-            return title
-        robot = str(self.setup.get("robot", self.robot))
-        title = re.sub(r" \(rest [^)]*\)", "", title)
-        named = title.replace("of the PPP", f"of {robot}")
-        return named if named != title else f"{title} on {robot}"
+            return self.spec.title
+        return derived_title(self.spec.title, str(self.setup.get("robot", self.robot)))
 
     def npz_arrays(self) -> dict[str, np.ndarray]:
         """Every array written to ``NAME.npz`` (INTERFACE.md), SI units, base frame."""
@@ -520,7 +513,7 @@ class ExperimentResult:
         metrics.setdefault("saturation_fraction", sim.saturation_fraction)
         metrics.setdefault("settled", envelope.settled(sim))
         derived = {} if self.setup is None else {"setup": dict(self.setup)}
-        return _jsonable(
+        return jsonable(
             {
                 "name": self.spec.name,
                 "title": self.title,
