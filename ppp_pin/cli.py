@@ -314,9 +314,15 @@ def _cmd_list(args: argparse.Namespace) -> int:
         _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
     robot = "ppp" if args.robot is None and args.ee is not None else args.robot
     elsewhere: dict[str, list[str]] = {}
+    unfit: dict[str, list[str]] = {}  # why -> the families the robot does not fit
     for spec in experiments.specs():
         if not experiments.runs_on(spec.name, robot):
             elsewhere.setdefault(experiments.home_robot(spec.name), []).append(spec.name)
+            continue
+        try:  # the set-up derived for the robot: a family the robot does not fit says why
+            experiments.config(spec.name, robot=robot, ee=args.ee)
+        except ExperimentError as exc:
+            unfit.setdefault(str(exc), []).append(spec.name)
             continue
         figures = ", ".join(str(f) for f in spec.figures) or "-"
         section = f"§{spec.section}" if spec.section <= LAST_REPORT_SECTION else "extra"
@@ -325,6 +331,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
     for home, names in elsewhere.items():
         print(f"(not on {robot}: {', '.join(names)} run on the {home} only: "
               f"ppp-pin list --robot {home})")
+    for why, names in unfit.items():
+        print(f"(not on {robot}: {', '.join(names)}: {why})")
     return 0
 
 
@@ -339,6 +347,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 def _cmd_model(args: argparse.Namespace) -> int:
     from ppp_pin import modelinfo, robots
     from ppp_pin.errors import DimensionError, NonFiniteError
+    from ppp_pin.jsonable import jsonable
 
     q = _parse_q(args.q)
     if args.robot is None and args.ee is None and q is None:
@@ -350,7 +359,8 @@ def _cmd_model(args: argparse.Namespace) -> int:
             sections = modelinfo.model_sections(robot, q=q, card=card)
         except (DimensionError, NonFiniteError) as exc:
             raise UsageError(f"--q: {exc}") from exc
-    print(json.dumps(sections, indent=2) if args.json else modelinfo.render_text(sections))
+    text = json.dumps(jsonable(sections), indent=2, allow_nan=False) if args.json else None
+    print(text or modelinfo.render_text(sections))
     return 0
 
 

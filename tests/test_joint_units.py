@@ -161,3 +161,14 @@ def test_page_gives_joint_limits_in_the_joints_units(robot):
     page = html.unescape(report._model_html(sections)).lower()
     assert f"{head}: {', '.join(parts)}".lower() in page
     assert "[m]:" not in page or kinds == {P}
+
+
+def test_list_names_the_families_a_robot_does_not_fit_with_the_reason(capsys):
+    """The 1-DoF link has no 3-D position task: its list holds the joint-space families and
+    says why the operational-space ones are not there."""
+    rows, notes = _listed(capsys, "--robot", "link1dof")
+    operational = [n for n in experiments.names() if n.startswith(
+        ("operational", "compliance", "impedance", "admittance", "force", "parallel"))]
+    assert not set(operational) & set(rows) and "joint_pd_gravity" in rows
+    (why,) = [note for note in notes if operational[0] in note]
+    assert all(name in why for name in operational) and "nv = 1" in why
