@@ -101,8 +101,10 @@ def robot_for(name: str, config: RunConfig) -> Robot:
 
 
 def runs_on(name: str, robot: RobotArgument = None) -> bool:
-    """Whether ``run(name, robot=robot)`` has a set-up: on the experiment's own robot
-    (``robot`` None: its own), and on any robot for :func:`ppp_pin.experiments.derived.families`."""
+    """Whether the catalogue has a set-up of ``name`` for ``robot``: on the experiment's own
+    robot (``robot`` None: its own), and on any robot for the report's families
+    (:func:`ppp_pin.experiments.derived.families`); whether the robot fits the family (a 3-D
+    task needs 3 or at least 6 joints) is for :func:`config` to say."""
     own = robot is None or (isinstance(robot, str) and robot == home_robot(name))
     return own or name in derived.families()
 
