@@ -371,12 +371,28 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from ppp_pin.plotting import LAST_REPORT_SECTION
 
     if args.robot is not None or args.ee is not None:
-        _resolve(args)  # the experiments are the same for every robot: only check it
-
+        _resolve(args)  # an unknown robot or frame is bad usage (exit 2)
+    robot = "ppp" if args.robot is None and args.ee is not None else args.robot
+    elsewhere: dict[str, list[str]] = {}
+    unfit: dict[str, list[str]] = {}  # why -> the families the robot does not fit
     for spec in experiments.specs():
+        if not experiments.runs_on(spec.name, robot):
+            elsewhere.setdefault(experiments.home_robot(spec.name), []).append(spec.name)
+            continue
+        try:  # the set-up derived for the robot: a family the robot does not fit says why
+            experiments.config(spec.name, robot=robot, ee=args.ee)
+        except ExperimentError as exc:
+            unfit.setdefault(str(exc), []).append(spec.name)
+            continue
         figures = ", ".join(str(f) for f in spec.figures) or "-"
         section = f"§{spec.section}" if spec.section <= LAST_REPORT_SECTION else "extra"
-        print(f"{spec.name:34s} {section:5s} fig. {figures:8s} {spec.title}")
+        title = experiments.title(spec.name, robot=robot, ee=args.ee)
+        print(f"{spec.name:34s} {section:5s} fig. {figures:8s} {title}")
+    for home, names in elsewhere.items():
+        print(f"(not on {robot}: {', '.join(names)} run on the {home} only: "
+              f"ppp-pin list --robot {home})")
+    for why, names in unfit.items():
+        print(f"(not on {robot}: {', '.join(names)}: {why})")
     return 0
 
 
@@ -391,6 +407,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 def _cmd_model(args: argparse.Namespace) -> int:
     from ppp_pin import modelinfo, robots
     from ppp_pin.errors import DimensionError, NonFiniteError
+    from ppp_pin.jsonable import jsonable
 
     q, dq = _parse_q(args.q), _parse_q(args.dq, "--dq")
     budget = _parse_budget(args.symbolic_budget)
@@ -402,7 +419,8 @@ def _cmd_model(args: argparse.Namespace) -> int:
         )
     except (DimensionError, NonFiniteError) as exc:
         raise UsageError(f"--q/--dq: {exc}") from exc
-    print(json.dumps(sections, indent=2) if args.json else modelinfo.render_text(sections))
+    text = json.dumps(jsonable(sections), indent=2, allow_nan=False) if args.json else None
+    print(text or modelinfo.render_text(sections))
     return 0
 
 
