@@ -9,26 +9,32 @@ policy and whether or not the robot has velocity limits:
   (:func:`check`, on every :class:`~ppp_pin.sim.SimulationResult` before it is returned). At
   row k the kinetic energy of the links and the energy held by the contact spring,
 
-  .. math:: E_k = T_k + \\tfrac12 K \\max(0, n^T (x_k - x_r))^2,
+  .. math:: E_k = \\max(T_k, T^-_k) + \\tfrac12 K \\max(0, n^T (x_k - x_r))^2
+
+  (T⁻_k: the kinetic energy of the state step k reached before the end stops put it back
+  and took its impulse, where they acted: energy an unstable integrator made, under any
+  integrator, that a stop then dissipated),
 
   can at most be what was there at the start plus the potential energy gravity has released
   plus the positive work of the applied (held) torques,
 
   .. math:: A_k = E_0 + \\big(U_0 - \\min_{j \\le k} U_j\\big)
-            + \\sum_{j < k} \\max\\big(0, \\tau_j^T (q_{j+1} - q_j)\\big)
+            + \\sum_{j < k} \\max\\big(0, \\tau_j^T (q_{j+1} \\ominus q_j)\\big)
 
-  (damping, friction and the end stops only take energy away). A run with
+  (q_{j+1} ⊖ q_j = ``pin.difference``, q_{j+1} − q_j on a vector-space q; damping,
+  friction and the end stops only take energy away), at every row. A run with
   E_k > ``ENERGY_FACTOR`` A_k + 1e-9 J (10×: an integration error of a stable run, even of
   semi-implicit Euler near its step limit, stays well below) made energy out of nothing:
   an unstable integration (e.g. a contact too stiff for the step), which an end stop or a
   contact could otherwise hide;
 - a **sampled loop the analysis finds unstable at this dt** (ρ(Φ(dt)) > 1,
-  :mod:`ppp_pin.analysis`) while the run chatters between its end stops and its torques stay
-  within their limits (:func:`check_sampled_loop`, called by
+  :mod:`ppp_pin.analysis`) while the run chatters between its end stops, not every arrival
+  driven by a saturated torque (:func:`check_sampled_loop`, called by
   :func:`ppp_pin.experiments.run`): the actuators really supply that energy, and under
   ``joint_limits="stop"`` the stops keep the state bounded, so the run would look like a
-  result. A run whose torque saturates is bounded by its actuators: its chatter is a limit
-  cycle of the saturated loop (a result, with the saturation in its notes), not a divergence.
+  result. A run each of whose arrivals at the stops came from a step that saturated that
+  joint is bounded by its actuators: its chatter is a limit cycle of the saturated loop (a
+  result, with the saturation in its notes), not a divergence.
 
 A joint's **velocity limit** (the URDF's ``velocity``, a card's ``velocity``) is
 **informational**: it is written into the URDF and reported, never enforced, and a run that
@@ -41,6 +47,7 @@ actuators can produce, e.g. a stiff PD on a light joint).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -63,48 +70,54 @@ ENERGY_FACTOR = 10.0
 ENERGY_FLOOR = 1e-9  # [J]: below it, energies are rounding residues
 SETTLE_WINDOW = 0.1  # the last 10 % of the run
 SETTLE_TOLERANCE = 1e-2  # of the run's own motion
-_SCREEN_ROWS = 256  # rows of the energy screen (then every row up to the first beyond)
 
 
 def energy_ledger(
-    robot: Any, result: Any, rows: Any = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The energy balance of the module docstring at ``rows`` of ``result`` (default: every
-    row; row 0 is always included): (rows, E_k [J], A_k [J]).
+    robot: Any, result: Any, before_stops: Mapping[int, float] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The energy balance of the module docstring at every row of ``result``:
+    (E_k [J], A_k [J]), each (N,).
 
-    The actuators' work uses the displacement q_{j+1} − q_j (a model whose q is a vector
-    space, nq = nv); the potential energy released is the running minimum over ``rows``.
+    ``before_stops`` maps a row to the kinetic energy T⁻_k [J] of the state its step reached
+    before the end stops acted on it (their projection and an arrival's impulse,
+    :func:`ppp_pin.sim.simulate`): E_k = max(T_k, T⁻_k) + the spring's, so energy an
+    unstable integration made and a stop then dissipated counts as evidence, whatever the
+    integrator. The actuators' work uses the displacement between consecutive rows,
+    ``pin.difference(q_j, q_{j+1})`` (nv values; q_{j+1} − q_j when nq = nv, also on a model
+    whose q is not a vector space, e.g. a continuous joint); the potential energy released
+    is the running minimum.
     """
-    count = len(result.t)
-    rows = np.arange(count) if rows is None else np.union1d([0], np.asarray(rows, dtype=int))
     model, data = robot.model, robot.data
     q, dq = result.q, result.dq
-    kinetic = np.array([pin.computeKineticEnergy(model, data, q[r], dq[r]) for r in rows])
-    potential = np.array([pin.computePotentialEnergy(model, data, q[r]) for r in rows])
-    spring = np.zeros(len(rows))
+    count = len(result.t)
+    kinetic = np.array([pin.computeKineticEnergy(model, data, q[r], dq[r]) for r in range(count)])
+    for row, energy in (before_stops or {}).items():
+        kinetic[row] = max(kinetic[row], energy)
+    potential = np.array([pin.computePotentialEnergy(model, data, q[r]) for r in range(count)])
+    spring = np.zeros(count)
     environment = result.environment
     if environment is not None:
         normal = np.asarray(environment.normal, dtype=float)
         normal = normal / np.linalg.norm(normal)
-        depth = (result.x[rows] - np.asarray(environment.rest_position, dtype=float)) @ normal
+        depth = (result.x - np.asarray(environment.rest_position, dtype=float)) @ normal
         spring = 0.5 * float(environment.stiffness) * np.maximum(depth, 0.0) ** 2
-    power = np.einsum("ij,ij->i", result.tau[:-1], np.diff(q, axis=0))
-    work = np.concatenate(([0.0], np.cumsum(np.maximum(power, 0.0))))[rows]
+    if q.shape[1] == dq.shape[1]:
+        step = np.diff(q, axis=0)
+    else:
+        step = np.array([pin.difference(model, q[r], q[r + 1]) for r in range(count - 1)])
+    power = np.einsum("ij,ij->i", result.tau[:-1], step.reshape(count - 1, dq.shape[1]))
+    work = np.concatenate(([0.0], np.cumsum(np.maximum(power, 0.0))))
     held = kinetic + spring
     released = potential[0] - np.minimum.accumulate(potential)
-    return rows, held, held[0] + released + work
+    return held, held[0] + released + work
 
 
-def _check_energy(robot: Any, result: Any) -> None:
-    count = len(result.t)
-    screen = np.linspace(0, count - 1, min(count, _SCREEN_ROWS)).astype(int)
-    rows, held, available = energy_ledger(robot, result, screen)
+def _check_energy(robot: Any, result: Any, before_stops: Mapping[int, float] | None) -> None:
+    held, available = energy_ledger(robot, result, before_stops)
     beyond = held > ENERGY_FACTOR * available + ENERGY_FLOOR
     if not beyond.any():
         return
-    last = int(rows[int(np.argmax(beyond))])  # every row up to it: the first one beyond
-    rows, held, available = energy_ledger(robot, result, np.arange(last + 1))
-    row = int(np.argmax(held > ENERGY_FACTOR * available + ENERGY_FLOOR))
+    row = int(np.argmax(beyond))
     raise SimulationError(
         f"simulation diverged at t = {float(result.t[row]):.4f} s: kinetic and contact energy "
         f"{held[row]:.6g} J, more than {ENERGY_FACTOR:g} × the {available[row]:.6g} J the "
@@ -118,16 +131,23 @@ def arrivals(robot: Any, result: Any) -> dict[str, int]:
     """How many times each joint arrived at one of its end stops (``joint_limits="stop"``:
     a row on a limit, within the simulator's 1e-9, after a row off that limit, e.g. on the
     other one), by joint name (joints that never did left out)."""
+    counts = _arrival_rows(robot, result).sum(axis=0)
+    names = tuple(result.joint_names) or tuple(robot.joint_names)
+    return {name: int(n) for name, n in zip(names, counts) if n}
+
+
+def _arrival_rows(robot: Any, result: Any) -> np.ndarray:
+    """(N, nv) booleans: row k is an arrival of joint i at one of its stops (:func:`arrivals`);
+    all False on a model whose q is not a vector space (no per-joint stops)."""
     from ppp_pin.sim import LIMIT_TOLERANCE
 
     q = np.asarray(result.q)
+    rows = np.zeros((len(q), robot.nv), dtype=bool)
     if q.shape[1] != robot.nv:
-        return {}
-    counts = np.zeros(q.shape[1], dtype=int)
+        return rows
     for on in (q <= robot.q_lower + LIMIT_TOLERANCE, q >= robot.q_upper - LIMIT_TOLERANCE):
-        counts += (on[1:] & ~on[:-1]).sum(axis=0)
-    names = tuple(result.joint_names) or tuple(robot.joint_names)
-    return {name: int(n) for name, n in zip(names, counts) if n}
+        rows[1:] |= on[1:] & ~on[:-1]
+    return rows
 
 
 def check_sampled_loop(
@@ -135,8 +155,11 @@ def check_sampled_loop(
 ) -> None:
     """Raise :class:`SimulationError` when the sampled loop is unstable at the run's dt
     (``spectral_radius`` ρ(Φ(dt)) > 1, from :mod:`ppp_pin.analysis`) while the run
-    chatters between its end stops (a joint arrived at its stops at least twice) and never
-    saturated: the stops, not the loop or the actuators, kept the state bounded.
+    chatters between its end stops (a joint arrived at its stops at least twice), unless
+    every arrival of those joints came from a step whose command saturated that joint (a
+    limit cycle of the saturated loop, bounded by its actuators, e.g. a bang-bang PD; one
+    saturated sample elsewhere excuses nothing): the stops, not the loop or the actuators,
+    kept the state bounded.
 
     Args:
         robot: the simulated robot.
@@ -146,12 +169,19 @@ def check_sampled_loop(
     """
     if spectral_radius is None or not spectral_radius > 1.0:
         return
-    if result.settings.joint_limits != "stop" or result.saturated:
+    if result.settings.joint_limits != "stop":
         return
+    arrived = _arrival_rows(robot, result)
     counts = arrivals(robot, result)
     chattering = {name: n for name, n in counts.items() if n >= 2}
     if not chattering:
         return
+    twice = np.flatnonzero(arrived.sum(axis=0) >= 2)
+    rows, index = np.nonzero(arrived[:, twice])
+    columns = twice[index]  # each arrival of a chattering joint: (row, joint)
+    command, limit = np.asarray(result.tau_command), np.asarray(result.torque_limit)
+    if (np.abs(command[rows - 1, columns]) > limit[columns]).all():
+        return  # every arrival driven by a saturated actuator: a limit cycle, a result
     joints = ", ".join(f"{name!r} {n} times" for name, n in chattering.items())
     stable = "" if max_stable_dt is None else f", max stable dt {max_stable_dt:.4g} s"
     raise SimulationError(
@@ -161,17 +191,17 @@ def check_sampled_loop(
     )
 
 
-def check(robot: Any, result: Any) -> None:
+def check(robot: Any, result: Any, before_stops: Mapping[int, float] | None = None) -> None:
     """Raise :class:`SimulationError` if ``result`` made energy out of nothing (the module
-    docstring's balance).
+    docstring's balance, at every row).
 
     Args:
         robot: the simulated :class:`~ppp_pin.robot.Robot`.
         result: its :class:`~ppp_pin.sim.SimulationResult` (settings inside).
+        before_stops: row -> kinetic energy [J] of the state its step reached before the end
+            stops acted (:func:`energy_ledger`); None: the logged rows only.
     """
-    if result.q.shape[1] != result.dq.shape[1]:
-        return  # a model whose q is not a vector space (e.g. a free flyer): no work ledger
-    _check_energy(robot, result)
+    _check_energy(robot, result, before_stops)
 
 
 def settled(result: Any) -> bool:

@@ -535,14 +535,23 @@ class _EndStops:
         #: The per-step screen: a state within these bounds touches no stop.
         self.inner = tuple(zip(self.near_lower.tolist(), self.near_upper.tolist()))
         self.columns = np.eye(robot.nv)  # the columns e_i of Eᵀ
+        #: row -> kinetic energy [J] of the state its step reached before the stops acted
+        #: (the evidence :func:`ppp_pin.envelope.check` weighs with the logged rows').
+        self.before: dict[int, float] = {}
+        self.model, self.data = robot.model, robot.model.createData()
 
-    def after_step(self, t: float, q: np.ndarray, dq: np.ndarray, reaction: np.ndarray) -> None:
+    def after_step(
+        self, row: int, t: float, q: np.ndarray, dq: np.ndarray, reaction: np.ndarray
+    ) -> None:
         """Put the joints beyond a stop on it, stop the ones moving into one (the impulse / dt
-        added to ``reaction``) and set the plant's held joints for the next step."""
+        added to ``reaction``) and set the plant's held joints for the next step; the kinetic
+        energy of the state before, where they act, goes to :attr:`before` [row]."""
         self.monitor.check(t, q, dq)  # the events, from the state before the stops act
         stage = self.plant.stage
         beyond = np.flatnonzero((q < self.lower_tol) | (q > self.upper_tol))
+        kinetic = pin.computeKineticEnergy(self.model, self.data, q, dq)
         if beyond.size:
+            self.before[row] = kinetic
             limit = np.where(q[beyond] < self.lower[beyond], self.lower[beyond], self.upper[beyond])
             response = np.linalg.solve(stage.update(q, dq, check=False).B, self.columns[:, beyond])
             q += response @ np.linalg.solve(response[beyond], limit - q[beyond])  # B⁻¹Eᵀ(EB⁻¹Eᵀ)⁻¹
@@ -555,6 +564,7 @@ class _EndStops:
         if joints and pressed.min() < 0.0:
             B = stage.update(q, dq, check=False).B
             mu, response, active = _unilateral(B, joints, signs, pressed)
+            self.before[row] = kinetic
             dq += response @ mu
             dq[[j for j, on in zip(joints, active) if on]] = 0.0
             reaction[joints] += signs * mu / self.dt
@@ -565,8 +575,9 @@ class _EndStops:
 
 
 class _LimitMonitor:
-    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_within` with ``bounds``),
-    on blocks of logged rows for ``"error"``, on the whole log after the run for ``"record"``."""
+    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_within` with
+    :attr:`_EndStops.inner`), on blocks of logged rows for ``"error"``, on the whole log after
+    the run for ``"record"``."""
 
     def __init__(self, robot: Robot, policy: str) -> None:
         self.names = robot.joint_names
@@ -578,10 +589,6 @@ class _LimitMonitor:
         self.lower_tol = self.lower - LIMIT_TOLERANCE
         self.upper_tol = self.upper + LIMIT_TOLERANCE
         self.per_step = self.bounded and policy == "stop"
-        #: The per-step screen of the end stops ("stop" only; empty otherwise).
-        self.bounds = (
-            tuple(zip(self.lower_tol.tolist(), self.upper_tol.tolist())) if self.per_step else ()
-        )
 
     def _error(self, t: float, q: np.ndarray, index: int, side: str) -> SimulationError:
         limit = self.lower[index] if side == "lower" else self.upper[index]
@@ -796,7 +803,7 @@ def simulate(
     step, q_log, dq_log, x_log, cmd_log = (nv,), log.q, log.dq, log.x, log.cmd
     q, dq = q_log[0], dq_log[0]  # row views: the state of row k; step k writes row k + 1
     if stops and not _within(q, stops):  # a start on (or beyond) a stop: held from step 0
-        end_stops.after_step(0.0, q, dq, log.reaction[0])  # type: ignore[union-attr]
+        end_stops.after_step(0, 0.0, q, dq, log.reaction[0])  # type: ignore[union-attr]
     k = complete = 0  # the row in progress (its state logged); the rows with their torque too
     try:
         for k in range(rows):
@@ -822,7 +829,7 @@ def simulate(
             if stops and not _within(q, stops):  # "stop": a runaway first, else the end stop
                 if not _within(dq, runaway):
                     checks.rows(complete + 1, state_rows=complete)
-                end_stops.after_step(t + dt, q, dq, log.reaction[k])  # type: ignore[union-attr]
+                end_stops.after_step(complete, t + dt, q, dq, log.reaction[k])  # type: ignore[union-attr]
             elif plant.held:
                 plant.held = []
             if complete % _CHECK_EVERY == 0:
@@ -837,5 +844,6 @@ def simulate(
     monitor.record(log.t, log.q, settings.dt)
     signals = _signals(controller, rows)
     result = log.result(robot, settings, limit, bool(saturation), environment, monitor, signals)
-    envelope.check(robot, result)  # divergence is never a result (ppp_pin.envelope)
+    before = end_stops.before if end_stops is not None else None
+    envelope.check(robot, result, before)  # divergence is never a result (ppp_pin.envelope)
     return result
