@@ -34,7 +34,8 @@ For a robot under one of the report's laws at a set point this module gives
 
    .. math:: X_{k+1} = \\Phi X_k, \\qquad \\Phi = (I + dt\\, S_P A)(I + dt\\, S_V A)
 
-   with S_V selecting the velocity rows (q̇, ż̃, x_I) and S_P the position rows (q, z̃); its
+   with S_V selecting the velocity rows (q̇, ż̃, x_I) and S_P the position rows (q, z̃)
+   (under RK4, the plant's rows by RK4 with the held torque, :func:`rk4_discrete_map`); its
    eigenvalues, spectral radius ρ(Φ) and the largest dt with ρ < 1 (bisection);
 5. a python-control ``StateSpace`` (:meth:`Analysis.state_space`: input δ of the set point
    q_d, x_d or f_d, output q, x_e) and, for the force laws, the margins of the outer force loop
@@ -107,6 +108,7 @@ __all__ = [
     "numerical_jacobian",
     "overshoot",
     "pd_gains",
+    "rk4_discrete_map",
     "settling_time",
     "task_pd_gains",
 ]
@@ -627,23 +629,66 @@ def discrete_map(loop: ClosedLoop, A: np.ndarray, dt: float) -> np.ndarray:
     return (identity + dt * S_P @ A) @ (identity + dt * S_V @ A)
 
 
-def _spectral_radius(loop: ClosedLoop, A: np.ndarray, dt: float) -> float:
-    return float(np.abs(np.linalg.eigvals(discrete_map(loop, A, dt))).max())
+def rk4_discrete_map(
+    loop: ClosedLoop, A: np.ndarray, dt: float, gain: np.ndarray, q_star: np.ndarray
+) -> np.ndarray:
+    """Φ of the linear loop as simulated by classical RK4 with step dt [s].
+
+    The simulator samples the law once per step and holds its τ over the step (zero-order
+    hold: RK4's four stages all see the same τ_k = K X_k, ``gain`` K = ∂τ/∂X (nv, n)), so
+    over a step the plant is ẋ_p = A_pp x_p + B_τ τ_k with τ_k constant, where
+    B_τ = [0; B(q*)⁻¹] and A_pp is the plant block of A − B_τ K (the plant with τ frozen).
+    on which one RK4 step is exactly
+
+    .. math:: x_p^+ = R(dt A_{pp})\\,x_p + dt\\,P(dt A_{pp})\\,B_\\tau K X_k, \\qquad
+              R(M) = \\sum_{k \\le 4} \\frac{M^k}{k!}, \\quad
+              P(M) = \\sum_{k \\le 3} \\frac{M^k}{(k+1)!}
+
+    (R, not e^{dt A}: it is what RK4 computes). The controller's own states (rows 2 nv on)
+    are updated once per sample whatever the integrator: their rows are those of
+    :func:`discrete_map`.
+    """
+    nv = loop.robot.nv
+    identity = np.eye(2 * nv)
+    B_tau = np.zeros((loop.n, nv))
+    B_tau[nv : 2 * nv] = np.linalg.inv(RobotState(loop.robot, q_star).B)
+    feedback = B_tau @ gain  # (n, n)
+    M = dt * (A - feedback)[: 2 * nv, : 2 * nv]
+    R, P, power = identity.copy(), identity.copy(), identity.copy()
+    for k in range(1, 5):
+        power = power @ M
+        R += power / math.factorial(k)
+        if k < 4:
+            P += power / math.factorial(k + 1)
+    Phi = discrete_map(loop, A, dt)
+    Phi[: 2 * nv] = dt * P @ feedback[: 2 * nv]
+    Phi[: 2 * nv, : 2 * nv] += R
+    return Phi
 
 
-def max_stable_dt(loop: ClosedLoop, A: np.ndarray) -> float | None:
+def _spectral_radius(
+    loop: ClosedLoop, A: np.ndarray, dt: float, step_map: Callable[..., np.ndarray] | None
+) -> float:
+    Phi = discrete_map(loop, A, dt) if step_map is None else step_map(dt)
+    return float(np.abs(np.linalg.eigvals(Phi)).max())
+
+
+def max_stable_dt(
+    loop: ClosedLoop, A: np.ndarray, step_map: Callable[[float], np.ndarray] | None = None
+) -> float | None:
     """The largest step dt [s] with ρ(Φ(dt)) < 1, by doubling from 10 µs then bisection
-    (relative precision 1e-6); None if the continuous loop is not asymptotically stable."""
+    (relative precision 1e-6); None if the continuous loop is not asymptotically stable.
+    ``step_map`` (dt -> Φ(dt)): the integrator's map, default :func:`discrete_map` (Euler)."""
     if np.linalg.eigvals(A).real.max() >= -1e-9:
         return None
     low, high = 0.0, 1e-5
-    while _spectral_radius(loop, A, high) < 1.0:
+    while _spectral_radius(loop, A, high, step_map) < 1.0:
         low, high = high, 2.0 * high
         if high > 1e3:
             return math.inf
     while high - low > 1e-6 * high:
         middle = 0.5 * (low + high)
-        if _spectral_radius(loop, A, middle) < 1.0:
+        if _spectral_radius(loop, A, middle, step_map) < 1.0:
             low = middle
         else:
             high = middle
@@ -987,33 +1032,31 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
         )
     if eigenvalues.real.max() >= -1e-9:
         reasons.append("the linearised loop is not asymptotically stable")
-    discrete = radius = max_dt = None
-    if loop.integrator == "euler":
-        Phi = discrete_map(loop, A, loop.dt)
-        discrete = np.linalg.eigvals(Phi)
-        discrete = discrete[np.argsort(-np.abs(discrete))]
-        radius = float(np.abs(discrete).max())
-        max_dt = max_stable_dt(loop, A)
-        if radius >= 1.0:
-            stable = "" if max_dt is None else f"; max stable dt {max_dt:.4g} s"
-            reasons.append(
-                f"the sampled loop is unstable at dt = {loop.dt:g} s (spectral radius "
-                f"{radius:.4g} >= 1{stable})"
-            )
-    else:
-        Phi = None
-        notes.append(f"integrator {loop.integrator!r}: the discrete map is derived for 'euler'")
+    T_tau = numerical_jacobian(loop.torque, X_star)
+    step_map = None  # dt -> Φ(dt) of the run's integrator (None: Euler's discrete_map)
+    if loop.integrator == "rk4":
+        def step_map(dt: float) -> np.ndarray:
+            return rk4_discrete_map(loop, A, dt, T_tau, q_star)
+    Phi = discrete_map(loop, A, loop.dt) if step_map is None else step_map(loop.dt)
+    discrete = np.linalg.eigvals(Phi)
+    discrete = discrete[np.argsort(-np.abs(discrete))]
+    radius = float(np.abs(discrete).max())
+    max_dt = max_stable_dt(loop, A, step_map)
+    if radius >= 1.0:
+        stable = "" if max_dt is None else f"; max stable dt {max_dt:.4g} s"
+        reasons.append(
+            f"the sampled loop is unstable at dt = {loop.dt:g} s (spectral radius "
+            f"{radius:.4g} >= 1{stable})"
+        )
     # The sampled linear response from the run's start, the run's rule applied to it.
     X0 = loop.start()
     steps = round(loop.duration / loop.dt)
-    T_tau = numerical_jacobian(loop.torque, X_star)
     C = numerical_jacobian(loop.output, X_star)
     B = _input_matrix(loop, X_star)
-    step_map = Phi if Phi is not None else _expm(A * loop.dt)
     delta = np.empty((steps + 1, loop.n))
     delta[0] = X0 - X_star
     for k in range(steps):
-        delta[k + 1] = step_map @ delta[k]
+        delta[k + 1] = Phi @ delta[k]
     t = np.arange(steps + 1) * loop.dt
     finite = np.isfinite(delta).all(axis=1)
     if not finite.all():
@@ -1093,12 +1136,6 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
         force_loop_margin=margin,
         predicted={"t": t, "error": error, "state": delta, "torque": tau},
     )
-
-
-def _expm(M: np.ndarray) -> np.ndarray:
-    from scipy.linalg import expm
-
-    return expm(M)
 
 
 # --- experiments -----------------------------------------------------------------------------

@@ -9,11 +9,7 @@ policy and whether or not the robot has velocity limits:
   (:func:`check`, on every :class:`~ppp_pin.sim.SimulationResult` before it is returned). At
   row k the kinetic energy of the links and the energy held by the contact spring,
 
-  .. math:: E_k = \\max(T_k, T^-_k) + \\tfrac12 K \\max(0, n^T (x_k - x_r))^2
-
-  (T⁻_k: the kinetic energy of the state step k reached before the end stops put it back
-  and took its impulse, where they acted: energy an unstable integrator made, under any
-  integrator, that a stop then dissipated),
+  .. math:: E_k = T_k + \\tfrac12 K \\max(0, n^T (x_k - x_r))^2,
 
   can at most be what was there at the start plus the potential energy gravity has released
   plus the positive work of the applied (held) torques,
@@ -22,7 +18,10 @@ policy and whether or not the robot has velocity limits:
             + \\sum_{j < k} \\max\\big(0, \\tau_j^T (q_{j+1} \\ominus q_j)\\big)
 
   (q_{j+1} ⊖ q_j = ``pin.difference``, q_{j+1} − q_j on a vector-space q; damping,
-  friction and the end stops only take energy away), at every row. A run with
+  friction and the end stops only take energy away), at every row. Where the end stops
+  acted, the state the step reached before them (T⁻_k at q⁻_k) is weighed the same way,
+  against the work of the held torque along that step (:func:`energy_ledger`): energy an
+  unstable integration made, under any integrator, that a stop then dissipated. A run with
   E_k > ``ENERGY_FACTOR`` A_k + 1e-9 J (10×: an integration error of a stable run, even of
   semi-implicit Euler near its step limit, stays well below) made energy out of nothing:
   an unstable integration (e.g. a contact too stiff for the step), which an end stop or a
@@ -73,16 +72,20 @@ SETTLE_TOLERANCE = 1e-2  # of the run's own motion
 
 
 def energy_ledger(
-    robot: Any, result: Any, before_stops: Mapping[int, float] | None = None
+    robot: Any, result: Any, before_stops: Mapping[int, tuple[float, Any]] | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """The energy balance of the module docstring at every row of ``result``:
     (E_k [J], A_k [J]), each (N,).
 
-    ``before_stops`` maps a row to the kinetic energy T⁻_k [J] of the state its step reached
-    before the end stops acted on it (their projection and an arrival's impulse,
-    :func:`ppp_pin.sim.simulate`): E_k = max(T_k, T⁻_k) + the spring's, so energy an
-    unstable integration made and a stop then dissipated counts as evidence, whatever the
-    integrator. The actuators' work uses the displacement between consecutive rows,
+    ``before_stops`` maps a row k to (T⁻_k [J], q⁻_k): the kinetic energy and position of
+    the state its step reached before the end stops acted on it (their projection and an
+    arrival's impulse, :func:`ppp_pin.sim.simulate`). There the ledger also weighs that
+    state, E⁻_k = T⁻_k + the row's spring energy, against what could have brought it there,
+    A⁻_k (the work of the held τ_{k−1} along the step to q⁻_k, the potential released down
+    to U(q⁻_k)), and the row's pair (E_k, A_k) is the one of the two with the larger E/A: so
+    energy an unstable integration made and a stop then dissipated counts as evidence,
+    whatever the integrator. The actuators' work uses the displacement
+    between consecutive rows,
     ``pin.difference(q_j, q_{j+1})`` (nv values; q_{j+1} − q_j when nq = nv, also on a model
     whose q is not a vector space, e.g. a continuous joint); the potential energy released
     is the running minimum.
@@ -91,8 +94,6 @@ def energy_ledger(
     q, dq = result.q, result.dq
     count = len(result.t)
     kinetic = np.array([pin.computeKineticEnergy(model, data, q[r], dq[r]) for r in range(count)])
-    for row, energy in (before_stops or {}).items():
-        kinetic[row] = max(kinetic[row], energy)
     potential = np.array([pin.computePotentialEnergy(model, data, q[r]) for r in range(count)])
     spring = np.zeros(count)
     environment = result.environment
@@ -108,11 +109,23 @@ def energy_ledger(
     power = np.einsum("ij,ij->i", result.tau[:-1], step.reshape(count - 1, dq.shape[1]))
     work = np.concatenate(([0.0], np.cumsum(np.maximum(power, 0.0))))
     held = kinetic + spring
-    released = potential[0] - np.minimum.accumulate(potential)
-    return held, held[0] + released + work
+    lowest = np.minimum.accumulate(potential)
+    available = held[0] + potential[0] - lowest + work
+    for row, (energy, q_before) in (before_stops or {}).items():
+        if row == 0:
+            continue  # a start on a stop: no step brought it there
+        along = float(result.tau[row - 1] @ pin.difference(model, q[row - 1], q_before))
+        lowest_before = min(lowest[row - 1], pin.computePotentialEnergy(model, data, q_before))
+        supplied = held[0] + potential[0] - lowest_before + work[row - 1] + max(0.0, along)
+        made = energy + spring[row]
+        if made * available[row] > held[row] * supplied:  # E⁻/A⁻ > E/A
+            held[row], available[row] = made, supplied
+    return held, available
 
 
-def _check_energy(robot: Any, result: Any, before_stops: Mapping[int, float] | None) -> None:
+def _check_energy(
+    robot: Any, result: Any, before_stops: Mapping[int, tuple[float, Any]] | None
+) -> None:
     held, available = energy_ledger(robot, result, before_stops)
     beyond = held > ENERGY_FACTOR * available + ENERGY_FLOOR
     if not beyond.any():
@@ -191,15 +204,17 @@ def check_sampled_loop(
     )
 
 
-def check(robot: Any, result: Any, before_stops: Mapping[int, float] | None = None) -> None:
+def check(
+    robot: Any, result: Any, before_stops: Mapping[int, tuple[float, Any]] | None = None
+) -> None:
     """Raise :class:`SimulationError` if ``result`` made energy out of nothing (the module
     docstring's balance, at every row).
 
     Args:
         robot: the simulated :class:`~ppp_pin.robot.Robot`.
         result: its :class:`~ppp_pin.sim.SimulationResult` (settings inside).
-        before_stops: row -> kinetic energy [J] of the state its step reached before the end
-            stops acted (:func:`energy_ledger`); None: the logged rows only.
+        before_stops: row -> (kinetic energy [J], q) of the state its step reached before the
+            end stops acted (:func:`energy_ledger`); None: the logged rows only.
     """
     _check_energy(robot, result, before_stops)
 

@@ -535,9 +535,9 @@ class _EndStops:
         #: The per-step screen: a state within these bounds touches no stop.
         self.inner = tuple(zip(self.near_lower.tolist(), self.near_upper.tolist()))
         self.columns = np.eye(robot.nv)  # the columns e_i of Eᵀ
-        #: row -> kinetic energy [J] of the state its step reached before the stops acted
+        #: row -> (kinetic energy [J], q) of the state its step reached before the stops acted
         #: (the evidence :func:`ppp_pin.envelope.check` weighs with the logged rows').
-        self.before: dict[int, float] = {}
+        self.before: dict[int, tuple[float, np.ndarray]] = {}
         self.model, self.data = robot.model, robot.model.createData()
 
     def after_step(
@@ -549,9 +549,9 @@ class _EndStops:
         self.monitor.check(t, q, dq)  # the events, from the state before the stops act
         stage = self.plant.stage
         beyond = np.flatnonzero((q < self.lower_tol) | (q > self.upper_tol))
-        kinetic = pin.computeKineticEnergy(self.model, self.data, q, dq)
+        before = (pin.computeKineticEnergy(self.model, self.data, q, dq), q.copy())
         if beyond.size:
-            self.before[row] = kinetic
+            self.before[row] = before
             limit = np.where(q[beyond] < self.lower[beyond], self.lower[beyond], self.upper[beyond])
             response = np.linalg.solve(stage.update(q, dq, check=False).B, self.columns[:, beyond])
             q += response @ np.linalg.solve(response[beyond], limit - q[beyond])  # B⁻¹Eᵀ(EB⁻¹Eᵀ)⁻¹
@@ -564,7 +564,7 @@ class _EndStops:
         if joints and pressed.min() < 0.0:
             B = stage.update(q, dq, check=False).B
             mu, response, active = _unilateral(B, joints, signs, pressed)
-            self.before[row] = kinetic
+            self.before[row] = before
             dq += response @ mu
             dq[[j for j, on in zip(joints, active) if on]] = 0.0
             reaction[joints] += signs * mu / self.dt

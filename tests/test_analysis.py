@@ -349,6 +349,32 @@ def test_discrete_map_matches_the_simulator_step():
     np.testing.assert_allclose(Phi, analysis.discrete_map(loop, result.A, loop.dt), atol=1e-7)
 
 
+@pytest.mark.parametrize("name", ["joint_pd_gravity", "operational_pd_gravity"])
+def test_rk4_discrete_map_matches_the_simulator_step(name):
+    """Under RK4 (the law's τ held over the step) Φ is the simulator's one step, by finite
+    differences of it: the degree-4 polynomial of the plant with τ frozen plus the held τ's."""
+    from ppp_pin.sim import simulate
+
+    loop = analysis.experiment_loop(name, integrator="rk4", dt=0.01, **UNSATURATED)
+    result = analysis.analyze_loop(loop)
+    nv = loop.robot.nv
+    X_star = np.concatenate([result.equilibrium["q"], np.zeros(nv)])
+    tau_star = result.equilibrium["torque"]
+    K = analysis.numerical_jacobian(loop.torque, X_star)
+
+    def one_step(X):  # the plant under the linearised law's τ = τ* + K (X − X*), held
+        tau = tau_star + K @ (X - X_star)
+        sim = simulate(loop.robot, lambda t, q, dq, h: tau, X[:nv], X[nv:], duration=loop.dt,
+                       dt=loop.dt, integrator="rk4", torque_limit=1e12, joint_limits="record")
+        return np.concatenate([sim.q[-1], sim.dq[-1]])
+
+    Phi = analysis.numerical_jacobian(one_step, X_star)
+    np.testing.assert_allclose(Phi, analysis.rk4_discrete_map(loop, result.A, loop.dt, K,
+                                                               X_star[:nv]), atol=1e-6)
+    assert result.spectral_radius == pytest.approx(np.abs(np.linalg.eigvals(Phi)).max(),
+                                                   rel=1e-6)
+
+
 def experiments_controller(law, set_point):
     from ppp_pin.control.joint import JointTracking
     from ppp_pin.trajectory import Constant

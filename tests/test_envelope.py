@@ -8,6 +8,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from ppp_pin import envelope, experiments, load_robot
@@ -164,9 +165,98 @@ def test_the_sampled_loop_verdict_needs_both_instability_and_chatter(short, ppp)
         short.settings, joint_limits="record"))
     envelope.check_sampled_loop(ppp, record, 1.5, 0.01)  # no stops: a runaway shows itself
     command = twice.tau_command.copy()
-    command[5, 1] = 2.0 * twice.torque_limit[1]
+    command[5, 1] = 2.0 * twice.torque_limit[1]  # one saturated sample elsewhere: no excuse
+    with pytest.raises(SimulationError, match=r"'d1' 2 times"):
+        envelope.check_sampled_loop(ppp, dataclasses.replace(twice, tau_command=command), 1.5, 0.01)
+    command[9, 0] = 2.0 * twice.torque_limit[0]  # the step into the first arrival saturated
+    with pytest.raises(SimulationError, match=r"'d1' 2 times"):
+        envelope.check_sampled_loop(ppp, dataclasses.replace(twice, tau_command=command), 1.5, 0.01)
+    command[24, 0] = -2.0 * twice.torque_limit[0]  # and into the second: a saturated cycle
     saturated = dataclasses.replace(twice, tau_command=command)
     envelope.check_sampled_loop(ppp, saturated, 1.5, 0.01)  # the actuators bound it
+
+
+@pytest.mark.parametrize(
+    "sets", [["dt=0.1", "torque_limit=100"], ["dt=0.5"]], ids=["dt0.1-100N", "dt0.5-50N"]
+)
+def test_an_unstable_sampled_loop_partly_saturated_is_still_a_divergence(tmp_path, capsys, sets):
+    # ρ(Φ) 4.65 and 68 (max stable dt 0.045 s) and the joints arrive at their stops from
+    # steps whose command was within the limit: the unstable linear loop, not the actuators'
+    # bound, drove them (the PPP's d3 bounces every step; at 0.5 s every joint goes stop to
+    # stop). Saturation on some samples excuses none of it.
+    args = ["run", "joint_pd_gravity", "--out", str(tmp_path), "--no-plot"]
+    assert main([*args, *[item for key in sets for item in ("--set", key)]]) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err and "spectral radius" in err and "arrivals at the stops" in err
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [["Kd=1e7", "torque_limit=1e12"], ["dt=0.1", "torque_limit=1e9"]],
+    ids=["Kd1e7", "dt0.1"],
+)
+def test_an_rk4_run_the_stops_hold_on_an_unstable_sampled_loop_is_a_divergence(
+    tmp_path, capsys, sets
+):
+    # Under RK4 too the law's τ is held over the step: Kd = 1e7 N s/m at 1 ms (Kd dt / m in
+    # the thousands) and the report's gains at dt = 0.1 s (beyond RK4's 0.05 s) make the
+    # sampled loop unstable, and the joints jump between their stops every step. The
+    # evidence is RK4's own discrete map (analysis.rk4_discrete_map), not Euler's.
+    args = ["run", "joint_pd_gravity", "--out", str(tmp_path), "--no-plot",
+            "--set", "integrator=rk4", *[item for key in sets for item in ("--set", key)]]
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err and "spectral radius" in err and "arrivals at the stops" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_energy_before_the_stops_enters_the_ledger(ppp, short):
+    # A row whose step reached 1e6 J before the stops took it, on a step whose held torque
+    # (±50 N over millimetres) did joules of work: energy out of nothing. The same state
+    # with the kinetic energy that work pays for is no evidence.
+    q_before = short.q[12].copy()
+    q_before[2] += 1e-3  # 1 mm further along d3 than the row, before the stop put it back
+    along = float(short.tau[11] @ (q_before - short.q[11]))
+    envelope.check(ppp, short, {12: (0.5 * max(along, 0.0), q_before)})
+    with pytest.raises(SimulationError, match=r"diverged at t = 0\.0120 s: kinetic"):
+        envelope.check(ppp, short, {12: (1e6, q_before)})
+
+
+def test_the_energy_ledger_sees_every_row(ppp):
+    # A spike on a row the former 256-row screen skipped (rows linspace(0, N-1, 256)).
+    sim = experiments.run("joint_pd_gravity", duration=2.0).sim
+    screened = set(np.linspace(0, len(sim.t) - 1, 256).astype(int).tolist())
+    row = next(r for r in range(1000, len(sim.t)) if r not in screened)
+    envelope.check(ppp, sim)
+    dq = sim.dq.copy()
+    dq[row, 2] = 100.0
+    with pytest.raises(SimulationError, match=rf"diverged at t = {sim.t[row]:.4f} s: kinetic"):
+        envelope.check(ppp, dataclasses.replace(sim, dq=dq))
+
+
+def test_a_robot_with_a_continuous_joint_has_its_energy_checked(tmp_path):
+    # link1dof with its joint continuous (nq = 2, nv = 1): the ledger's work is
+    # τ pin.difference(q_j, q_{j+1}); a swing under a 0.5 N m torque passes, a spike of
+    # 100 rad/s (½ I ω², thousands of times the joules available) is a divergence.
+    from ppp_pin.robot import urdf_path
+    from ppp_pin.sim import simulate
+
+    path = tmp_path / "continuous.urdf"
+    path.write_text(urdf_path("link1dof").read_text().replace(
+        'type="revolute"', 'type="continuous"', 1))
+    robot = load_robot(path)
+    assert (robot.nq, robot.nv) == (2, 1)
+    sim = simulate(robot, lambda t, q, dq, h: np.array([0.5]), np.array([0.0]), duration=0.5)
+    held, available = envelope.energy_ledger(robot, sim)
+    step = np.arctan2(sim.q[1:, 1], sim.q[1:, 0]) - np.arctan2(sim.q[:-1, 1], sim.q[:-1, 0])
+    work = np.concatenate(([0.0], np.cumsum(np.maximum(0.5 * step, 0.0))))
+    potential = [pin.computePotentialEnergy(robot.model, robot.data, q) for q in sim.q]
+    released = potential[0] - np.minimum.accumulate(potential)
+    np.testing.assert_allclose(available, held[0] + released + work, rtol=1e-12, atol=1e-15)
+    dq = sim.dq.copy()
+    dq[200, 0] = 100.0
+    with pytest.raises(SimulationError, match=r"diverged at t = 0\.2000 s: kinetic"):
+        envelope.check(robot, dataclasses.replace(sim, dq=dq))
 
 
 def _with_motion(sim, q):
