@@ -180,3 +180,24 @@ def test_NAME_json_records_x_0_and_the_prediction_from_the_start_it_used(tmp_pat
     K = config["stiffness"]
     predicted = np.asarray(x_0) + (n @ (x_r - x_0) + (n @ f_d) / K) * n
     np.testing.assert_allclose(summary["metrics"]["predicted_steady_x_e"], predicted, atol=1e-12)
+
+
+def test_NAME_json_setup_does_not_contradict_an_overridden_start(tmp_path):
+    # operational_pd_gravity on the RRP from q_start = (0.3, 0.6, 0.1): config.x_0 is
+    # FK(q_start) (the planar closed form above); the setup record, made at the derivation's
+    # own start, says it was made before the overrides and no longer gives a start, a Δ or an
+    # x_0 that the run did not use. Without overrides the record is the derivation's, whole.
+    q_start = [0.3, 0.6, 0.1]
+    experiments.run("operational_pd_gravity", robot="rrp", q_start=q_start,
+                    duration=0.01).save(tmp_path, plot=False)
+    summary = json.loads((tmp_path / "operational_pd_gravity.json").read_text())
+    config, setup = summary["config"], summary["setup"]
+    a1, a2, d1 = 0.35, 0.3, 0.4
+    x_0 = [a1 * np.cos(0.3) + a2 * np.cos(0.9), a1 * np.sin(0.3) + a2 * np.sin(0.9), d1 - 0.1]
+    np.testing.assert_allclose(config["x_0"], x_0, atol=1e-12)
+    assert config["q_start"] == q_start
+    assert setup["before_overrides"] == ["duration", "q_start"]
+    assert "q_start" not in setup and "delta" not in setup and "x_0" not in setup["task"]
+    assert setup["task"]["x_d"] == config["x_d"]  # not overridden: still the run's
+    plain = experiments.config("operational_pd_gravity", robot="rrp").setup
+    assert "before_overrides" not in plain and "q_start" in plain and "x_0" in plain["task"]

@@ -143,7 +143,8 @@ def _derived_run(
     """The derived configuration with ``overrides`` (its start-derived values recomputed,
     :func:`~ppp_pin.experiments.derived.follow_start`) and the loaded robot."""
     base, loaded = _derived(name, robot, ee)
-    return derived.follow_start(apply_overrides(base, overrides, name), loaded), loaded
+    chosen = apply_overrides(base, overrides, name)
+    return derived.follow_start(chosen, loaded, tuple(overrides)), loaded
 
 
 def run(

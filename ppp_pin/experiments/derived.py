@@ -3,7 +3,9 @@
 ``experiments.run(name, robot=R)`` (``ppp-pin run NAME --robot R``) runs experiment ``name``
 of sections 6-15 on robot R. On the PPP (``robot`` None or ``"ppp"``) the report's own set-up
 runs, unchanged; on any other robot the set-up is derived from the robot by the rule below,
-and the numbers the rule produced are recorded in ``NAME.json`` under ``"setup"``.
+and the numbers the rule produced are recorded in ``NAME.json`` under ``"setup"`` (after
+``--set`` overrides: marked ``"before_overrides"``, the values they made stale dropped,
+:func:`follow_start`).
 
 The rule (:func:`derive`), every number stated:
 
@@ -125,6 +127,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -1074,16 +1077,50 @@ def families() -> tuple[str, ...]:
     return tuple(_CLASSES)
 
 
-def follow_start(config: RunConfig, robot: Robot) -> RunConfig:
+#: The values of the ``setup`` record that follow from an overridable field: they no longer
+#: describe the run once it is overridden (dotted: inside ``setup["task"]``).
+_SETUP_FROM = {
+    "q_start": ("q_start", "delta", "task.x_0"),
+    "q_d": ("q_target", "delta"),
+    "x_d": ("task.x_d", "task.x_mid"),
+}
+
+
+def follow_start(
+    config: RunConfig, robot: Robot, overridden: Collection[str] = ()
+) -> RunConfig:
     """``config`` with the values derived from its start recomputed for its ``q_start`` (after
     overrides): x_0 = FK(q_start) of a position-task family (the rest of the set-up is the
-    derivation's, or the overrides')."""
+    derivation's, or the overrides').
+
+    With ``overridden`` (the keys the user set) the ``setup`` record says so: it is the
+    derivation's, made before the overrides (``"before_overrides"``: the keys), and the values
+    that followed from an overridden field (:data:`_SETUP_FROM`: from q_start the start q_s,
+    Δ = q_d − q_s and x_0 = FK(q_s); from q_d the target and Δ; from x_d the task's x_d and
+    its midpoint) are dropped; the values the run used are the configuration's. (The gains
+    stay: they are the derivation's, at its own start, and the run's unless overridden.)"""
+    config = _record_overrides(config, overridden)
     if not isinstance(config, _StartsAtQStart):
         return config
     from ppp_pin.experiments._base import start_of
 
     x_0 = _tuple(RobotState(robot, start_of(config, robot)).position)
     return config if x_0 == tuple(config.x_0) else dataclasses.replace(config, x_0=x_0)
+
+
+def _record_overrides(config: RunConfig, overridden: Collection[str]) -> RunConfig:
+    """``config`` whose ``setup`` says which keys were overridden after the derivation and has
+    lost the values they made stale (:func:`follow_start`)."""
+    setup = getattr(config, "setup", None)
+    if not overridden or not setup:
+        return config
+    setup = {key: dict(value) if key == "task" else value for key, value in setup.items()}
+    for key in overridden:
+        for path in _SETUP_FROM.get(key, ()):
+            *parent, name = path.split(".")
+            (setup.get(parent[0], {}) if parent else setup).pop(name, None)
+    setup["before_overrides"] = sorted(overridden)
+    return dataclasses.replace(config, setup=setup)
 
 
 def derived_config(
