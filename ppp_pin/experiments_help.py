@@ -96,6 +96,8 @@ _INNER_LOOP = {
 BY_CONFIG: dict[str, dict[str, tuple[str, str]]] = {
     "JointInverseDynamicsConfig": _ACCELERATION,
     "JointInverseDynamicsOnRobot": {
+        **{f"qk{i}": ("-", "unused on a derived set-up (`waypoints` holds every joint's)")
+           for i in (1, 2, 3)},
         **_ACCELERATION,
         "waypoints": ("m or rad", "joint waypoints of the derived spline, one row per time"),
     },

@@ -201,3 +201,15 @@ def test_NAME_json_setup_does_not_contradict_an_overridden_start(tmp_path):
     assert setup["task"]["x_d"] == config["x_d"]  # not overridden: still the run's
     plain = experiments.config("operational_pd_gravity", robot="rrp").setup
     assert "before_overrides" not in plain and "q_start" in plain and "x_0" in plain["task"]
+
+
+def test_show_on_a_derived_set_up_does_not_call_qk_the_ppp_s_joints():
+    # On the RRP (q1, q2 in rad, d3 in m) qk1..3 are not "waypoints of joint d1 [m]": the
+    # derived set-up's way points are `waypoints`; on the PPP they are d1, d2, d3 in m.
+    for robot in ("rrp", "ur5"):
+        rows = {row.name: row for row in describe("joint_inverse_dynamics", robot=robot)}
+        for key in ("qk1", "qk2", "qk3"):
+            assert "joint d" not in rows[key].meaning and rows[key].unit != "m", rows[key]
+            assert "waypoints" in rows[key].meaning
+    ppp = {row.name: row for row in describe("joint_inverse_dynamics")}
+    assert ppp["qk1"].unit == "m" and "joint d1" in ppp["qk1"].meaning
