@@ -116,9 +116,9 @@ class OnRobot:
 
     @property
     def nv(self) -> int:
-        """The robot's nv: the size of the derived start (an override of ``q_start`` is
-        checked against the robot when the run starts, :func:`start_of`)."""
-        return len(self.setup.get("q_start", self.q_start))
+        """The robot's nv: the size of the derivation's joint box (an override of ``q_start``
+        is checked against the robot when the run starts, :func:`start_of`)."""
+        return len(self.setup.get("box_lower", self.q_start))
 
     def refused_overrides(self) -> dict[str, str]:
         """The robot, its frame and the derivation's record are not settable (they are what
