@@ -196,6 +196,7 @@ def model_sections(
     card: Card | None = None,
     dq: Any = None,
     symbolic_budget: float | None = DEFAULT_SYMBOLIC_BUDGET,
+    chain_sink: list[Any] | None = None,
 ) -> dict[str, Any]:
     """Every result of report sections 1-5 as JSON-serialisable data, for any serial robot.
 
@@ -214,6 +215,9 @@ def model_sections(
             saying so, and ``robot["symbolic_skipped"]`` names them.
         card: the robot card the robot came from: its DH table is section 1.2 (otherwise
             the URDF's joint table is).
+        chain_sink: a list that receives the :class:`~ppp_pin.symbolic.ChainModel` these
+            sections were derived from (None when not derived), for a caller that checks it
+            (the report's verification) without deriving it again; a robot other than the PPP.
 
     Returns:
         A dict with one entry per report section: ``dh_table`` (1.2), ``direct_kinematics``
@@ -237,7 +241,8 @@ def model_sections(
         values, choice = _validate.vector("q", q, robot.nv), "given"
     rates = np.zeros(robot.nv) if dq is None else _validate.vector("dq", dq, robot.nv)
     if not _is_report_ppp(robot):
-        return _any_robot_sections(robot, values, card, rates, choice, symbolic_budget)
+        return _any_robot_sections(robot, values, card, rates, choice, symbolic_budget,
+                                   chain_sink)
     from ppp_pin import symbolic
 
     model = symbolic.derive(robot.urdf)
@@ -602,23 +607,35 @@ def _frame_keys(robot: Robot, card: Card | None) -> dict[str, str]:
     return keys
 
 
-def _body_frame(robot: Robot, joint_id: int) -> str | None:
-    """The URDF link (BODY frame) carried by joint ``joint_id``: the first with mass in the
-    URDF (a card's DH frame rather than its massless pivot), else the first; None if none."""
+def _urdf_masses(robot: Robot) -> dict[str, float]:
+    """Each URDF link's ``<inertial><mass>`` [kg] as the file gives it (links with mass)."""
     import xml.etree.ElementTree as ET
 
+    massive = {}
+    for link in ET.parse(robot.urdf).getroot().findall("link"):
+        mass = link.find("inertial/mass")
+        if mass is not None and float(mass.get("value", "0")) > 0.0:
+            massive[link.get("name")] = float(mass.get("value"))
+    return massive
+
+
+def _body_links(robot: Robot, joint_id: int) -> list[str]:
+    """The URDF links (BODY frames) of joint ``joint_id``'s body: its moving link and those
+    fixed to it, which Pinocchio merges into one body."""
     import pinocchio as pin
 
-    bodies = [
+    return [
         frame.name
         for frame in robot.model.frames
         if frame.parentJoint == joint_id and frame.type == pin.FrameType.BODY
     ]
-    massive = set()
-    for link in ET.parse(robot.urdf).getroot().findall("link"):
-        mass = link.find("inertial/mass")
-        if mass is not None and float(mass.get("value", "0")) > 0.0:
-            massive.add(link.get("name"))
+
+
+def _body_frame(robot: Robot, joint_id: int) -> str | None:
+    """The URDF link (BODY frame) carried by joint ``joint_id``: the first with mass in the
+    URDF (a card's DH frame rather than its massless pivot), else the first; None if none."""
+    bodies = _body_links(robot, joint_id)
+    massive = _urdf_masses(robot)
     return next((name for name in bodies if name in massive), bodies[0] if bodies else None)
 
 
@@ -660,11 +677,17 @@ def dynamics_reason(robot: Robot) -> str | None:
 
 
 def _inertias(robot: Robot) -> list[dict[str, Any]]:
-    """Each body's mass [kg], centre of mass [m] and inertia about it [kg m²], in its link
-    frame (a card's DH frame Σ_i): what the URDF (or the card) gives, read back from the model.
+    """The body of each moving joint: mass [kg], centre of mass [m] and inertia about it
+    [kg m²], in its link frame (a card's DH frame Σ_i), read back from the model.
+
+    A body is the joint's URDF link with every link fixed to it merged in (Pinocchio's
+    fixed-joint merge: the Panda's hand and locked fingers belong to ``panda_link7``'s body).
+    ``urdf_links`` lists the URDF links with mass in the body and the mass the file gives
+    each; ``link`` is the one link's name, or the merged links' names joined by ``+``.
     """
     import pinocchio as pin
 
+    masses = _urdf_masses(robot)
     bodies = []
     for j in range(1, robot.model.njoints):
         body = robot.model.inertias[j]
@@ -674,8 +697,11 @@ def _inertias(robot: Robot) -> list[dict[str, Any]]:
         placement = pin.SE3.Identity() if name is None else robot.model.frames[
             robot.model.getFrameId(name)].placement  # fmt: skip
         R, p = placement.rotation, placement.translation
+        merged = [link for link in _body_links(robot, j) if link in masses]
         bodies.append({
-            "link": name or robot.model.names[j],
+            "link": "+".join(merged) if len(merged) > 1 else name or robot.model.names[j],
+            "joint": robot.model.names[j],
+            "urdf_links": [{"link": link, "mass": _number(masses[link])} for link in merged],
             "mass": _number(body.mass),
             "com": _numeric(R.T @ (body.lever - p)),
             "inertia": _numeric(R.T @ body.inertia @ R),
@@ -731,6 +757,7 @@ def _any_robot_sections(
     rates: np.ndarray,
     choice: str,
     budget: float | None,
+    chain_sink: list[Any] | None = None,
 ) -> dict[str, Any]:
     """:func:`model_sections` of a robot other than the report's PPP."""
     from ppp_pin import symbolic
@@ -751,6 +778,8 @@ def _any_robot_sections(
                 chain = result()
             except URDFError as exc:  # not even the kinematics within the budget
                 skip = str(exc)
+    if chain_sink is not None:
+        chain_sink.append(chain)
     (branches, R_E, target, solutions, prismatic, analytical, rne, operational,
      operational_reason) = numbers  # fmt: skip
 
@@ -1028,6 +1057,11 @@ def _render_any(sections: dict[str, Any]) -> str:
     )  # fmt: skip
     for body in kinetic["inertias"]:
         com = ", ".join(_cell(v) for v in body["com"])
+        merged = body["urdf_links"]
+        if len(merged) > 1:  # one body of the model, several links of the URDF
+            parts = " + ".join(f"{part['link']} {part['mass']:g} kg" for part in merged)
+            lines.append(f"  body of joint {body['joint']} = URDF links {parts} (merged: "
+                         "fixed joints between them):")  # fmt: skip
         lines.append(f"  {body['link']}: m = {body['mass']:g} kg, centre of mass ({com}) m, "
                      f"inertia about it [kg m^2] in the {body['frame']}:")  # fmt: skip
         lines += _matrix_lines("I", body["inertia"])

@@ -489,7 +489,8 @@ def _verification_html(checks: Sequence[Any], robot: str | None = None) -> str:
         else f"<p>In section order, for {_e(robot)}: every model quantity by two independent "
         "derivations, every run's steady state against the theory of its recorded gains and "
         "its logged equations of motion. <b>pass</b>: within the tolerance; <b>fail</b>: "
-        "not.</p>"
+        "not; <b>skipped</b>: not compared (the symbolic derivation ran out of its time "
+        "budget), counted neither as a pass nor as a failure.</p>"
     )
     return (
         f'<section id="verification"><h2>{_verification_heading(robot)}</h2>'
@@ -557,6 +558,7 @@ figure img { max-width: 100%; border: 1px solid #ddd; }
 iframe.animation { width: 100%; height: 480px; border: 1px solid #ccc; }
 .pass { color: #137333; font-weight: bold; } .erratum { color: #b06000; font-weight: bold; }
 .fail { color: #c5221f; font-weight: bold; } .note { background: #fff8e1; padding: 0.3em; }
+.skipped { color: #5f6368; font-weight: bold; }
 .none-failed { color: #137333; }
 nav#toc { background: #f7f7f9; border: 1px solid #ddd; padding: 0.4em 1em; margin: 1em 0; }
 nav#toc ol { margin: 0.2em 0; padding-left: 1.4em; } nav#toc li { margin: 0.1em 0; }
@@ -699,8 +701,10 @@ def _summary_html(
             f'<p id="summary">{len(checks)} checks of {_e(robot)}\'s model (two derivations of '
             "each quantity) and of every run (its theory, its equations of motion): "
             f'<span class="pass">{counts.get("pass", 0)} pass</span>, '
-            f'<span class="{"fail" if failed else "none-failed"}">{failed} fail</span>. '
-            f"{not_run} of the report's families do not fit this robot (listed at the end). "
+            f'<span class="{"fail" if failed else "none-failed"}">{failed} fail</span>'
+            + (f", {counts['skipped']} skipped (not compared: the symbolic time budget ran "
+               "out; neither pass nor fail)" if counts.get("skipped") else "")
+            + f". {not_run} of the report's families do not fit this robot (listed at the end). "
             f"{experiments} experiments, built in {seconds:.1f} s.</p>"
         )
     listed = re.findall(r'<h3 id="e\d+">(E\d+)\.', errata)
@@ -804,9 +808,15 @@ def build_report(
     else:
         from ppp_pin.robots import robot_card
 
-        sections = modelinfo.model_sections(loaded, card=robot_card(robot), q=q)
+        chain: list[Any] = []
+        sections = modelinfo.model_sections(
+            loaded, card=robot_card(robot), q=q, chain_sink=chain
+        )
         checks = [
-            *robot_verification.model_checks(loaded),
+            *robot_verification.model_checks(
+                loaded, chain[0] if chain else None, sections["robot"]["symbolic_budget"],
+                derived=bool(chain),
+            ),
             *robot_verification.experiment_checks(results),
         ]
         errata = (

@@ -89,8 +89,37 @@ def _check(id: str, section: str, quantity: str, reference: str, pairs: list, ho
     )
 
 
-def model_checks(robot: Robot) -> list[Check]:
-    """Every model quantity from two (or three) independent derivations (module docstring)."""
+def _skipped(
+    id: str, section: str, quantity: str, budget: float, stage: str, reason: str
+) -> Check:
+    """A row for the sympy checks of a stage not derived: status ``"skipped"``."""
+    from ppp_pin import symbolic
+
+    text = (f"skipped (symbolic budget of {budget:g} s ran out: "
+            f"{symbolic.STAGE_TITLES[stage]} not derived in time)"
+            if reason.startswith("skipped") else f"skipped (the symbolic derivation {reason})")  # fmt: skip
+    return Check(id, section, quantity, "sympy", "not derived", float("nan"), 0.0, "skipped",
+                 text)  # fmt: skip
+
+
+def model_checks(
+    robot: Robot, chain: Any = None, budget: float | None = None, *, derived: bool = False
+) -> list[Check]:
+    """Every model quantity from two (or three) independent derivations (module docstring).
+
+    Args:
+        robot: the robot.
+        chain: the :class:`~ppp_pin.symbolic.ChainModel` the model sections were derived
+            from (:func:`ppp_pin.modelinfo.model_sections`' ``chain_sink``), reused here; with
+            ``derived`` False it is derived now within ``budget``.
+        budget: the symbolic time budget [s] the chain was (or is) derived within
+            (default :data:`ppp_pin.modelinfo.DEFAULT_SYMBOLIC_BUDGET`).
+        derived: ``chain`` is the model sections' (None: not even its kinematics in time).
+
+    The sympy checks of a stage the derivation did not reach within the budget are one row
+    each with status ``"skipped"`` that names the budget and the stage: neither a pass nor
+    a failure (:func:`ppp_pin.verification.summarize` counts them apart).
+    """
     from ppp_pin import dynamics, symbolic
 
     data = robot.model.createData()
@@ -152,9 +181,15 @@ def model_checks(robot: Robot) -> list[Check]:
         return checks
     from ppp_pin.modelinfo import DEFAULT_SYMBOLIC_BUDGET
 
-    chain = symbolic.derive_chain(robot, {}, budget=DEFAULT_SYMBOLIC_BUDGET)
-    if chain.C is None:  # not derived within the budget (the model section says so)
-        return checks
+    budget = DEFAULT_SYMBOLIC_BUDGET if budget is None else budget
+    if not derived:
+        chain = symbolic.derive_chain(robot, {}, budget=budget)
+    skipped = dict(chain.skipped) if chain is not None else dict.fromkeys(
+        symbolic.CHAIN_STAGES, "skipped: beyond the budget")  # fmt: skip
+    if chain is None or chain.C is None:  # not derived within the budget
+        stage = next(s for s in ("kinematics", "inertia", "coriolis") if s in skipped)
+        return [*checks, _skipped("2/B,g,C-sympy", "2", "B, g, C and J_P against sympy",
+                                  budget, stage, skipped[stage])]  # fmt: skip
     symbols = (*chain.q, *chain.dq)
 
     def numeric(expr: Any) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -187,6 +222,9 @@ def model_checks(robot: Robot) -> list[Check]:
             "the symbolic forward kinematics differentiated",
         ),
     ]  # fmt: skip
+    if "operational" in skipped:
+        checks.append(_skipped("5/B_A,g_A-sympy", "5.1", "B_A and g_A against sympy", budget,
+                               "operational", skipped["operational"]))  # fmt: skip
     if chain.B_A is not None:
         BA_sym, gA_sym = numeric(chain.B_A), numeric(chain.g_A)
         square = [

@@ -9,7 +9,10 @@ status is:
   computed value is itself confirmed by an independent reference (named in ``evidence``);
 - ``"fail"``: something is not as expected — a printed value that should agree does not, a
   known erratum that suddenly agrees, or two of our own independent computations that
-  disagree. ``ppp-pin report`` exits 1 on any failure.
+  disagree. ``ppp-pin report`` exits 1 on any failure;
+- ``"skipped"``: not compared (another robot's sympy checks when the symbolic derivation ran
+  out of its time budget, :func:`ppp_pin.robot_verification.model_checks`): counted neither
+  as a pass nor as a failure.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ __all__ = ["Check", "model_checks", "summarize"]
 
 _SEED = 20240601
 _STATES = 25
-STATUSES = ("pass", "erratum", "fail")
+STATUSES = ("pass", "erratum", "fail", "skipped")
 
 
 @dataclass(frozen=True)

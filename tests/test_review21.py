@@ -1,0 +1,76 @@
+"""The review of issue 21's code: each defect with the test that shows it fixed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ppp_pin import modelinfo, robot_verification, symbolic, verification
+from ppp_pin.robots import resolve_robot
+
+
+def _no_second_derivation(*args, **kwargs):
+    raise AssertionError("model_checks derived the chain a second time")
+
+
+def test_verification_row_says_sympy_checks_were_skipped(monkeypatch):
+    """A budget that runs out gives a visible 'skipped' row, neither a pass nor a failure,
+    and the checks reuse the model sections' chain (no second derivation)."""
+    robot = resolve_robot("rpr")
+    chain: list = []
+    modelinfo.model_sections(robot, symbolic_budget=0.01, chain_sink=chain)
+    assert len(chain) == 1
+    monkeypatch.setattr(symbolic, "derive_chain", _no_second_derivation)
+    checks = robot_verification.model_checks(robot, chain[0], 0.01, derived=True)
+    skipped = [c for c in checks if c.status == "skipped"]
+    assert len(skipped) == 1
+    assert skipped[0].evidence.startswith("skipped (symbolic budget of 0.01 s ran out: ")
+    assert not any("sympy" in c.id and c.status == "pass" for c in checks)
+    counts = verification.summarize(checks)
+    assert counts["skipped"] == 1 and counts["fail"] == 0
+    assert counts["pass"] == len(checks) - 1
+    from ppp_pin.report import _summary_html, _verification_html
+
+    assert '<span class="skipped">skipped</span>' in _verification_html(checks, "rpr")
+    assert "1 skipped" in _summary_html(checks, counts, "", 0, 0.0, "rpr", 0)
+
+
+def test_verification_reuses_the_sections_chain(monkeypatch):
+    robot = resolve_robot("rrp")
+    chain: list = []
+    modelinfo.model_sections(robot, symbolic_budget=None, chain_sink=chain)
+    monkeypatch.setattr(symbolic, "derive_chain", _no_second_derivation)
+    checks = robot_verification.model_checks(robot, chain[0], None, derived=True)
+    sympy_rows = {c.id: c.status for c in checks if "sympy" in c.id}
+    assert {"2/B-sympy", "3.2/g-sympy", "3.1/C-sympy", "4/J_P-sympy"} <= set(sympy_rows)
+    assert set(sympy_rows.values()) == {"pass"}
+
+
+def test_model_labels_merged_bodies_with_their_urdf_links(capsys):
+    """The Panda's last body is panda_link7 with its hand and fingers merged: the entry says
+    so, and each URDF link's mass is the one the file (read here with ElementTree) gives."""
+    import json
+    import xml.etree.ElementTree as ET
+
+    from ppp_pin import cli
+
+    assert cli.main(["model", "--robot", "panda", "--json", "--symbolic-budget", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    root = ET.parse(out["robot"]["urdf"]).getroot()
+    in_file = {link.get("name"): float(link.find("inertial/mass").get("value"))
+               for link in root.findall("link") if link.find("inertial/mass") is not None}
+    bodies = out["kinetic_energy"]["inertias"]
+    for body in bodies:
+        for part in body["urdf_links"]:
+            assert part["mass"] == in_file[part["link"]]
+        assert body["mass"] == pytest.approx(sum(p["mass"] for p in body["urdf_links"]))
+    last = bodies[-1]
+    assert last["joint"] == "panda_joint7"
+    assert [p["link"] for p in last["urdf_links"]][:2] == ["panda_link7", "panda_hand"]
+    assert last["link"] != "panda_link7"  # not labelled as the one URDF link
+    assert out["kinetic_energy"]["links"][-1] == last["link"]
+    single = bodies[0]
+    assert single["link"] == "panda_link1" and single["mass"] == in_file["panda_link1"]
+    assert cli.main(["model", "--robot", "panda", "--symbolic-budget", "1"]) == 0
+    text = capsys.readouterr().out
+    assert f"panda_link7 {in_file['panda_link7']:g} kg + panda_hand" in text
