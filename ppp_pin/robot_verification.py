@@ -97,7 +97,8 @@ def _skipped(
 
     text = (f"skipped (symbolic budget of {budget:g} s ran out: "
             f"{symbolic.STAGE_TITLES[stage]} not derived in time)"
-            if reason.startswith("skipped") else f"skipped (the symbolic derivation {reason})")  # fmt: skip
+            if reason.startswith("skipped")
+            else f"skipped (the symbolic derivation {reason})")  # fmt: skip
     return Check(id, section, quantity, "sympy", "not derived", float("nan"), 0.0, "skipped",
                  text)  # fmt: skip
 
