@@ -64,6 +64,7 @@ __all__ = [
     "card_dh_chain",
     "card_to_urdf",
     "load_card",
+    "missing_masses",
     "parse_card",
     "shape_inertia",
 ]
@@ -491,7 +492,7 @@ def _joint(table: Any, card: str, index: int) -> CardJoint:
     if not isinstance(table, Mapping):
         raise CardError(f"{_where(card, key)} must be a table, got {table!r}")
     _unknown(table, _JOINT_KEYS, card, key)
-    for required in ("name", "type", "limits", "link"):
+    for required in ("name", "type", "limits"):
         if required not in table:
             raise CardError(f"{_where(card, key)} lacks the key {required!r}")
     name = _name(table["name"], card, f"{key}.name")
@@ -515,9 +516,30 @@ def _joint(table: Any, card: str, index: int) -> CardJoint:
         values[k] = _number(table.get(k, 0.0 if k != "velocity" else 1.0), card, f"{key}.{k}")
         if values[k] < 0.0:
             raise CardError(f"{_where(card, key)}.{k} must be >= 0, got {table[k]!r}")
-    link = _link(table["link"], card, f"{key}.link", f"link{index + 1}", index)
+    # no [joints.link]: a link without mass (a week-1 card: kinematics only)
+    link = _link(table.get("link", {}), card, f"{key}.link", f"link{index + 1}", index)
     return CardJoint(name, kind, theta, alpha, a, d, lower, upper, values["effort"],
                      values["velocity"], values["damping"], values["friction"], link)  # fmt: skip
+
+
+def missing_masses(card: Card) -> str | None:
+    """Why the card's dynamics are undefined, naming its keys, or None.
+
+    Joint i moves the links of joints i..n; when none of them has a mass, B(q) is singular.
+    Those are the joints after the last link with mass: their ``joints[k].link`` tables need
+    a mass plus a shape or an inertia.
+    """
+    masses = [joint.link.mass for joint in card.joints]
+    first = max((i + 1 for i, mass in enumerate(masses) if mass > 0.0), default=0)
+    if first == len(masses):
+        return None
+    keys = ", ".join(f"joints[{i}].link" for i in range(first, len(masses)))
+    joint = card.joints[first].name
+    return (
+        f"robot card {card.source or card.name}: {keys} "
+        f"need{'s' if first == len(masses) - 1 else ''} mass plus a shape or an inertia (joint "
+        f"{joint!r} moves no mass, so its dynamics are undefined: B(q) is singular)"
+    )
 
 
 def parse_card(data: Mapping[str, Any], source: str | Path | None = None) -> Card:

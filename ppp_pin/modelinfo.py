@@ -664,10 +664,17 @@ def _operational_numbers(
     return numbers, None
 
 
-def dynamics_reason(robot: Robot) -> str | None:
+def dynamics_reason(robot: Robot, card: Card | None = None) -> str | None:
     """Why the dynamics of ``robot`` (loaded with ``kinematics_only=True``) are undefined, as
-    :func:`ppp_pin.robot.load_robot` says it (a moving joint that moves no mass), or None."""
+    :func:`ppp_pin.robot.load_robot` says it (a moving joint that moves no mass), or None;
+    for a robot from ``card``, named by the card's keys (:func:`ppp_pin.cards.missing_masses`).
+    """
+    from ppp_pin.cards import missing_masses
     from ppp_pin.robot import check_dynamics
+
+    reason = None if card is None else missing_masses(card)
+    if reason is not None:
+        return f"not given: {reason}"
 
     try:
         check_dynamics(robot)
@@ -765,7 +772,7 @@ def _any_robot_sections(
     q = configuration(robot, values)
     frames = _frame_keys(robot, card)
     skip = unsupported = symbolic.symbolic_skip_reason(robot.model)
-    no_dynamics = dynamics_reason(robot)
+    no_dynamics = dynamics_reason(robot, card)
     with contextlib.ExitStack() as stack:
         # the symbolic derivation runs (in a child process, within its budget) while the
         # numeric sections are computed here

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin._files import write_text
-from ppp_pin.cards import Card, card_to_urdf, load_card
+from ppp_pin.cards import Card, CardError, card_to_urdf, load_card, missing_masses
 from ppp_pin.errors import InvalidArgumentError, URDFError
 from ppp_pin.robot import Robot, data_dir, example_robot_data_dir, load_robot
 
@@ -248,6 +248,9 @@ def resolve_robot(
     path = _checked_path(text)
     if path.suffix.lower() == ".toml":
         card = load_card(path)
+        reason = None if kinematics_only else missing_masses(card)
+        if reason is not None:  # named by the card's keys, not the URDF written from it
+            raise CardError(reason)
         robot = load_robot(card_urdf_path(card), ee_frame="universe",
                            kinematics_only=kinematics_only)  # fmt: skip
         return _with_gravity(_with_ee(robot, ee), card)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ppp_pin import modelinfo, robot_verification, symbolic, verification
@@ -73,3 +74,56 @@ def test_model_labels_merged_bodies_with_their_urdf_links(capsys):
     assert cli.main(["model", "--robot", "panda", "--symbolic-budget", "1"]) == 0
     text = capsys.readouterr().out
     assert f"panda_link7 {in_file['panda_link7']:g} kg + panda_hand" in text
+
+
+_TWO_R = """name = "nm"
+[[joints]]
+name = "q1"
+type = "revolute"
+a = 0.3
+limits = [-3, 3]
+{link1}
+[[joints]]
+name = "q2"
+type = "revolute"
+a = 0.2
+limits = [-3, 3]
+{link2}
+"""
+_MASS = '[joints.link]\nshape = "box"\nsize = [0.3, 0.04, 0.04]\nmass = 1.5'
+
+
+@pytest.mark.parametrize(("link1", "link2", "keys"), [
+    ("[joints.link]", "[joints.link]", "joints[0].link, joints[1].link need mass"),
+    (_MASS, "[joints.link]", "joints[1].link needs mass plus a shape or an inertia"),
+])  # fmt: skip
+def test_a_card_without_masses_is_told_its_own_keys(tmp_path, capsys, link1, link2, keys):
+    from ppp_pin import cli
+
+    card = tmp_path / "nm.toml"
+    card.write_text(_TWO_R.format(link1=link1, link2=link2))
+    assert cli.main(["run", "joint_pd_gravity", "--robot", str(card), "--out",
+                     str(tmp_path / "out")]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert keys in err
+    assert ".urdf" not in err and "_pivot" not in err and "<inertial>" not in err
+
+
+def test_a_week1_card_without_link_tables_gives_its_kinematics(tmp_path, capsys):
+    """No [joints.link] at all: the card loads, `model` prints the kinematics (checked
+    against the planar 2R's hand-written forward kinematics) and says why there is no B."""
+    import json
+
+    from ppp_pin import cli
+
+    card = tmp_path / "week1.toml"
+    card.write_text(_TWO_R.format(link1="", link2=""))
+    q1, q2 = 0.4, -0.7
+    assert cli.main(["model", "--robot", str(card), "--json", "--symbolic-budget", "3",
+                     f"--q={q1},{q2}"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    T = np.array(out["direct_kinematics"]["at_q0_pinocchio"]["B_T_E"])
+    expected = [0.3 * np.cos(q1) + 0.2 * np.cos(q1 + q2),
+                0.3 * np.sin(q1) + 0.2 * np.sin(q1 + q2), 0.0]  # fmt: skip
+    np.testing.assert_allclose(T[:3, 3], expected, atol=1e-9)
+    assert "joints[0].link, joints[1].link need mass" in out["kinetic_energy"]["B"]
