@@ -76,20 +76,13 @@ def test_model_labels_merged_bodies_with_their_urdf_links(capsys):
     assert f"panda_link7 {in_file['panda_link7']:g} kg + panda_hand" in text
 
 
-_TWO_R = """name = "nm"
-[[joints]]
-name = "q1"
-type = "revolute"
-a = 0.3
-limits = [-3, 3]
-{link1}
-[[joints]]
-name = "q2"
-type = "revolute"
-a = 0.2
-limits = [-3, 3]
-{link2}
-"""
+_JOINT = '[[joints]]\nname = "{name}"\ntype = "revolute"\na = {a}\nlimits = [-3, 3]\n{link}\n'
+
+
+def _two_r(link1: str, link2: str) -> str:
+    """A planar 2R card (a1 = 0.3 m, a2 = 0.2 m) with the given [joints.link] tables."""
+    return ('name = "nm"\n' + _JOINT.format(name="q1", a=0.3, link=link1)
+            + _JOINT.format(name="q2", a=0.2, link=link2))  # fmt: skip
 _MASS = '[joints.link]\nshape = "box"\nsize = [0.3, 0.04, 0.04]\nmass = 1.5'
 
 
@@ -101,7 +94,7 @@ def test_a_card_without_masses_is_told_its_own_keys(tmp_path, capsys, link1, lin
     from ppp_pin import cli
 
     card = tmp_path / "nm.toml"
-    card.write_text(_TWO_R.format(link1=link1, link2=link2))
+    card.write_text(_two_r(link1, link2))
     assert cli.main(["run", "joint_pd_gravity", "--robot", str(card), "--out",
                      str(tmp_path / "out")]) == 2  # fmt: skip
     err = capsys.readouterr().err
@@ -117,7 +110,7 @@ def test_a_week1_card_without_link_tables_gives_its_kinematics(tmp_path, capsys)
     from ppp_pin import cli
 
     card = tmp_path / "week1.toml"
-    card.write_text(_TWO_R.format(link1="", link2=""))
+    card.write_text(_two_r("", ""))
     q1, q2 = 0.4, -0.7
     assert cli.main(["model", "--robot", str(card), "--json", "--symbolic-budget", "3",
                      f"--q={q1},{q2}"]) == 0  # fmt: skip
