@@ -419,6 +419,32 @@ _COMBINE_OPS = 300
 _EXACT_DIGITS = 9
 
 
+def _cancelled(expr: sp.Expr) -> sp.Expr:
+    """An entry of numerator / det J_A^k with the denominator cancelled where that is cheap
+    (fewer than :data:`_COMBINE_OPS` operations): ``trigsimp(cancel(expr))`` when it is
+    shorter and keeps the entry's own sines and cosines (no tan, no new angles), e.g.
+    2.09788 (cos²q3 − cos⁴q3) / (sin²q3 cos²q3) → 2.09788; else the entry as it is."""
+    if sp.count_ops(expr) >= _COMBINE_OPS:
+        return expr
+
+    def angles(e: sp.Expr) -> set[sp.Expr]:
+        return {f.args[0] for f in e.atoms(sp.sin, sp.cos)}
+
+    cancelled = sp.cancel(expr)
+    for candidate in (sp.trigsimp(cancelled), cancelled):
+        if (candidate.has(sp.tan, sp.cot, sp.sec, sp.csc) or not angles(candidate) <= angles(expr)
+                or sp.count_ops(candidate) >= sp.count_ops(expr)):  # fmt: skip
+            continue
+        # a number factored out of a sum goes back in (1.2 (sin²q − 1), not 1e-12 (...))
+        coeff, rest = candidate.as_coeff_Mul()
+        sums = [arg for arg in sp.Mul.make_args(rest) if arg.is_Add]
+        if coeff != 1 and sums:
+            others = [arg for arg in sp.Mul.make_args(rest) if arg is not sums[0]]
+            candidate = sp.Mul(sp.expand(coeff * sums[0]), *others)
+        return candidate
+    return expr
+
+
 def _short(value: sp.Number) -> sp.Float:
     """``value`` as printed: its exact decimal when it has at most :data:`_EXACT_DIGITS`
     significant digits, else rounded to 6."""
@@ -989,8 +1015,8 @@ def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -
     B_A_numerator = _simplify(adjugate.T @ B @ adjugate)
     g_A_numerator = _simplify(adjugate.T @ g)
     yield "operational", {
-        "B_A": sp.ImmutableMatrix(over(B_A_numerator, 2)),
-        "g_A": sp.ImmutableMatrix(over(g_A_numerator, 1)),
+        "B_A": sp.ImmutableMatrix(over(B_A_numerator, 2).applyfunc(_cancelled)),
+        "g_A": sp.ImmutableMatrix(over(g_A_numerator, 1).applyfunc(_cancelled)),
         "notes": ["operational space in q (x = p_E(q) has no closed-form inverse in general)"],
     }
     J_A_dot = sp.zeros(3, n)

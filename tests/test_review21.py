@@ -120,3 +120,33 @@ def test_a_week1_card_without_link_tables_gives_its_kinematics(tmp_path, capsys)
                 0.3 * np.sin(q1) + 0.2 * np.sin(q1 + q2), 0.0]  # fmt: skip
     np.testing.assert_allclose(T[:3, 3], expected, atol=1e-9)
     assert "joints[0].link, joints[1].link need mass" in out["kinetic_energy"]["B"]
+
+
+def test_symbolic_b_a_is_cancelled_and_equals_the_numeric_b_a(capsys):
+    """rpr's B_A[2,2] = (2.09788 cos²q3 − 2.09788 cos⁴q3)/(sin²q3 cos²q3) prints as 2.09788;
+    every printed entry (6 digits) equals the general formula's B_A at random q."""
+    import json
+
+    import sympy as sp
+
+    from ppp_pin import cli, dynamics
+
+    assert cli.main(["model", "--robot", "rpr", "--json", "--symbolic-budget", "60"]) == 0
+    sections = json.loads(capsys.readouterr().out)
+    printed = sections["operational_space"]["B_A"]
+    assert sp.sympify(printed[2][2]).is_Number, printed[2][2]
+    robot = resolve_robot("rpr")
+    names = [sp.Symbol(n) for n in robot.joint_names]
+    rng = np.random.default_rng(21)
+    checked = 0
+    for _ in range(8):
+        q = rng.uniform(np.maximum(robot.q_lower, -3), np.minimum(robot.q_upper, 3))
+        if abs(np.sin(q[2])) < 0.2 or abs(np.cos(q[2])) < 0.2:
+            continue  # J_A near-singular: the formula is ill-conditioned there
+        values = dict(zip(names, q))
+        B_A = np.array([[float(sp.sympify(e).subs(values)) if isinstance(e, str) else e
+                         for e in row] for row in printed])  # fmt: skip
+        expected = dynamics.operational_space(robot, q, np.zeros(3)).B_A
+        np.testing.assert_allclose(B_A, expected, rtol=1e-4, atol=1e-5)
+        checked += 1
+    assert checked >= 3
