@@ -110,6 +110,13 @@ def _is_report_ppp(robot: Robot) -> bool:
     )
 
 
+def takes_symbolic_budget(robot: Robot) -> bool:
+    """Whether :func:`model_sections`' ``symbolic_budget`` bounds ``robot``'s derivation:
+    every robot but the report's PPP, whose model is the report's closed-form derivation
+    (:func:`ppp_pin.symbolic.derive`, not staged, not bounded)."""
+    return not _is_report_ppp(robot)
+
+
 def _number(value: float) -> float:
     """A float for JSON with round-off (1e-17, -0.0) removed."""
     return round(float(value), 12) + 0.0

@@ -150,3 +150,13 @@ def test_symbolic_b_a_is_cancelled_and_equals_the_numeric_b_a(capsys):
         np.testing.assert_allclose(B_A, expected, rtol=1e-4, atol=1e-5)
         checked += 1
     assert checked >= 3
+
+
+@pytest.mark.parametrize("robot", [[], ["--robot", "ppp"]])
+def test_symbolic_budget_on_the_ppp_is_refused_not_ignored(capsys, robot):
+    from ppp_pin import cli
+
+    assert cli.main(["model", *robot, "--symbolic-budget", "0.001"]) == 2
+    err = capsys.readouterr().err
+    assert "--symbolic-budget" in err and "closed-form derivation" in err
+    assert cli.main(["model", *robot, "--symbolic-budget", "inf"]) == 0  # no budget: true
