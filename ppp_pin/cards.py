@@ -751,8 +751,26 @@ def _dh_text(joint: CardJoint) -> str:
     )
 
 
+def _inertia_notes(card: Card) -> list[str]:
+    """The header's lines saying where each link's inertia comes from."""
+    lines = ["  Inertias, about each link's centre of mass:"]
+    for joint in card.joints:
+        link = joint.link
+        if link.mass <= 0.0:
+            source = "none (no mass: kinematics only)"
+        elif link.inertia is not None:
+            frame = ("its DH frame" if link.inertia_rpy == (0.0, 0.0, 0.0)
+                     else f"the frame rpy {_xyz(link.inertia_rpy)} rad")  # fmt: skip
+            source = f"the card's inertia tensor, in {frame}"
+        else:
+            source = f"a solid {link.shape.replace('_', ' ')} about its centre"
+        lines.append(f"    {link.name}: {source}.")
+    return lines
+
+
 def card_to_urdf(card: Card) -> str:
-    """The URDF of ``card``: link frames are the DH frames, inertias from the shapes.
+    """The URDF of ``card``: link frames are the DH frames, inertias from the shapes or the
+    card's explicit tensors (the header says which, per link).
 
     Frames: ``base_link`` = Σ_B, ``card.base.name`` (``link0``) = Σ_0, each joint's link = Σ_i,
     ``card.ee.name`` (``ee``) = Σ_E. A joint's ``effort`` 0 is written as 0 (no limit given:
@@ -768,7 +786,7 @@ def card_to_urdf(card: Card) -> str:
         f"  base_link = Sigma_B, {card.base.name} = Sigma_0, "
         + ", ".join(f"{j.link.name} = Sigma_{i + 1}" for i, j in enumerate(card.joints))
         + f", {card.ee.name} = Sigma_E.",
-        "  Inertias: solid shapes about their centres, at the centre of mass.",
+        *_inertia_notes(card),
         *([f"  {_comment(card.description)}"] if card.description else []),
         f"  Gravity of the card: {list(card.gravity)} m/s^2.",
         "-->",

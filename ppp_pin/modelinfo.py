@@ -844,9 +844,12 @@ def _any_robot_sections(
     if unsupported:
         symbolic_line = unsupported
     else:
+        unbounded = next((n for n in chain.notes if symbolic.NO_FORK in n), None) if (
+            chain is not None) else None  # fmt: skip
         symbolic_line = "derived with sympy from the URDF chain" + (
-            f" within {budget:g} s" if budget is not None else ""
-        )
+            f"; {unbounded}" if unbounded else f" within {budget:g} s" if budget is not None
+            else ""
+        )  # fmt: skip
         if skipped:
             parts = "; ".join(f"{symbolic.STAGE_TITLES[stage]}" for stage in skipped)
             symbolic_line += f"; not derived: {parts} ({next(iter(skipped.values()))}; "

@@ -772,6 +772,12 @@ def chain_derivation(
     if reason is not None:
         raise URDFError(reason)
     stages = _chain_stages(robot, frames, ee_frame)
+    if budget is not None and not _can_fork():
+        _checked_budget(budget)
+        note = (f"the symbolic budget of {budget:g} s is not applied: this platform has "
+                f"{NO_FORK}, so it ran unbounded")
+        yield lambda: _chain_model(dict(stages), {}, note)
+        return
     if budget is None:
         yield lambda: _chain_model(dict(stages), {})
         return
@@ -782,7 +788,36 @@ def chain_derivation(
         within.close()
 
 
-def _chain_model(derived: dict[str, Any], skipped: dict[str, str]) -> ChainModel:
+#: What the note of a derivation that could not be bounded says (:func:`chain_derivation`).
+NO_FORK = "no fork() for the bounded derivation's child process"
+
+
+def _can_fork() -> bool:
+    """Whether multiprocessing has the ``fork`` start method the budget's child needs."""
+    import multiprocessing
+
+    try:
+        multiprocessing.get_context("fork")
+    except ValueError:  # Windows, or a platform without fork()
+        return False
+    return True
+
+
+def _checked_budget(budget: Any) -> float:
+    """``budget`` [s] as a float; raises InvalidArgumentError unless a finite number > 0."""
+    from ppp_pin.errors import InvalidArgumentError
+
+    if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
+        raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, "
+                                   f"got {budget!r}")  # fmt: skip
+    return float(budget)
+
+
+def _chain_model(
+    derived: dict[str, Any], skipped: dict[str, str], note: str | None = None
+) -> ChainModel:
+    """The :class:`ChainModel` of the derived stages; ``note`` (a fact about the derivation
+    itself) comes first in ``notes``."""
     fields: dict[str, Any] = {}
     for values in derived.values():
         fields.update(values)
@@ -790,7 +825,7 @@ def _chain_model(derived: dict[str, Any], skipped: dict[str, str]) -> ChainModel
         raise URDFError(skipped["kinematics"])
     fields["transforms"] = MappingProxyType(fields["transforms"])
     fields["inverse_kinematics"] = MappingProxyType(fields["inverse_kinematics"])
-    fields["notes"] = tuple(fields.get("notes", ()))
+    fields["notes"] = (*([note] if note else []), *fields.get("notes", ()))
     return ChainModel(**fields, skipped=MappingProxyType(skipped))
 
 
@@ -807,12 +842,7 @@ class _Within:
         import os
         import time
 
-        from ppp_pin.errors import InvalidArgumentError
-
-        if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
-            raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, "
-                                       f"got {budget!r}")  # fmt: skip
-        self.budget = float(budget)
+        self.budget = _checked_budget(budget)
         context = multiprocessing.get_context("fork")
         self.receive, send = context.Pipe(duplex=False)
         self.child = context.Process(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import tomllib
 
 from ppp_pin import modelinfo, robot_verification, symbolic, verification
 from ppp_pin.robots import resolve_robot
@@ -160,3 +161,42 @@ def test_symbolic_budget_on_the_ppp_is_refused_not_ignored(capsys, robot):
     err = capsys.readouterr().err
     assert "--symbolic-budget" in err and "closed-form derivation" in err
     assert cli.main(["model", *robot, "--symbolic-budget", "inf"]) == 0  # no budget: true
+
+
+def test_urdf_header_says_where_each_inertia_comes_from():
+    from ppp_pin import cards
+
+    text = _two_r('[joints.link]\nmass = 1.2\ninertia = [0.01, 0.02, 0.025, 0.001, 0, 0]\n'
+                  'inertia_rpy = [0, 0, 0.5]', _MASS)  # fmt: skip
+    urdf = cards.card_to_urdf(cards.parse_card(tomllib.loads(text)))
+    header = urdf[: urdf.index("<robot")]
+    assert "link1: the card's inertia tensor, in the frame rpy 0 0 0.5 rad." in header
+    assert "link2: a solid box about its centre." in header
+    assert "solid shapes" not in header  # the old line, untrue for link1
+    week1 = cards.card_to_urdf(cards.parse_card(tomllib.loads(_two_r("", ""))))
+    assert "link1: none (no mass: kinematics only)." in week1
+
+
+def test_budget_without_fork_runs_unbounded_with_a_note(monkeypatch):
+    """Where multiprocessing has no 'fork' (Windows), the budget cannot be applied: the
+    derivation runs in-process, whole, and the model sections say so in one line."""
+    import multiprocessing
+
+    real = multiprocessing.get_context
+
+    def no_fork(method=None):
+        if method == "fork":
+            raise ValueError("cannot find context for 'fork'")
+        return real(method)
+
+    monkeypatch.setattr(multiprocessing, "get_context", no_fork)
+    robot = resolve_robot("rrp")
+    sink: list = []  # 0.001 s: far too short for the derivation in a child
+    line = modelinfo.model_sections(robot, symbolic_budget=0.001, chain_sink=sink)["robot"][
+        "symbolic"]  # fmt: skip
+    chain = sink[0]
+    assert chain.C is not None and not chain.skipped
+    assert chain.notes[0].startswith("the symbolic budget of 0.001 s is not applied")
+    assert "no fork()" in line and "within" not in line and "\n" not in line
+    with pytest.raises(Exception, match="seconds > 0"):
+        symbolic.derive_chain(robot, {}, budget=-1.0)
