@@ -318,5 +318,5 @@ def test_card_without_masses_gives_its_kinematics(tmp_path, capsys):
     assert sections["kinetic_energy"]["B"].startswith("not given")
     _, T_E = _chain(sections["q"])
     np.testing.assert_allclose(sections["inverse_kinematics"]["target"], T_E[:3, 3], atol=1e-9)
-    with pytest.raises(Exception, match="none has mass"):
-        robots.resolve_robot(path)
+    with pytest.raises(cards.CardError, match=r"joints\[0\]\.link, .* need mass plus a shape"):
+        robots.resolve_robot(path)  # named by the card's keys, not the URDF written from it
