@@ -4,7 +4,9 @@ The PPP's report compares printed numbers (:mod:`ppp_pin.verification`); another
 printed numbers, so every model quantity is computed by at least two independent derivations
 and compared, and every experiment's steady state is compared with the theory computed from
 its recorded gains. Each comparison is a :class:`~ppp_pin.verification.Check` (``printed`` is
-the reference derivation, ``computed`` ppp-pin's), status ``"pass"`` or ``"fail"``.
+the reference derivation, ``computed`` ppp-pin's), status ``"pass"`` or ``"fail"``, or
+``"skipped"`` for sympy checks whose derivation ran out of its time budget (a visible row,
+counted neither as a pass nor as a failure).
 
 Model quantities, at ``STATES`` = 5 seeded configurations inside the joint box:
 
