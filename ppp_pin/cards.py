@@ -64,6 +64,7 @@ __all__ = [
     "card_dh_chain",
     "card_to_urdf",
     "load_card",
+    "missing_masses",
     "parse_card",
     "shape_inertia",
 ]
@@ -491,7 +492,7 @@ def _joint(table: Any, card: str, index: int) -> CardJoint:
     if not isinstance(table, Mapping):
         raise CardError(f"{_where(card, key)} must be a table, got {table!r}")
     _unknown(table, _JOINT_KEYS, card, key)
-    for required in ("name", "type", "limits", "link"):
+    for required in ("name", "type", "limits"):
         if required not in table:
             raise CardError(f"{_where(card, key)} lacks the key {required!r}")
     name = _name(table["name"], card, f"{key}.name")
@@ -515,9 +516,30 @@ def _joint(table: Any, card: str, index: int) -> CardJoint:
         values[k] = _number(table.get(k, 0.0 if k != "velocity" else 1.0), card, f"{key}.{k}")
         if values[k] < 0.0:
             raise CardError(f"{_where(card, key)}.{k} must be >= 0, got {table[k]!r}")
-    link = _link(table["link"], card, f"{key}.link", f"link{index + 1}", index)
+    # no [joints.link]: a link without mass (a week-1 card: kinematics only)
+    link = _link(table.get("link", {}), card, f"{key}.link", f"link{index + 1}", index)
     return CardJoint(name, kind, theta, alpha, a, d, lower, upper, values["effort"],
                      values["velocity"], values["damping"], values["friction"], link)  # fmt: skip
+
+
+def missing_masses(card: Card) -> str | None:
+    """Why the card's dynamics are undefined, naming its keys, or None.
+
+    Joint i moves the links of joints i..n; when none of them has a mass, B(q) is singular.
+    Those are the joints after the last link with mass: their ``joints[k].link`` tables need
+    a mass plus a shape or an inertia.
+    """
+    masses = [joint.link.mass for joint in card.joints]
+    first = max((i + 1 for i, mass in enumerate(masses) if mass > 0.0), default=0)
+    if first == len(masses):
+        return None
+    keys = ", ".join(f"joints[{i}].link" for i in range(first, len(masses)))
+    joint = card.joints[first].name
+    return (
+        f"robot card {card.source or card.name}: {keys} "
+        f"need{'s' if first == len(masses) - 1 else ''} mass plus a shape or an inertia (joint "
+        f"{joint!r} moves no mass, so its dynamics are undefined: B(q) is singular)"
+    )
 
 
 def parse_card(data: Mapping[str, Any], source: str | Path | None = None) -> Card:
@@ -729,8 +751,26 @@ def _dh_text(joint: CardJoint) -> str:
     )
 
 
+def _inertia_notes(card: Card) -> list[str]:
+    """The header's lines saying where each link's inertia comes from."""
+    lines = ["  Inertias, about each link's centre of mass:"]
+    for joint in card.joints:
+        link = joint.link
+        if link.mass <= 0.0:
+            source = "none (no mass: kinematics only)"
+        elif link.inertia is not None:
+            frame = ("its DH frame" if link.inertia_rpy == (0.0, 0.0, 0.0)
+                     else f"the frame rpy {_xyz(link.inertia_rpy)} rad")  # fmt: skip
+            source = f"the card's inertia tensor, in {frame}"
+        else:
+            source = f"a solid {link.shape.replace('_', ' ')} about its centre"
+        lines.append(f"    {link.name}: {source}.")
+    return lines
+
+
 def card_to_urdf(card: Card) -> str:
-    """The URDF of ``card``: link frames are the DH frames, inertias from the shapes.
+    """The URDF of ``card``: link frames are the DH frames, inertias from the shapes or the
+    card's explicit tensors (the header says which, per link).
 
     Frames: ``base_link`` = Σ_B, ``card.base.name`` (``link0``) = Σ_0, each joint's link = Σ_i,
     ``card.ee.name`` (``ee``) = Σ_E. A joint's ``effort`` 0 is written as 0 (no limit given:
@@ -746,7 +786,7 @@ def card_to_urdf(card: Card) -> str:
         f"  base_link = Sigma_B, {card.base.name} = Sigma_0, "
         + ", ".join(f"{j.link.name} = Sigma_{i + 1}" for i, j in enumerate(card.joints))
         + f", {card.ee.name} = Sigma_E.",
-        "  Inertias: solid shapes about their centres, at the centre of mass.",
+        *_inertia_notes(card),
         *([f"  {_comment(card.description)}"] if card.description else []),
         f"  Gravity of the card: {list(card.gravity)} m/s^2.",
         "-->",

@@ -110,6 +110,13 @@ def _is_report_ppp(robot: Robot) -> bool:
     )
 
 
+def takes_symbolic_budget(robot: Robot) -> bool:
+    """Whether :func:`model_sections`' ``symbolic_budget`` bounds ``robot``'s derivation:
+    every robot but the report's PPP, whose model is the report's closed-form derivation
+    (:func:`ppp_pin.symbolic.derive`, not staged, not bounded)."""
+    return not _is_report_ppp(robot)
+
+
 def _number(value: float) -> float:
     """A float for JSON with round-off (1e-17, -0.0) removed."""
     return round(float(value), 12) + 0.0
@@ -196,6 +203,7 @@ def model_sections(
     card: Card | None = None,
     dq: Any = None,
     symbolic_budget: float | None = DEFAULT_SYMBOLIC_BUDGET,
+    chain_sink: list[Any] | None = None,
 ) -> dict[str, Any]:
     """Every result of report sections 1-5 as JSON-serialisable data, for any serial robot.
 
@@ -214,6 +222,9 @@ def model_sections(
             saying so, and ``robot["symbolic_skipped"]`` names them.
         card: the robot card the robot came from: its DH table is section 1.2 (otherwise
             the URDF's joint table is).
+        chain_sink: a list that receives the :class:`~ppp_pin.symbolic.ChainModel` these
+            sections were derived from (None when not derived), for a caller that checks it
+            (the report's verification) without deriving it again; a robot other than the PPP.
 
     Returns:
         A dict with one entry per report section: ``dh_table`` (1.2), ``direct_kinematics``
@@ -237,7 +248,8 @@ def model_sections(
         values, choice = _validate.vector("q", q, robot.nv), "given"
     rates = np.zeros(robot.nv) if dq is None else _validate.vector("dq", dq, robot.nv)
     if not _is_report_ppp(robot):
-        return _any_robot_sections(robot, values, card, rates, choice, symbolic_budget)
+        return _any_robot_sections(robot, values, card, rates, choice, symbolic_budget,
+                                   chain_sink)
     from ppp_pin import symbolic
 
     model = symbolic.derive(robot.urdf)
@@ -603,23 +615,35 @@ def _frame_keys(robot: Robot, card: Card | None) -> dict[str, str]:
     return keys
 
 
-def _body_frame(robot: Robot, joint_id: int) -> str | None:
-    """The URDF link (BODY frame) carried by joint ``joint_id``: the first with mass in the
-    URDF (a card's DH frame rather than its massless pivot), else the first; None if none."""
+def _urdf_masses(robot: Robot) -> dict[str, float]:
+    """Each URDF link's ``<inertial><mass>`` [kg] as the file gives it (links with mass)."""
     import xml.etree.ElementTree as ET
 
+    massive = {}
+    for link in ET.parse(robot.urdf).getroot().findall("link"):
+        mass = link.find("inertial/mass")
+        if mass is not None and float(mass.get("value", "0")) > 0.0:
+            massive[link.get("name")] = float(mass.get("value"))
+    return massive
+
+
+def _body_links(robot: Robot, joint_id: int) -> list[str]:
+    """The URDF links (BODY frames) of joint ``joint_id``'s body: its moving link and those
+    fixed to it, which Pinocchio merges into one body."""
     import pinocchio as pin
 
-    bodies = [
+    return [
         frame.name
         for frame in robot.model.frames
         if frame.parentJoint == joint_id and frame.type == pin.FrameType.BODY
     ]
-    massive = set()
-    for link in ET.parse(robot.urdf).getroot().findall("link"):
-        mass = link.find("inertial/mass")
-        if mass is not None and float(mass.get("value", "0")) > 0.0:
-            massive.add(link.get("name"))
+
+
+def _body_frame(robot: Robot, joint_id: int) -> str | None:
+    """The URDF link (BODY frame) carried by joint ``joint_id``: the first with mass in the
+    URDF (a card's DH frame rather than its massless pivot), else the first; None if none."""
+    bodies = _body_links(robot, joint_id)
+    massive = _urdf_masses(robot)
     return next((name for name in bodies if name in massive), bodies[0] if bodies else None)
 
 
@@ -648,10 +672,17 @@ def _operational_numbers(
     return numbers, None
 
 
-def dynamics_reason(robot: Robot) -> str | None:
+def dynamics_reason(robot: Robot, card: Card | None = None) -> str | None:
     """Why the dynamics of ``robot`` (loaded with ``kinematics_only=True``) are undefined, as
-    :func:`ppp_pin.robot.load_robot` says it (a moving joint that moves no mass), or None."""
+    :func:`ppp_pin.robot.load_robot` says it (a moving joint that moves no mass), or None;
+    for a robot from ``card``, named by the card's keys (:func:`ppp_pin.cards.missing_masses`).
+    """
+    from ppp_pin.cards import missing_masses
     from ppp_pin.robot import check_dynamics
+
+    reason = None if card is None else missing_masses(card)
+    if reason is not None:
+        return f"not given: {reason}"
 
     try:
         check_dynamics(robot)
@@ -661,11 +692,17 @@ def dynamics_reason(robot: Robot) -> str | None:
 
 
 def _inertias(robot: Robot) -> list[dict[str, Any]]:
-    """Each body's mass [kg], centre of mass [m] and inertia about it [kg m²], in its link
-    frame (a card's DH frame Σ_i): what the URDF (or the card) gives, read back from the model.
+    """The body of each moving joint: mass [kg], centre of mass [m] and inertia about it
+    [kg m²], in its link frame (a card's DH frame Σ_i), read back from the model.
+
+    A body is the joint's URDF link with every link fixed to it merged in (Pinocchio's
+    fixed-joint merge: the Panda's hand and locked fingers belong to ``panda_link7``'s body).
+    ``urdf_links`` lists the URDF links with mass in the body and the mass the file gives
+    each; ``link`` is the one link's name, or the merged links' names joined by ``+``.
     """
     import pinocchio as pin
 
+    masses = _urdf_masses(robot)
     bodies = []
     for j in range(1, robot.model.njoints):
         body = robot.model.inertias[j]
@@ -675,8 +712,11 @@ def _inertias(robot: Robot) -> list[dict[str, Any]]:
         placement = pin.SE3.Identity() if name is None else robot.model.frames[
             robot.model.getFrameId(name)].placement  # fmt: skip
         R, p = placement.rotation, placement.translation
+        merged = [link for link in _body_links(robot, j) if link in masses]
         bodies.append({
-            "link": name or robot.model.names[j],
+            "link": "+".join(merged) if len(merged) > 1 else name or robot.model.names[j],
+            "joint": robot.model.names[j],
+            "urdf_links": [{"link": link, "mass": _number(masses[link])} for link in merged],
             "mass": _number(body.mass),
             "com": _numeric(R.T @ (body.lever - p)),
             "inertia": _numeric(R.T @ body.inertia @ R),
@@ -732,6 +772,7 @@ def _any_robot_sections(
     rates: np.ndarray,
     choice: str,
     budget: float | None,
+    chain_sink: list[Any] | None = None,
 ) -> dict[str, Any]:
     """:func:`model_sections` of a robot other than the report's PPP."""
     from ppp_pin import symbolic
@@ -739,7 +780,7 @@ def _any_robot_sections(
     q = configuration(robot, values)
     frames = _frame_keys(robot, card)
     skip = unsupported = symbolic.symbolic_skip_reason(robot.model)
-    no_dynamics = dynamics_reason(robot)
+    no_dynamics = dynamics_reason(robot, card)
     with contextlib.ExitStack() as stack:
         # the symbolic derivation runs (in a child process, within its budget) while the
         # numeric sections are computed here
@@ -752,6 +793,8 @@ def _any_robot_sections(
                 chain = result()
             except URDFError as exc:  # not even the kinematics within the budget
                 skip = str(exc)
+    if chain_sink is not None:
+        chain_sink.append(chain)
     (branches, R_E, target, solutions, prismatic, analytical, rne, operational,
      operational_reason) = numbers  # fmt: skip
 
@@ -802,9 +845,12 @@ def _any_robot_sections(
     if unsupported:
         symbolic_line = unsupported
     else:
+        unbounded = next((n for n in chain.notes if symbolic.NO_FORK in n), None) if (
+            chain is not None) else None  # fmt: skip
         symbolic_line = "derived with sympy from the URDF chain" + (
-            f" within {budget:g} s" if budget is not None else ""
-        )
+            f"; {unbounded}" if unbounded else f" within {budget:g} s" if budget is not None
+            else ""
+        )  # fmt: skip
         if skipped:
             parts = "; ".join(f"{symbolic.STAGE_TITLES[stage]}" for stage in skipped)
             symbolic_line += f"; not derived: {parts} ({next(iter(skipped.values()))}; "
@@ -1025,6 +1071,11 @@ def _render_any(sections: dict[str, Any]) -> str:
     )  # fmt: skip
     for body in kinetic["inertias"]:
         com = ", ".join(_cell(v) for v in body["com"])
+        merged = body["urdf_links"]
+        if len(merged) > 1:  # one body of the model, several links of the URDF
+            parts = " + ".join(f"{part['link']} {part['mass']:g} kg" for part in merged)
+            lines.append(f"  body of joint {body['joint']} = URDF links {parts} (merged: "
+                         "fixed joints between them):")  # fmt: skip
         lines.append(f"  {body['link']}: m = {body['mass']:g} kg, centre of mass ({com}) m, "
                      f"inertia about it [kg m^2] in the {body['frame']}:")  # fmt: skip
         lines += _matrix_lines("I", body["inertia"])

@@ -419,6 +419,32 @@ _COMBINE_OPS = 300
 _EXACT_DIGITS = 9
 
 
+def _cancelled(expr: sp.Expr) -> sp.Expr:
+    """An entry of numerator / det J_A^k with the denominator cancelled where that is cheap
+    (fewer than :data:`_COMBINE_OPS` operations): ``trigsimp(cancel(expr))`` when it is
+    shorter and keeps the entry's own sines and cosines (no tan, no new angles), e.g.
+    2.09788 (cos²q3 − cos⁴q3) / (sin²q3 cos²q3) → 2.09788; else the entry as it is."""
+    if sp.count_ops(expr) >= _COMBINE_OPS:
+        return expr
+
+    def angles(e: sp.Expr) -> set[sp.Expr]:
+        return {f.args[0] for f in e.atoms(sp.sin, sp.cos)}
+
+    cancelled = sp.cancel(expr)
+    for candidate in (sp.trigsimp(cancelled), cancelled):
+        if (candidate.has(sp.tan, sp.cot, sp.sec, sp.csc) or not angles(candidate) <= angles(expr)
+                or sp.count_ops(candidate) >= sp.count_ops(expr)):  # fmt: skip
+            continue
+        # a number factored out of a sum goes back in (1.2 (sin²q − 1), not 1e-12 (...))
+        coeff, rest = candidate.as_coeff_Mul()
+        sums = [arg for arg in sp.Mul.make_args(rest) if arg.is_Add]
+        if coeff != 1 and sums:
+            others = [arg for arg in sp.Mul.make_args(rest) if arg is not sums[0]]
+            candidate = sp.Mul(sp.expand(coeff * sums[0]), *others)
+        return candidate
+    return expr
+
+
 def _short(value: sp.Number) -> sp.Float:
     """``value`` as printed: its exact decimal when it has at most :data:`_EXACT_DIGITS`
     significant digits, else rounded to 6."""
@@ -746,6 +772,12 @@ def chain_derivation(
     if reason is not None:
         raise URDFError(reason)
     stages = _chain_stages(robot, frames, ee_frame)
+    if budget is not None and not _can_fork():
+        _checked_budget(budget)
+        note = (f"the symbolic budget of {budget:g} s is not applied: this platform has "
+                f"{NO_FORK}, so it ran unbounded")
+        yield lambda: _chain_model(dict(stages), {}, note)
+        return
     if budget is None:
         yield lambda: _chain_model(dict(stages), {})
         return
@@ -756,7 +788,36 @@ def chain_derivation(
         within.close()
 
 
-def _chain_model(derived: dict[str, Any], skipped: dict[str, str]) -> ChainModel:
+#: What the note of a derivation that could not be bounded says (:func:`chain_derivation`).
+NO_FORK = "no fork() for the bounded derivation's child process"
+
+
+def _can_fork() -> bool:
+    """Whether multiprocessing has the ``fork`` start method the budget's child needs."""
+    import multiprocessing
+
+    try:
+        multiprocessing.get_context("fork")
+    except ValueError:  # Windows, or a platform without fork()
+        return False
+    return True
+
+
+def _checked_budget(budget: Any) -> float:
+    """``budget`` [s] as a float; raises InvalidArgumentError unless a finite number > 0."""
+    from ppp_pin.errors import InvalidArgumentError
+
+    if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
+        raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, "
+                                   f"got {budget!r}")  # fmt: skip
+    return float(budget)
+
+
+def _chain_model(
+    derived: dict[str, Any], skipped: dict[str, str], note: str | None = None
+) -> ChainModel:
+    """The :class:`ChainModel` of the derived stages; ``note`` (a fact about the derivation
+    itself) comes first in ``notes``."""
     fields: dict[str, Any] = {}
     for values in derived.values():
         fields.update(values)
@@ -764,7 +825,7 @@ def _chain_model(derived: dict[str, Any], skipped: dict[str, str]) -> ChainModel
         raise URDFError(skipped["kinematics"])
     fields["transforms"] = MappingProxyType(fields["transforms"])
     fields["inverse_kinematics"] = MappingProxyType(fields["inverse_kinematics"])
-    fields["notes"] = tuple(fields.get("notes", ()))
+    fields["notes"] = (*([note] if note else []), *fields.get("notes", ()))
     return ChainModel(**fields, skipped=MappingProxyType(skipped))
 
 
@@ -781,12 +842,7 @@ class _Within:
         import os
         import time
 
-        from ppp_pin.errors import InvalidArgumentError
-
-        if not isinstance(budget, (int, float)) or not budget > 0 or not np.isfinite(budget):
-            raise InvalidArgumentError(f"the symbolic budget must be a number of seconds > 0, "
-                                       f"got {budget!r}")  # fmt: skip
-        self.budget = float(budget)
+        self.budget = _checked_budget(budget)
         context = multiprocessing.get_context("fork")
         self.receive, send = context.Pipe(duplex=False)
         self.child = context.Process(
@@ -989,8 +1045,8 @@ def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -
     B_A_numerator = _simplify(adjugate.T @ B @ adjugate)
     g_A_numerator = _simplify(adjugate.T @ g)
     yield "operational", {
-        "B_A": sp.ImmutableMatrix(over(B_A_numerator, 2)),
-        "g_A": sp.ImmutableMatrix(over(g_A_numerator, 1)),
+        "B_A": sp.ImmutableMatrix(over(B_A_numerator, 2).applyfunc(_cancelled)),
+        "g_A": sp.ImmutableMatrix(over(g_A_numerator, 1).applyfunc(_cancelled)),
         "notes": ["operational space in q (x = p_E(q) has no closed-form inverse in general)"],
     }
     J_A_dot = sp.zeros(3, n)
