@@ -1,10 +1,19 @@
-"""The review of issue 21's code: each defect with the test that shows it fixed."""
+"""The edges of a student's model: sympy checks skipped by the budget are shown as skipped
+and the chain is derived once, merged bodies are labelled with their URDF links, a card
+without masses is told its own keys (and without link tables gives its kinematics), B_A is
+printed cancelled, --symbolic-budget is refused where it cannot apply, the card's URDF header
+says where each inertia comes from, and the budget without fork() runs unbounded with a
+note."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-import tomllib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 from ppp_pin import modelinfo, robot_verification, symbolic, verification
 from ppp_pin.robots import resolve_robot
