@@ -84,7 +84,7 @@ from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
 from ppp_pin.control.references import ForceReference, JointReference, TaskReference
 from ppp_pin.control.task import task_error
-from ppp_pin.environment import ElasticPlane
+from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
@@ -495,16 +495,6 @@ def analytical_jacobian(loop: ClosedLoop, X: np.ndarray) -> np.ndarray:
 # --- equilibrium -----------------------------------------------------------------------------
 
 
-def _balance(K_P: np.ndarray, x_d: np.ndarray, env: ElasticPlane | None) -> np.ndarray:
-    """x_e at rest of a spring K_P [N/m] to x_d in series with the plane:
-    (K_P + K n nᵀ) x_e = K_P x_d + K n nᵀ x_r in contact, else x_e = x_d."""
-    if env is None or env.penetration(x_d) <= 0.0:
-        return x_d
-    n, K = env.n, env.stiffness
-    x_r = np.asarray(env.rest_position)
-    return np.linalg.solve(K_P + K * np.outer(n, n), K_P @ x_d + K * np.outer(n, n) @ x_r)
-
-
 def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
     """The theory's equilibrium: q* (by IK for task laws), the rule's text, x_e* (or None)."""
     law, robot, kind = loop.law, loop.robot, loop.kind
@@ -523,11 +513,9 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
     env = loop.environment
     set_point = None if loop.set_point is None else np.asarray(loop.set_point, float)
     if kind == "force":
-        n, K = env.n, env.stiffness
         held = loop.x_I0 + (set_point if law.parallel else 0.0)
-        x_r_n = n @ np.asarray(env.rest_position)
         x_star = held.copy()
-        x_star[:3] += (x_r_n + (n @ loop.f_d[:3]) / K - n @ held[:3]) * n
+        x_star[:3] = force_balance(held[:3], loop.f_d[:3], env)
         rule = "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
     elif isinstance(law, OperationalPD) and not law.gravity_compensation:
         start = RobotState(robot, loop.q_start)  # a first guess: g_A at the start
@@ -537,7 +525,7 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
     else:
         K_P = law.Kpt if kind == "admittance" else law.Kp
         x_star = set_point.copy()
-        x_star[:3] = _balance(K_P[:3, :3], set_point[:3], env)
+        x_star[:3] = spring_balance(K_P[:3, :3], set_point[:3], env)
         free = env is None or env.penetration(set_point[:3]) <= 0
         rule = (
             "x_e* = x_d"

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import _validate
-from ppp_pin.errors import NonFiniteError
+from ppp_pin.errors import NonFiniteError, SingularMatrixError
 
-__all__ = ["ElasticPlane"]
+__all__ = ["ElasticPlane", "force_balance", "spring_balance"]
 
 
 @dataclass(frozen=True)
@@ -90,3 +90,59 @@ class ElasticPlane:
             "normal": list(self.normal),
             "rest_position": list(self.rest_position),
         }
+
+
+def spring_balance(K_P: Any, x_d: Any, plane: ElasticPlane | None) -> np.ndarray:
+    """x* [m], (3,): where a task-space spring K_P [N/m] (3, 3) to x_d [m] rests against the plane.
+
+    The one spring-balance equilibrium of report §11-13 (compliance, impedance and, with the
+    compliant frame's K_Pt, admittance), used by the experiments' predicted steady states, the
+    closed-loop analysis and the verification. Free (x_d not beyond the plane,
+    n·(x_d − x_r) ≤ 0, or no plane) x* = x_d. In contact the forces balance,
+    K_P (x_d − x*) = K n nᵀ (x* − x_r), whence
+
+    .. math:: x^* = x_d + (K_P + K n n^T)^{-1} K n n^T (x_r - x_d)
+              = x_d - \\frac{K p}{1 + K n^T K_P^{-1} n} K_P^{-1} n,
+              \\qquad p = n^T (x_d - x_r) > 0
+
+    (Sherman-Morrison); x* stays in contact, n·(x* − x_r) = p / (1 + K nᵀK_P⁻¹n) > 0. When n is
+    an eigenvector of K_P (a diagonal K_P and an axis-aligned wall, as in the report) only
+    k_n = nᵀK_P n enters: nᵀx* = (k_n nᵀx_d + K nᵀx_r) / (k_n + K), and x* = x_d across n.
+
+    Args:
+        K_P: the spring's stiffness [N/m], (3, 3), symmetric positive definite (the position
+            block of a pose task's gain).
+        x_d: the spring's rest point [m], (3,).
+        plane: the environment, or None (free motion).
+
+    Raises:
+        DimensionError: K_P not (3, 3) or x_d not (3,); NonFiniteError: a non-finite entry;
+        SingularMatrixError: K_P + K n nᵀ singular (K_P not positive definite).
+    """
+    x_d = _validate.vector("x_d", x_d, 3)
+    K_P = _validate.matrix("K_P", K_P, (3, 3))
+    if plane is None or plane.penetration(x_d) <= 0.0:
+        return x_d.copy()
+    n, K = plane.n, plane.stiffness
+    K_n = K * np.outer(n, n)
+    try:
+        return x_d + np.linalg.solve(K_P + K_n, K_n @ (np.asarray(plane.rest_position) - x_d))
+    except np.linalg.LinAlgError as error:
+        raise SingularMatrixError(
+            f"K_P + K n n^T is singular (K_P = {K_P.tolist()}, K = {K} N/m, n = "
+            f"{n.tolist()}): the spring balance needs a positive definite K_P"
+        ) from error
+
+
+def force_balance(held: Any, f_d: Any, plane: ElasticPlane) -> np.ndarray:
+    """x* [m], (3,): the rest of force control (report §14-15) with desired force f_d [N], (3,).
+
+    The integral action makes the contact force K n nᵀ (x* − x_r) equal f_d along n; across n
+    the position loop holds its reference ``held`` [m], (3,) (x_I0 for §14, x_d + x_I0 for §15):
+
+    .. math:: x^* = \\text{held} + \\big(n^T (x_r - \\text{held}) + n^T f_d / K\\big) n
+    """
+    held = _validate.vector("held", held, 3)
+    n = plane.n
+    x_r = np.asarray(plane.rest_position)
+    return held + (n @ (x_r - held) + (n @ np.asarray(f_d, dtype=float)) / plane.stiffness) * n

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import dynamics, kinematics
+from ppp_pin.environment import spring_balance
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot, load_robot
 
@@ -832,20 +833,17 @@ def _operational_pd(result: Any) -> list[Check]:
 
 
 def _balance(section: str, stiffness_key: str) -> Callable[[Any], list[Check]]:
-    """Along n: Kp (x_d - x_e) = K (x_e - x_r) in contact, x_e = x_d in free motion."""
+    """The spring balance (:func:`~ppp_pin.environment.spring_balance`) of the recorded gain:
+    Kp (x_d - x_e) = K n n^T (x_e - x_r) in contact, x_e = x_d in free motion."""
 
     def checks(result: Any) -> list[Check]:
         env = result.sim.environment
         n = env.n
-        Kp = float(n @ _gain(result, stiffness_key) @ n)
         x_d = np.asarray(result.sim.signals["x_d"][-1])
-        x_r = np.asarray(env.rest_position)
-        free = n @ (x_d - x_r) <= 0
-        y_d, y_r = float(n @ x_d), float(n @ x_r)
-        y_expected = y_d if free else (Kp * y_d + env.stiffness * y_r) / (Kp + env.stiffness)
-        expected = x_d + (y_expected - y_d) * n
+        free = env.penetration(x_d) <= 0
+        expected = spring_balance(_gain(result, stiffness_key)[:3, :3], x_d, env)
         final = result.sim.x[-1]
-        f_expected = 0.0 if free else env.stiffness * (y_expected - y_r)
+        f_expected = float(n @ env.force(expected))
         f_final = float(result.sim.h_e[-1] @ n)
         out = [
             make_check(

@@ -150,19 +150,19 @@ def test_vector_stiffness_compliance_contact_matches_the_theory_along_the_normal
 
 
 def test_spring_balance_with_a_normal_that_is_no_eigenvector_of_kp():
-    from ppp_pin.environment import ElasticPlane
+    from ppp_pin.environment import ElasticPlane, spring_balance
 
     n = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
     plane = ElasticPlane(stiffness=1000.0, normal=tuple(n), rest_position=(0.0, 0.3, 0.3))
     Kp = np.array([[500.0, 0.0, 0.0], [0.0, 400.0, 100.0], [0.0, 100.0, 300.0]])
     x_d = np.array([0.2, 0.5, 0.4])
-    x_e = interaction._spring_balance(Kp, x_d, plane)
+    x_e = spring_balance(Kp, x_d, plane)
     # the force balance it must satisfy, written independently
     np.testing.assert_allclose(Kp @ (x_d - x_e), plane.force(x_e), atol=1e-10)
     assert plane.penetration(x_e) > 0
     # out of reach: x_e = x_d
     far = ElasticPlane(stiffness=1000.0, normal=tuple(n), rest_position=(0.0, 1.0, 1.0))
-    np.testing.assert_array_equal(interaction._spring_balance(Kp, x_d, far), x_d)
+    np.testing.assert_array_equal(spring_balance(Kp, x_d, far), x_d)
 
 
 @pytest.mark.parametrize("name", ["joint_pd_gravity", "joint_pd_no_gravity"])

@@ -63,7 +63,7 @@ class Compliance(OperationalPD):
     At equilibrium J_A^T K_P x̃ = J^T h_e, i.e. K_P x̃ = h_A (Siciliano eq. 9.8): along the
     contact normal the robot's stiffness K_P and the environment's K are springs in series,
     K_P (x_d − x_e) = K (x_e − x_r), so x_e = (K_P x_d + K x_r) / (K_P + K) for diagonal K_P;
-    along the free directions x_e = x_d.
+    along the free directions x_e = x_d (any K_P: :func:`ppp_pin.environment.spring_balance`).
 
     Attributes: as :class:`~ppp_pin.control.operational.OperationalPD` (K_P [N/m] is the
     robot's active stiffness, K_D [N s/m]).

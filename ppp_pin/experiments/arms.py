@@ -61,7 +61,7 @@ from ppp_pin.control.operational import (
     task_pose,
 )
 from ppp_pin.control.redundancy import Redundancy, TaskInverse
-from ppp_pin.environment import ElasticPlane
+from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
@@ -775,22 +775,16 @@ def _posture_metrics(sim: SimulationResult, redundancy: Redundancy) -> dict[str,
 def _plane_balance(
     sim: SimulationResult, Kp: np.ndarray, x_d: np.ndarray, environment: ElasticPlane
 ) -> dict[str, Any]:
-    """Predicted and measured rest along the plane's normal n of a law with stiffness K_P
-    (6, 6) toward the position x_d [m]: springs in series, nᵀx_e = (k_n nᵀx_d + K nᵀx_r) /
-    (k_n + K) with k_n = nᵀ K_P,pos n, when x_d lies beyond the plane; else x_e = x_d, no
-    force."""
+    """Predicted (:func:`~ppp_pin.environment.spring_balance` of the position block of the
+    law's stiffness K_P (6, 6) toward x_d [m]) and measured rest along the plane's normal n,
+    and the contact force along n [N]."""
     n = environment.n
-    Kp_n = float(n @ Kp[:3, :3] @ n)
-    K = environment.stiffness
-    x_r_n = float(n @ np.asarray(environment.rest_position))
-    along = (Kp_n * (n @ x_d) + K * x_r_n) / (Kp_n + K)
-    if n @ x_d <= x_r_n:
-        along = float(n @ x_d)
+    predicted = spring_balance(Kp[:3, :3], x_d, environment)
     window = _steady(sim)
     return {
-        "predicted_steady_x_e_along_n": along,
+        "predicted_steady_x_e_along_n": float(n @ predicted),
         "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
-        "predicted_steady_force": K * max(along - x_r_n, 0.0),
+        "predicted_steady_force": float(n @ environment.force(predicted)),
         "steady_force": float((sim.h_e[window] @ n).mean()),
     }
 
@@ -898,14 +892,16 @@ def _force(
     diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
     metrics, notes = _singularity_report(sim, diagnostics)
     window = _steady(sim)
-    x_r_n = float(n @ np.asarray(environment.rest_position))
     force = sim.h_e @ n
     metrics.update(
         {
             "steady_force": float(force[window].mean()),
             "desired_force": config.f_d,
             "steady_force_error": float(config.f_d - force[window].mean()),
-            "predicted_steady_x_e_along_n": x_r_n + config.f_d / environment.stiffness,
+            # along n the position loop's held reference drops out of the force balance
+            "predicted_steady_x_e_along_n": float(
+                n @ force_balance(environment.rest_position, config.f_d * n, environment)
+            ),
             "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
             "contact_fraction": float(np.mean(force > 0.0)),
         }

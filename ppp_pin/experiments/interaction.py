@@ -42,7 +42,7 @@ from ppp_pin.control.interaction import (
     Impedance,
 )
 from ppp_pin.control.operational import TaskTracking
-from ppp_pin.environment import ElasticPlane
+from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -312,28 +312,6 @@ def _steady_window(sim: SimulationResult) -> slice:
     return slice(len(sim.t) - rows, None)
 
 
-def _spring_balance(Kp: np.ndarray, x_d: Any, environment: ElasticPlane) -> np.ndarray:
-    """x_e at rest: the robot spring K_P [N/m] (3, 3) to x_d in series with the environment.
-
-    Free (x_d outside the environment) x_e = x_d. In contact the balance is
-    K_P (x_d − x_e) = K n nᵀ (x_e − x_r). When n is an eigenvector of K_P (a diagonal K_P and
-    an axis-aligned normal, as in the report) only the stiffness along the normal,
-    k_n = nᵀ K_P n, enters: nᵀ x_e = (k_n nᵀ x_d + K nᵀ x_r) / (k_n + K), and x_e = x_d across
-    n. Otherwise the 3 x 3 balance (K_P + K n nᵀ) x_e = K_P x_d + K n nᵀ x_r is solved.
-    """
-    x_d = np.asarray(x_d, dtype=float)
-    n = environment.n
-    if environment.penetration(x_d) <= 0.0:
-        return x_d
-    K = environment.stiffness
-    x_r_n = n @ np.asarray(environment.rest_position)
-    k_n = n @ Kp @ n
-    if np.allclose(Kp @ n, k_n * n, rtol=0.0, atol=1e-12 * max(1.0, np.abs(Kp).max())):
-        along = (k_n * (n @ x_d) + K * x_r_n) / (k_n + K)
-        return x_d + (along - n @ x_d) * n
-    return np.linalg.solve(Kp + K * np.outer(n, n), Kp @ x_d + K * x_r_n * n)
-
-
 def _contact_metrics(sim: SimulationResult, predicted: np.ndarray) -> dict[str, Any]:
     window = _steady_window(sim)
     env = sim.environment
@@ -391,7 +369,7 @@ def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) ->
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
-    predicted = _spring_balance(law.Kp, config.x_d, environment)
+    predicted = spring_balance(law.Kp, config.x_d, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
     checked = {"set point x_d": config.x_d, "predicted equilibrium": predicted}
     return _result(robot, spec, config, sim, law.gains(), metrics, checked)
@@ -405,7 +383,7 @@ def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> E
     q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
-    predicted = _spring_balance(law.Kp, x_final, environment)
+    predicted = spring_balance(law.Kp, x_final, environment)
     metrics = {**tracking_metrics(sim), **_contact_metrics(sim, predicted)}
     checked = {"final x_d": x_final, "predicted equilibrium": predicted}
     return _result(robot, spec, config, sim, law.gains(), metrics, checked)
@@ -419,7 +397,7 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
     q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
-    predicted = _spring_balance(law.Kpt, x_final, environment)
+    predicted = spring_balance(law.Kpt, x_final, environment)
     window = _steady_window(sim)
     metrics = {
         **tracking_metrics(sim),
@@ -450,8 +428,8 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
         identity = "K x_e = K x_r + f_d"
         lhs, rhs = sim.x @ K_matrix.T, np.broadcast_to(K_matrix @ x_r + f_d, sim.x.shape)
     n = environment.n
-    held = np.asarray(config.x_d if parallel else config.x_0, dtype=float)  # type: ignore[attr-defined]
-    predicted = held + (n @ (x_r - held) + (n @ f_d) / environment.stiffness) * n
+    held = config.x_d if parallel else config.x_0  # type: ignore[attr-defined]
+    predicted = force_balance(held, f_d, environment)
     metrics = {
         **_contact_metrics(sim, predicted),
         "steady_force_error": float(n @ f_d - (sim.h_e[window] @ n).mean()),
