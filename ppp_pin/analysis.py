@@ -88,6 +88,7 @@ from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
+from ppp_pin.settling import BAND, settling_time
 from ppp_pin.state import RobotState, task_dimension
 
 __all__ = [
@@ -114,8 +115,8 @@ __all__ = [
     "task_pd_gains",
 ]
 
-#: The settling band: 2 % of the initial error's norm.
-SETTLING_BAND = 0.02
+#: The settling band: 2 % of the initial error's norm (:data:`ppp_pin.settling.BAND`).
+SETTLING_BAND = BAND
 #: Relative tolerance on the settling time in :func:`compare` (plus two steps dt).
 SETTLING_TOLERANCE = 0.05
 #: Overshoot tolerance in :func:`compare` [percentage points].
@@ -696,20 +697,7 @@ def max_stable_dt(
     return low
 
 
-# --- responses: the rules of settling and overshoot ------------------------------------------
-
-
-def settling_time(t: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float | None:
-    """The 2 % settling time [s] of an error signal e(t) (N, k): the first sample time after
-    the last one where |e(t)| > band · |e(0)| (Euclidean norms over the k components); 0 if
-    it never leaves the band (e(0) = 0), None if it is still outside at the end."""
-    norms = np.linalg.norm(np.asarray(error, float).reshape(len(t), -1), axis=1)
-    if norms[0] == 0.0:
-        return 0.0
-    last = int(np.nonzero(norms > band * norms[0])[0][-1])  # row 0 is always outside
-    if last == len(t) - 1:
-        return None
-    return float(t[last + 1])
+# --- responses: the rule of overshoot (settling: ppp_pin.settling.settling_time) -----------
 
 
 def overshoot(error: np.ndarray) -> float:

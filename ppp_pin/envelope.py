@@ -45,19 +45,17 @@ actuators can produce, e.g. a stiff PD on a light joint).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from ppp_pin import settling
 from ppp_pin.errors import SimulationError
 
 __all__ = [
     "ENERGY_FACTOR",
-    "SETTLE_TOLERANCE",
-    "SETTLE_WINDOW",
     "arrivals",
     "check",
     "check_sampled_loop",
@@ -67,8 +65,6 @@ __all__ = [
 
 ENERGY_FACTOR = 10.0
 ENERGY_FLOOR = 1e-9  # [J]: below it, energies are rounding residues
-SETTLE_WINDOW = 0.1  # the last 10 % of the run
-SETTLE_TOLERANCE = 1e-2  # of the run's own motion
 
 
 def energy_ledger(
@@ -220,22 +216,8 @@ def check(
 
 
 def settled(result: Any) -> bool:
-    """Whether the run ended at rest.
-
-    Rule: over the last :data:`SETTLE_WINDOW` (10 %) of the samples, every joint's position
-    stays within :data:`SETTLE_TOLERANCE` (1 %) of the run's whole excursion of that joint
-    around its final value, and its |q̇| stays within 1 % of the run's peak |q̇| of that
-    joint (each with a floor of 1e-9 m or rad, and 1e-9 per s, for a joint that never moved).
-    A non-finite state is not settled.
-    """
-    q, dq = np.asarray(result.q, dtype=float), np.asarray(result.dq, dtype=float)
-    if not (np.isfinite(q).all() and np.isfinite(dq).all()):
-        return False
-    rows = len(q)
-    window = max(2, math.ceil(SETTLE_WINDOW * rows))
-    excursion = np.maximum(np.ptp(q, axis=0), 1e-9)
-    peak = np.maximum(np.abs(dq).max(axis=0), 1e-9)
-    tail_q, tail_dq = q[-window:], dq[-window:]
-    near = np.abs(tail_q - q[-1]).max(axis=0) <= SETTLE_TOLERANCE * excursion
-    slow = np.abs(tail_dq).max(axis=0) <= SETTLE_TOLERANCE * peak
-    return bool(near.all() and slow.all())
+    """Whether the run ended at rest: its joint positions q and velocities q̇ are at rest over
+    the run's last window (:func:`ppp_pin.settling.at_rest`: the last 10 % of the samples, every
+    joint within 1 % of its whole-run excursion around its final value, |q̇| within 1 % of its
+    peak). A non-finite state is not settled."""
+    return settling.at_rest(result.q, result.dq)

@@ -4,11 +4,12 @@
 
 - the final error: |f_d − f_e| along the contact normal for force control (the report's
   §14-15 regulate a force), else the norm of the last position error q_d − q or x_d − x_e;
-- settled: with a reference at rest over the last :data:`WINDOW` of the run, the robot is at
-  rest too (every |q̇| of a joint-space run, every |ẋ_e| of a task-space one, at most
-  :data:`REST_SPEED`); with a moving reference, the error does not grow (its peak over the
-  last window at most :data:`ENVELOPE_TOLERANCE` above its peak over the second half of the
-  run before it);
+- settled: with a reference at rest over the run's last window (the last 10 % of its samples,
+  :func:`ppp_pin.settling.last_window`), the robot is at rest too, by the one rule
+  :func:`ppp_pin.settling.at_rest` (q and q̇ of a joint-space run, as the metric ``settled``;
+  x_e and ẋ_e of a task-space one); with a moving reference, the error does not grow (its
+  peak over the last window at most :data:`ENVELOPE_TOLERANCE` above its peak over the
+  second half of the run before it);
 - the fraction of samples in torque saturation and the joint-limit events.
 
 A run that saturates on more than :data:`SATURATION_WARNING` of its samples (a bang-bang
@@ -22,22 +23,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ppp_pin import settling
+
 if TYPE_CHECKING:
     from ppp_pin.experiments import ExperimentResult
 
 __all__ = [
     "ENVELOPE_TOLERANCE",
-    "REST_SPEED",
     "SATURATION_WARNING",
-    "WINDOW",
     "RunSummary",
     "summarize",
 ]
 
-#: Fraction of the run, at its end, over which settling is judged.
-WINDOW = 0.1
-#: Joint speed below which the robot is at rest [m/s or rad/s].
-REST_SPEED = 1e-3
 #: Relative growth of the error's peak, last window against the second half, still settled.
 ENVELOPE_TOLERANCE = 0.1
 #: Saturation fraction above which the run is reported as saturating most of the time.
@@ -93,28 +90,31 @@ def _settling(
 ) -> tuple[bool, str]:
     sim = result.sim
     n = len(sim.t)
-    k = max(2, round(WINDOW * n))
-    last = slice(n - k, n)
+    last = settling.last_window(n)
     moving = reference is not None and float(np.ptp(reference[last], axis=0).max()) > 1e-9
     if not moving or error is None:
         # at rest: the joints for a joint-space run, the end effector for a task-space one
         # (a redundant arm may drift in its null space with the task settled)
+        position = sim.q if kind == "q" else sim.x
         velocity = sim.dq if kind == "q" else np.gradient(sim.x, sim.t, axis=0)
-        speed = float(np.abs(velocity[last]).max())
-        if speed <= REST_SPEED:
+        if settling.at_rest(position, velocity):
             return True, ""
+        speed = float(np.abs(velocity[last]).max())
         what = "the robot" if kind == "q" else "the end effector"
         return False, (
-            f"the reference is at rest but {what} still moves at up to {speed:.3g} "
-            f"{_unit(result, kind)}/s over the last {100 * WINDOW:.0f} % of the run"
+            f"the reference is at rest but {what} is not: it moves at up to {speed:.3g} "
+            f"{_unit(result, kind)}/s over the last {100 * settling.WINDOW:.0f} % of the run "
+            f"(at rest: within {100 * settling.REST_TOLERANCE:.0f} % of its excursion and of "
+            "its peak speed)"
         )
     size = np.linalg.norm(error, axis=1)
-    now, before = float(size[last].max()), float(size[n // 2 : n - k].max(initial=0.0))
+    now, before = float(size[last].max()), float(size[n // 2 : last.start].max(initial=0.0))
     if now <= (1 + ENVELOPE_TOLERANCE) * before + 1e-9:
         return True, ""
     return False, (
-        f"the tracking error grows: peak {now:.3g} over the last {100 * WINDOW:.0f} % of the "
-        f"run against {before:.3g} over the second half before it"
+        f"the tracking error grows: peak {now:.3g} over the last "
+        f"{100 * settling.WINDOW:.0f} % of the run against {before:.3g} over the second half "
+        "before it"
     )
 
 

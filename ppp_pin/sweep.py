@@ -28,11 +28,8 @@ a variant that diverged or was refused while running: one bad variant never ends
 ``settled``, ``saturated``, ``limit_events`` (the number of joint-limit events) and every
 scalar metric of ``NAME.json``, a vector metric flattened to ``KEY[i]`` columns.
 
-``settled``: the metric of that name where an experiment gives one; otherwise the main
-signal s(t) stays, over the last :data:`SETTLE_WINDOW` of the run, within
-:data:`SETTLE_BAND` of the run's excursion max s − min s (at least :data:`SETTLE_FLOOR`)
-around its final value: ``|s(t) − s(T)| <= max(SETTLE_BAND (max s − min s), SETTLE_FLOOR)``
-for ``t >= (1 − SETTLE_WINDOW) T`` (the 2 % settling criterion, full resolution).
+``settled``: the result's metric of that name, the one rule of :func:`ppp_pin.envelope.settled`
+(:func:`ppp_pin.settling.at_rest` on q and q̇ over the last 10 % of the run).
 
 The main signal (:func:`main_signal`): the contact force along the normal, n·h_e [N], for
 the force-control experiments (a desired force ``f_d``); else the norm of the task-space
@@ -57,6 +54,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ppp_pin import settling
 from ppp_pin.errors import (
     ExperimentError,
     FrameNotFoundError,
@@ -89,15 +87,6 @@ MAX_VARIANTS = 10_000
 
 SIGNAL_POINTS = 400
 """At most this many samples of each variant's main signal come back for the overlay."""
-
-SETTLE_WINDOW = 0.1
-"""The last fraction of the run over which ``settled`` is judged."""
-
-SETTLE_BAND = 0.02
-"""The band around the final value, as a fraction of the signal's whole-run excursion."""
-
-SETTLE_FLOOR = 1e-9
-"""The narrowest band [the signal's unit], so a constant signal counts as settled."""
 
 SCHEDULER_TIMEOUT = 10.0
 """[s] the longest wait for a Dask scheduler: to connect, and for its handshake."""
@@ -333,15 +322,6 @@ def main_signal(
     return "|x_e| [m]", np.linalg.norm(arrays["x"], axis=1)
 
 
-def settled(t: np.ndarray, s: np.ndarray) -> bool:
-    """The settling rule of the module docstring applied to the signal s(t)."""
-    if s.size == 0 or not np.all(np.isfinite(s)):
-        return False
-    band = max(SETTLE_BAND * float(s.max() - s.min()), SETTLE_FLOOR)
-    tail = t >= t[0] + (1.0 - SETTLE_WINDOW) * (t[-1] - t[0])
-    return bool(np.max(np.abs(s[tail] - s[-1])) <= band)
-
-
 def _decimate(t: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """At most SIGNAL_POINTS samples, evenly spread, the first and the last included."""
     index = np.unique(np.linspace(0, t.size - 1, min(t.size, SIGNAL_POINTS)).round().astype(int))
@@ -370,11 +350,11 @@ def _run_variant(
                 "cpu_s": time.process_time() - cpu_start}
     metrics = flatten_metrics(summary["metrics"])
     t = result.sim.t
-    flag = metrics.pop("settled", None)
+    flag = metrics.pop("settled")  # every NAME.json has it (ExperimentResult.summary)
     t_small, s_small = _decimate(t, s)
     return {
         "status": "ok",
-        "settled": bool(flag) if flag is not None else settled(t, s),
+        "settled": bool(flag),
         "saturated": bool(summary["saturated"]),
         "limit_events": len(summary["limit_events"]),
         "metrics": metrics,
@@ -460,9 +440,8 @@ class SweepTable:
                 "complete": self.complete,
                 "signal": self.signal_label,
                 "settled_rule": (
-                    f"metric 'settled' if given, else |s(t) - s(T)| <= max({SETTLE_BAND:g} "
-                    f"(max s - min s), {SETTLE_FLOOR:g}) over the last "
-                    f"{SETTLE_WINDOW:.0%} of the run"
+                    f"the run's metric 'settled': q and dq at rest over the last "
+                    f"{settling.WINDOW:.0%} of the run (ppp_pin.settling.at_rest)"
                 ),
                 "columns": list(self.columns),
                 "rows": list(self.rows),

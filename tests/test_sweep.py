@@ -194,15 +194,6 @@ def test_files_hold_the_table(two_workers):
     assert not list(out.glob(".*.tmp"))
 
 
-def test_settled_rule_on_known_signals():
-    t = np.linspace(0.0, 10.0, 10_001)
-    assert sweep.settled(t, np.exp(-2.0 * t))            # 2e-9 of its excursion at the end
-    assert not sweep.settled(t, np.exp(-0.2 * t))        # still 13 % of its excursion at 9 s
-    assert not sweep.settled(t, np.sin(2 * np.pi * t))   # never settles
-    assert sweep.settled(t, np.full_like(t, 3.0))        # constant: settled
-    assert not sweep.settled(t, np.where(t < 5, 1.0, np.nan))
-
-
 def test_main_signal_by_experiment_kind():
     q, q_d = np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[3.0, 4.0], [1.0, 1.0]])
     label, s = sweep.main_signal({"q": q, "q_d": q_d, "x": np.zeros((2, 3))})

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin import settling
 from ppp_pin.control.interaction import (
     Admittance,
     AdmittanceController,
@@ -786,7 +787,7 @@ def _plane_balance(
     along = (Kp_n * (n @ x_d) + K * x_r_n) / (Kp_n + K)
     if n @ x_d <= x_r_n:
         along = float(n @ x_d)
-    window = _steady(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     return {
         "predicted_steady_x_e_along_n": along,
         "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
@@ -874,11 +875,6 @@ def _operational(
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
 
-def _steady(sim: SimulationResult) -> slice:
-    rows = max(round(0.1 / sim.settings.dt), len(sim.t) // 10)
-    return slice(len(sim.t) - rows, None)
-
-
 def _force(
     spec: ExperimentSpec, config: ArmForceConfig, robot: Robot | None = None
 ) -> ExperimentResult:
@@ -897,7 +893,7 @@ def _force(
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
     metrics, notes = _singularity_report(sim, diagnostics)
-    window = _steady(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     x_r_n = float(n @ np.asarray(environment.rest_position))
     force = sim.h_e @ n
     metrics.update(

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin import settling
 from ppp_pin.control.interaction import (
     Admittance,
     AdmittanceController,
@@ -306,12 +307,6 @@ class ParallelForcePositionConfig(ForceControlConfig):
 # --- steady states and metrics ---------------------------------------------------------------
 
 
-def _steady_window(sim: SimulationResult) -> slice:
-    """The last 10 % of the run (at least 0.1 s): where steady-state values are averaged."""
-    rows = max(round(0.1 / sim.settings.dt), len(sim.t) // 10)
-    return slice(len(sim.t) - rows, None)
-
-
 def _spring_balance(Kp: np.ndarray, x_d: Any, environment: ElasticPlane) -> np.ndarray:
     """x_e at rest: the robot spring K_P [N/m] (3, 3) to x_d in series with the environment.
 
@@ -335,7 +330,7 @@ def _spring_balance(Kp: np.ndarray, x_d: Any, environment: ElasticPlane) -> np.n
 
 
 def _contact_metrics(sim: SimulationResult, predicted: np.ndarray) -> dict[str, Any]:
-    window = _steady_window(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     env = sim.environment
     normal = env.n if env is not None else np.array(CONTACT_NORMAL)
     force = sim.h_e @ normal
@@ -420,7 +415,7 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     x_final = reference(config.times[-1])[0]
     predicted = _spring_balance(law.Kpt, x_final, environment)
-    window = _steady_window(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     metrics = {
         **tracking_metrics(sim),
         **_contact_metrics(sim, predicted),
@@ -439,7 +434,7 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     controller = ForceController(law=law, f_d=Constant(config.f_d), x_d=x_d, x_I0=config.x_I0)
     q0 = start_configuration(robot, config.x_0, config)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
-    window = _steady_window(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     K_matrix = environment.stiffness * np.outer(environment.n, environment.n)
     f_d = np.asarray(config.f_d, dtype=float)
     x_r = np.asarray(environment.rest_position)
