@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ppp_pin import settling
 from ppp_pin.robot import Robot
 from ppp_pin.verification import Check, make_check
 
@@ -265,8 +266,9 @@ def _robot(result: Any) -> Robot:
     return robot
 
 
-def _at_rest(result: Any, rows: int = 100) -> np.ndarray:
-    return result.sim.q[-rows:].mean(axis=0)
+def _steady(sim: Any) -> slice:
+    """The rows a steady value is averaged over (:func:`ppp_pin.settling.steady_window`)."""
+    return settling.steady_window(len(sim.t), sim.settings.dt)
 
 
 def _final(result: Any, robot: Robot) -> list[Check]:
@@ -275,7 +277,8 @@ def _final(result: Any, robot: Robot) -> list[Check]:
     data = robot.model.createData()
     gains = {k: np.asarray(result.controller[k], dtype=float) for k in ("Kp",)
              if k in result.controller}  # fmt: skip
-    q_rest = _at_rest(result)
+    steady = _steady(sim)
+    q_rest = sim.q[steady].mean(axis=0)
     quantity, reference, deviation, tolerance, how = "", "", np.nan, 0.0, ""
     if name == "joint_pd_gravity":
         quantity, reference = "final q", "q_d"
@@ -313,7 +316,7 @@ def _final(result: Any, robot: Robot) -> list[Check]:
     elif name.startswith("operational_pd") and len(config.x_d) == 6:
         return [_pose_pd(result, robot, q_rest)]
     elif name.startswith("operational_pd"):
-        x_d, x_rest = np.asarray(config.x_d), sim.x[-100:].mean(axis=0)
+        x_d, x_rest = np.asarray(config.x_d), sim.x[steady].mean(axis=0)
         if config.gravity_compensation:
             quantity, reference = "final x_e", "x_d"
             deviation, tolerance = np.abs(x_rest - x_d).max(), 1e-4
@@ -339,14 +342,14 @@ def _final(result: Any, robot: Robot) -> list[Check]:
         if "f_d" in result.sim.signals:
             f_d = np.asarray(config.f_d, dtype=float)
             quantity, reference = "steady f_e", "f_d"
-            deviation = np.abs(sim.h_e[-100:].mean(axis=0) - f_d).max()
+            deviation = np.abs(sim.h_e[steady].mean(axis=0) - f_d).max()
             tolerance = 1e-3 * max(1.0, np.linalg.norm(f_d))
             how = "the integral force loop makes f_e = f_d at rest"
     elif "desired_force" in result.metrics:  # force control on an arm's pose task
         env = result.environment
         n = np.asarray(env["normal"], dtype=float) / np.linalg.norm(env["normal"])
         f_d = float(result.metrics["desired_force"])
-        steady = float((sim.h_e[-100:] @ n).mean())  # the logged force, not the runner's mean
+        steady = float((sim.h_e[steady] @ n).mean())  # the logged force, not the runner's mean
         quantity, reference = "steady n^T f_e", "f_d (recorded)"
         deviation, tolerance = abs(steady - f_d), 1e-3 * max(1.0, abs(f_d))
         how = "the integral force loop makes f_e = f_d along n at rest"
