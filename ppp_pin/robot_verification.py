@@ -292,7 +292,7 @@ def _final(result: Any, robot: Robot) -> list[Check]:
         how = "without compensation the PD rests where Kp (q_d - q*) = g(q*) (recorded Kp)"
     elif name in ("joint_inverse_dynamics", "joint_pd_sine") or name.startswith("adaptive"):
         error = np.abs(sim.signals["q_d"] - sim.q)
-        last = sim.t >= sim.t[-1] - 2.0
+        last = settling.tracking_tail(sim.t)
         if name == "joint_inverse_dynamics":
             quantity, reference = "largest tracking error", "0 (sampling only)"
             deviation, tolerance = error.max(), 1e-3

@@ -18,6 +18,9 @@ the sweep (:mod:`ppp_pin.sweep`) and the run summary (:mod:`ppp_pin.run_summary`
 - **The steady window** (:func:`steady_window`): the rows a steady value (a steady force, a
   steady x_e) is averaged over: the last window, and at least :data:`STEADY_MIN_TIME` (0.1 s)
   of samples a step dt apart.
+- **The tracking tail** (:func:`tracking_tail`): the last :data:`TRACKING_TAIL` (2 s) of a
+  tracking run (a sinusoid, the adaptive law), where its transient has decayed and its error
+  is judged (the metric ``max_abs_error_last_2s``, the verifications of §8).
 - **The 2 % settling time** of a response (:func:`settling_time`): the first sample time after
   the last one where |e(t)| > :data:`BAND` |e(0)| (:data:`BAND` = 2 %).
 """
@@ -33,11 +36,13 @@ __all__ = [
     "FLOOR",
     "REST_TOLERANCE",
     "STEADY_MIN_TIME",
+    "TRACKING_TAIL",
     "WINDOW",
     "at_rest",
     "last_window",
     "settling_time",
     "steady_window",
+    "tracking_tail",
     "window_rows",
 ]
 
@@ -49,6 +54,8 @@ REST_TOLERANCE = 1e-2
 FLOOR = 1e-9
 #: [s] the shortest steady window.
 STEADY_MIN_TIME = 0.1
+#: [s] the tail of a tracking run over which its error is judged.
+TRACKING_TAIL = 2.0
 #: The settling band of the 2 % settling time: 2 % of the initial error's norm.
 BAND = 0.02
 
@@ -67,6 +74,12 @@ def steady_window(n: int, dt: float) -> slice:
     """The rows steady values are averaged over: the last window, at least STEADY_MIN_TIME [s]
     of samples ``dt`` [s] apart."""
     return slice(n - max(window_rows(n), round(STEADY_MIN_TIME / dt)), n)
+
+
+def tracking_tail(t: np.ndarray) -> np.ndarray:
+    """The samples of the last TRACKING_TAIL [s] of a run sampled at times ``t`` [s] (a mask)."""
+    t = np.asarray(t, dtype=float)
+    return t >= t[-1] - TRACKING_TAIL
 
 
 def at_rest(values: np.ndarray, velocities: np.ndarray | None = None) -> bool:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin import dynamics, kinematics
+from ppp_pin import dynamics, kinematics, settling
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot, load_robot
 
@@ -767,7 +767,7 @@ def _tracking(section: str, claim: str, tolerance: float) -> Callable[[Any], lis
 
 
 def _adaptive(result: Any) -> list[Check]:
-    window = result.sim.t >= result.sim.t[-1] - 2.0
+    window = settling.tracking_tail(result.sim.t)
     error = float(np.max(np.abs(result.sim.signals["q_d"][window] - result.sim.q[window])))
     return [
         make_check(

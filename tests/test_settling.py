@@ -86,3 +86,10 @@ def test_envelope_settled_is_the_one_rule_on_q_and_dq():
     dq = np.column_stack([-a * np.exp(-a * t), np.zeros(t.size)])
     assert envelope.settled(Run(q, dq))
     assert not envelope.settled(Run(q, dq + np.sin(t)[:, None]))
+
+
+def test_tracking_tail_is_the_last_two_seconds():
+    """t_i = i / 1000 on [0, 8]: the last 2 s are t >= 6, i.e. i >= 6000: 2001 samples."""
+    t = np.arange(0, 8001) / 1000.0
+    tail = settling.tracking_tail(t)
+    assert tail.sum() == 2001 and tail[6000] and not tail[5999]

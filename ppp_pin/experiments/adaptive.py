@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin import settling
 from ppp_pin.control.adaptive import (
     AdaptiveTracking,
     LinkRegressor,
@@ -202,7 +203,7 @@ def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
 def _metrics(law: SlotineLi, sim: SimulationResult, theta: np.ndarray) -> dict[str, Any]:
     error = sim.signals["q_d"] - sim.q
     theta_hat = sim.signals["theta_hat"]
-    tail = sim.t >= sim.t[-1] - 2.0
+    tail = settling.tracking_tail(sim.t)
     return {
         "final_error": error[-1],
         "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0)),
