@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from ppp_pin import settling
 from ppp_pin.control.interaction import (
     Admittance,
     AdmittanceController,
@@ -780,7 +781,7 @@ def _plane_balance(
     and the contact force along n [N]."""
     n = environment.n
     predicted = spring_balance(Kp[:3, :3], x_d, environment)
-    window = _steady(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     return {
         "predicted_steady_x_e_along_n": float(n @ predicted),
         "steady_x_e_along_n": float((sim.x[window] @ n).mean()),
@@ -868,11 +869,6 @@ def _operational(
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
 
-def _steady(sim: SimulationResult) -> slice:
-    rows = max(round(0.1 / sim.settings.dt), len(sim.t) // 10)
-    return slice(len(sim.t) - rows, None)
-
-
 def _force(
     spec: ExperimentSpec, config: ArmForceConfig, robot: Robot | None = None
 ) -> ExperimentResult:
@@ -891,7 +887,7 @@ def _force(
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     diagnostics = task_diagnostics(robot, sim.q, "pose", redundancy)
     metrics, notes = _singularity_report(sim, diagnostics)
-    window = _steady(sim)
+    window = settling.steady_window(len(sim.t), sim.settings.dt)
     force = sim.h_e @ n
     metrics.update(
         {
