@@ -54,6 +54,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ppp_pin.errors import URDFError
+from ppp_pin.rotations import dh_transform
 
 __all__ = [
     "Card",
@@ -283,19 +284,6 @@ def matrix_rpy(R: np.ndarray) -> tuple[float, float, float]:
     return math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])
 
 
-def dh_matrix(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
-    """A = Rz(θ) Tz(d) Tx(a) Rx(α) (standard DH)."""
-    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
-
-
 def _offset(table: Any, card: str, key: str, default_name: str) -> Offset:
     if table is None:
         return Offset(name=default_name)
@@ -315,7 +303,7 @@ def _offset(table: Any, card: str, key: str, default_name: str) -> Offset:
             _number(table.get(k, 0.0), card, f"{key}.{k}", angle=k in ("theta", "alpha"))
             for k in ("theta", "alpha", "a", "d")
         )
-        return Offset(dh_matrix(theta, alpha, a, d), (theta, alpha, a, d), name)
+        return Offset(dh_transform(theta, alpha, a, d), (theta, alpha, a, d), name)
     matrix = np.eye(4)
     matrix[:3, :3] = rpy_matrix(_triple(table.get("rpy", [0, 0, 0]), card, f"{key}.rpy", True))
     matrix[:3, 3] = _triple(table.get("xyz", [0, 0, 0]), card, f"{key}.xyz")
@@ -608,8 +596,8 @@ def load_card(path: str | Path) -> Card:
 def joint_dh(joint: CardJoint, q: float) -> np.ndarray:
     """A_i(q): the joint variable added to θ (revolute) or to d (prismatic)."""
     if joint.type == "revolute":
-        return dh_matrix(joint.theta + q, joint.alpha, joint.a, joint.d)
-    return dh_matrix(joint.theta, joint.alpha, joint.a, joint.d + q)
+        return dh_transform(joint.theta + q, joint.alpha, joint.a, joint.d)
+    return dh_transform(joint.theta, joint.alpha, joint.a, joint.d + q)
 
 
 def card_dh_chain(card: Card, q: Sequence[float]) -> dict[str, np.ndarray]:
@@ -802,7 +790,7 @@ def card_to_urdf(card: Card) -> str:
         lines.append(f"  <!-- joint {joint.name} ({joint.type}): {_dh_text(joint)} -->")
         pivot = joint.type == "revolute" and joint.a != 0.0
         if pivot:
-            origin = dh_matrix(joint.theta, 0.0, 0.0, joint.d)
+            origin = dh_transform(joint.theta, 0.0, 0.0, joint.d)
             axis = (0.0, 0.0, 1.0)
             child = f"{link.name}_pivot"
         else:
@@ -822,7 +810,7 @@ def card_to_urdf(card: Card) -> str:
         ]
         if pivot:
             lines.append(f"  <link name={quoteattr(child)}/>")
-            offset = dh_matrix(0.0, joint.alpha, joint.a, 0.0)  # Tx(a) Rx(α)
+            offset = dh_transform(0.0, joint.alpha, joint.a, 0.0)  # Tx(a) Rx(α)
             lines += _fixed(f"{child}_to_{link.name}", child, link.name, offset)
         lines += _link_xml(link)
         parent = link.name

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate
-from ppp_pin.errors import DimensionError, FrameNotFoundError, ReachabilityError
-from ppp_pin.robot import Robot
-from ppp_pin.rotations import T_zyz, T_zyz_dot, euler_zyz, rotation_zyz
+from ppp_pin.cards import Card, load_card
+from ppp_pin.errors import DimensionError, FrameNotFoundError, ReachabilityError, URDFError
+from ppp_pin.robot import Robot, data_dir
+from ppp_pin.rotations import T_zyz, T_zyz_dot, dh_transform, euler_zyz, rotation_zyz
 from ppp_pin.state import ANALYTICAL_DAMPING, RobotState
 
 __all__ = [
@@ -77,27 +79,39 @@ class DHRow:
 
 
 def dh_table() -> tuple[DHRow, ...]:
-    """The report's Table 1 (c0 = 0.4, c1 = 0.2, c2 = 0.1498, c3 = 0.2502 m)."""
-    half_pi = np.pi / 2
-    return (
-        DHRow("B-0", -half_pi, -half_pi, 0.0, 0.4),
-        DHRow("0-1", 0.0, half_pi, 0.0, 0.2, joint=0),
-        DHRow("1-2", -half_pi, half_pi, 0.0, -0.1498, joint=1),
-        DHRow("2-E", 0.0, 0.0, 0.0, 0.2, joint=2),
-    )
+    """The report's Table 1 (c0 = 0.4, c1 = 0.2, c2 = 0.1498, c3 = 0.2502 m), read from the
+    PPP's robot card ``urdf/ppp.toml`` (the one place the table is written).
+
+    Rows B-0 (the card's ``[base]``), 0-1, 1-2 and 2-E (its joints d1, d2, d3; the end
+    effector is Σ_3 itself, so the last joint's frame is named E as in the report).
+    """
+    return _card_table(data_dir() / "ppp.toml")
 
 
-def dh_transform(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
-    """A = Rz(θ) Tz(d) Tx(a) Rx(α) (standard DH), written without Pinocchio."""
-    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+@lru_cache(maxsize=4)
+def _card_table(path: Any) -> tuple[DHRow, ...]:
+    return _dh_rows(load_card(path))
+
+
+def _dh_rows(card: Card) -> tuple[DHRow, ...]:
+    """A prismatic card's DH rows: B-0 (a DH ``[base]``), one row per joint, n-E (a DH
+    ``[ee]``); with no ``[ee]`` offset the last joint's frame is E."""
+    if card.base.dh is None:
+        raise URDFError(f"robot card {card.name!r}: [base] is not a DH row (theta, alpha, a, d)")
+    revolute = [joint.name for joint in card.joints if joint.type != "prismatic"]
+    if revolute:
+        raise URDFError(f"robot card {card.name!r}: DHRow holds prismatic joints, got {revolute}")
+    ee_is_last = card.ee.dh is None and np.array_equal(card.ee.matrix, np.eye(4))
+    if card.ee.dh is None and not ee_is_last:
+        raise URDFError(f"robot card {card.name!r}: [ee] is not a DH row (theta, alpha, a, d)")
+    n = len(card.joints)
+    rows = [DHRow("B-0", *card.base.dh)]
+    for index, joint in enumerate(card.joints):
+        frame = "E" if ee_is_last and index == n - 1 else str(index + 1)
+        rows.append(DHRow(f"{index}-{frame}", joint.theta, joint.alpha, joint.a, joint.d, index))
+    if card.ee.dh is not None:
+        rows.append(DHRow(f"{n}-E", *card.ee.dh))
+    return tuple(rows)
 
 
 def dh_chain(q: Any, table: Sequence[DHRow] | None = None) -> dict[str, np.ndarray]:

@@ -1,8 +1,10 @@
-"""ZYZ Euler angles: the orientation representation of the pose task (Siciliano et al. §2.4.1).
+"""ZYZ Euler angles (Siciliano et al. §2.4.1) and the standard DH transform (§2.8.2).
 
 φ = (φ, θ, ψ) with R = Rz(φ) Ry(θ) Rz(ψ) (eq. 2.18); the angular velocity is ω = T(φ) φ̇
 (eq. 3.64). :mod:`ppp_pin.kinematics` re-exports these functions; the robot state
 (:mod:`ppp_pin.state`) uses them for the pose task's x_e, J_A and J̇_A q̇.
+:func:`dh_transform` lives here, below both :mod:`ppp_pin.cards` and :mod:`ppp_pin.kinematics`
+(which reads the PPP's card), so that both use the one function without an import circle.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ __all__ = [
     "T_zyz",
     "T_zyz_dot",
     "T_zyz_inverse",
+    "dh_entries",
+    "dh_transform",
     "euler_zyz",
     "rotation_zyz",
     "wrap_angles",
@@ -30,6 +34,38 @@ ROTATION_TOL = 1e-6
 
 _IDENTITY = np.eye(3)
 _IDENTITY.setflags(write=False)
+
+
+def dh_transform(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
+    """A = Rz(θ) Tz(d) Tx(a) Rx(α): one row of a standard DH table (Siciliano eq. 2.52).
+
+    Written without Pinocchio: the reference the URDF frames are checked against, the
+    cards' joint origins and :func:`ppp_pin.kinematics.dh_chain` all use this one function.
+
+    Args:
+        theta: θ, rotation about z_{i-1} [rad] (plus q_i for a revolute joint).
+        alpha: α, twist about x_i [rad].
+        a: a, length along x_i [m].
+        d: d, offset along z_{i-1} [m] (plus q_i for a prismatic joint).
+
+    Returns:
+        The (4, 4) homogeneous transform
+        [[cθ, -sθ cα, sθ sα, a cθ], [sθ, cθ cα, -cθ sα, a sθ], [0, sα, cα, d], [0, 0, 0, 1]].
+    """
+    cosines = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    return np.array(dh_entries(*cosines, a, d), dtype=float)
+
+
+def dh_entries(ct: Any, st: Any, ca: Any, sa: Any, a: Any, d: Any) -> list[list[Any]]:
+    """The 16 entries of A = Rz(θ) Tz(d) Tx(a) Rx(α), row by row, from cθ, sθ, cα, sα, a [m]
+    and d [m]: numbers for :func:`dh_transform`, sympy expressions for the symbolic
+    derivation (:mod:`ppp_pin.symbolic`), so that the matrix is written once."""
+    return [
+        [ct, -st * ca, st * sa, a * ct],
+        [st, ct * ca, -ct * sa, a * st],
+        [0, sa, ca, d],
+        [0, 0, 0, 1],
+    ]
 
 
 def rotation_zyz(angles: Any) -> np.ndarray:

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ppp_pin import kinematics
+from ppp_pin import kinematics, rotations
 from ppp_pin.errors import URDFError
 
 __all__ = [
@@ -84,15 +84,8 @@ def _angle(value: float) -> sp.Expr:
 
 def _dh_matrix(theta: sp.Expr, alpha: sp.Expr, a: sp.Expr, d: sp.Expr) -> sp.Matrix:
     """A = Rz(θ) Tz(d) Tx(a) Rx(α), symbolic (standard DH)."""
-    ct, st, ca, sa = sp.cos(theta), sp.sin(theta), sp.cos(alpha), sp.sin(alpha)
-    return sp.Matrix(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0, sa, ca, d],
-            [0, 0, 0, 1],
-        ]
-    )
+    cosines = sp.cos(theta), sp.sin(theta), sp.cos(alpha), sp.sin(alpha)
+    return sp.Matrix(rotations.dh_entries(*cosines, a, d))
 
 
 @dataclass(frozen=True)

@@ -134,17 +134,6 @@ def test_ppp_card_gives_the_hand_written_ppp(tmp_path):
             )
 
 
-def test_ppp_card_is_table_1():
-    card = _card("ppp")
-    table = kinematics.dh_table()
-    assert card.base.dh == pytest.approx((table[0].theta, table[0].alpha, table[0].a, table[0].d))
-    for joint, row in zip(card.joints, table[1:]):
-        assert (joint.theta, joint.alpha, joint.a, joint.d) == pytest.approx(
-            (row.theta, row.alpha, row.a, row.d)
-        )
-        assert joint.type == "prismatic"
-
-
 @pytest.mark.parametrize("name", [*CARD_NAMES, "test"])
 def test_card_urdf_frames_are_its_dh_frames(name, test_card, tmp_path):
     card = test_card if name == "test" else _card(name)
@@ -153,7 +142,9 @@ def test_card_urdf_frames_are_its_dh_frames(name, test_card, tmp_path):
     upper = np.array([j.upper for j in card.joints])
     for _ in range(20):
         q = _random_q(lower, upper)
-        # Independent of cards.card_dh_chain: the standard DH product written out here.
+        # Independent of cards.card_dh_chain: the standard DH product written out here (the
+        # one DH matrix, rotations.dh_transform, is checked against Rz Tz Tx Rx in
+        # tests/test_kinematics.py).
         expected = {card.base.name: card.base.matrix}
         current = card.base.matrix
         for joint, value in zip(card.joints, q):

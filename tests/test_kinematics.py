@@ -117,6 +117,75 @@ def rotation_error(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
 # --- DH chain, Pinocchio frames, yourdfpy ---------------------------------------------------
 
 
+def _elementary(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
+    """Rz(θ) Tz(d) Tx(a) Rx(α), the four elementary transforms multiplied out."""
+    Rz, Tz, Tx, Rx = np.eye(4), np.eye(4), np.eye(4), np.eye(4)
+    Rz[:2, :2] = [[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]]
+    Tz[2, 3] = d
+    Tx[0, 3] = a
+    Rx[1:3, 1:3] = [[np.cos(alpha), -np.sin(alpha)], [np.sin(alpha), np.cos(alpha)]]
+    return Rz @ Tz @ Tx @ Rx
+
+
+def test_dh_transform_is_rz_tz_tx_rx_and_the_one_cards_use():
+    from ppp_pin import cards, rotations
+
+    rng = np.random.default_rng(26)
+    for theta, alpha, a, d in rng.uniform(-4.0, 4.0, (100, 4)):
+        np.testing.assert_allclose(
+            kinematics.dh_transform(theta, alpha, a, d), _elementary(theta, alpha, a, d),
+            atol=1e-14,
+        )  # fmt: skip
+    assert kinematics.dh_transform is rotations.dh_transform is cards.dh_transform
+    # The same entries, symbolic (what symbolic.derive multiplies): Rz Tz Tx Rx with symbols.
+    import sympy as sp
+
+    t, al, a, d = sp.symbols("theta alpha a d", real=True)
+    Rz = sp.Matrix([[sp.cos(t), -sp.sin(t), 0, 0], [sp.sin(t), sp.cos(t), 0, 0], [0, 0, 1, 0],
+                    [0, 0, 0, 1]])  # fmt: skip
+    Rx = sp.Matrix([[1, 0, 0, 0], [0, sp.cos(al), -sp.sin(al), 0], [0, sp.sin(al), sp.cos(al), 0],
+                    [0, 0, 0, 1]])  # fmt: skip
+    Tz, Tx = sp.eye(4), sp.eye(4)
+    Tz[2, 3], Tx[0, 3] = d, a
+    entries = rotations.dh_entries(sp.cos(t), sp.sin(t), sp.cos(al), sp.sin(al), a, d)
+    assert sp.simplify(sp.Matrix(entries) - Rz * Tz * Tx * Rx) == sp.zeros(4, 4)
+    assert kinematics.dh_transform.__doc__.startswith("A = Rz(θ) Tz(d) Tx(a) Rx(α)")
+
+
+def test_dh_table_is_the_reports_table_1():
+    c0, c1, c2, c3 = 0.4, 0.2, 0.1498, 0.2502
+    half_pi = np.pi / 2
+    table_1 = (
+        kinematics.DHRow("B-0", -half_pi, -half_pi, 0.0, c0),
+        kinematics.DHRow("0-1", 0.0, half_pi, 0.0, c1, joint=0),
+        kinematics.DHRow("1-2", -half_pi, half_pi, 0.0, -c2, joint=1),
+        kinematics.DHRow("2-E", 0.0, 0.0, 0.0, c1, joint=2),
+    )
+    assert kinematics.dh_table() == table_1
+    assert [row.d_text for row in table_1[1:]] == ["d1 + 0.2", "d2 - 0.1498", "d3 + 0.2"]
+    robot = ppp_pin.load_robot()
+    assert (robot.q_lower[1], robot.q_upper[1]) == (-c3, c2)  # d2 in [-c3, c2]
+
+
+def test_dh_table_reads_the_card(tmp_path, monkeypatch):
+    from ppp_pin.robot import data_dir
+
+    text = (data_dir() / "ppp.toml").read_text()
+    assert text.count("d = 0.4\n") == 1
+    (tmp_path / "ppp.toml").write_text(text.replace("d = 0.4\n", "d = 0.5\n"))
+    monkeypatch.setattr(kinematics, "data_dir", lambda: tmp_path)
+    table = kinematics.dh_table()
+    assert table[0].d == 0.5
+    np.testing.assert_allclose(kinematics.dh_chain(np.zeros(3))["B_T_E"][2, 3], 0.2502 + 0.1)
+    revolute = tmp_path / "revolute"
+    revolute.mkdir()
+    (revolute / "ppp.toml").write_text(text.replace('type = "prismatic"', 'type = "revolute"', 1))
+    monkeypatch.setattr(kinematics, "data_dir", lambda: revolute)
+    with pytest.raises(ppp_pin.errors.URDFError, match=r"prismatic joints, got \['d1'\]"):
+        kinematics.dh_table()
+
+
+
 def test_dh_chain_pinocchio_and_yourdfpy_agree_at_random_q(ppp):
     rng = np.random.default_rng(20240101)
     urdf = yourdfpy.URDF.load(str(PPP_URDF), load_meshes=False, load_collision_meshes=False)
