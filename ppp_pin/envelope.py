@@ -181,17 +181,17 @@ def check_sampled_loop(
     if result.settings.joint_limits != "stop":
         return
     arrived = _arrival_rows(robot, result)
-    counts = arrivals(robot, result)
-    chattering = {name: n for name, n in counts.items() if n >= 2}
-    if not chattering:
+    per_joint = arrived.sum(axis=0)
+    twice = np.flatnonzero(per_joint >= 2)
+    if not twice.size:
         return
-    twice = np.flatnonzero(arrived.sum(axis=0) >= 2)
     rows, index = np.nonzero(arrived[:, twice])
     columns = twice[index]  # each arrival of a chattering joint: (row, joint)
     command, limit = np.asarray(result.tau_command), np.asarray(result.torque_limit)
     if (np.abs(command[rows - 1, columns]) > limit[columns]).all():
         return  # every arrival driven by a saturated actuator: a limit cycle, a result
-    joints = ", ".join(f"{name!r} {n} times" for name, n in chattering.items())
+    names = tuple(result.joint_names) or tuple(robot.joint_names)
+    joints = ", ".join(f"{names[j]!r} {int(per_joint[j])} times" for j in twice)
     stable = "" if max_stable_dt is None else f", max stable dt {max_stable_dt:.4g} s"
     raise SimulationError(
         f"simulation diverged: the sampled loop is unstable at dt = {result.settings.dt} s "

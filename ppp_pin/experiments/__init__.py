@@ -207,26 +207,21 @@ def run(
         chosen = apply_overrides(spec.config(), overrides, name, spec.configure)
         resources.check_run(name, chosen, max_memory)
         result = spec.run(chosen)
+        loaded = None
     else:
         chosen, loaded = _derived_run(name, robot, ee, overrides)
         resources.check_run(name, chosen, max_memory)
         family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
         runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
         result = runner(spec, chosen, loaded)  # type: ignore[call-arg]
-    _check_sampled_loop(name, robot, ee, derive, overrides, result)
+    _check_sampled_loop(result, loaded)
     return result
 
 
-def _check_sampled_loop(
-    name: str,
-    robot: RobotArgument,
-    ee: str | None,
-    derive: bool | None,
-    overrides: dict[str, Any],
-    result: ExperimentResult,
-) -> None:
+def _check_sampled_loop(result: ExperimentResult, robot: Robot | None) -> None:
     """A run that reached its end stops under ``"stop"``: the verdict of
-    :func:`ppp_pin.envelope.check_sampled_loop` from the analysis of its loop at its dt (an
+    :func:`ppp_pin.envelope.check_sampled_loop` from the analysis of the very configuration
+    it ran with (``result.config``, on ``robot`` for a derived set-up) at its dt (an
     experiment the analysis does not cover, or cannot linearise, has no such evidence)."""
     sim = result.sim
     if sim.settings.joint_limits != "stop" or not sim.limit_events:
@@ -236,8 +231,8 @@ def _check_sampled_loop(
 
     try:
         with np.errstate(all="ignore"):
-            loop = analysis.experiment_loop(name, robot, ee, derive, **overrides)
-            found = analysis.analyze_loop(loop, name)
+            loop = analysis.config_loop(result.config, robot, result.name)
+            found = analysis.analyze_loop(loop, result.name)
     except (PppPinError, ValueError, ArithmeticError, np.linalg.LinAlgError):
         return
     envelope.check_sampled_loop(loop.robot, sim, found.spectral_radius, found.max_stable_dt)
