@@ -81,10 +81,3 @@ def non_negative_scalar(name: str, value: Any) -> float:
     if isinstance(value, bool) or not np.isfinite(number) or number < 0.0:
         raise NonFiniteError(f"{name} must be a finite number >= 0, got {value!r}")
     return number
-def configuration(robot: Any, value: Any) -> np.ndarray:
-    """The joint values ``value`` of ``robot`` as Pinocchio's configuration (nq,): one value
-    per degree of freedom (a continuous joint's angle [rad]) or a valid nq-configuration.
-    See :func:`ppp_pin.robot.configuration`."""
-    from ppp_pin.robot import configuration as robot_configuration
-
-    return robot_configuration(robot, value)

@@ -84,11 +84,11 @@ from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
 from ppp_pin.control.references import ForceReference, JointReference, TaskReference
 from ppp_pin.control.task import task_error
-from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
 from ppp_pin.settling import BAND, settling_time
+from ppp_pin.sim.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.state import RobotState, task_dimension
 
 __all__ = [
@@ -1152,9 +1152,9 @@ def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> Clos
     loop = builder(config, robot if is_derived(config) else None)
     loop.dt, loop.duration = config.dt, config.duration
     loop.integrator, loop.joint_limits = config.integrator, config.joint_limits
-    from ppp_pin.sim import _torque_limit
+    from ppp_pin.sim import torque_limits
 
-    loop.torque_limit = _torque_limit(loop.robot, config.simulation_settings())
+    loop.torque_limit = torque_limits(loop.robot, config.simulation_settings())
     return loop
 
 

@@ -718,7 +718,7 @@ def _dispatch(argv: Sequence[str] | None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
-        from ppp_pin.cards import CardError  # a robot card that cannot be read: bad input
+        from ppp_pin.robot.cards import CardError  # a robot card that cannot be read: bad input
 
         return 2 if isinstance(exc, (ExperimentError, OutputTargetError, CardError)) else 1
     parser.error(f"unknown command {args.command!r}")

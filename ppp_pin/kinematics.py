@@ -17,9 +17,9 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin import _validate
-from ppp_pin.cards import Card, load_card
 from ppp_pin.errors import DimensionError, FrameNotFoundError, ReachabilityError, URDFError
-from ppp_pin.robot import Robot, data_dir
+from ppp_pin.robot import Robot, configuration, data_dir
+from ppp_pin.robot.cards import Card, load_card
 from ppp_pin.rotations import T_zyz, T_zyz_dot, dh_transform, euler_zyz, rotation_zyz
 from ppp_pin.state import ANALYTICAL_DAMPING, RobotState
 
@@ -141,7 +141,7 @@ def frame_transforms(robot: Robot, q: Any) -> dict[str, np.ndarray]:
 
     Only for a robot that carries the report's DH frames (the packaged PPP).
     """
-    q = _validate.configuration(robot, q)
+    q = configuration(robot, q)
     missing = [frame for frame in PPP_DH_FRAMES.values() if not robot.model.existFrame(frame)]
     if missing:
         raise FrameNotFoundError(
@@ -300,7 +300,7 @@ def inverse_numeric(
             (the message gives the remaining error).
     """
     position, rotation = _target(target)
-    q = robot.neutral() if q0 is None else _validate.configuration(robot, q0)
+    q = robot.neutral() if q0 is None else configuration(robot, q0)
     max_step = _validate.positive_scalar("max_step", max_step)
     lower, upper = robot.q_lower, robot.q_upper
     state = RobotState(robot, q, frame=frame)

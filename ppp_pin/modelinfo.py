@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import _validate, dynamics, kinematics
-from ppp_pin.cards import Card
 from ppp_pin.errors import URDFError
 from ppp_pin.robot import Robot, configuration, load_robot
+from ppp_pin.robot.cards import Card
 
 __all__ = ["DEFAULT_SYMBOLIC_BUDGET", "default_configuration", "default_q", "model_sections",
            "render_text"]  # fmt: skip
@@ -677,8 +677,8 @@ def dynamics_reason(robot: Robot, card: Card | None = None) -> str | None:
     :func:`ppp_pin.robot.load_robot` says it (a moving joint that moves no mass), or None;
     for a robot from ``card``, named by the card's keys (:func:`ppp_pin.cards.missing_masses`).
     """
-    from ppp_pin.cards import missing_masses
     from ppp_pin.robot import check_dynamics
+    from ppp_pin.robot.cards import missing_masses
 
     reason = None if card is None else missing_masses(card)
     if reason is not None:

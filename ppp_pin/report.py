@@ -734,7 +734,7 @@ def _robot_families(
     from ppp_pin import experiments
     from ppp_pin.errors import ExperimentError
     from ppp_pin.experiments import derived
-    from ppp_pin.robots import resolve_robot
+    from ppp_pin.robot.catalog import resolve_robot
 
     loaded = resolve_robot(robot, ee=ee)
     selected, skipped = [], []
@@ -806,7 +806,7 @@ def build_report(
         checks = [*verification.model_checks(), *verification.experiment_checks(results)]
         errata = _errata_html()
     else:
-        from ppp_pin.robots import robot_card
+        from ppp_pin.robot.catalog import robot_card
 
         chain: list[Any] = []
         sections = modelinfo.model_sections(

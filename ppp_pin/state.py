@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from ppp_pin import _validate, rotations
 from ppp_pin.errors import InvalidArgumentError
-from ppp_pin.robot import Robot
+from ppp_pin.robot import Robot, configuration
 
 __all__ = ["ANALYTICAL_DAMPING", "TASKS", "RobotState", "task_dimension"]
 
@@ -143,7 +143,7 @@ class RobotState:
         """
         if check:
             robot = self.robot
-            q = _validate.configuration(robot, q)
+            q = configuration(robot, q)
             dq = np.zeros(robot.nv) if dq is None else _validate.vector("dq", dq, robot.nv)
             h_e = _NO_FORCE if h_e is None else _validate.vector("h_e", h_e, 3)
         self.q = q

@@ -140,10 +140,11 @@ def read_link_inertias(urdf: str | Path | None = None) -> tuple[LinkInertia, ...
     """
     import yourdfpy
 
-    from ppp_pin.robot import _check_urdf_file, urdf_path
+    from ppp_pin.robot import urdf_path
+    from ppp_pin.robot.urdf_checks import check_urdf_file
 
     path = urdf_path("ppp") if urdf is None else Path(urdf).expanduser().resolve()
-    _check_urdf_file(path)
+    check_urdf_file(path)
     try:
         model = yourdfpy.URDF.load(
             str(path),

@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import dynamics, kinematics, settling
-from ppp_pin.environment import spring_balance
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot, load_robot
+from ppp_pin.sim.environment import spring_balance
 
 __all__ = ["Check", "model_checks", "summarize"]
 

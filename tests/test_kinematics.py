@@ -128,7 +128,8 @@ def _elementary(theta: float, alpha: float, a: float, d: float) -> np.ndarray:
 
 
 def test_dh_transform_is_rz_tz_tx_rx_and_the_one_cards_use():
-    from ppp_pin import cards, rotations
+    from ppp_pin import rotations
+    from ppp_pin.robot import card_urdf, cards
 
     rng = np.random.default_rng(26)
     for theta, alpha, a, d in rng.uniform(-4.0, 4.0, (100, 4)):
@@ -136,7 +137,8 @@ def test_dh_transform_is_rz_tz_tx_rx_and_the_one_cards_use():
             kinematics.dh_transform(theta, alpha, a, d), _elementary(theta, alpha, a, d),
             atol=1e-14,
         )  # fmt: skip
-    assert kinematics.dh_transform is rotations.dh_transform is cards.dh_transform
+    assert kinematics.dh_transform is rotations.dh_transform is card_urdf.dh_transform
+    assert cards.dh_transform is rotations.dh_transform  # a card's base and ee offsets
     # The same entries, symbolic (what symbolic.derive multiplies): Rz Tz Tx Rx with symbols.
     import sympy as sp
 

@@ -97,7 +97,7 @@ def home_robot(name: str) -> str:
 def robot_for(name: str, config: RunConfig) -> Robot:
     """The robot experiment ``name`` runs on with ``config`` (of :func:`config`): a derived
     set-up's robot, else the experiment's own (:func:`home_robot`)."""
-    from ppp_pin.robots import resolve_robot
+    from ppp_pin.robot.catalog import resolve_robot
 
     return robot_of(config) if is_derived(config) else resolve_robot(home_robot(name))
 
@@ -140,7 +140,7 @@ def _on_home(name: str, robot: RobotArgument, ee: str | None, derive: bool | Non
 def _derived(
     name: str, robot: RobotArgument, ee: str | None
 ) -> tuple[RunConfig, Robot]:
-    from ppp_pin.robots import resolve_robot
+    from ppp_pin.robot.catalog import resolve_robot
 
     get(name)
     robot = home_robot(name) if robot is None else robot
@@ -226,8 +226,9 @@ def _check_sampled_loop(result: ExperimentResult, robot: Robot | None) -> None:
     sim = result.sim
     if sim.settings.joint_limits != "stop" or not sim.limit_events:
         return
-    from ppp_pin import analysis, envelope
+    from ppp_pin import analysis
     from ppp_pin.errors import PppPinError
+    from ppp_pin.sim import envelope
 
     try:
         with np.errstate(all="ignore"):

@@ -16,14 +16,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ppp_pin import envelope
 from ppp_pin._files import save_result
 from ppp_pin.control.gains import gain_matrix
-from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ExperimentError
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
-from ppp_pin.sim import SimulationResult, SimulationSettings
+from ppp_pin.sim import SimulationResult, SimulationSettings, envelope
+from ppp_pin.sim.environment import ElasticPlane
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -148,7 +147,7 @@ def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
     if robot is not None:
         return robot
     if isinstance(config, OnRobot) and config.robot:
-        from ppp_pin.robots import resolve_robot
+        from ppp_pin.robot.catalog import resolve_robot
 
         return resolve_robot(config.robot, ee=config.ee)
     from ppp_pin.robot import load_robot

@@ -62,7 +62,6 @@ from ppp_pin.control.operational import (
     task_pose,
 )
 from ppp_pin.control.redundancy import Redundancy, TaskInverse
-from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.experiments._base import (
     ExperimentResult,
@@ -82,8 +81,10 @@ from ppp_pin.experiments._base import (
     robot_of,
     saturation_notes,
 )
-from ppp_pin.robot import Robot, example_robot_data_dir, load_robot
+from ppp_pin.robot import Robot, load_robot
+from ppp_pin.robot.catalog import BuiltinRobot, builtin_robots
 from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.sim.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Constant, CubicSpline
 
@@ -91,7 +92,6 @@ __all__ = [
     "ARMS",
     "EXPERIMENTS",
     "POSE_RUNNERS",
-    "Arm",
     "ArmAdmittanceConfig",
     "ArmComplianceConfig",
     "ArmForceConfig",
@@ -108,37 +108,9 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class Arm:
-    """An example-robot-data arm: URDF (relative to the ``share`` folder), frame, locked joints.
-
-    ``nv``, the joints left after locking, sizes the configurations' vectors and gains before
-    the arm is loaded (None: not checked until the run).
-    """
-
-    urdf: str
-    ee_frame: str
-    locked_joints: tuple[str, ...] = ()
-    nv: int | None = None
-
-    def load_arguments(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`ppp_pin.robot.load_robot` for this arm."""
-        return {
-            "urdf": str(example_robot_data_dir() / self.urdf),
-            "ee_frame": self.ee_frame,
-            "locked_joints": list(self.locked_joints),
-        }
-
-
-_ROBOTS = "example-robot-data/robots"
-ARMS: dict[str, Arm] = {
-    "ur5": Arm(f"{_ROBOTS}/ur_description/urdf/ur5_robot.urdf", "tool0", nv=6),
-    "panda": Arm(
-        f"{_ROBOTS}/panda_description/urdf/panda.urdf",
-        "panda_hand_tcp",
-        ("panda_finger_joint1", "panda_finger_joint2"),
-        nv=7,
-    ),
+#: The example-robot-data arms of the one robot catalogue (:mod:`ppp_pin.robot.catalog`).
+ARMS: dict[str, BuiltinRobot] = {
+    name: robot for name, robot in builtin_robots().items() if robot.example_robot_data
 }
 
 #: UR5 start: elbow up, tool axis horizontal (θ = π/2), wrist far from q5 = 0.
@@ -202,7 +174,7 @@ class ArmConfig(RunConfig):
 
     @property
     def nv(self) -> int | None:
-        """The arm's number of joints (None if :class:`Arm` does not say)."""
+        """The arm's number of joints (its catalogue entry's)."""
         return ARMS[self.arm].nv
 
     @property

@@ -43,7 +43,6 @@ from ppp_pin.control.interaction import (
     Impedance,
 )
 from ppp_pin.control.operational import TaskTracking
-from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.experiments._base import (
     ExperimentResult,
     ExperimentSpec,
@@ -69,6 +68,7 @@ from ppp_pin.experiments.operational import (
 )
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.sim.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Trajectory
 
 __all__ = [

@@ -9,8 +9,8 @@ its mass or density, or a mass with an explicit ``inertia = [Ixx, Iyy, Izz, Ixy,
 checked positive definite and within the triangle inequalities; or no mass at all (the
 kinematics only: ``ppp-pin model``); its centre of mass ``com``;
 an optional ``[base]`` offset (Σ_B to Σ_0), an optional ``[ee]`` offset (Σ_n to Σ_E) and the
-gravity. :func:`card_to_urdf` writes the URDF whose link frames *are* the DH frames, as the
-packaged ``urdf/ppp.urdf`` is built:
+gravity. :func:`~ppp_pin.robot.card_urdf.card_to_urdf` writes the URDF whose link frames
+*are* the DH frames, as the packaged ``urdf/ppp.urdf`` is built:
 
 - a prismatic joint, and a revolute joint with a_i = 0, has origin A_i(0) and axis
   Rx(α_i)ᵀ z = (0, sin α_i, cos α_i) in the child frame (the z axis of Σ_{i-1});
@@ -49,7 +49,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -62,12 +61,15 @@ __all__ = [
     "CardJoint",
     "CardLink",
     "Offset",
-    "card_dh_chain",
-    "card_to_urdf",
+    "inertia_matrix",
+    "inertia_problem",
     "load_card",
+    "matrix_rpy",
     "missing_masses",
     "parse_card",
-    "shape_inertia",
+    "rpy_matrix",
+    "urdf_number",
+    "urdf_numbers",
 ]
 
 
@@ -472,7 +474,7 @@ def _color(value: Any, card: str, key: str) -> str:
         raise refused from None
     if not all(0.0 <= channel <= 1.0 for channel in channels):
         raise refused
-    return _xyz(channels)
+    return urdf_numbers(channels)
 
 
 def _joint(table: Any, card: str, index: int) -> CardJoint:
@@ -590,65 +592,9 @@ def load_card(path: str | Path) -> Card:
     return parse_card(data, file.resolve())
 
 
-# --- kinematics and inertia ---------------------------------------------------------------
-
-
-def joint_dh(joint: CardJoint, q: float) -> np.ndarray:
-    """A_i(q): the joint variable added to θ (revolute) or to d (prismatic)."""
-    if joint.type == "revolute":
-        return dh_transform(joint.theta + q, joint.alpha, joint.a, joint.d)
-    return dh_transform(joint.theta, joint.alpha, joint.a, joint.d + q)
-
-
-def card_dh_chain(card: Card, q: Sequence[float]) -> dict[str, np.ndarray]:
-    """B_T_i of every DH frame (by link name) at q: the product of the card's DH matrices.
-
-    Written with numpy only (no URDF, no Pinocchio): the reference a card's URDF is tested
-    against.
-    """
-    if len(q) != len(card.joints):
-        raise CardError(f"q must have {len(card.joints)} entries (one per joint), got {len(q)}")
-    current = card.base.matrix.copy()
-    frames = {card.base.name: current}
-    for joint, value in zip(card.joints, q):
-        current = current @ joint_dh(joint, float(value))
-        frames[joint.link.name] = current
-    frames[card.ee.name] = current @ card.ee.matrix
-    return frames
-
-
-def shape_inertia(link: CardLink) -> np.ndarray:
-    """Rotational inertia of the link about its centre of mass [kg m²], (3, 3): the explicit
-    ``inertia`` (in its frame, ``inertia_rpy`` from Σ_i), else the solid's in the axes of Σ_i.
-
-    Box of edges (a, b, c): diag(b² + c², a² + c², a² + b²) m / 12. Cylinder of radius r,
-    length h along ``axis``: m r² / 2 about the axis, m (3 r² + h²) / 12 across it; hollow, of
-    bore r_i: m (r² + r_i²) / 2 and m (3 (r² + r_i²) + h²) / 12. Sphere: 2 m r² / 5.
-    A link without mass: zero.
-    """
-    m = link.mass
-    if link.inertia is not None:
-        return inertia_matrix(link.inertia)
-    if link.shape == "box":
-        a, b, c = link.size
-        return np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0
-    if link.shape == "sphere":
-        return np.eye(3) * 2.0 * m * link.radius**2 / 5.0
-    if not link.shape:
-        return np.zeros((3, 3))
-    squares = link.radius**2 + link.inner_radius**2
-    across = m * (3.0 * squares + link.length**2) / 12.0
-    moments = [across, across, across]
-    moments[AXES.index(link.axis)] = m * squares / 2.0
-    return np.diag(moments)
-
-
-# --- URDF ---------------------------------------------------------------------------------
-
-
-def _f(value: float) -> str:
-    """A number for the URDF: the shortest text that reads back as the same float (so that
-    π/2 keeps all its digits), round-off below 1e-15 (cos π/2) written as 0."""
+def urdf_number(value: float) -> str:
+    """A number as a card's URDF writes it: the shortest text that reads back as the same
+    float (so that π/2 keeps all its digits), round-off below 1e-15 (cos π/2) written as 0."""
     value = float(value)
     if abs(value) < 1e-15:
         return "0"
@@ -656,168 +602,6 @@ def _f(value: float) -> str:
     return text[:-2] if text.endswith(".0") else text
 
 
-def _xyz(values: Sequence[float]) -> str:
-    return " ".join(_f(v) for v in values)
-
-
-_NOT_XML = re.compile("[^\t\n\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
-
-
-def _comment(text: str) -> str:
-    """``text`` as it can stand in an XML comment: no ``--`` (a run of dashes becomes one),
-    no trailing dash, no character XML 1.0 does not allow (a control character becomes ?)."""
-    return re.sub("-{2,}", "-", _NOT_XML.sub("?", text)).rstrip("-")
-
-
-def _origin(matrix: np.ndarray) -> str:
-    return f'<origin xyz="{_xyz(matrix[:3, 3])}" rpy="{_xyz(matrix_rpy(matrix[:3, :3]))}"/>'
-
-
-def _geometry(link: CardLink) -> tuple[str, str]:
-    """(URDF geometry, rpy of the visual) of the link's shape (a hollow cylinder is drawn
-    as its outer cylinder)."""
-    if link.shape == "box":
-        return f'<box size="{_xyz(link.size)}"/>', "0 0 0"
-    if link.shape == "sphere":
-        return f'<sphere radius="{_f(link.radius)}"/>', "0 0 0"
-    rpy = {"x": f"0 {_f(math.pi / 2)} 0", "y": f"{_f(math.pi / 2)} 0 0", "z": "0 0 0"}[link.axis]
-    return f'<cylinder radius="{_f(link.radius)}" length="{_f(link.length)}"/>', rpy
-
-
-def _inertial_xml(link: CardLink) -> list[str]:
-    """The ``<inertial>`` of the link, its numbers exactly as the card gives them (none for a
-    link without mass)."""
-    if link.mass <= 0.0:
-        return []
-    I = shape_inertia(link)  # noqa: E741 - the report's notation
-    return [
-        "    <inertial>",
-        f'      <origin xyz="{_xyz(link.com)}" rpy="{_xyz(link.inertia_rpy)}"/>',
-        f'      <mass value="{_f(link.mass)}"/>',
-        f'      <inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" '
-        f'iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>',
-        "    </inertial>",
-    ]
-
-
-def _link_xml(link: CardLink) -> list[str]:
-    if not link.shape:
-        return [f"  <link name={quoteattr(link.name)}>", *_inertial_xml(link), "  </link>"]
-    geometry, rpy = _geometry(link)
-    center = _xyz(link.center)
-    return [
-        f"  <link name={quoteattr(link.name)}>",
-        *_inertial_xml(link),
-        "    <visual>",
-        f'      <origin xyz="{center}" rpy="{rpy}"/>',
-        f"      <geometry>{geometry}</geometry>",
-        f'      <material name="{link.name}_color"><color rgba="{link.color}"/></material>',
-        "    </visual>",
-        "    <collision>",
-        f'      <origin xyz="{center}" rpy="{rpy}"/>',
-        f"      <geometry>{geometry}</geometry>",
-        "    </collision>",
-        "  </link>",
-    ]
-
-
-def _fixed(name: str, parent: str, child: str, matrix: np.ndarray) -> list[str]:
-    return [
-        f'  <joint name={quoteattr(name)} type="fixed">',
-        f"    <parent link={quoteattr(parent)}/>",
-        f"    <child link={quoteattr(child)}/>",
-        f"    {_origin(matrix)}",
-        "  </joint>",
-    ]
-
-
-def _dh_text(joint: CardJoint) -> str:
-    variable = "theta" if joint.type == "revolute" else "d"
-    return (
-        f"theta = {_f(joint.theta)}, alpha = {_f(joint.alpha)}, a = {_f(joint.a)}, "
-        f"d = {_f(joint.d)}; {joint.name} adds to {variable}"
-    )
-
-
-def _inertia_notes(card: Card) -> list[str]:
-    """The header's lines saying where each link's inertia comes from."""
-    lines = ["  Inertias, about each link's centre of mass:"]
-    for joint in card.joints:
-        link = joint.link
-        if link.mass <= 0.0:
-            source = "none (no mass: kinematics only)"
-        elif link.inertia is not None:
-            frame = ("its DH frame" if link.inertia_rpy == (0.0, 0.0, 0.0)
-                     else f"the frame rpy {_xyz(link.inertia_rpy)} rad")  # fmt: skip
-            source = f"the card's inertia tensor, in {frame}"
-        else:
-            source = f"a solid {link.shape.replace('_', ' ')} about its centre"
-        lines.append(f"    {link.name}: {source}.")
-    return lines
-
-
-def card_to_urdf(card: Card) -> str:
-    """The URDF of ``card``: link frames are the DH frames, inertias from the shapes or the
-    card's explicit tensors (the header says which, per link).
-
-    Frames: ``base_link`` = Σ_B, ``card.base.name`` (``link0``) = Σ_0, each joint's link = Σ_i,
-    ``card.ee.name`` (``ee``) = Σ_E. A joint's ``effort`` 0 is written as 0 (no limit given:
-    ppp-pin does not saturate it).
-    """
-    source = card.source.name if card.source is not None else "a robot card"
-    lines = [
-        '<?xml version="1.0"?>',
-        "<!--",
-        f"  Generated by ppp-pin from {_comment(source)} (ppp-pin urdf); edit the card, not "
-        "this file.",
-        "  Every link frame is a DH frame (standard DH, A = Rz(theta) Tz(d) Tx(a) Rx(alpha)):",
-        f"  base_link = Sigma_B, {card.base.name} = Sigma_0, "
-        + ", ".join(f"{j.link.name} = Sigma_{i + 1}" for i, j in enumerate(card.joints))
-        + f", {card.ee.name} = Sigma_E.",
-        *_inertia_notes(card),
-        *([f"  {_comment(card.description)}"] if card.description else []),
-        f"  Gravity of the card: {list(card.gravity)} m/s^2.",
-        "-->",
-        f"<robot name={quoteattr(card.name)}>",
-        '  <link name="base_link"/>',
-        f"  <link name={quoteattr(card.base.name)}/>",
-        *_fixed(f"base_to_{card.base.name}", "base_link", card.base.name, card.base.matrix),
-    ]
-    parent = card.base.name
-    for joint in card.joints:
-        link = joint.link
-        A0 = joint_dh(joint, 0.0)
-        lines.append(f"  <!-- joint {joint.name} ({joint.type}): {_dh_text(joint)} -->")
-        pivot = joint.type == "revolute" and joint.a != 0.0
-        if pivot:
-            origin = dh_transform(joint.theta, 0.0, 0.0, joint.d)
-            axis = (0.0, 0.0, 1.0)
-            child = f"{link.name}_pivot"
-        else:
-            origin = A0
-            axis = (0.0, math.sin(joint.alpha), math.cos(joint.alpha))
-            child = link.name
-        lines += [
-            f"  <joint name={quoteattr(joint.name)} type={quoteattr(joint.type)}>",
-            f"    <parent link={quoteattr(parent)}/>",
-            f"    <child link={quoteattr(child)}/>",
-            f"    {_origin(origin)}",
-            f'    <axis xyz="{_xyz(axis)}"/>',
-            f'    <limit lower="{_f(joint.lower)}" upper="{_f(joint.upper)}" '
-            f'effort="{_f(joint.effort)}" velocity="{_f(joint.velocity)}"/>',
-            f'    <dynamics damping="{_f(joint.damping)}" friction="{_f(joint.friction)}"/>',
-            "  </joint>",
-        ]
-        if pivot:
-            lines.append(f"  <link name={quoteattr(child)}/>")
-            offset = dh_transform(0.0, joint.alpha, joint.a, 0.0)  # Tx(a) Rx(α)
-            lines += _fixed(f"{child}_to_{link.name}", child, link.name, offset)
-        lines += _link_xml(link)
-        parent = link.name
-    lines += [
-        f"  <link name={quoteattr(card.ee.name)}/>",
-        *_fixed(f"{parent}_to_{card.ee.name}", parent, card.ee.name, card.ee.matrix),
-        "</robot>",
-        "",
-    ]
-    return "\n".join(lines)
+def urdf_numbers(values: Sequence[float]) -> str:
+    """Numbers as :func:`urdf_number` writes them, space-separated (a URDF ``xyz``, ``rgba``)."""
+    return " ".join(urdf_number(v) for v in values)

@@ -1,11 +1,12 @@
-"""Choosing a robot: a URDF path, a robot card (``.toml``) or a built-in name.
+"""The built-in robots (the one catalogue), and choosing a robot: a URDF path, a robot card
+(``.toml``) or a built-in name.
 
 :func:`resolve_robot` is what ``--robot ROBOT --ee FRAME`` of the command line calls:
 
 - a built-in name (:func:`builtin_robots`): ``ppp`` (the report's robot, the default),
   ``link1dof`` (section 8), ``rrp`` and ``rpr`` (3-DoF robots shipped as cards with their
   generated URDFs), ``ur5`` and ``panda`` (example-robot-data arms, the Panda's fingers locked);
-- a robot card, a ``.toml`` file (:mod:`ppp_pin.cards`): its URDF is generated into a cache
+- a robot card, a ``.toml`` file (:mod:`ppp_pin.robot.cards`): its URDF is generated into a cache
   folder (one file per card text) and loaded with the card's gravity;
 - a URDF file.
 
@@ -22,14 +23,16 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ppp_pin._files import write_text
-from ppp_pin.cards import Card, CardError, card_to_urdf, load_card, missing_masses
 from ppp_pin.errors import InvalidArgumentError, URDFError
-from ppp_pin.robot import Robot, data_dir, example_robot_data_dir, load_robot
+from ppp_pin.robot.card_urdf import card_to_urdf
+from ppp_pin.robot.cards import Card, CardError, load_card, missing_masses
+from ppp_pin.robot.model import Robot, data_dir, example_robot_data_dir, load_robot
 
 __all__ = [
     "BuiltinRobot",
@@ -53,14 +56,18 @@ class BuiltinRobot:
         urdf: file name under ``urdf/`` (packaged) or path under example-robot-data's
             ``share`` folder (``example_robot_data`` True).
         ee_frame: the end-effector frame.
+        nv: its degrees of freedom (after locking): what sizes a configuration's vectors and
+            gains before the robot is loaded.
         card: file name of its robot card under ``urdf/``, or "" when it has none.
         locked_joints: joints fixed at 0 (the Panda's fingers).
+        example_robot_data: whether ``urdf`` is under example-robot-data's ``share`` folder.
     """
 
     name: str
     description: str
     urdf: str
     ee_frame: str
+    nv: int
     card: str = ""
     locked_joints: tuple[str, ...] = ()
     example_robot_data: bool = False
@@ -75,20 +82,31 @@ class BuiltinRobot:
         """Where its robot card is, or None."""
         return data_dir() / self.card if self.card else None
 
+    def load_arguments(self, ee_frame: str | None = None) -> dict[str, Any]:
+        """Keyword arguments of :func:`~ppp_pin.robot.load_robot` that load it, with its own
+        end-effector frame unless ``ee_frame`` is given (without its card's gravity:
+        :func:`resolve_robot` adds that)."""
+        return {
+            "urdf": str(self.urdf_path()),
+            "ee_frame": ee_frame or self.ee_frame,
+            "locked_joints": list(self.locked_joints),
+        }
+
 
 _BUILTINS = (
     BuiltinRobot("ppp", "the report's PPP manipulator (3 prismatic joints)", "ppp.urdf", "ee",
-                 "ppp.toml"),
+                 3, "ppp.toml"),
     BuiltinRobot("link1dof", "one revolute link of report section 8 (adaptive control)",
-                 "link1dof.urdf", "ee"),
+                 "link1dof.urdf", "ee", 1),
     BuiltinRobot("rrp", "RRP SCARA-type arm: shoulder and elbow about vertical axes, quill",
-                 "rrp.urdf", "ee", "rrp.toml"),
+                 "rrp.urdf", "ee", 3, "rrp.toml"),
     BuiltinRobot("rpr", "RPR: turning column, vertical lift, arm about a horizontal axis",
-                 "rpr.urdf", "ee", "rpr.toml"),
+                 "rpr.urdf", "ee", 3, "rpr.toml"),
     BuiltinRobot("ur5", "Universal Robots UR5, 6-DoF (example-robot-data)",
-                 f"{_ERD}/ur_description/urdf/ur5_robot.urdf", "tool0", example_robot_data=True),
+                 f"{_ERD}/ur_description/urdf/ur5_robot.urdf", "tool0", 6,
+                 example_robot_data=True),
     BuiltinRobot("panda", "Franka Emika Panda, 7-DoF, fingers locked (example-robot-data)",
-                 f"{_ERD}/panda_description/urdf/panda.urdf", "panda_hand_tcp",
+                 f"{_ERD}/panda_description/urdf/panda.urdf", "panda_hand_tcp", 7,
                  locked_joints=("panda_finger_joint1", "panda_finger_joint2"),
                  example_robot_data=True),
 )  # fmt: skip
@@ -233,11 +251,7 @@ def resolve_robot(
     text = os.fspath(spec)
     builtins = builtin_robots()
     if text in builtins:
-        builtin = builtins[text]
-        robot = load_robot(
-            builtin.urdf_path(), ee_frame=ee or builtin.ee_frame,
-            locked_joints=list(builtin.locked_joints),
-        )  # fmt: skip
+        robot = load_robot(**builtins[text].load_arguments(ee))
         card = robot_card(text)
         return robot if card is None else _with_gravity(robot, card)
     if _is_name(text) and not Path(text).exists():

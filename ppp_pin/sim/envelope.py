@@ -53,6 +53,7 @@ import pinocchio as pin
 
 from ppp_pin import settling
 from ppp_pin.errors import SimulationError
+from ppp_pin.sim.stops import LIMIT_TOLERANCE
 
 __all__ = [
     "ENERGY_FACTOR",
@@ -148,8 +149,6 @@ def arrivals(robot: Any, result: Any) -> dict[str, int]:
 def _arrival_rows(robot: Any, result: Any) -> np.ndarray:
     """(N, nv) booleans: row k is an arrival of joint i at one of its stops (:func:`arrivals`);
     all False on a model whose q is not a vector space (no per-joint stops)."""
-    from ppp_pin.sim import LIMIT_TOLERANCE
-
     q = np.asarray(result.q)
     rows = np.zeros((len(q), robot.nv), dtype=bool)
     if q.shape[1] != robot.nv:

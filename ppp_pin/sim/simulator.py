@@ -23,37 +23,8 @@ Joint limits (``joint_limits``):
   the limits is recorded (first time, worst value) and the run goes on.
 - ``"error"``: the first excursion raises :class:`~ppp_pin.errors.SimulationError`.
 
-End stops (``"stop"``). Let E be the rows e_iᵀ of the joints at a stop (q_i on its limit,
-within 1e-9) and S = diag(s_i), s_i = +1 at a lower stop and −1 at an upper one (the direction
-away from the stop). The stops push the joints away only: the constrained dynamics is
-
-.. math:: B \\ddot q + n = \\tau + E^T S \\mu, \\qquad
-          w = S E \\ddot q \\ge 0, \\quad \\mu \\ge 0, \\quad w^T \\mu = 0
-
-(n = C q̇ + F_v q̇ + F_s sign q̇ + g + J_Pᵀ h_e). With the free acceleration
-q̈₀ = B⁻¹(τ − n), q̈ = q̈₀ + B⁻¹EᵀSμ and the Delassus matrix D = S E B⁻¹ Eᵀ S (positive
-definite), μ solves the linear complementarity problem w = S E q̈₀ + D μ: its active set is
-found exactly, by trying the joints pressed into their stops first and then every other
-subset (a P-matrix LCP has one solution; nv is small). A joint held this way keeps
-q̈_i = 0, q̇_i = 0 and q_i on its limit; a torque that pulls it away gives μ_i = 0 and
-releases it. The set of joints at a stop is fixed over a step and μ is solved at every
-evaluation of q̈ (each of RK4's four stages, Euler's one).
-
-An arrival: a step that ends beyond a stop puts the joints beyond it back on their limits
-by the projection in B's metric, q⁺ = q + B⁻¹Eᵀ(E B⁻¹ Eᵀ)⁻¹(q_lim − E q) (to first order
-in dt, where the joints would be had they been stopped at the instant of contact), and an
-inelastic impulse P = EᵀSμ_P, the same LCP on velocities (w = S E q̇ + D μ_P ≥ 0), stops
-the joints moving into their stops:
-
-.. math:: \\dot q^+ = \\dot q - B^{-1} E^T (E B^{-1} E^T)^{-1} E \\dot q
-
-for the joints E whose impulse is active. It leaves the generalized momentum (B q̇)_j of
-every other joint unchanged and never adds energy: T⁺ = T − ½ (Eq̇)ᵀ(E B⁻¹ Eᵀ)⁻¹(E q̇).
-On a diagonal B (the PPP) this is the old rule: the joint is put on its limit, its velocity
-into the limit zeroed, the other joints untouched.
-
-The reaction is recorded per joint, ``stop_reaction`` [N or N m], over the step that starts
-at t (as τ): EᵀSμ averaged with the integrator's weights, plus an arrival's impulse / dt.
+End stops (``"stop"``): the unilateral constraints of :mod:`ppp_pin.sim.stops`. The
+settings and the result of a run: :mod:`ppp_pin.sim.result`.
 
 A run whose state becomes NaN, infinite or runs away (|q̇| > 1e6) stops with a
 :class:`~ppp_pin.errors.SimulationError` that names the time and the state; so does a
@@ -71,244 +42,29 @@ after the run. The same inputs give bit-identical arrays.
 from __future__ import annotations
 
 import dataclasses
-import itertools
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin import envelope
 from ppp_pin.control.controller import Controller, as_controller
-from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import DimensionError, SimulationError, SingularMatrixError
 from ppp_pin.robot import Robot
+from ppp_pin.sim.envelope import check as check_envelope
+from ppp_pin.sim.environment import ElasticPlane
+from ppp_pin.sim.result import SimulationResult, SimulationSettings
+from ppp_pin.sim.stops import EndStops, LimitMonitor, unilateral, within
 from ppp_pin.state import RobotState
 
-if TYPE_CHECKING:
-    import pandas as pd
-    from matplotlib.figure import Figure
+__all__ = ["simulate", "torque_limits"]
 
-__all__ = [
-    "INTEGRATORS",
-    "JOINT_LIMIT_POLICIES",
-    "Controller",
-    "LimitEvent",
-    "SimulationResult",
-    "SimulationSettings",
-    "simulate",
-]
-
-INTEGRATORS = ("euler", "rk4")
-JOINT_LIMIT_POLICIES = ("stop", "record", "error")
 _RUNAWAY_VELOCITY = 1e6
-LIMIT_TOLERANCE = 1e-9
 _CHECK_EVERY = 128  # rows between the checks of the logged states and torques
 
 
-def check_whole_steps(duration: float, dt: float) -> None:
-    """Refuse a duration [s] that is not a whole number of steps dt [s] (a run of round(·)
-    steps would simulate, and record, another duration than the one asked for)."""
-    steps = duration / dt
-    if abs(steps - round(steps)) > 1e-9 * steps:
-        shorter, longer = math.floor(steps) * dt, math.ceil(steps) * dt
-        raise ValueError(
-            f"duration = {duration} s is not a whole number of steps dt = {dt} s "
-            f"({steps:.6g} steps); nearest valid durations: {shorter:.10g} s or "
-            f"{longer:.10g} s"
-        )
-
-
-def _positive_number(name: str, value: Any) -> float:
-    """A finite number > 0 (no bool), as the settings take it."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-@dataclass(frozen=True)
-class SimulationSettings:
-    """How a run is integrated: the one settings object of :func:`simulate` and of every
-    experiment's configuration (:class:`~ppp_pin.experiments.RunConfig` extends it).
-
-    Attributes:
-        duration: simulated time [s], > 0, a whole number of steps.
-        dt: fixed step [s], > 0, at most ``duration`` (default 1 ms).
-        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
-        joint_limits: ``"stop"``, ``"record"`` or ``"error"`` (see the module docstring).
-        torque_limit: symmetric saturation [N or N m]: a number for every joint, one per
-            joint, or None for the URDF's effort limits (an effort of 0 or none given: no
-            saturation); ``inf`` does not saturate.
-    """
-
-    duration: float
-    dt: float = 1e-3
-    integrator: str = "euler"
-    joint_limits: str = "stop"
-    torque_limit: float | tuple[float, ...] | None = None
-
-    def __post_init__(self) -> None:
-        duration = _positive_number("duration", self.duration)
-        dt = _positive_number("dt", self.dt)
-        if dt > duration:
-            raise ValueError(f"dt = {dt} must not exceed duration = {duration}")
-        check_whole_steps(duration, dt)
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
-        if self.joint_limits not in JOINT_LIMIT_POLICIES:
-            raise ValueError(
-                f"joint_limits must be one of {JOINT_LIMIT_POLICIES}, got {self.joint_limits!r}"
-            )
-        limit = self.torque_limit
-        if isinstance(limit, (list, tuple, np.ndarray)):
-            values = np.asarray(limit, dtype=float).reshape(-1)
-            if values.size == 0 or np.any(np.isnan(values)) or np.any(values <= 0):
-                raise ValueError(f"torque_limit must be positive, got {limit!r}")
-            object.__setattr__(self, "torque_limit", tuple(values.tolist()))
-        elif limit is not None:
-            if isinstance(limit, bool) or not isinstance(
-                limit, (int, float, np.integer, np.floating)
-            ):
-                raise ValueError(f"torque_limit must be a number, got {limit!r}")
-            if math.isnan(limit) or limit <= 0:
-                raise ValueError(f"torque_limit must be a number > 0 (or inf), got {limit!r}")
-            object.__setattr__(self, "torque_limit", float(limit))
-
-    @property
-    def steps(self) -> int:
-        """Number of integration steps, duration / dt (a whole number, checked)."""
-        return round(self.duration / self.dt)
-
-    def simulation_settings(self) -> SimulationSettings:
-        """These settings alone (for a configuration that extends them: its five fields)."""
-        if type(self) is SimulationSettings:
-            return self
-        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(SimulationSettings)}
-        return SimulationSettings(**fields)
-
-
-@dataclass(frozen=True)
-class LimitEvent:
-    """A joint that left its range: first time [s], worst value, and the limit it crossed."""
-
-    joint: str
-    first_time: float
-    worst_value: float
-    limit: float
-    side: str  # "lower" or "upper"
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "joint": self.joint,
-            "first_time": self.first_time,
-            "worst_value": self.worst_value,
-            "limit": self.limit,
-            "side": self.side,
-            "excess": abs(self.worst_value - self.limit),
-        }
-
-
-@dataclass(frozen=True, eq=False)
-class SimulationResult:
-    """Arrays of one run, a row per sample, and every parameter that made them.
-
-    Attributes:
-        t: sample times [s], (N,), N = steps + 1 (the final state is logged too).
-        q, dq: joint positions [m or rad] and velocities, (N, nv).
-        tau: torque applied over the step starting at t (after saturation), (N, nv).
-        tau_command: torque the law asked for (before saturation), (N, nv).
-        x: end-effector position in the base frame [m], (N, 3).
-        h_e: force the end effector exerts on the environment [N], (N, 3).
-        signals: the controller's logged signals (``q_d``, ``x_d``, ``f_d``, ...), (N, ...).
-        settings: the :class:`SimulationSettings` of the run.
-        torque_limit: the saturation used, (nv,).
-        environment: the contact plane, or None.
-        limit_events: joints that left their range, per joint and side.
-        joint_names: names of the moving joints.
-        joint_units: ``"m"`` (prismatic) or ``"rad"`` per velocity coordinate.
-        stop_reaction: the end stops' reaction torque [N or N m] over the step starting at t
-            (``joint_limits="stop"``: the constraint torque EᵀSμ, an arrival's impulse / dt;
-            zeros otherwise), (N, nv); None when not given.
-        robot: the simulated robot (what :meth:`plot` and the notebook view draw), or None.
-
-    A result shows itself (:mod:`ppp_pin.display`): :meth:`plot` draws its scope,
-    :meth:`to_pandas` tabulates it and, in Jupyter, it displays its summary, its scope and its
-    3D motion playing in the cell.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    tau: np.ndarray
-    tau_command: np.ndarray
-    x: np.ndarray
-    h_e: np.ndarray
-    signals: Mapping[str, np.ndarray]
-    settings: SimulationSettings
-    torque_limit: np.ndarray
-    environment: ElasticPlane | None
-    limit_events: tuple[LimitEvent, ...] = field(default=())
-    joint_names: tuple[str, ...] = field(default=())
-    joint_units: tuple[str, ...] = field(default=())
-    robot: Robot | None = field(default=None, repr=False)
-    stop_reaction: np.ndarray | None = field(default=None)
-
-    @property
-    def saturated(self) -> bool:
-        """Whether the law ever asked for more than the torque limit."""
-        return bool(np.any(np.abs(self.tau_command) > self.torque_limit + 1e-12))
-
-    @property
-    def saturation_fraction(self) -> float:
-        """Fraction of samples where at least one joint was saturated."""
-        over = np.abs(self.tau_command) > self.torque_limit + 1e-12
-        return float(np.mean(np.any(over, axis=1)))
-
-    def logged_arrays(self) -> dict[str, np.ndarray]:
-        """The logged arrays by name, one row per sample (SI units, base frame): ``t``, ``q``,
-        ``dq``, ``tau``, ``tau_command``, ``x``, ``h_e``, ``stop_reaction`` where an end stop
-        acted, and the controller's signals."""
-        out = {
-            "t": self.t,
-            "q": self.q,
-            "dq": self.dq,
-            "tau": self.tau,
-            "tau_command": self.tau_command,
-            "x": self.x,
-            "h_e": self.h_e,
-        }
-        if self.stop_reaction is not None and np.any(self.stop_reaction):
-            out["stop_reaction"] = self.stop_reaction  # where an end stop acted
-        out.update({key: np.asarray(value) for key, value in self.signals.items()})
-        return out
-
-    def plot(self) -> Figure:
-        """The scope of the run (:func:`ppp_pin.display.plot`): positions (against their
-        references where the controller logged them) in the robot's joint units [m or rad],
-        torques [N or N m], and the contact force [N] where there is an environment."""
-        from ppp_pin import display
-
-        return display.plot(self)
-
-    def to_pandas(self) -> pd.DataFrame:
-        """One row per sample, one column per component, named with its unit
-        (:func:`ppp_pin.display.to_pandas`; needs the ``notebooks`` extra's pandas)."""
-        from ppp_pin import display
-
-        return display.to_pandas(self)
-
-    def _repr_html_(self) -> str:
-        """Jupyter's view: summary, scope and 3D motion (:func:`ppp_pin.display.html`)."""
-        from ppp_pin import display
-
-        return display.html(self)
-
-
-def _torque_limit(robot: Robot, settings: SimulationSettings) -> np.ndarray:
+def torque_limits(robot: Robot, settings: SimulationSettings) -> np.ndarray:
     """The saturation per joint (nv,): the settings' or the URDF's effort limits (0: none)."""
     if settings.torque_limit is None:
         limit = robot.effort_limit
@@ -353,7 +109,7 @@ class _Log:
         limit: np.ndarray,
         saturated: bool,
         environment: ElasticPlane | None,
-        monitor: _LimitMonitor,
+        monitor: LimitMonitor,
         signals: dict[str, np.ndarray],
     ) -> SimulationResult:
         """The run's result: the log, τ applied (the command clipped to ±``limit`` where the
@@ -440,7 +196,7 @@ class _Plant:
         pressed = signs * acceleration[joints]
         if pressed.min() >= 0.0:
             return acceleration
-        mu, response, active = _unilateral(state.B, joints, signs, pressed)
+        mu, response, active = unilateral(state.B, joints, signs, pressed)
         acceleration = acceleration + response @ mu
         acceleration[[j for j, on in zip(joints, active) if on]] = 0.0
         self.reaction[joints] += weight * signs * mu
@@ -475,185 +231,6 @@ def _additive(model: pin.Model) -> bool:
     return all(joint.shortname() in _ADDITIVE_JOINTS for joint in list(model.joints)[1:])
 
 
-def _within(values: np.ndarray, bounds: tuple[tuple[float, float], ...]) -> bool:
-    """Whether every value is within its (low, high) bounds (False for NaN): the per-step
-    screens of the saturation, the ``"stop"`` end stops and a runaway q̇. (Loops in floats:
-    twice as fast as ``all`` over a generator for a few joints.)"""
-    for value, (low, high) in zip(values.tolist(), bounds):  # noqa: SIM110
-        if not low <= value <= high:
-            return False
-    return True
-
-
-def _unilateral(
-    B: np.ndarray, joints: list[int], signs: np.ndarray, pressed: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The stops' reaction μ ≥ 0 on ``joints`` (sign s_i: +1 pushes up, −1 down) for the free
-    rates ``pressed`` = S E v₀ (accelerations or velocities; < 0: into the stop).
-
-    Solves the LCP w = S E v₀ + D μ ≥ 0, μ ≥ 0, wᵀμ = 0 with D = S E B⁻¹ Eᵀ S exactly, by its
-    active set: the joints pressed first, then every subset by size (D is positive definite,
-    so exactly one set solves it).
-
-    Returns:
-        μ (m,), the response B⁻¹ Eᵀ S (nv, m) (v = v₀ + B⁻¹EᵀS μ) and the active set (m,).
-    """
-    m = len(joints)
-    response = np.linalg.inv(B)[:, joints] * signs  # B⁻¹ Eᵀ S
-    delassus = response[joints] * signs[:, None]  # S E B⁻¹ Eᵀ S
-    if m == 1:  # one stop, pressed: μ = −w₀ / D
-        return -pressed / delassus[0], response, np.ones(1, dtype=bool)
-    tolerance = 1e-12 * float(np.abs(pressed).max())
-    first = tuple(np.flatnonzero(pressed < 0.0).tolist())
-    sets = itertools.chain(
-        (first,),
-        (c for size in range(1, m + 1) for c in itertools.combinations(range(m), size)),
-    )
-    for chosen in sets:
-        active = list(chosen)
-        mu = np.zeros(m)
-        mu[active] = np.linalg.solve(delassus[np.ix_(active, active)], -pressed[active])
-        if mu.min() >= 0.0 and (pressed + delassus @ mu).min() >= -tolerance:
-            mask = np.zeros(m, dtype=bool)
-            mask[active] = True
-            return mu, response, mask
-    raise SimulationError(  # unreachable for a positive definite B: the LCP has a solution
-        f"no end-stop reaction solves the joints {joints} at rates {pressed.tolist()}"
-    )
-
-
-class _EndStops:
-    """The ``"stop"`` policy's end stops after a step: the projection of the joints beyond a
-    stop, the arrival's impulse, and the joints held over the next step (module docstring)."""
-
-    def __init__(self, robot: Robot, monitor: _LimitMonitor, plant: _Plant) -> None:
-        self.lower, self.upper = monitor.lower, monitor.upper
-        self.lower_tol, self.upper_tol = monitor.lower_tol, monitor.upper_tol
-        self.near_lower = self.lower + LIMIT_TOLERANCE
-        self.near_upper = self.upper - LIMIT_TOLERANCE
-        self.monitor, self.plant, self.dt = monitor, plant, plant.dt
-        #: The per-step screen: a state within these bounds touches no stop.
-        self.inner = tuple(zip(self.near_lower.tolist(), self.near_upper.tolist()))
-        self.columns = np.eye(robot.nv)  # the columns e_i of Eᵀ
-        #: row -> (kinetic energy [J], q) of the state its step reached before the stops acted
-        #: (the evidence :func:`ppp_pin.envelope.check` weighs with the logged rows').
-        self.before: dict[int, tuple[float, np.ndarray]] = {}
-        self.model, self.data = robot.model, robot.model.createData()
-
-    def after_step(
-        self, row: int, t: float, q: np.ndarray, dq: np.ndarray, reaction: np.ndarray
-    ) -> None:
-        """Put the joints beyond a stop on it, stop the ones moving into one (the impulse / dt
-        added to ``reaction``) and set the plant's held joints for the next step; the kinetic
-        energy of the state before, where they act, goes to :attr:`before` [row]."""
-        self.monitor.check(t, q, dq)  # the events, from the state before the stops act
-        stage = self.plant.stage
-        beyond = np.flatnonzero((q < self.lower_tol) | (q > self.upper_tol))
-        before = (pin.computeKineticEnergy(self.model, self.data, q, dq), q.copy())
-        if beyond.size:
-            self.before[row] = before
-            limit = np.where(q[beyond] < self.lower[beyond], self.lower[beyond], self.upper[beyond])
-            response = np.linalg.solve(stage.update(q, dq, check=False).B, self.columns[:, beyond])
-            q += response @ np.linalg.solve(response[beyond], limit - q[beyond])  # B⁻¹Eᵀ(EB⁻¹Eᵀ)⁻¹
-            q[beyond] = limit
-        at_lower, at_upper = q <= self.near_lower, q >= self.near_upper
-        touching = np.flatnonzero(at_lower | at_upper)
-        signs = np.where(at_lower[touching], 1.0, -1.0)
-        joints = touching.tolist()
-        pressed = signs * dq[joints]
-        if joints and pressed.min() < 0.0:
-            B = stage.update(q, dq, check=False).B
-            mu, response, active = _unilateral(B, joints, signs, pressed)
-            self.before[row] = before
-            dq += response @ mu
-            dq[[j for j, on in zip(joints, active) if on]] = 0.0
-            reaction[joints] += signs * mu / self.dt
-            pressed = signs * dq[joints]
-        staying = pressed <= 0.0  # a joint leaving its stop is free
-        self.plant.held = touching[staying].tolist()
-        self.plant.held_signs = signs[staying]
-
-
-class _LimitMonitor:
-    """Joint-limit policy: per step for ``"stop"`` (screened by :func:`_within` with
-    :attr:`_EndStops.inner`), on blocks of logged rows for ``"error"``, on the whole log after
-    the run for ``"record"``."""
-
-    def __init__(self, robot: Robot, policy: str) -> None:
-        self.names = robot.joint_names
-        self.lower = robot.q_lower
-        self.upper = robot.q_upper
-        self.policy = policy
-        self.events: dict[tuple[int, str], list[float]] = {}
-        self.bounded = bool(robot.nq == robot.nv)
-        self.lower_tol = self.lower - LIMIT_TOLERANCE
-        self.upper_tol = self.upper + LIMIT_TOLERANCE
-        self.per_step = self.bounded and policy == "stop"
-
-    def _error(self, t: float, q: np.ndarray, index: int, side: str) -> SimulationError:
-        limit = self.lower[index] if side == "lower" else self.upper[index]
-        return SimulationError(
-            f"joint {self.names[index]!r} left its range at t = {t:.4f} s: "
-            f"q = {q[index]:.6g} beyond the {side} limit {limit:.6g} "
-            f"(range [{self.lower[index]:.6g}, {self.upper[index]:.6g}]); "
-            f"use joint_limits='stop' or 'record' to go on"
-        )
-
-    def check(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
-        if not self.bounded:
-            return
-        below = q < self.lower_tol
-        above = q > self.upper_tol
-        if not (below.any() or above.any()):
-            return
-        for index in np.flatnonzero(below | above):
-            side = "lower" if below[index] else "upper"
-            limit = self.lower[index] if side == "lower" else self.upper[index]
-            if self.policy == "error":
-                raise self._error(t, q, index, side)
-            event = self.events.setdefault((int(index), side), [t, q[index], limit])
-            worse = q[index] < event[1] if side == "lower" else q[index] > event[1]
-            if worse:
-                event[1] = q[index]
-
-    def outside(self, q_rows: np.ndarray) -> np.ndarray:
-        """Per row of ``q_rows``, whether a joint is beyond its limits (the rows' policy check)."""
-        if not self.bounded or self.policy != "error":
-            return np.zeros(len(q_rows), dtype=bool)
-        return ((q_rows < self.lower_tol) | (q_rows > self.upper_tol)).any(axis=1)
-
-    def error_at(self, t: float, q: np.ndarray) -> SimulationError:
-        """The ``"error"`` policy's exception for the state q at time t."""
-        index = int(np.flatnonzero((q < self.lower_tol) | (q > self.upper_tol))[0])
-        return self._error(t, q, index, "lower" if q[index] < self.lower_tol[index] else "upper")
-
-    def record(self, t: np.ndarray, q_rows: np.ndarray, dt: float) -> None:
-        """The ``"record"`` events of a whole run from its logged rows (row 0, q0, excluded).
-
-        The same events as a per-step check after each step would record: first time
-        t_(r-1) + dt, the worst value beyond the limit.
-        """
-        if not self.bounded or self.policy != "record":
-            return
-        for index in range(q_rows.shape[1]):
-            column = q_rows[1:, index]
-            for side, beyond in (
-                ("lower", column < self.lower_tol[index]),
-                ("upper", column > self.upper_tol[index]),
-            ):
-                rows = np.flatnonzero(beyond)
-                if rows.size:
-                    limit = self.lower[index] if side == "lower" else self.upper[index]
-                    worst = column[rows].min() if side == "lower" else column[rows].max()
-                    self.events[(index, side)] = [float(t[rows[0]]) + dt, worst, limit]
-
-    def result(self) -> tuple[LimitEvent, ...]:
-        return tuple(
-            LimitEvent(self.names[index], float(t), float(worst), float(limit), side)
-            for (index, side), (t, worst, limit) in sorted(self.events.items())
-        )
-
-
 @dataclass
 class _Checks:
     """The divergence, torque and joint-limit checks of the logged rows, a block at a time.
@@ -667,7 +244,7 @@ class _Checks:
     q: np.ndarray
     dq: np.ndarray
     cmd: np.ndarray
-    monitor: _LimitMonitor
+    monitor: LimitMonitor
     dt: float
     integrator: str
     checked: int = 0
@@ -790,19 +367,19 @@ def simulate(
     controller = as_controller(controller)
     state = RobotState(robot, q0, dq0)
     log, plant = _Log.allocate(robot, settings), _Plant(robot, settings, environment)
-    limit = _torque_limit(robot, settings)
+    limit = torque_limits(robot, settings)
     saturation = tuple(zip((-limit).tolist(), limit.tolist())) if np.isfinite(limit).any() else ()
-    monitor = _LimitMonitor(robot, settings.joint_limits)
+    monitor = LimitMonitor(robot, settings.joint_limits)
     checks = _Checks(log.t, log.q, log.dq, log.cmd, monitor, settings.dt, settings.integrator)
     runaway = ((-_RUNAWAY_VELOCITY, _RUNAWAY_VELOCITY),) * robot.nv
     log.q[0], log.dq[0] = state.q, state.dq
     controller.reset(log.t)
     rows, nv, dt = len(log.t), robot.nv, settings.dt
-    end_stops = _EndStops(robot, monitor, plant) if monitor.per_step else None
+    end_stops = EndStops(robot, monitor, plant) if monitor.per_step else None
     stops = end_stops.inner if end_stops is not None else ()
     step, q_log, dq_log, x_log, cmd_log = (nv,), log.q, log.dq, log.x, log.cmd
     q, dq = q_log[0], dq_log[0]  # row views: the state of row k; step k writes row k + 1
-    if stops and not _within(q, stops):  # a start on (or beyond) a stop: held from step 0
+    if stops and not within(q, stops):  # a start on (or beyond) a stop: held from step 0
         end_stops.after_step(0, 0.0, q, dq, log.reaction[0])  # type: ignore[union-attr]
     k = complete = 0  # the row in progress (its state logged); the rows with their torque too
     try:
@@ -817,7 +394,7 @@ def simulate(
             if type(tau) is not np.ndarray or tau.shape != step:
                 tau = _checked_command(tau, nv, t)
             cmd_log[k] = tau
-            if saturation and not _within(tau, saturation):
+            if saturation and not within(tau, saturation):
                 tau = np.minimum(np.maximum(tau, -limit), limit)
             complete = k + 1
             if complete == rows:
@@ -826,8 +403,8 @@ def simulate(
             if stops:
                 plant.reaction = log.reaction[k]
             plant.step(state, tau, q, dq)
-            if stops and not _within(q, stops):  # "stop": a runaway first, else the end stop
-                if not _within(dq, runaway):
+            if stops and not within(q, stops):  # "stop": a runaway first, else the end stop
+                if not within(dq, runaway):
                     checks.rows(complete + 1, state_rows=complete)
                 end_stops.after_step(complete, t + dt, q, dq, log.reaction[k])  # type: ignore[union-attr]
             elif plant.held:
@@ -845,5 +422,5 @@ def simulate(
     signals = _signals(controller, rows)
     result = log.result(robot, settings, limit, bool(saturation), environment, monitor, signals)
     before = end_stops.before if end_stops is not None else None
-    envelope.check(robot, result, before)  # divergence is never a result (ppp_pin.envelope)
+    check_envelope(robot, result, before)  # divergence is never a result (ppp_pin.sim.envelope)
     return result

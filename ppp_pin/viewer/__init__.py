@@ -32,9 +32,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ppp_pin._files import write_text
-from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import ResultFileError, ViewerError
 from ppp_pin.robot import Robot
+from ppp_pin.sim.environment import ElasticPlane
 from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
 from ppp_pin.viewer._page import scene_fragment as _scene_fragment

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import DimensionError, InvalidArgumentError, NonFiniteError, ViewerError
 from ppp_pin.robot import Robot
+from ppp_pin.sim.environment import ElasticPlane
 from ppp_pin.viewer import _meshcat
 
 __all__ = ["Framing", "Motion", "Pose", "Scene", "frame_indices", "framing", "node_path"]
