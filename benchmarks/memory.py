@@ -30,7 +30,8 @@ peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 rows = len(result.sim.t)
 logged = sum(a.nbytes for a in result.npz_arrays().values() if a.ndim and a.shape[0] == rows)
 print(json.dumps({"name": name, "rows": rows, "logged": logged, "growth": peak - base,
-                  "estimate": resources.estimate(name, config).bytes}))
+                  "estimate": resources.estimate(name, config,
+                                                experiments.logged_columns).bytes}))
 """
 
 

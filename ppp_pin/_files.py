@@ -299,13 +299,16 @@ def write_with(target: Path, write: Callable[[Path], None]) -> None:
 def save_result(
     result: Any,
     out_dir: str | os.PathLike[str],
-    plot: bool = True,
+    scope: Callable[[Path], None] | None = None,
 ) -> dict[str, Path]:
-    """Write ``NAME.npz``, ``NAME.json`` and (``plot``) ``NAME.png`` of ``result`` as one set.
+    """Write ``NAME.npz``, ``NAME.json`` and (given ``scope``) ``NAME.png`` of ``result`` as
+    one set.
 
-    ``result`` is an :class:`~ppp_pin.experiments.ExperimentResult`. A new run id (a uuid4 in
-    hex) is written as ``run_id`` into the json and as a 0-d array ``run_id`` into the npz.
-    Without ``plot`` an earlier ``NAME.png`` is removed, so it is never taken for this run's.
+    ``result`` is an :class:`~ppp_pin.experiments.ExperimentResult` (its ``name``,
+    ``npz_arrays()`` and ``summary()``); ``scope(path)`` writes its PNG (the result's
+    :func:`ppp_pin.plotting.save_scope`). A new run id (a uuid4 in hex) is written as
+    ``run_id`` into the json and as a 0-d array ``run_id`` into the npz. Without ``scope`` an
+    earlier ``NAME.png`` is removed, so it is never taken for this run's.
 
     Raises:
         ResultFileError: ``out_dir`` cannot be created or written; the folder then holds the
@@ -326,13 +329,11 @@ def save_result(
             summary = {"name": name, "run_id": run_id, **result.summary()}
             text = json.dumps(summary, indent=2, allow_nan=False)
             staged[names["json"]].write_text(text + "\n")
-            if plot:
-                from ppp_pin import plotting
-
+            if scope is not None:
                 staged[names["png"]] = stage / names["png"]
-                plotting.save_scope(result, staged[names["png"]])
+                scope(staged[names["png"]])
             published = publish_set(
-                directory, stage, staged, remove=() if plot else (names["png"],)
+                directory, stage, staged, remove=() if scope is not None else (names["png"],)
             )
     except OSError as exc:
         raise ResultFileError(f"cannot write results of {name} to {directory}: {exc}") from exc

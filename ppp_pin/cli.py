@@ -489,7 +489,8 @@ def _cmd_run(
     steps = {}
     for name in names:  # every override and every run's size checked before running any
         settings = experiments.config(name, **choice, **overrides)
-        steps[name] = resources.check_run(name, settings, limit).rows - 1
+        needed = resources.check_run(name, settings, limit, experiments.logged_columns)
+        steps[name] = needed.rows - 1
     for name in names:
         with resources.progress(name, steps[name]):
             result = experiments.run(name, max_memory=limit, **choice, **overrides)

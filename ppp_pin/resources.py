@@ -6,21 +6,24 @@ A run logs one row per sample (N = duration / dt + 1 rows) of ``t``, ``q``, ``dq
 
 .. math:: \\text{bytes} = N \\cdot c \\cdot 8 \\cdot k
 
-with c the columns of one logged row (counted exactly, by running the experiment for
-:data:`PROBE_STEPS` steps) and k = :data:`OVERHEAD` the measured ratio of a run's peak memory
-growth (simulation, the law's signals computed over the whole log, metrics, the npz, the PNG)
-to its logged bytes (``benchmarks/memory.py``: 3.2 to 9.0 over the experiments, the most
-for ``adaptive_1dof``). A run whose
+with c the columns of one logged row and k = :data:`OVERHEAD` the measured ratio of a
+run's peak memory growth (simulation, the law's signals computed over the whole log, metrics,
+the npz, the PNG) to its logged bytes (``benchmarks/memory.py``: 3.2 to 9.0 over the
+experiments, the most for ``adaptive_1dof``). A run whose
 estimate exceeds the limit, :data:`DEFAULT_MAX_MEMORY` (2 GiB) unless given
 (``experiments.run(name, max_memory=...)``, ``ppp-pin run --max-memory 8G``), is refused with
 an :class:`~ppp_pin.errors.ExperimentError` (exit status 2) naming duration and dt, the
 estimate and the limit.
+
+The columns c are counted by the caller's ``count(name, config)``
+(:func:`ppp_pin.experiments.logged_columns` runs the experiment for :data:`PROBE_STEPS`
+steps): this guard runs nothing itself, and without a count it takes the lower bound of the
+columns every run logs.
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import math
 import re
 import sys
@@ -30,7 +33,7 @@ from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
 
-from ppp_pin.errors import ExperimentError, PppPinError
+from ppp_pin.errors import ExperimentError
 
 __all__ = [
     "DEFAULT_MAX_MEMORY",
@@ -111,24 +114,6 @@ def format_size(n: float) -> str:
 _MAX_COLUMNS = 512
 
 
-def _columns(name: str, config: Any) -> int | None:
-    """Float64 values in one logged row of experiment ``name`` (a run of PROBE_STEPS steps)."""
-    from ppp_pin import experiments
-
-    spec = experiments.get(name)
-    try:
-        short = dataclasses.replace(config, duration=PROBE_STEPS * config.dt)
-        result = spec.run(short)
-    except (PppPinError, ValueError, ArithmeticError):
-        return None
-    rows = len(result.sim.t)
-    return sum(
-        int(array[0].size)
-        for array in result.npz_arrays().values()
-        if array.ndim and array.shape[0] == rows
-    )
-
-
 def _check_steps(config: Any) -> None:
     dt, duration = config.dt, config.duration
     if dt < MIN_DT:
@@ -139,12 +124,18 @@ def _check_steps(config: Any) -> None:
         )
 
 
-def estimate(name: str, config: Any, probe: bool = True) -> MemoryEstimate:
-    """The memory experiment ``name`` will take with ``config`` (a RunConfig); without
-    ``probe`` (or if the probe fails) a lower bound from the columns every run logs."""
+#: ``count(name, config)``: the float64 values in one logged row of a run of experiment
+#: ``name`` with ``config``, or None when they cannot be counted (the caller's probe).
+Count = Callable[[str, Any], int | None]
+
+
+def estimate(name: str, config: Any, count: Count | None = None) -> MemoryEstimate:
+    """The memory experiment ``name`` will take with ``config`` (a RunConfig), its columns
+    counted by ``count``; without it (or if it gives None) a lower bound from the columns
+    every run logs."""
     _check_steps(config)
     rows = round(config.duration / config.dt) + 1
-    columns = _columns(name, config) if probe else None
+    columns = count(name, config) if count is not None else None
     exact = columns is not None
     columns = columns if columns is not None else _MIN_COLUMNS
     logged = rows * columns * BYTES_PER_VALUE
@@ -152,9 +143,13 @@ def estimate(name: str, config: Any, probe: bool = True) -> MemoryEstimate:
 
 
 def check_run(
-    name: str, config: Any, max_memory: int | float | str | None = None
+    name: str,
+    config: Any,
+    max_memory: int | float | str | None = None,
+    count: Count | None = None,
 ) -> MemoryEstimate:
-    """Refuse, before it starts, a run of ``name`` with ``config`` that is too big.
+    """Refuse, before it starts, a run of ``name`` with ``config`` that is too big (its
+    columns counted by ``count`` where the bound that needs no count does not fit).
 
     Raises:
         ExperimentError: dt below :data:`MIN_DT`, duration above :data:`MAX_DURATION`, or a
@@ -166,9 +161,9 @@ def check_run(
     upper = rows * _MAX_COLUMNS * BYTES_PER_VALUE
     if upper * OVERHEAD <= limit:  # far below the limit: no need to count the columns
         return MemoryEstimate(rows, _MAX_COLUMNS, upper, math.ceil(upper * OVERHEAD), False)
-    needed = estimate(name, config, probe=False)
-    if needed.bytes <= limit:  # the lower bound fits: count the columns
-        needed = estimate(name, config)
+    needed = estimate(name, config)
+    if needed.bytes <= limit and count is not None:  # the lower bound fits: count the columns
+        needed = estimate(name, config, count)
     if needed.bytes > limit:
         bound = "at least " if not needed.exact else ""
         raise ExperimentError(
@@ -188,6 +183,7 @@ def check_sweep(
     workers: int,
     max_memory: int | float | str | None = None,
     group: Callable[[Any], Hashable] = lambda config: None,
+    count: Count | None = None,
 ) -> tuple[int, MemoryEstimate]:
     """How many runs of a sweep may go at once within ``max_memory``: the sweep's peak is
     the workers that run at once times the largest run's estimate,
@@ -197,8 +193,8 @@ def check_sweep(
     so the workers are lowered to ``max_memory // max bytes`` when more do not fit.
 
     The run estimate is the cheap bound of :func:`check_run` (rows × the most columns any
-    experiment logs) when it fits ``workers`` times; else the columns are counted (one probe
-    run per ``group`` of configurations, e.g. per robot, on the longest of the group).
+    experiment logs) when it fits ``workers`` times; else the columns are counted by ``count``
+    (one probe per ``group`` of configurations, e.g. per robot, on the longest of the group).
 
     Returns:
         (workers, the largest run's estimate).
@@ -216,10 +212,10 @@ def check_sweep(
             longest[key].duration / longest[key].dt
         ):
             longest[key] = config
-    needed = max((check_run(name, config, limit) for config in longest.values()),
+    needed = max((check_run(name, config, limit, count) for config in longest.values()),
                  key=lambda e: e.bytes)
-    if needed.bytes * workers > limit and not needed.exact:  # the bound is too coarse: count
-        needed = max((estimate(name, config) for config in longest.values()),
+    if needed.bytes * workers > limit and not needed.exact and count is not None:  # count
+        needed = max((estimate(name, config, count) for config in longest.values()),
                      key=lambda e: e.bytes)
     return max(1, min(workers, limit // max(needed.bytes, 1))), needed
 

@@ -745,7 +745,7 @@ def _parallel(
 ) -> dict[str, Any]:
     """The local workers: the asked number (default the cores), at most the variants, the
     cores (unless ``oversubscribe``) and what ``limit`` holds of the largest run."""
-    from ppp_pin import resources
+    from ppp_pin import experiments, resources
 
     cores = _cores()
     workers = cores if asked is None else asked
@@ -759,6 +759,7 @@ def _parallel(
     fit, run = resources.check_sweep(
         name, configs, workers, limit,
         group=lambda config: (getattr(config, "robot", None), getattr(config, "ee", None)),
+        count=experiments.logged_columns,
     )
     if fit < workers:
         reasons["max_memory"] = (

@@ -371,7 +371,7 @@ def test_a_run_s_files_replace_only_regular_files(tmp_path):
     kept.write_bytes(b"kept")
     (tmp_path / f"{NAME}.npz").symlink_to(kept)
     with pytest.raises(OutputTargetError, match="symbolic link"):
-        save_result(result, tmp_path, plot=False)
+        save_result(result, tmp_path)
     assert kept.read_bytes() == b"kept" and not (tmp_path / f"{NAME}.json").exists()
 
 

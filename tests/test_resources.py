@@ -41,12 +41,30 @@ def test_columns_counted_are_those_the_law_logs():
     """joint_pd_gravity logs t, x, h_e and q, dq, tau, tau_command, q_d, dq_d, ddq_d."""
     nv = load_robot().nv
     config = experiments.config(NAME, duration=2.0)
-    needed = resources.estimate(NAME, config)
+    needed = resources.estimate(NAME, config, experiments.logged_columns)
     assert needed.exact
     assert needed.rows == 2001
     assert needed.columns == 1 + 3 + 3 + 7 * nv
     assert needed.logged == needed.rows * needed.columns * 8
     assert needed.bytes == pytest.approx(needed.logged * resources.OVERHEAD, abs=1)
+
+
+def test_the_guard_is_told_the_columns_and_runs_nothing_itself():
+    config = experiments.config(NAME, duration=2.0)
+    asked = []
+
+    def count(name, config):
+        asked.append((name, config))
+        return 40
+
+    told = resources.estimate(NAME, config, count)
+    assert asked == [(NAME, config)] and told.exact
+    assert (told.rows, told.columns, told.logged) == (2001, 40, 2001 * 40 * 8)
+    bound = resources.estimate(NAME, config)  # not told: t, x, h_e and 4 arrays of one joint
+    assert not bound.exact and bound.columns == 1 + 3 + 3 + 4
+    asked.clear()
+    resources.check_run(NAME, config, count=count)  # far below the limit: nothing to count
+    assert asked == []
 
 
 @pytest.mark.parametrize(
@@ -71,8 +89,8 @@ def test_a_run_too_big_is_refused_before_it_starts(tmp_path, capsys, no_simulati
 def test_the_limit_is_settable(tmp_path, capsys):
     config = experiments.config(NAME, duration=3000.0)
     with pytest.raises(ExperimentError, match="max_memory = 2 GiB"):
-        resources.check_run(NAME, config)
-    assert resources.check_run(NAME, config, max_memory="64G").rows == 3_000_001
+        resources.check_run(NAME, config, count=experiments.logged_columns)
+    assert resources.check_run(NAME, config, "64G", experiments.logged_columns).rows == 3_000_001
     # and a small limit refuses a small run, from the command line too
     args = ["run", NAME, "--out", str(tmp_path), "--set", "duration=1", "--max-memory", "1M"]
     assert main(args) == 2

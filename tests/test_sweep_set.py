@@ -169,10 +169,12 @@ def test_max_memory_bounds_the_workers_at_once_times_the_run(tmp_path, capsys):
     configs = [experiments.config(NAME, Kp=kp, duration=duration) for kp in grid["Kp"]]
     for limit, fit in ((int(3.5 * run_bytes), 3), (int(8.2 * run_bytes), 8),
                        (int(1.1 * run_bytes), 1)):
-        workers, run = resources.check_sweep(NAME, configs, 8, limit)
+        workers, run = resources.check_sweep(NAME, configs, 8, limit,
+                                             count=experiments.logged_columns)
         assert workers == fit and abs(run.bytes - run_bytes) <= 1
     with pytest.raises(ExperimentError, match=r"above the limit max_memory"):
-        resources.check_sweep(NAME, configs, 8, int(0.9 * run_bytes))
+        resources.check_sweep(NAME, configs, 8, int(0.9 * run_bytes),
+                              count=experiments.logged_columns)
     status = main(["sweep", NAME, "--set", "Kp=100,200", "--set", f"duration={duration}",
                    "--max-memory", str(int(0.9 * run_bytes)), "--out", str(tmp_path)])
     assert status == 2 and "above the limit max_memory" in capsys.readouterr().err

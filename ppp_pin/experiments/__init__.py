@@ -20,13 +20,14 @@ set-up derived from R by the rule of :mod:`ppp_pin.experiments.derived`; ``robot
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import Any
 
 import numpy as np
 
 from ppp_pin import resources
-from ppp_pin.errors import ExperimentError
+from ppp_pin.errors import ExperimentError, PppPinError
 from ppp_pin.experiments import adaptive, arms, derived, interaction, joint, operational
 from ppp_pin.experiments._base import (
     ExperimentResult,
@@ -46,6 +47,7 @@ __all__ = [
     "apply_overrides",
     "config",
     "get",
+    "logged_columns",
     "names",
     "robot_for",
     "run",
@@ -82,6 +84,24 @@ def get(name: str) -> ExperimentSpec:
 
 
 RobotArgument = str | os.PathLike[str] | Robot | None
+
+
+def logged_columns(name: str, config: RunConfig) -> int | None:
+    """Float64 values in one logged row of experiment ``name`` run with ``config``, counted on
+    a run of :data:`~ppp_pin.resources.PROBE_STEPS` steps (None if that run fails): the
+    ``count`` the memory guard of :mod:`ppp_pin.resources` is told."""
+    spec = get(name)
+    try:
+        short = dataclasses.replace(config, duration=resources.PROBE_STEPS * config.dt)
+        result = spec.run(short)
+    except (PppPinError, ValueError, ArithmeticError):
+        return None
+    rows = len(result.sim.t)
+    return sum(
+        int(array[0].size)
+        for array in result.npz_arrays().values()
+        if array.ndim and array.shape[0] == rows
+    )
 
 
 def home_robot(name: str) -> str:
@@ -205,12 +225,12 @@ def run(
     spec = get(name)
     if _on_home(name, robot, ee, derive):
         chosen = apply_overrides(spec.config(), overrides, name, spec.configure)
-        resources.check_run(name, chosen, max_memory)
+        resources.check_run(name, chosen, max_memory, logged_columns)
         result = spec.run(chosen)
         loaded = None
     else:
         chosen, loaded = _derived_run(name, robot, ee, overrides)
-        resources.check_run(name, chosen, max_memory)
+        resources.check_run(name, chosen, max_memory, logged_columns)
         family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
         runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
         result = runner(spec, chosen, loaded)  # type: ignore[call-arg]

@@ -574,7 +574,10 @@ class ExperimentResult:
         Raises:
             ResultFileError: ``out_dir`` cannot be created or written.
         """
-        return save_result(self, out_dir, plot=plot)
+        from ppp_pin import plotting
+
+        scope = (lambda path: plotting.save_scope(self, path)) if plot else None
+        return save_result(self, out_dir, scope)
 
     def plot(self) -> Figure:
         """The scope of the run, the figure ``NAME.png`` holds (:func:`ppp_pin.display.plot`)."""

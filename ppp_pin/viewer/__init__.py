@@ -24,7 +24,6 @@ import contextlib
 import os
 import sys
 import time
-import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -269,25 +268,22 @@ def play(
 
 def robot_of(result: ExperimentResult) -> Robot:
     """The robot an experiment ran on: rebuilt from ``result.robot_load`` where the experiment
-    recorded how it loaded its robot, else by name: a packaged URDF (``ppp``, the 1-DoF link)
-    or an example-robot-data arm of :mod:`ppp_pin.experiments.arms` (``ur5``, ``panda``).
+    recorded how it loaded its robot, else the built-in robot of that name
+    (:func:`ppp_pin.robot.catalog.builtin_robots`: ``ppp``, ``link1dof``, ``ur5``, ...).
 
     Raises:
         ViewerError: no robot of that name is known (the message lists the known ones).
     """
-    from ppp_pin.experiments import arms
-    from ppp_pin.robot import data_dir, load_robot
+    from ppp_pin.robot import load_robot
+    from ppp_pin.robot.catalog import builtin_robots, resolve_robot
 
     if result.robot_load is not None:
         return load_robot(**result.robot_load)
-    packaged = {ET.parse(path).getroot().get("name"): path for path in data_dir().glob("*.urdf")}
-    if result.robot in packaged:
-        return load_robot(packaged[result.robot])
-    if result.robot in arms.ARMS:
-        return arms.load_arm(result.robot)
+    if result.robot in builtin_robots():
+        return resolve_robot(result.robot)
     raise ViewerError(
         f"experiment {result.name!r} ran on robot {result.robot!r}, which ppp-pin does not "
-        f"know; known robots: {sorted(packaged) + sorted(arms.ARMS)}"
+        f"know; known robots: {sorted(builtin_robots())}"
     )
 
 
