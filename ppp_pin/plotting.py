@@ -64,18 +64,13 @@ def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[st
 def _robot(result: ExperimentResult) -> Any:
     """The simulated robot (the one the simulation holds, else rebuilt), or None where it
     cannot be rebuilt."""
-    from ppp_pin.robot import load_robot, urdf_path
+    from ppp_pin.robot.catalog import rebuild_robot
 
-    if getattr(result.sim, "robot", None) is not None:
-        robot = result.sim.robot
-    elif result.robot_load is not None:
-        robot = load_robot(**result.robot_load)
-    elif result.robot == "ppp":
-        robot = load_robot()
-    else:
+    robot = getattr(result.sim, "robot", None)
+    if robot is None:
         try:
-            robot = load_robot(urdf_path(result.robot))
-        except (OSError, ValueError):
+            robot = rebuild_robot(result.robot, result.robot_load)
+        except (OSError, ValueError):  # URDFError is a ValueError
             return None
     return robot if robot.nq == result.sim.q.shape[1] else None
 

@@ -369,7 +369,7 @@ def test_python_api_refuses_bad_sweeps(kwargs, message, tmp_path, monkeypatch):
 def test_a_sweep_on_another_robot_runs_its_derived_set_up(tmp_path):
     """``--robot rrp``: every variant runs on the RRP (its derived set-up); its rows equal the
     direct runs on that robot."""
-    table = experiments.sweep(
+    table = sweep.sweep(
         "joint_pd_gravity", grid={"robot": ["rrp"], "Kp": [200.0, 400.0]}, workers=1
     )
     assert [row["status"] for row in table.rows] == ["ok", "ok"]

@@ -53,7 +53,6 @@ __all__ = [
     "run",
     "runs_on",
     "specs",
-    "sweep",
     "title",
 ]
 
@@ -258,12 +257,3 @@ def _check_sampled_loop(result: ExperimentResult, robot: Robot | None) -> None:
         return
     envelope.check_sampled_loop(loop.robot, sim, found.spectral_radius, found.max_stable_dt)
 
-
-def sweep(name: str, **options: Any) -> Any:
-    """Run experiment ``name`` over a grid (and random samples) of its overrides:
-    :func:`ppp_pin.sweep.sweep` (``grid={KEY: [values]}``, ``random=``, ``samples=``,
-    ``workers=``, ``client=``, ``out=``, ...; a ``robot`` key of the grid runs the variants on
-    that robot). Returns the :class:`ppp_pin.sweep.SweepTable`."""
-    from ppp_pin.sweep import sweep as run_sweep
-
-    return run_sweep(name, **options)

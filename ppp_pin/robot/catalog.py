@@ -21,6 +21,7 @@ import dataclasses
 import hashlib
 import os
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,7 @@ __all__ = [
     "builtin_robots",
     "card_urdf_path",
     "default_ee_frame",
+    "rebuild_robot",
     "resolve_robot",
     "robot_card",
 ]
@@ -115,6 +117,20 @@ _BUILTINS = (
 def builtin_robots() -> dict[str, BuiltinRobot]:
     """The built-in robots by name, in the order ``ppp-pin robots`` lists them."""
     return {robot.name: robot for robot in _BUILTINS}
+
+
+def rebuild_robot(name: str, load: Mapping[str, Any] | None = None) -> Robot:
+    """The robot a saved run was on: ``load_robot(**load)`` where the run recorded how it
+    loaded its robot (``robot_load``), else the built-in robot ``name``.
+
+    Raises:
+        URDFError: ``name`` is not a built-in robot (the message lists them).
+    """
+    if load is not None:
+        return load_robot(**load)
+    if name not in builtin_robots():
+        raise URDFError(f"no built-in robot {name!r}; built-in robots: {sorted(builtin_robots())}")
+    return resolve_robot(name)
 
 
 def default_ee_frame(model: pin.Model) -> str:

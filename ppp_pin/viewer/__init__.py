@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ppp_pin._files import write_text
-from ppp_pin.errors import ResultFileError, ViewerError
+from ppp_pin.errors import ResultFileError, URDFError, ViewerError
 from ppp_pin.robot import Robot
 from ppp_pin.sim.environment import ElasticPlane
 from ppp_pin.viewer import _meshcat
@@ -267,24 +267,20 @@ def play(
 
 
 def robot_of(result: ExperimentResult) -> Robot:
-    """The robot an experiment ran on: rebuilt from ``result.robot_load`` where the experiment
-    recorded how it loaded its robot, else the built-in robot of that name
-    (:func:`ppp_pin.robot.catalog.builtin_robots`: ``ppp``, ``link1dof``, ``ur5``, ...).
+    """The robot an experiment ran on (:func:`ppp_pin.robot.catalog.rebuild_robot`): rebuilt
+    from ``result.robot_load`` where the experiment recorded how it loaded its robot, else the
+    built-in robot of that name (``ppp``, ``link1dof``, ``ur5``, ...).
 
     Raises:
         ViewerError: no robot of that name is known (the message lists the known ones).
     """
-    from ppp_pin.robot import load_robot
-    from ppp_pin.robot.catalog import builtin_robots, resolve_robot
+    from ppp_pin.robot.catalog import rebuild_robot
 
-    if result.robot_load is not None:
-        return load_robot(**result.robot_load)
-    if result.robot in builtin_robots():
-        return resolve_robot(result.robot)
-    raise ViewerError(
-        f"experiment {result.name!r} ran on robot {result.robot!r}, which ppp-pin does not "
-        f"know; known robots: {sorted(builtin_robots())}"
-    )
+    try:
+        return rebuild_robot(result.robot, result.robot_load)
+    except URDFError as error:
+        raise ViewerError(f"experiment {result.name!r} ran on a robot ppp-pin does not know: "
+                          f"{error}") from error  # fmt: skip
 
 
 def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
