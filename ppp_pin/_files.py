@@ -276,12 +276,7 @@ def publish_set(
 def write_text(target: Path, text: str) -> None:
     """Write ``text`` to ``target`` atomically; no partial file remains on failure. A target
     that is not a regular file is refused (:func:`check_target`) before anything is written."""
-    check_target(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with staging(target.parent) as stage:
-        staged = stage / target.name
-        staged.write_text(text, encoding="utf-8")
-        publish_set(target.parent, stage, {target.name: staged})
+    write_with(target, lambda path: path.write_text(text, encoding="utf-8"))
 
 
 def write_with(target: Path, write: Callable[[Path], None]) -> None:

@@ -56,6 +56,10 @@ from ppp_pin.errors import URDFError
 from ppp_pin.rotations import dh_transform
 
 __all__ = [
+    "AXES",
+    "INERTIA_KEYS",
+    "JOINT_TYPES",
+    "SHAPES",
     "Card",
     "CardError",
     "CardJoint",

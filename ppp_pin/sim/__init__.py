@@ -4,24 +4,9 @@ run (:mod:`.result`), the end stops (:mod:`.stops`), the contact environment
 ``ppp_pin.sim`` re-exports the names scripts use."""
 
 from ppp_pin.control.controller import Controller
-from ppp_pin.sim.result import (
-    INTEGRATORS,
-    JOINT_LIMIT_POLICIES,
-    LimitEvent,
-    SimulationResult,
-    SimulationSettings,
-)
+from ppp_pin.sim import result
+from ppp_pin.sim.result import *  # noqa: F403
 from ppp_pin.sim.simulator import simulate, torque_limits
 from ppp_pin.sim.stops import LIMIT_TOLERANCE
 
-__all__ = [
-    "INTEGRATORS",
-    "JOINT_LIMIT_POLICIES",
-    "LIMIT_TOLERANCE",
-    "Controller",
-    "LimitEvent",
-    "SimulationResult",
-    "SimulationSettings",
-    "simulate",
-    "torque_limits",
-]
+__all__ = [*result.__all__, "LIMIT_TOLERANCE", "Controller", "simulate", "torque_limits"]
