@@ -7,7 +7,7 @@ and returns a torque; the torque is saturated to ±``torque_limit`` and held ove
 RK4. The controller updates its own internal states (integrators, estimates, the compliant
 frame) once per sample (:mod:`ppp_pin.control.controller`).
 
-Plant (Siciliano eq. 7.82 with the environment of :mod:`ppp_pin.environment`):
+Plant (Siciliano eq. 7.82 with the environment of :mod:`ppp_pin.sim.environment`):
 
 .. math:: B(q)\\ddot q + C(q,\\dot q)\\dot q + F_v \\dot q + F_s \\,\\mathrm{sign}(\\dot q)
           + g(q) = \\tau - J_P^T(q) h_e
@@ -18,13 +18,12 @@ with F_v, F_s the URDF's joint damping and friction, computed by Pinocchio's ABA
 Joint limits (``joint_limits``):
 
 - ``"stop"`` (default): rigid, inelastic end stops, unilateral constraints of the plant
-  (below). Events are recorded.
+  (:mod:`ppp_pin.sim.stops`). Events are recorded.
 - ``"record"``: no end stop (the report's Simulink models had none); every excursion beyond
   the limits is recorded (first time, worst value) and the run goes on.
 - ``"error"``: the first excursion raises :class:`~ppp_pin.errors.SimulationError`.
 
-End stops (``"stop"``): the unilateral constraints of :mod:`ppp_pin.sim.stops`. The
-settings and the result of a run: :mod:`ppp_pin.sim.result`.
+The settings and the result of a run: :mod:`ppp_pin.sim.result`.
 
 A run whose state becomes NaN, infinite or runs away (|q̇| > 1e6) stops with a
 :class:`~ppp_pin.errors.SimulationError` that names the time and the state; so does a
