@@ -489,7 +489,8 @@ def _cmd_run(
     steps = {}
     for name in names:  # every override and every run's size checked before running any
         settings = experiments.config(name, **choice, **overrides)
-        steps[name] = resources.check_run(name, settings, limit).rows - 1
+        needed = resources.check_run(name, settings, limit, experiments.logged_columns)
+        steps[name] = needed.rows - 1
     for name in names:
         with resources.progress(name, steps[name]):
             result = experiments.run(name, max_memory=limit, **choice, **overrides)
@@ -718,7 +719,7 @@ def _dispatch(argv: Sequence[str] | None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"ppp-pin: error: {exc}", file=sys.stderr)
-        from ppp_pin.cards import CardError  # a robot card that cannot be read: bad input
+        from ppp_pin.robot.cards import CardError  # a robot card that cannot be read: bad input
 
         return 2 if isinstance(exc, (ExperimentError, OutputTargetError, CardError)) else 1
     parser.error(f"unknown command {args.command!r}")

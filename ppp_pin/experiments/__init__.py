@@ -20,13 +20,14 @@ set-up derived from R by the rule of :mod:`ppp_pin.experiments.derived`; ``robot
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import Any
 
 import numpy as np
 
 from ppp_pin import resources
-from ppp_pin.errors import ExperimentError
+from ppp_pin.errors import ExperimentError, PppPinError
 from ppp_pin.experiments import adaptive, arms, derived, interaction, joint, operational
 from ppp_pin.experiments._base import (
     ExperimentResult,
@@ -46,12 +47,12 @@ __all__ = [
     "apply_overrides",
     "config",
     "get",
+    "logged_columns",
     "names",
     "robot_for",
     "run",
     "runs_on",
     "specs",
-    "sweep",
     "title",
 ]
 
@@ -84,6 +85,24 @@ def get(name: str) -> ExperimentSpec:
 RobotArgument = str | os.PathLike[str] | Robot | None
 
 
+def logged_columns(name: str, config: RunConfig) -> int | None:
+    """Float64 values in one logged row of experiment ``name`` run with ``config``, counted on
+    a run of :data:`~ppp_pin.resources.PROBE_STEPS` steps (None if that run fails): the
+    ``count`` the memory guard of :mod:`ppp_pin.resources` is told."""
+    spec = get(name)
+    try:
+        short = dataclasses.replace(config, duration=resources.PROBE_STEPS * config.dt)
+        result = spec.run(short)
+    except (PppPinError, ValueError, ArithmeticError):
+        return None
+    rows = len(result.sim.t)
+    return sum(
+        int(array[0].size)
+        for array in result.npz_arrays().values()
+        if array.ndim and array.shape[0] == rows
+    )
+
+
 def home_robot(name: str) -> str:
     """The robot experiment ``name`` was written for: ``ppp``, ``link1dof`` or an arm."""
     if name == "adaptive_1dof":
@@ -97,7 +116,7 @@ def home_robot(name: str) -> str:
 def robot_for(name: str, config: RunConfig) -> Robot:
     """The robot experiment ``name`` runs on with ``config`` (of :func:`config`): a derived
     set-up's robot, else the experiment's own (:func:`home_robot`)."""
-    from ppp_pin.robots import resolve_robot
+    from ppp_pin.robot.catalog import resolve_robot
 
     return robot_of(config) if is_derived(config) else resolve_robot(home_robot(name))
 
@@ -140,7 +159,7 @@ def _on_home(name: str, robot: RobotArgument, ee: str | None, derive: bool | Non
 def _derived(
     name: str, robot: RobotArgument, ee: str | None
 ) -> tuple[RunConfig, Robot]:
-    from ppp_pin.robots import resolve_robot
+    from ppp_pin.robot.catalog import resolve_robot
 
     get(name)
     robot = home_robot(name) if robot is None else robot
@@ -205,12 +224,12 @@ def run(
     spec = get(name)
     if _on_home(name, robot, ee, derive):
         chosen = apply_overrides(spec.config(), overrides, name, spec.configure)
-        resources.check_run(name, chosen, max_memory)
+        resources.check_run(name, chosen, max_memory, logged_columns)
         result = spec.run(chosen)
         loaded = None
     else:
         chosen, loaded = _derived_run(name, robot, ee, overrides)
-        resources.check_run(name, chosen, max_memory)
+        resources.check_run(name, chosen, max_memory, logged_columns)
         family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
         runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
         result = runner(spec, chosen, loaded)  # type: ignore[call-arg]
@@ -226,8 +245,9 @@ def _check_sampled_loop(result: ExperimentResult, robot: Robot | None) -> None:
     sim = result.sim
     if sim.settings.joint_limits != "stop" or not sim.limit_events:
         return
-    from ppp_pin import analysis, envelope
+    from ppp_pin import analysis
     from ppp_pin.errors import PppPinError
+    from ppp_pin.sim import envelope
 
     try:
         with np.errstate(all="ignore"):
@@ -237,12 +257,3 @@ def _check_sampled_loop(result: ExperimentResult, robot: Robot | None) -> None:
         return
     envelope.check_sampled_loop(loop.robot, sim, found.spectral_radius, found.max_stable_dt)
 
-
-def sweep(name: str, **options: Any) -> Any:
-    """Run experiment ``name`` over a grid (and random samples) of its overrides:
-    :func:`ppp_pin.sweep.sweep` (``grid={KEY: [values]}``, ``random=``, ``samples=``,
-    ``workers=``, ``client=``, ``out=``, ...; a ``robot`` key of the grid runs the variants on
-    that robot). Returns the :class:`ppp_pin.sweep.SweepTable`."""
-    from ppp_pin.sweep import sweep as run_sweep
-
-    return run_sweep(name, **options)

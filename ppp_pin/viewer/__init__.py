@@ -24,7 +24,6 @@ import contextlib
 import os
 import sys
 import time
-import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -32,9 +31,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ppp_pin._files import write_text
-from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import ResultFileError, ViewerError
+from ppp_pin.errors import ResultFileError, URDFError, ViewerError
 from ppp_pin.robot import Robot
+from ppp_pin.sim.environment import ElasticPlane
 from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
 from ppp_pin.viewer._page import scene_fragment as _scene_fragment
@@ -268,27 +267,20 @@ def play(
 
 
 def robot_of(result: ExperimentResult) -> Robot:
-    """The robot an experiment ran on: rebuilt from ``result.robot_load`` where the experiment
-    recorded how it loaded its robot, else by name: a packaged URDF (``ppp``, the 1-DoF link)
-    or an example-robot-data arm of :mod:`ppp_pin.experiments.arms` (``ur5``, ``panda``).
+    """The robot an experiment ran on (:func:`ppp_pin.robot.catalog.rebuild_robot`): rebuilt
+    from ``result.robot_load`` where the experiment recorded how it loaded its robot, else the
+    built-in robot of that name (``ppp``, ``link1dof``, ``ur5``, ...).
 
     Raises:
         ViewerError: no robot of that name is known (the message lists the known ones).
     """
-    from ppp_pin.experiments import arms
-    from ppp_pin.robot import data_dir, load_robot
+    from ppp_pin.robot.catalog import rebuild_robot
 
-    if result.robot_load is not None:
-        return load_robot(**result.robot_load)
-    packaged = {ET.parse(path).getroot().get("name"): path for path in data_dir().glob("*.urdf")}
-    if result.robot in packaged:
-        return load_robot(packaged[result.robot])
-    if result.robot in arms.ARMS:
-        return arms.load_arm(result.robot)
-    raise ViewerError(
-        f"experiment {result.name!r} ran on robot {result.robot!r}, which ppp-pin does not "
-        f"know; known robots: {sorted(packaged) + sorted(arms.ARMS)}"
-    )
+    try:
+        return rebuild_robot(result.robot, result.robot_load)
+    except URDFError as error:
+        raise ViewerError(f"experiment {result.name!r} ran on a robot ppp-pin does not know: "
+                          f"{error}") from error  # fmt: skip
 
 
 def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
