@@ -1,7 +1,7 @@
 """Report section 2: kinetic and potential energy of the PPP's links.
 
-The symbolic model is derived from the DH table and the masses and centres of mass that the
-URDF holds (rho = 8000 kg/m^3 times the report's volumes).
+The symbolic model is derived from the robot's chain: the joint placements and the masses
+and centres of mass that the URDF holds (rho = 8000 kg/m^3 times the report's volumes).
 
 Run: python examples/02_kinetic_potential_energy.py
 """
@@ -15,8 +15,8 @@ from ppp_pin.symbolic import to_text
 model = symbolic.derive()
 
 print("2.1 Kinetic energy")
-for i, link in enumerate(model.links, start=1):
-    print(f"  m{i} = {float(link.mass):g} kg ({link.link})")
+for i, (link, mass) in enumerate(zip(model.links, model.masses), start=1):
+    print(f"  m{i} = {float(mass):g} kg ({link})")
 for i, (p, J) in enumerate(zip(model.com_positions, model.J_P), start=1):
     print(f"p_l{i} = {to_text(p.T)}^T")
     print(f"J_P{i} =\n{to_text(J)}")

@@ -70,7 +70,7 @@ def _parser() -> argparse.ArgumentParser:
         "--symbolic-budget",
         metavar="SECONDS",
         default=None,
-        help="time limit of the symbolic derivation of a robot other than the PPP (default "
+        help="time limit of the symbolic derivation (default "
         f"{_DEFAULT_BUDGET:g} s; 'inf': none); the numeric sections are always given, the "
         "symbolic parts not derived in time are named with the reason",
     )
@@ -412,13 +412,6 @@ def _cmd_model(args: argparse.Namespace) -> int:
     q, dq = _parse_q(args.q), _parse_q(args.dq, "--dq")
     budget = _parse_budget(args.symbolic_budget)
     robot = _resolve(args, kinematics_only=True)  # a URDF without masses: its kinematics
-    if args.symbolic_budget is not None and budget is not None and (
-            not modelinfo.takes_symbolic_budget(robot)):  # fmt: skip
-        raise UsageError(
-            "--symbolic-budget bounds the staged derivation of a robot other than the "
-            f"report's PPP; {robot.name} is the PPP, whose model is the report's closed-form "
-            "derivation (no time budget): omit --symbolic-budget (or give 'inf')"
-        )
     card = robots.robot_card(args.robot)
     try:
         sections = modelinfo.model_sections(

@@ -341,7 +341,13 @@ def test_readme_card_works(tmp_path):
 def test_ppp_card_gives_the_report_sections():
     from ppp_pin import modelinfo
 
-    from_card = modelinfo.model_sections(robots.resolve_robot(data_dir() / "ppp.toml"))
+    path = data_dir() / "ppp.toml"
+    from_card = modelinfo.model_sections(robots.resolve_robot(path), card=robots.robot_card(path))
     reference = modelinfo.model_sections()
     assert from_card["robot"].pop("urdf") != reference["robot"].pop("urdf")
+    # urdf/ppp.urdf writes the rotational inertias to 10 digits, the card's URDF to 12
+    card_bodies = from_card["kinetic_energy"].pop("inertias")
+    for body, written in zip(card_bodies, reference["kinetic_energy"].pop("inertias")):
+        np.testing.assert_allclose(body.pop("inertia"), written.pop("inertia"), atol=1e-10)
+        assert body == written
     assert from_card == reference

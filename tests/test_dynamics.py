@@ -414,7 +414,7 @@ def test_rotational_inertias_do_not_enter_the_ppp_dynamics(ppp, tmp_path):
         # the comparison can fail: masses do enter
         assert not np.allclose(dynamics.mass_matrix(heavier, q), dynamics.mass_matrix(ppp, q))
     derived = symbolic.derive(other.urdf)
-    assert derived.links[0].inertia[0, 0] == sp.Rational("0.7")
+    assert all(sp.zeros(3, 3) == J_O for J_O in derived.J_O)  # no joint rotates
     assert derived.B_rotational == sp.zeros(3, 3)
     assert derived.B == symbolic.derive().B
 

@@ -188,14 +188,14 @@ def test_malformed_urdf_is_a_urdf_error_naming_the_fault(tmp_path, case):
         ppp_pin.load_robot(path, ee_frame="a")
     assert str(path) in str(info.value)
     with pytest.raises(URDFError):
-        symbolic.read_link_inertias(path)
+        symbolic.derive(path)
 
 
 def test_missing_urdf_file(tmp_path):
     missing = tmp_path / "nowhere.urdf"
     with pytest.raises(URDFError, match=r"URDF file not found: .*nowhere\.urdf"):
         ppp_pin.load_robot(missing)
-    with pytest.raises(URDFError, match="URDF file not found"):
+    with pytest.raises(URDFError, match=r"no robot .*nowhere\.urdf.*not a URDF or robot card"):
         symbolic.derive(missing)
 
 
@@ -207,19 +207,6 @@ def test_missing_mesh_is_a_urdf_error(tmp_path):
     )
     with pytest.raises(URDFError, match=r"nowhere/part\.stl"):
         ppp_pin.load_robot(path, ee_frame="a")
-
-
-def test_symbolic_derivation_needs_the_ppp_joints(tmp_path):
-    path = tmp_path / "two.urdf"
-    path.write_text(
-        "<robot name='two'><link name='a'/><link name='b'/><link name='c'/>"
-        "<joint name='j1' type='prismatic'><parent link='a'/><child link='b'/>"
-        "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint>"
-        "<joint name='j2' type='prismatic'><parent link='b'/><child link='c'/>"
-        "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>"
-    )
-    with pytest.raises(URDFError, match=r"has 2 moving joints \['j1', 'j2'\], the DH table has 3"):
-        symbolic.derive(path)
 
 
 def test_arguments_of_the_wrong_type_name_what_is_valid(ppp):

@@ -1,11 +1,13 @@
 """The edges of a student's model: sympy checks skipped by the budget are shown as skipped
 and the chain is derived once, merged bodies are labelled with their URDF links, a card
 without masses is told its own keys (and without link tables gives its kinematics), B_A is
-printed cancelled, --symbolic-budget is refused where it cannot apply, the card's URDF header
-says where each inertia comes from, and the budget without fork() runs unbounded with a
-note."""
+printed cancelled, --symbolic-budget bounds the PPP's derivation as any robot's, the card's
+URDF header says where each inertia comes from, and the budget without fork() runs unbounded
+with a note."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
@@ -163,13 +165,19 @@ def test_symbolic_b_a_is_cancelled_and_equals_the_numeric_b_a(capsys):
 
 
 @pytest.mark.parametrize("robot", [[], ["--robot", "ppp"]])
-def test_symbolic_budget_on_the_ppp_is_refused_not_ignored(capsys, robot):
+def test_symbolic_budget_bounds_the_ppp_as_any_robot(capsys, robot):
+    """One derivation for every robot: the budget bounds the PPP's too, it is not ignored."""
     from ppp_pin import cli
 
-    assert cli.main(["model", *robot, "--symbolic-budget", "0.001"]) == 2
-    err = capsys.readouterr().err
-    assert "--symbolic-budget" in err and "closed-form derivation" in err
-    assert cli.main(["model", *robot, "--symbolic-budget", "inf"]) == 0  # no budget: true
+    assert cli.main(["model", *robot, "--symbolic-budget", "0.001", "--json"]) == 0
+    sections = json.loads(capsys.readouterr().out)
+    assert "kinematics" in sections["robot"]["symbolic_skipped"]  # 1 ms: not even the FK
+    assert "budget of 0.001 s" in sections["direct_kinematics"]["symbolic"]
+    np.testing.assert_allclose(sections["rne"]["B"], np.diag([7.76, 4.88, 2.0]), atol=1e-12)
+    assert cli.main(["model", *robot, "--symbolic-budget", "inf", "--json"]) == 0
+    sections = json.loads(capsys.readouterr().out)
+    assert sections["robot"]["symbolic_skipped"] == {}
+    assert sections["lagrangian"]["B"] == [[7.76, 0.0, 0.0], [0.0, 4.88, 0.0], [0.0, 0.0, 2.0]]
 
 
 def test_urdf_header_says_where_each_inertia_comes_from():
