@@ -264,19 +264,18 @@ def _model_html(sections: dict[str, Any]) -> str:
             f"<p>ZYZ angles ({_e(label)}): ({_e(angles)}), rebuild error "
             f"{branch['rebuild_error']:.1e}</p>"
         )
-    if "solutions" in ik:  # every solution, as `ppp-pin model` lists them
-        joints = sections["robot"]["joints"]
-        parts.append(
-            f"<p>Position target p_E(q) = {_e(_format_list(ik['target']))}: "
-            f"{len(ik['solutions'])} solution(s) in the joint box ({_e(ik['method'])})</p>"
-        )
-        parts.append(_table(joints, ([_e(_format(v)) for v in s] for s in ik["solutions"])))
+    parts.append(  # every solution, as `ppp-pin model` lists them
+        f"<p>Position target p_E(q) = {_e(_format_list(ik['target']))}: "
+        f"{len(ik['solutions'])} solution(s) in the joint box ({_e(ik['method'])})</p>"
+    )
+    rows = ([_e(_format(v)) for v in s] for s in ik["solutions"])
+    parts.append(_table(sections["robot"]["joints"], rows))
     parts.append(f"<p>{_e(ik['note'])}</p>")
     dk = sections["differential_kinematics"]
-    q = sections.get("q", [0.0])
+    q = sections["q"]
     at = "q = 0" if not any(q) else "q = " + _format_list(q)
     parts.append('<h3 id="s1-5">1.5 Differential kinematics</h3>')
-    if "q_choice" in sections and any(q):
+    if any(q):
         parts.append(f"<p>Numbers at {_e(at)} ({_e(sections['q_choice'])}).</p>")
     parts.append(_math_matrix(f"J ({at})", dk["geometric_jacobian_at_q0"]))
     parts.append(_math_matrix(f"J_A ({at})", dk["analytical_jacobian_at_q0"]))

@@ -192,16 +192,14 @@ def _tau_text(B: np.ndarray, C_dq: np.ndarray, g: np.ndarray, names: Sequence[st
 def _operational_numbers(robot: Robot, q: np.ndarray, dq: np.ndarray) -> dict[str, Any] | str:
     """B_A, C_A ẋ, g_A and J̇_A q̇ at (q, q̇), or the reason the position task has no model
     there."""
-    J = kinematics.geometric_jacobian(robot, q)[:3]
-    sigma = np.linalg.svd(J, compute_uv=False)
-    rank = int(np.sum(sigma > _RANK_TOL))
+    rank, sigma_min = _position_rank(robot, q)
     if rank < 3:
         where = "a singular configuration: give another --q" if robot.nv >= 3 else (
             f"the robot has {robot.nv} joint(s) for a 3-coordinate task"
         )
         return (
             f"B_A = (J_A B^-1 J_A^T)^-1 does not exist: the position Jacobian has rank "
-            f"{rank} < 3 at this q, sigma_min = {sigma[-1]:.3g} ({where})"
+            f"{rank} < 3 at this q, sigma_min = {sigma_min:.3g} ({where})"
         )
     operational = dynamics.operational_space(robot, q, dq)
     return {
@@ -216,13 +214,8 @@ def _zyz_branches(R_E: np.ndarray) -> dict[str, Any]:
     """Both ZYZ Euler-angle branches of R_E with the error of the rotation they rebuild."""
     branches = {}
     for branch in (1, -1):
-        key = "theta_positive" if branch == 1 else "theta_negative"
-        try:
-            angles = kinematics.euler_zyz(R_E, branch=branch)
-        except ValueError as exc:  # the ZYZ representation singularity, sin θ = 0
-            branches[key] = {"error": str(exc)}
-            continue
-        branches[key] = {
+        angles = kinematics.euler_zyz(R_E, branch=branch)  # sin θ = 0: φ = 0 by convention
+        branches["theta_positive" if branch == 1 else "theta_negative"] = {
             "branch": branch,
             "angles": numeric(angles),
             "angles_over_pi": numeric(angles / np.pi),

@@ -215,7 +215,6 @@ class ChainModel:
     and ``skipped`` names those stages with the reason.
     """
 
-    joint_names: tuple[str, ...]
     q: sp.ImmutableMatrix
     dq: sp.ImmutableMatrix
     ddq: sp.ImmutableMatrix
@@ -257,7 +256,7 @@ class ChainModel:
 #: The stages of :func:`derive_chain`, in order, and the :class:`ChainModel` fields each gives.
 CHAIN_STAGES: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {
-        "kinematics": ("joint_names", "q", "dq", "ddq", "transforms", "inverse_kinematics",
+        "kinematics": ("q", "dq", "ddq", "transforms", "inverse_kinematics",
                        "J_A", "gravity", "dx", "ddx", "u_e"),
         "inertia": ("links", "masses", "com_positions", "J_P", "J_O", "B_rotational", "B",
                     "U", "g", "T"),
@@ -477,7 +476,6 @@ def _chain_stages(robot: Any, frames: Mapping[str, str], ee_frame: str | None) -
         if len(solution) == 1 and all(qi in solution[0] for qi in q):
             inverse_kinematics = {str(qi): solution[0][qi] for qi in q}
     yield "kinematics", {
-        "joint_names": names,
         "q": sp.ImmutableMatrix(q),
         "dq": sp.ImmutableMatrix(dq),
         "ddq": sp.ImmutableMatrix(ddq),

@@ -130,12 +130,8 @@ def _kinematics_lines(sections: dict[str, Any]) -> list[str]:
         lines.append("    " + ", ".join(f"{n} = {v:.6g}" for n, v in pairs))
     lines += _matrix_lines("R_E", ik["ee_rotation"])
     for name, branch in ik["ee_zyz"].items():
-        label = name.replace("_", " ")
-        if "error" in branch:
-            lines.append(f"  ZYZ ({label}): {branch['error']}")
-            continue
         angles = ", ".join(angle_text(a) for a in branch["angles"])
-        lines.append(f"  ZYZ ({label}, branch {branch['branch']:+d}): ({angles}),"
+        lines.append(f"  ZYZ ({name.replace('_', ' ')}, branch {branch['branch']:+d}): ({angles}),"
                      f" rebuilds R_E to {branch['rebuild_error']:.1e}")  # fmt: skip
     lines.append(f"  ({ik['note']})")
 
