@@ -763,8 +763,9 @@ def build_report(
     With ``robot`` (a built-in name other than ``ppp``, a URDF or robot-card path; ``ee`` its
     end-effector frame) the same page for that robot: sections 1-5 of it, the report's
     experiment families that fit it on set-ups derived from it
-    (:mod:`ppp_pin.experiments.derived`), and the checks of :mod:`ppp_pin.robot_verification`
-    (two derivations of every model quantity, each run against its theory).
+    (:mod:`ppp_pin.experiments.derived`). The checks are :func:`ppp_pin.checks.verify`'s on
+    either: two derivations of every model quantity, each run against its theory, and the
+    report's printed numbers where the robot is the report's PPP.
 
     Args:
         out_dir: folder for ``index.html``, ``verification.json``, the result files and
@@ -779,13 +780,12 @@ def build_report(
     Raises:
         ResultFileError: the folder cannot be written.
     """
-    from ppp_pin import experiments, modelinfo, verification
+    from ppp_pin import checks as verification
+    from ppp_pin import experiments, modelinfo
+    from ppp_pin.robot import load_robot
 
-    if robot is not None or ee is not None:
-        from ppp_pin import robot_verification
-
-        if robot in (None, "ppp") and ee is None:
-            robot = None
+    if robot == "ppp" and ee is None:
+        robot = None
     start = time.perf_counter()
     out = output_directory(out_dir)
     if robot is None and ee is None:
@@ -801,30 +801,25 @@ def build_report(
     runs = _run_all(selected, out, animate, progress, workers, choice)
     results = {name: result for name, (result, _) in runs.items()}
     theories = {name: fragment for name, (_, fragment) in runs.items()}
+    chain: list[Any] = []
     if choice is None:
+        loaded = load_robot()
         sections = modelinfo.model_sections(q=q)
-        checks = [*verification.model_checks(), *verification.experiment_checks(results)]
         errata = _errata_html()
     else:
         from ppp_pin.robots import robot_card
 
-        chain: list[Any] = []
         sections = modelinfo.model_sections(
             loaded, card=robot_card(robot), q=q, chain_sink=chain
         )
-        checks = [
-            *robot_verification.model_checks(
-                loaded, chain[0] if chain else None, sections["robot"]["symbolic_budget"],
-                derived=bool(chain),
-            ),
-            *robot_verification.experiment_checks(results),
-        ]
         errata = (
             f'<section id="errata"><h2>{_NOT_RUN}</h2>'
             + ("".join(f"<p>{_e(line)}</p>" for line in skipped) or "<p>None.</p>")
             + "<p>The report's errata concern its PPP; this page is for another robot.</p>"
             + f"{_BACK_TO_TOP}</section>"
         )
+    checks = verification.verify(loaded, results, chain[0] if chain else None,
+                                 sections["robot"].get("symbolic_budget"), derived=bool(chain))
     counts = dict(verification.summarize(checks))
     seconds = time.perf_counter() - start
     model = _model_html(sections)

@@ -290,7 +290,7 @@ def test_report_for_another_robot(tmp_path):
     ids = {check["id"] for check in checks}
     assert {"2/B-rnea", "2/B-sympy", "3.2/g-fd", "3.2/g-sympy", "3.1/C-sympy", "4/J_P-fd",
             "5/B_A-sympy", "6/joint_pd_no_gravity", "11/compliance_contact",
-            "14/force_control", "eom/force_control"} <= ids  # fmt: skip
+            "14/force_control/force", "eom/force_control"} <= ids  # fmt: skip
     assert outcome.ok, [c for c in checks if c["status"] != "pass"]
     page = outcome.index.read_text()
     assert "compliance_contact" in page and "q1" in page

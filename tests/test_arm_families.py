@@ -279,13 +279,13 @@ def test_the_report_verdicts_of_the_pose_runs_pass(runs, arm):
     """``ppp-pin report --robot ARM``'s checks of every family's run (steady state from the
     recorded gains, equations of motion in the log) pass: on the Panda the no-gravity PD rests
     where J_A^T Kp x~ plus the posture term, with J_A# damped near the singularity, is g."""
-    from ppp_pin.robot_verification import experiment_checks
+    from ppp_pin.checks import experiment_checks
 
     checks = experiment_checks({name: runs[(arm, name)] for name in FAMILIES})
-    steady = {check.id.split("/", 1)[1] for check in checks if not check.id.startswith("eom/")}
+    steady = {check.id.split("/")[1] for check in checks if not check.id.startswith("eom/")}
     assert steady == set(FAMILIES)
-    forces = [check for check in checks if check.quantity == "steady n^T f_e"]
-    assert {check.id.split("/", 1)[1] for check in forces} == {
+    forces = [check for check in checks if check.printed == "n^T f_d"]
+    assert {check.id.split("/")[1] for check in forces} == {
         "force_control", "parallel_force_position",
     }  # fmt: skip
     failed = [

@@ -15,7 +15,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from ppp_pin import modelinfo, robot_verification, symbolic, verification
+from ppp_pin import modelinfo, symbolic, verification
+from ppp_pin.checks import crossed
 from ppp_pin.robots import resolve_robot
 
 
@@ -31,7 +32,7 @@ def test_verification_row_says_sympy_checks_were_skipped(monkeypatch):
     modelinfo.model_sections(robot, symbolic_budget=0.01, chain_sink=chain)
     assert len(chain) == 1
     monkeypatch.setattr(symbolic, "derive_chain", _no_second_derivation)
-    checks = robot_verification.model_checks(robot, chain[0], 0.01, derived=True)
+    checks = crossed.model_checks(robot, chain[0], 0.01, derived=True)
     skipped = [c for c in checks if c.status == "skipped"]
     assert len(skipped) == 1
     assert skipped[0].evidence.startswith("skipped (symbolic budget of 0.01 s ran out: ")
@@ -50,7 +51,7 @@ def test_verification_reuses_the_sections_chain(monkeypatch):
     chain: list = []
     modelinfo.model_sections(robot, symbolic_budget=None, chain_sink=chain)
     monkeypatch.setattr(symbolic, "derive_chain", _no_second_derivation)
-    checks = robot_verification.model_checks(robot, chain[0], None, derived=True)
+    checks = crossed.model_checks(robot, chain[0], None, derived=True)
     sympy_rows = {c.id: c.status for c in checks if "sympy" in c.id}
     assert {"2/B-sympy", "3.2/g-sympy", "3.1/C-sympy", "4/J_P-sympy"} <= set(sympy_rows)
     assert set(sympy_rows.values()) == {"pass"}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ppp_pin import verification
+from ppp_pin.checks import printed as report_numbers
 
 
 @pytest.mark.parametrize(
@@ -53,10 +54,10 @@ def test_errata_are_the_documented_ones(checks):
 
 def test_a_wrong_printed_value_fails(monkeypatch):
     """Were B_T_1 printed with a wrong offset, its check would fail."""
-    wrong = dict(verification._PRINTED_TRANSFORMS)
+    wrong = dict(report_numbers._PRINTED_TRANSFORMS)
     text, printed, erratum = wrong["B_T_1"]
     wrong["B_T_1"] = (text, lambda q: printed(q) + 1e-3, erratum)
-    monkeypatch.setattr(verification, "_PRINTED_TRANSFORMS", wrong)
+    monkeypatch.setattr(report_numbers, "_PRINTED_TRANSFORMS", wrong)
     by_id = {c.id: c for c in verification.model_checks()}
     assert by_id["1.3/B_T_1"].status == "fail"
     assert by_id["1.3/B_T_1"].deviation == pytest.approx(1e-3, rel=1e-6)

@@ -43,6 +43,8 @@ class ExperimentSpec:
         configure: ``configure(**fields) -> RunConfig``: the default configuration (the
             report's values), with fields replaced by keyword.
         runner: ``runner(spec, config) -> ExperimentResult``.
+        claims: the report's claims its run makes, by kind (:data:`ppp_pin.checks.CLAIMS`:
+            ``"rest"``, ``"tracking"``, ...), each checked on every robot it runs on.
     """
 
     name: str
@@ -51,6 +53,7 @@ class ExperimentSpec:
     title: str
     configure: Callable[..., RunConfig]
     runner: Callable[[ExperimentSpec, RunConfig], ExperimentResult]
+    claims: tuple[str, ...] = ()
 
     def config(self) -> RunConfig:
         """The default configuration."""

@@ -292,10 +292,10 @@ def _run_ppp(
 EXPERIMENTS = (
     ExperimentSpec(
         "adaptive_1dof", 8, (), "Slotine-Li adaptive control of a 1-DoF link under gravity",
-        Adaptive1DoFConfig, _run_1dof,
+        Adaptive1DoFConfig, _run_1dof, claims=("follows",),
     ),
     ExperimentSpec(
         "adaptive_ppp", 8, (), "Slotine-Li adaptive control of the PPP (beyond the report)",
-        AdaptivePPPConfig, _run_ppp,
+        AdaptivePPPConfig, _run_ppp, claims=("settles",),
     ),
 )

@@ -461,36 +461,37 @@ EXPERIMENTS = (
         "compliance_free", 11, (18,),
         "Compliance control, environment out of reach (rest 0.51 m)",
         partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)),
-        partial(_on_the_ppp, _compliance),
+        partial(_on_the_ppp, _compliance), claims=("balance",),
     ),
     ExperimentSpec(
         "compliance_contact", 11, (19,), "Compliance control in contact (rest 0.4 m)",
-        ComplianceConfig, partial(_on_the_ppp, _compliance),
+        ComplianceConfig, partial(_on_the_ppp, _compliance), claims=("balance",),
     ),
     ExperimentSpec(
         "impedance_free", 12, (22,), "Impedance control, free motion",
         partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)),
-        partial(_on_the_ppp, _impedance),
+        partial(_on_the_ppp, _impedance), claims=("balance",),
     ),
     ExperimentSpec(
         "impedance_contact", 12, (23,), "Impedance control in contact",
-        ImpedanceConfig, partial(_on_the_ppp, _impedance),
+        ImpedanceConfig, partial(_on_the_ppp, _impedance), claims=("balance",),
     ),
     ExperimentSpec(
         "admittance_free", 13, (26,), "Admittance control, free motion",
         partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)),
-        partial(_on_the_ppp, _admittance),
+        partial(_on_the_ppp, _admittance), claims=("balance",),
     ),
     ExperimentSpec(
         "admittance_contact", 13, (27,), "Admittance control in contact",
-        AdmittanceConfig, partial(_on_the_ppp, _admittance),
+        AdmittanceConfig, partial(_on_the_ppp, _admittance), claims=("balance",),
     ),
     ExperimentSpec(
         "force_control", 14, (30, 31), "Force control with inner position loop",
-        ForceControlConfig, partial(_on_the_ppp, _force),
+        ForceControlConfig, partial(_on_the_ppp, _force), claims=("force",),
     ),
     ExperimentSpec(
         "parallel_force_position", 15, (34, 35), "Parallel force/position control",
         ParallelForcePositionConfig, partial(_on_the_ppp, _force),
+        claims=("force_position",),
     ),
 )

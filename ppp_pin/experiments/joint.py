@@ -301,24 +301,25 @@ def _run_inverse_dynamics(
 EXPERIMENTS = (
     ExperimentSpec(
         "joint_pd_gravity", 6, (4,), "Joint-space PD with gravity compensation",
-        JointPDConfig, _run_pd,
+        JointPDConfig, _run_pd, claims=("rest",),
     ),
     ExperimentSpec(
         "joint_pd_no_gravity", 6, (5,), "Joint-space PD without gravity compensation",
-        partial(JointPDConfig, gravity_compensation=False), _run_pd,
+        partial(JointPDConfig, gravity_compensation=False), _run_pd, claims=("rest",),
     ),
     ExperimentSpec(
         "joint_pd_sine", 6, (6,),
         "Joint-space PD with gravity compensation, sinusoidal reference",
-        JointPDSineConfig, _run_pd,
+        JointPDSineConfig, _run_pd, claims=("periodic",),
     ),
     ExperimentSpec(
         "joint_inverse_dynamics", 7, (9,), "Joint-space inverse dynamics, cubic-spline reference",
-        JointInverseDynamicsConfig, _run_inverse_dynamics,
+        JointInverseDynamicsConfig, _run_inverse_dynamics, claims=("tracking",),
     ),
     ExperimentSpec(
         "joint_inverse_dynamics_mismatch", 7, (10,),
         "Joint-space inverse dynamics with a mismatched model",
         partial(JointInverseDynamicsConfig, mass_scale=0.8), _run_inverse_dynamics,
+        claims=("mismatch",),
     ),
 )

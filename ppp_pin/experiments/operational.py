@@ -236,15 +236,16 @@ def _run_inverse_dynamics(
 EXPERIMENTS = (
     ExperimentSpec(
         "operational_pd_gravity", 9, (), "Operational-space PD with gravity compensation",
-        OperationalPDConfig, _run_pd,
+        OperationalPDConfig, _run_pd, claims=("task_rest",),
     ),
     ExperimentSpec(
         "operational_pd_no_gravity", 9, (), "Operational-space PD without gravity compensation",
         partial(OperationalPDConfig, gravity_compensation=False), _run_pd,
+        claims=("task_rest",),
     ),
     ExperimentSpec(
         "operational_inverse_dynamics", 10, (),
         "Operational-space inverse dynamics, cubic-spline reference",
-        OperationalInverseDynamicsConfig, _run_inverse_dynamics,
+        OperationalInverseDynamicsConfig, _run_inverse_dynamics, claims=("tracking",),
     ),
 )
