@@ -127,3 +127,24 @@ def test_a_run_off_its_rest_fails():
     assert by_id["6/joint_pd_gravity"].status == "fail"
     assert by_id["6/joint_pd_gravity"].deviation == pytest.approx(1e-3)
     assert by_id["eom/joint_pd_gravity"].status == "pass"  # tau = g holds the rest
+
+
+def test_parallel_force_position_reaches_x_d_across_an_oblique_wall():
+    """§15 at rest: x_e = x_d + x_F with x_F along n, so (I − n nᵀ)(x_e − x_d) = 0; the PPP's
+    former rule (the components where |n_i| < 0.5) reads an oblique wall's x_F as an error."""
+    from ppp_pin.environment import ElasticPlane
+
+    robot = resolve_robot("rrp")
+    wall = ElasticPlane(300.0, (-0.926, 0.357, -0.124), (0.34, 0.48, 0.23))
+    n, f_d = wall.n, 2.0
+    x_d = np.array([0.45, 0.43, 0.25])
+    x_F = (f_d / wall.stiffness - n @ (x_d - wall.rest_position)) * n  # K n^T (x_e - x_r) = f_d
+    x_e = x_d + x_F
+    run = _at_rest(robot, "parallel_force_position", np.array([0.5, 0.9, 0.16]),
+                   SimpleNamespace(), {}, {"f_d": f_d * n, "x_d": x_d, "x_F": x_F})  # fmt: skip
+    run.sim.x[:], run.sim.h_e[:], run.sim.environment = x_e, f_d * n, wall
+    by_id = {c.id: c for c in experiment_checks({"run": run})}
+    for row in ("identity", "force", "position"):
+        assert by_id[f"15/parallel_force_position/{row}"].status == "pass", row
+    former = np.abs((x_e - x_d)[np.abs(n) < 0.5]).max()
+    assert former > 50 * by_id["15/parallel_force_position/position"].tolerance

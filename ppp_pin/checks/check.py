@@ -43,15 +43,16 @@ class Check:
     erratum: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The row of ``verification.json``: arrays rounded to 10 decimals, JSON's types."""
+        """The row of ``verification.json``: arrays rounded to 10 decimals, in JSON's types by
+        the one rule of :func:`ppp_pin.jsonable.jsonable` (a NaN deviation is ``null``)."""
         return {
             "id": self.id,
             "section": self.section,
             "quantity": self.quantity,
             "printed": _plain(self.printed),
             "computed": _plain(self.computed),
-            "deviation": float(self.deviation),
-            "tolerance": float(self.tolerance),
+            "deviation": jsonable(float(self.deviation)),
+            "tolerance": jsonable(float(self.tolerance)),
             "status": self.status,
             "evidence": self.evidence,
             "erratum": self.erratum,

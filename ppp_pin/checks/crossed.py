@@ -473,7 +473,7 @@ def _balance(run: _Run) -> list[Check]:
 def _force(run: _Run, parallel: bool = False) -> list[Check]:
     """§14-15: the integral force loop makes n^T f_e = n^T f_d at rest; the steady identity
     K n nᵀ x_e = K n nᵀ x_r + f_d (§14) or x_e = x_d + x_F (§15, x_F the logged output of C_F),
-    and x_d reached across n (§15)."""
+    and x_d reached across n, (I − n nᵀ)(x_e − x_d) = 0 (§15)."""
     env = run.sim.environment
     n, K = env.n, env.stiffness
     f_d = float(run.signal("f_d") @ n)
@@ -496,8 +496,8 @@ def _force(run: _Run, parallel: bool = False) -> list[Check]:
                   (f"f_e = f_d = {f_d:g}", 1e-6), "/force"),
     ]
     if parallel:
-        across = float(np.abs((run.x - x_d)[np.abs(n) < 0.5]).max())
-        rows.append(run.check("|x_e - x_d| across n [m]", "0", across, across, 5e-4,
+        across = float(np.abs((np.eye(3) - np.outer(n, n)) @ (run.x - x_d)).max())
+        rows.append(run.check("|(I - n n^T)(x_e - x_d)| across n [m]", "0", across, across, 5e-4,
                               "outside Image(K) the position loop alone acts",
                               ("x_d reached along x and z", 1e-6), "/position"))
     return rows  # fmt: skip
