@@ -2,7 +2,7 @@
 
 :func:`build_report` runs every experiment, writes their result files (INTERFACE.md) and
 scopes, bakes each experiment's meshcat animation into a standalone page, checks every number
-the report prints (:mod:`ppp_pin.verification`), and writes ``index.html`` — following the
+the report prints (:mod:`ppp_pin.checks`), and writes ``index.html`` — following the
 report's order: sections 1-5 (the model), 6-15 (the experiments), the verification table and
 the errata — plus ``verification.json``. The page needs no network, no display and no server.
 """
@@ -780,8 +780,8 @@ def build_report(
     Raises:
         ResultFileError: the folder cannot be written.
     """
-    from ppp_pin import checks as verification
     from ppp_pin import experiments, modelinfo
+    from ppp_pin.checks import summarize, verify
     from ppp_pin.robot import load_robot
 
     if robot == "ppp" and ee is None:
@@ -818,9 +818,9 @@ def build_report(
             + "<p>The report's errata concern its PPP; this page is for another robot.</p>"
             + f"{_BACK_TO_TOP}</section>"
         )
-    checks = verification.verify(loaded, results, chain[0] if chain else None,
-                                 sections["robot"].get("symbolic_budget"), derived=bool(chain))
-    counts = dict(verification.summarize(checks))
+    checks = verify(loaded, results, chain[0] if chain else None,
+                    sections["robot"].get("symbolic_budget"), derived=bool(chain))
+    counts = dict(summarize(checks))
     seconds = time.perf_counter() - start
     model = _model_html(sections)
     experiments_body, experiments_toc = _experiments_html(results, animate, theories)
