@@ -83,7 +83,6 @@ from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
 from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
 from ppp_pin.control.references import ForceReference, JointReference, TaskReference
-from ppp_pin.control.task import task_error
 from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.jsonable import jsonable
@@ -1143,13 +1142,12 @@ def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> Clos
     """
     from ppp_pin.experiments._base import is_derived
 
-    builder = _builder(config)
-    if builder is None:
+    if not getattr(config, "analysed", False):
         raise InvalidArgumentError(
             f"no analysis for experiment {name!r} ({type(config).__name__}); analysed: "
             f"{', '.join(analysable())}"
         )
-    loop = builder(config, robot if is_derived(config) else None)
+    loop = config.loop(robot if is_derived(config) else None)
     loop.dt, loop.duration = config.dt, config.duration
     loop.integrator, loop.joint_limits = config.integrator, config.joint_limits
     from ppp_pin.sim import _torque_limit
@@ -1162,15 +1160,7 @@ def analysable() -> tuple[str, ...]:
     """The experiments :func:`analyze` covers."""
     from ppp_pin import experiments
 
-    return tuple(name for name in experiments.names() if _builder(experiments.get(name).config()))
-
-
-def _builder(config: Any) -> Callable[[Any, Robot | None], ClosedLoop] | None:
-    """The loop builder of a configuration's family (a derived set-up: its family's)."""
-    for cls in type(config).__mro__:
-        if cls.__name__ in _BUILDERS:
-            return _BUILDERS[cls.__name__]
-    return None
+    return tuple(name for name in experiments.names() if experiments.get(name).config().analysed)
 
 
 def analyze(
@@ -1184,222 +1174,6 @@ def analyze(
     ``robot`` (:func:`experiment_loop`: the PPP's report set-up by default, on another robot
     the set-up derived for it, as :func:`ppp_pin.experiments.run` runs it)."""
     return analyze_loop(experiment_loop(name, robot, ee, derive, **overrides), name)
-
-
-def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str | None]:
-    from ppp_pin.trajectory import Constant, CubicSpline
-
-    if isinstance(reference, Constant):
-        return np.atleast_1d(np.asarray(reference.value, float)), None
-    positions = np.asarray(reference.sample(np.linspace(0.0, duration, 101))[0], float)
-    if np.all(positions == positions[:1]):  # e.g. a spline through equal waypoints
-        return positions[0], None
-    if isinstance(reference, CubicSpline):
-        end = float(np.asarray(reference.times)[-1])
-        value = np.asarray(reference(end)[0], float)
-        return value, (
-            f"time-varying reference (a spline until t = {end:g} s): the loop is analysed at "
-            "its final set point; along the reference the error dynamics hold"
-        )
-    value = np.asarray(reference(duration)[0], float)
-    return value, (
-        "time-varying reference (not constant to the end): the loop is analysed at the "
-        f"reference's value at t = {duration:g} s with zero rates; the error dynamics hold along it"
-    )
-
-
-def _joint_loop(config: Any, plant: Robot | None) -> ClosedLoop:
-    from ppp_pin.experiments._base import robot_of, start_of
-    from ppp_pin.experiments.joint import (
-        JointInverseDynamicsConfig,
-        JointPDSineConfig,
-    )
-
-    robot = robot_of(config, plant)
-    notes: list[str] = []
-    frequency = None
-    law = config.law(robot)
-    reference = config.reference()
-    if isinstance(config, JointInverseDynamicsConfig):
-        q_d, moving = _final_set_point(reference, config.duration)
-        notes.append("error dynamics (exact model): e'' + Kd e' + Kp e = 0, e = q_d - q")
-        q0 = reference(config.times[0])[0]
-    else:
-        if isinstance(config, JointPDSineConfig):
-            frequency = config.omega
-            q_d = np.asarray(reference.offset, float)
-            moving = (
-                "time-varying reference q_d = offset + A sin(wt): the loop is analysed at its "
-                f"centre q_d = {np.round(q_d, 6).tolist()}; its steady response is q_d filtered "
-                "by the loop's transfer function"
-            )
-        else:
-            q_d, moving = np.asarray(config.q_d, float), None
-        q0 = start_of(config, robot)
-    return ClosedLoop(
-        robot,
-        law,
-        q_d,
-        np.asarray(q0, float),
-        time_varying=moving,
-        notes=notes,
-        frequency=frequency,
-    )
-
-
-def _adaptive_loop(config: Any, plant: Robot | None) -> ClosedLoop:
-    from ppp_pin.experiments._base import robot_of
-    from ppp_pin.experiments.adaptive import Adaptive1DoFConfig
-    from ppp_pin.robot import load_robot, urdf_path
-
-    if isinstance(config, Adaptive1DoFConfig):
-        robot = load_robot(urdf_path("link1dof"))
-    else:
-        robot = robot_of(config, plant)
-    law = config.law(robot)
-    reference = config.reference()
-    q_d = np.asarray(reference.offset, float)
-    moving = "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"
-    return ClosedLoop(
-        robot,
-        law,
-        q_d,
-        np.asarray(reference(0.0)[0], float),
-        theta_hat=config.parameters(robot),
-        time_varying=moving,
-    )
-
-
-def _operational_loop(config: Any, plant: Robot | None) -> ClosedLoop:
-    from ppp_pin.experiments._base import robot_of
-    from ppp_pin.experiments.operational import OperationalPDConfig, start_configuration
-
-    robot = robot_of(config, plant)
-    law = config.law(robot)
-    if isinstance(config, OperationalPDConfig):
-        x_d, moving, x_0 = np.asarray(config.x_d, float), None, config.x_0
-    else:
-        reference = config.reference()
-        x_d, moving = _final_set_point(reference, config.duration)
-        x_0 = reference(0.0)[0]
-    q0 = start_configuration(robot, x_0, config)
-    return ClosedLoop(robot, law, x_d, q0, time_varying=moving)
-
-
-def _interaction_loop(config: Any, plant: Robot | None) -> ClosedLoop:
-    from ppp_pin.experiments import interaction as module
-    from ppp_pin.experiments._base import robot_of
-    from ppp_pin.experiments.operational import start_configuration
-    from ppp_pin.trajectory import Constant
-
-    robot = robot_of(config, plant)
-    environment = config.environment()
-    q0 = start_configuration(robot, config.x_0, config)
-    law = config.law(robot)
-    if isinstance(config, module.ComplianceConfig):
-        return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
-    if isinstance(config, module.ForceControlConfig):
-        parallel = law.parallel
-        f_d = np.asarray(config.f_d, float)
-        x_e0 = RobotState(robot, q0).position
-        h0 = environment.force(x_e0)
-        moving = None
-        if parallel:
-            reference = config.x_d_reference()
-            x_d = (
-                np.asarray(config.x_d, float)
-                if isinstance(reference, Constant)
-                else _final_set_point(reference, config.duration)[0]
-            )
-            if not isinstance(reference, Constant):
-                moving = (
-                    f"time-varying reference: x_d ramps for {config.x_d_ramp:g} s; the loop is "
-                    "analysed at its final set point"
-                )
-            x_d0 = np.asarray(reference(0.0)[0], float)
-            x_I0 = (
-                np.asarray(config.x_I0, float)
-                if config.x_I0 is not None
-                else x_e0 - x_d0 - law.Kf @ (f_d - h0)
-            )
-        else:
-            x_d = None
-            x_I0 = (
-                np.asarray(config.x_I0, float)
-                if config.x_I0 is not None
-                else x_e0 - law.Kf @ (f_d - h0)
-            )
-        return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0, time_varying=moving)
-    reference = config.reference()
-    x_d, moving = _final_set_point(reference, config.duration)
-    return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
-
-
-def _arm_joint_loop(config: Any, plant: Robot | None) -> ClosedLoop:
-    from ppp_pin.experiments.arms import load_arm
-
-    robot = load_arm(config.arm)
-    law = config.law(robot)
-    q_d = np.asarray(config.waypoints[-1], float)
-    moving = (
-        f"time-varying reference (a joint spline until t = {config.times[-1]:g} s): the loop is "
-        "analysed at its final set point; along it e'' + Kd e' + Kp e = 0"
-    )
-    return ClosedLoop(robot, law, q_d, np.asarray(config.q0, float), time_varying=moving)
-
-
-def _arm_pose_loop(config: Any, plant: Robot | None) -> ClosedLoop:
-    """The loop of a pose-task family on an arm, as :mod:`ppp_pin.experiments.arms` runs it:
-    the same robot, start q0, law (with the run's redundancy) and environment."""
-    from ppp_pin.experiments import arms
-
-    robot, q0, redundancy = arms.pose_setup(config, plant)
-    law = config.law(robot, redundancy)
-    environment = config.environment() if hasattr(config, "environment") else None
-    if isinstance(config, arms.ArmForceConfig):
-        f_d = np.concatenate([config.f_d * environment.n, np.zeros(3)])
-        start = RobotState(robot, q0)
-        h0 = _task_vector(environment.force(start.position), 6)
-        x_d = None
-        offset = start.task_pose("pose")
-        if law.parallel:  # the runner's bumpless start: x_I(0) = x_e(0) - x_d - K_F (f_d - f_e)
-            x_d = offset if config.x_d is None else np.asarray(config.x_d, float)
-            arms.check_set_point(x_d, config)
-            offset = -task_error(x_d, offset, "pose")
-        x_I0 = offset - law.Kf @ (f_d - h0)
-        return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0)
-    if isinstance(config, arms.ArmPDConfig):  # a constant set point
-        arms.check_set_point(config.x_d, config)  # refused as the run refuses it
-        return ClosedLoop(robot, law, np.asarray(config.x_d, float), q0, environment)
-    arms.pose_reference(robot, config, q0)  # the run's check of the spline
-    x_d = np.asarray(config.waypoints[-1], float)
-    moving = (
-        f"time-varying reference (a pose spline until t = {config.times[-1]:g} s): the loop is "
-        "analysed at its final set point"
-    )
-    return ClosedLoop(robot, law, x_d, q0, environment, time_varying=moving)
-
-
-#: The loop builder of each family's configuration class, by name; a builder takes the
-#: configuration and the loaded robot of a derived set-up (None: the one it names).
-_BUILDERS: dict[str, Callable[[Any, Robot | None], ClosedLoop]] = {
-    "JointPDConfig": _joint_loop,
-    "JointPDSineConfig": _joint_loop,
-    "JointInverseDynamicsConfig": _joint_loop,
-    "Adaptive1DoFConfig": _adaptive_loop,
-    "AdaptivePPPConfig": _adaptive_loop,
-    "OperationalPDConfig": _operational_loop,
-    "OperationalInverseDynamicsConfig": _operational_loop,
-    "ComplianceConfig": _interaction_loop,
-    "ImpedanceConfig": _interaction_loop,
-    "AdmittanceConfig": _interaction_loop,
-    "ForceControlConfig": _interaction_loop,
-    "ParallelForcePositionConfig": _interaction_loop,
-    "ArmJointInverseDynamicsConfig": _arm_joint_loop,
-    "ArmPDConfig": _arm_pose_loop,
-    "ArmPoseConfig": _arm_pose_loop,
-    "ArmForceConfig": _arm_pose_loop,
-}
 
 
 # --- predicted vs measured -------------------------------------------------------------------

@@ -17,7 +17,7 @@ from _motion import assert_equations_of_motion
 
 from ppp_pin import experiments, kinematics
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments import arms, derived
+from ppp_pin.experiments import derived
 from ppp_pin.robots import resolve_robot
 from ppp_pin.rotations import wrap_angles
 
@@ -256,12 +256,12 @@ def test_equations_of_motion_in_the_log(runs, robots, arm):
 )
 def test_arm_experiments_are_instances_of_the_families(arm_experiment, family):
     """The ur5_*/panda_* configuration is the family's pose configuration (its derived set-up
-    a subclass of it), and both run through one runner."""
+    one of the same class), and both run through one runner (the class's ``run``)."""
     own = experiments.config(arm_experiment)
     arm = experiments.home_robot(arm_experiment)
     on_arm = experiments.config(family, robot=arm)
-    assert isinstance(on_arm, type(own))
-    assert arms.pose_runner(on_arm) is experiments.get(arm_experiment).runner
+    assert type(on_arm) is type(own)
+    assert on_arm.robot == arm and not own.robot
 
 
 def test_a_path_through_a_singularity_is_refused(robots):

@@ -135,7 +135,7 @@ def test_set_robot_or_ee_points_to_the_options(tmp_path, capsys, command, key):
 def test_an_ee_without_a_robot_is_the_experiments_own_robots_frame():
     config = experiments.config(NAME, ee="link2")  # was ignored: the report's set-up
     assert config.robot == "ppp" and config.ee == "link2"
-    assert experiments.config(NAME).__class__ is not config.__class__
+    assert not experiments.config(NAME).robot  # the report's own set-up names no robot
     with pytest.raises(Exception, match="no frame 'nowhere'"):
         experiments.config(NAME, ee="nowhere")
 

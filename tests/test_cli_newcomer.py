@@ -22,7 +22,8 @@ from ppp_pin.cli import main
 def test_every_field_of_every_experiment_has_a_unit_and_a_meaning(name):
     config = experiments.config(name)
     rows = experiments_help.describe(name)
-    assert [row.name for row in rows] == [f.name for f in dataclasses.fields(config)]
+    # every field of the set-up (those of a set-up derived for another robot only there)
+    assert [row.name for row in rows] == list(config.to_dict())
     for row in rows:
         assert row.unit and row.meaning
         assert json.loads(row.default) == json.loads(json.dumps(getattr(config, row.name)))
@@ -42,6 +43,8 @@ def test_show_prints_every_key_with_default_and_unit(capsys):
     lines = out.splitlines()
     config = experiments.config("force_control")
     for field in dataclasses.fields(config):
+        if field.name not in config.to_dict():
+            continue  # a field of a derived set-up
         (row,) = [line for line in lines if line.split()[:1] == [field.name]]
         assert json.dumps(getattr(config, field.name)) in row
     (kf,) = [line for line in lines if line.startswith("Kf ")]

@@ -85,13 +85,9 @@ RobotArgument = str | os.PathLike[str] | Robot | None
 
 
 def home_robot(name: str) -> str:
-    """The robot experiment ``name`` was written for: ``ppp``, ``link1dof`` or an arm."""
-    if name == "adaptive_1dof":
-        return "link1dof"
-    for arm in arms.ARMS:
-        if name.startswith(f"{arm}_"):
-            return arm
-    return "ppp"
+    """The robot experiment ``name`` was written for: ``ppp``, ``link1dof`` or an arm (its
+    configuration's :attr:`~ppp_pin.experiments.RunConfig.home`)."""
+    return get(name).config().home
 
 
 def robot_for(name: str, config: RunConfig) -> Robot:
@@ -108,7 +104,7 @@ def runs_on(name: str, robot: RobotArgument = None) -> bool:
     (:func:`ppp_pin.experiments.derived.families`); whether the robot fits the family (a 3-D
     task needs 3 or at least 6 joints) is for :func:`config` to say."""
     own = robot is None or (isinstance(robot, str) and robot == home_robot(name))
-    return own or name in derived.families()
+    return own or get(name).config().derives
 
 
 def title(name: str, robot: RobotArgument = None, ee: str | None = None) -> str:
@@ -129,7 +125,7 @@ def _on_home(name: str, robot: RobotArgument, ee: str | None, derive: bool | Non
     home = ee is None and (robot is None or (isinstance(robot, str) and robot == home_robot(name)))
     if derive is None:
         derive = not home
-    if home_robot(name) != "ppp" and name != "adaptive_1dof" and derive:
+    if derive and not get(name).config().derives:
         raise ExperimentError(
             f"experiment {name!r} runs on the {home_robot(name)} only (with its own set-up); "
             f"on any robot run the report's families: {', '.join(derived.families())}"
@@ -146,7 +142,7 @@ def _derived(
     robot = home_robot(name) if robot is None else robot
     loaded = resolve_robot(robot, ee=ee)
     label = loaded.name if isinstance(robot, Robot) else os.fspath(robot)
-    return derived.derived_config(name, loaded, label=label, ee=ee), loaded
+    return derived.derived_config(get(name).config(), name, loaded, label=label, ee=ee), loaded
 
 
 def config(
@@ -211,9 +207,7 @@ def run(
     else:
         chosen, loaded = _derived_run(name, robot, ee, overrides)
         resources.check_run(name, chosen, max_memory)
-        family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
-        runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
-        result = runner(spec, chosen, loaded)  # type: ignore[call-arg]
+        result = chosen.run(spec, loaded)  # the family's runner, on the loaded robot
     _check_sampled_loop(result, loaded)
     return result
 

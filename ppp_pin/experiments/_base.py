@@ -12,7 +12,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from ppp_pin import envelope
 from ppp_pin._files import save_result
 from ppp_pin.control.gains import gain_matrix
 from ppp_pin.environment import ElasticPlane
-from ppp_pin.errors import ExperimentError
+from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, SimulationSettings
@@ -29,11 +29,13 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
+    from ppp_pin.analysis import ClosedLoop
+
 
 @dataclass(frozen=True)
 class ExperimentSpec:
-    """An experiment of the registry: its name, report section and figures, a one-line title,
-    the factory of its default configuration and the function that runs it.
+    """An experiment of the registry: its name, report section and figures, a one-line title
+    and the factory of its default configuration (whose family runs it, :meth:`RunConfig.run`).
 
     Attributes:
         name: the experiment's name (``ppp-pin run NAME``).
@@ -42,7 +44,6 @@ class ExperimentSpec:
         title: one line for lists and the report page.
         configure: ``configure(**fields) -> RunConfig``: the default configuration (the
             report's values), with fields replaced by keyword.
-        runner: ``runner(spec, config) -> ExperimentResult``.
     """
 
     name: str
@@ -50,7 +51,6 @@ class ExperimentSpec:
     figures: tuple[int, ...]
     title: str
     configure: Callable[..., RunConfig]
-    runner: Callable[[ExperimentSpec, RunConfig], ExperimentResult]
 
     def config(self) -> RunConfig:
         """The default configuration."""
@@ -65,9 +65,47 @@ class ExperimentSpec:
                 f"experiment {self.name!r} got a {type(config).__name__}; expected a "
                 f"{expected.__name__} (experiments.config({self.name!r}, ...) makes one)"
             )
-        if robot is None:
-            return self.runner(self, config)
-        return self.runner(self, config, robot)  # type: ignore[call-arg]
+        return config.run(self, robot)
+
+
+#: A joint quantity's unit in a family's ``UNITS``: resolved per joint from the robot's joint
+#: types (m or rad, N or N m, ...) by :func:`ppp_pin.robot.joint_quantity_units`.
+JOINT_POSITION, JOINT_EFFORT, JOINT_STIFFNESS, JOINT_DAMPING = (
+    "joint position", "joint effort", "joint stiffness", "joint damping"
+)
+
+#: Units and meanings several families declare alike (their ``UNITS``).
+SINE_UNITS = {
+    "amplitude": (
+        JOINT_POSITION, "amplitude A of the reference q_d = A sin(ω t), per joint ({joints})"
+    ),
+    "omega": ("rad/s", "angular frequency ω of the sinusoidal reference"),
+    "offset": (
+        JOINT_POSITION, "mean of the reference q_d = offset + A sin(ω t) ({joints}); null: 0"
+    ),
+}
+VELOCITY_UNITS = {
+    "velocities": (
+        "-",
+        'spline velocities at the via points: "continuous" (continuous accelerations) or '
+        '"heuristic" (zero where the slope changes sign)',
+    ),
+}
+TASK_SPLINE_UNITS = {
+    "times": ("s", "instants of the waypoints, strictly increasing"),
+    "x_waypoints": ("m", "waypoints of x_d,x at `times`"),
+    "y_waypoints": ("m", "waypoints of x_d,y at `times`"),
+    "z_waypoints": ("m", "waypoints of x_d,z at `times`"),
+    **VELOCITY_UNITS,
+}
+#: An inverse-dynamics law's gains: K_P, K_D act on accelerations (times the model's inertia).
+ACCELERATION_GAINS = {
+    "Kp": ("1/s²", "proportional gain K_P (the law multiplies it by the model's inertia)"),
+    "Kd": ("1/s", "derivative gain K_D (the law multiplies it by the model's inertia)"),
+}
+
+#: The metadata of the fields a set-up derived for another robot sets (unset on the report's).
+_DERIVED = {"derived": True}
 
 
 @dataclass(frozen=True)
@@ -82,10 +120,108 @@ class RunConfig(SimulationSettings):
         joint_limits: ``"stop"``, ``"record"`` or ``"error"`` (see :mod:`ppp_pin.sim`).
         torque_limit: saturation [N or N m]; the report saturates at ±50. None saturates
             each joint at its URDF effort limit (the arms of :mod:`ppp_pin.experiments.arms`).
+        robot: on a set-up derived for another robot (:mod:`ppp_pin.experiments.derived`)
+            the robot as given (a built-in name, a URDF or card path), or its name when a
+            loaded :class:`~ppp_pin.robot.Robot` was given; ``""`` on the catalogue's own.
+        ee: the end-effector frame (None: the robot's default).
+        q_start: the derived start configuration q_s [m or rad], (nv,).
+        setup: the numbers of the rule, as written to ``NAME.json``.
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "duration": ("s", "simulated time"),
+        "dt": ("s", "fixed step of the simulation and of the digital controller"),
+        "integrator": ("-", '"euler" (semi-implicit Euler) or "rk4"'),
+        "joint_limits": (
+            "-",
+            '"stop" (rigid end stops), "record" (run through, record the excursion) or "error"',
+        ),
+        "torque_limit": (JOINT_EFFORT, "saturation of every joint; null: each joint's URDF effort"),
+        "robot": ("-", "the robot the set-up was derived for (a built-in name, URDF or card path)"),
+        "ee": ("-", "its end-effector frame (null: the robot's default)"),
+        "q_start": (
+            JOINT_POSITION,
+            "start configuration q_s of the derived set-up, one value per joint ({joints})",
+        ),
+        "setup": ("-", "the numbers of the derivation rule, as written to NAME.json"),
+    }
 
     duration: float = 5.0
     torque_limit: float | tuple[float, ...] | None = 50.0
+    robot: str = field(default="", metadata=_DERIVED)
+    ee: str | None = field(default=None, metadata=_DERIVED)
+    q_start: tuple[float, ...] = field(default=(), metadata=_DERIVED)
+    setup: Mapping[str, Any] = field(default_factory=dict, metadata=_DERIVED)
+
+    #: Joints of the robot the catalogue's set-up is written for (the PPP's 3; None: known
+    #: only once the robot is loaded).
+    HOME_NV: ClassVar[int | None] = 3
+
+    @property
+    def nv(self) -> int | None:
+        """The joints of the robot it runs on: on a derived set-up the size of the
+        derivation's joint box (an override of ``q_start`` is checked against the robot when
+        the run starts, :func:`start_of`), else :attr:`HOME_NV`."""
+        if self.robot:
+            return len(self.setup.get("box_lower", self.q_start))
+        return self.HOME_NV
+
+    def field_help(self) -> dict[str, tuple[str, str]]:
+        """Every field's (unit, meaning), as the family declares them (``UNITS`` of each class
+        of the configuration's, the most derived winning): what ``ppp-pin show`` prints. A
+        joint quantity's unit (:data:`JOINT_POSITION`, ...) is resolved on the robot,
+        ``{joints}`` in a meaning reads its joint names."""
+        out: dict[str, tuple[str, str]] = {}
+        for base in reversed(type(self).__mro__):
+            out.update(vars(base).get("UNITS", {}))
+        return out
+
+    @property
+    def home(self) -> str:
+        """The robot the catalogue's set-up is written for (a built-in name): the PPP."""
+        return "ppp"
+
+    @property
+    def derives(self) -> bool:
+        """Whether the family has a rule for its set-up on another robot (:meth:`for_robot`)."""
+        return type(self).for_robot is not RunConfig.for_robot
+
+    def for_robot(
+        self, robot: Robot, joint: Any, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """The family's rule for its set-up on ``robot`` (:mod:`ppp_pin.experiments.derived`):
+        the configuration class (None: this one's) and its fields, from the joint part of the
+        rule ``joint`` (a :class:`~ppp_pin.experiments.derived.Derivation`) and this
+        configuration's variant; the rule's own numbers go into ``setup``. The base class has
+        none (the experiment runs on its own robot only)."""
+        raise ExperimentError(f"{type(self).__name__} runs on its own robot only")
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        """Run experiment ``spec`` with this configuration, on ``robot`` if given (else the
+        robot the configuration names): the family's runner."""
+        raise NotImplementedError(f"{type(self).__name__} has no runner")
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The closed loop the analysis linearises (:class:`ppp_pin.analysis.ClosedLoop`), built
+        as the family's runner builds its run (robot, law, start, environment), on ``plant``
+        for a derived set-up (None: the robot the configuration names). The base class has
+        none."""
+        raise InvalidArgumentError(f"no analysis for {type(self).__name__}")
+
+    @property
+    def analysed(self) -> bool:
+        """Whether the family has a closed-loop model for the analysis (:meth:`loop`)."""
+        return type(self).loop is not RunConfig.loop
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as written to ``NAME.json`` (``"config"``): every field, but those of a
+        derived set-up (``robot``, ``ee``, ``q_start``, ``setup``) on the catalogue's own."""
+        values = dataclasses.asdict(self)
+        if not self.robot:
+            for f in dataclasses.fields(self):
+                if f.metadata.get("derived"):
+                    del values[f.name]
+        return values
 
     def sim_kwargs(self) -> dict[str, Any]:
         """The five settings as keyword arguments of :func:`ppp_pin.sim.simulate`."""
@@ -94,52 +230,39 @@ class RunConfig(SimulationSettings):
     def refused_overrides(self) -> dict[str, str]:
         """The fields an override may not set on this configuration, each with why and what
         to set instead (:func:`apply_overrides` refuses them): a field the run does not use
-        here, or one derived from others. None on the report's set-ups."""
-        return {}
-
-
-@dataclass(frozen=True)
-class OnRobot:
-    """The fields every derived configuration adds to its family's.
-
-    Attributes:
-        robot: the robot as given (a built-in name, a URDF or card path), or its name when a
-            loaded :class:`~ppp_pin.robot.Robot` was given.
-        ee: the end-effector frame (None: the robot's default).
-        q_start: the start configuration q_s [m or rad], (nv,).
-        setup: the numbers of the rule (module docstring), as written to ``NAME.json``.
-    """
-
-    robot: str = ""
-    ee: str | None = None
-    q_start: tuple[float, ...] = ()
-    setup: Mapping[str, Any] = field(default_factory=dict)
-
-    @property
-    def nv(self) -> int:
-        """The robot's nv: the size of the derivation's joint box (an override of ``q_start``
-        is checked against the robot when the run starts, :func:`start_of`)."""
-        return len(self.setup.get("box_lower", self.q_start))
-
-    def refused_overrides(self) -> dict[str, str]:
-        """The robot, its frame and the derivation's record are not settable (they are what
-        the set-up was derived from); plus those of the family (:meth:`RunConfig.
-        refused_overrides`)."""
-        refused = dict(super().refused_overrides())  # type: ignore[misc]
-        refused.update(
-            robot="the robot is chosen with --robot ROBOT (experiments.run(name, robot=...))",
-            ee="the end-effector frame is chosen with --ee FRAME (experiments.run(name, ee=...))",
-            setup=(
+        here, or one derived from others. On a derived set-up the robot, its frame and the
+        derivation's record (what the set-up was derived from); on the report's set-up the
+        fields of a derived one."""
+        if not self.robot:
+            return dict.fromkeys(
+                ("robot", "ee", "q_start", "setup"),
+                "a field of a set-up derived for another robot: choose the robot with "
+                "--robot ROBOT (experiments.run(name, robot=...)), its frame with --ee FRAME",
+            )
+        return {
+            "robot": "the robot is chosen with --robot ROBOT (experiments.run(name, robot=...))",
+            "ee": "the end-effector frame is chosen with --ee FRAME "
+            "(experiments.run(name, ee=...))",
+            "setup": (
                 "it is the record of the derivation, written to NAME.json; set the fields it "
                 "derived instead (q_start, the set points, the gains, ...)"
             ),
-        )
-        return refused
+        }
+
+
+def x_0_follows_start(config: RunConfig) -> dict[str, str]:
+    """The refusal of ``x_0`` on a derived set-up of a position-task family: it starts at
+    q_start, and x_0 = FK(q_start) follows it (empty on the catalogue's set-up)."""
+    if not config.robot:
+        return {}
+    return {
+        "x_0": "a derived set-up starts at q_start and x_0 = FK(q_start) follows it: set q_start"
+    }
 
 
 def is_derived(config: RunConfig) -> bool:
-    """Whether ``config`` is a set-up derived for another robot (an :class:`OnRobot`)."""
-    return isinstance(config, OnRobot)
+    """Whether ``config`` is a set-up derived for another robot (its ``robot`` is set)."""
+    return bool(config.robot)
 
 
 def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
@@ -147,7 +270,7 @@ def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
     ``robot`` (resolved by :func:`ppp_pin.robots.resolve_robot`), else the packaged PPP."""
     if robot is not None:
         return robot
-    if isinstance(config, OnRobot) and config.robot:
+    if config.robot:
         from ppp_pin.robots import resolve_robot
 
         return resolve_robot(config.robot, ee=config.ee)
@@ -158,7 +281,7 @@ def robot_of(config: RunConfig, robot: Robot | None = None) -> Robot:
 
 def start_of(config: RunConfig, robot: Robot) -> np.ndarray:
     """The start q: a derived configuration's ``q_start``, else 0 (the report's start)."""
-    if isinstance(config, OnRobot):
+    if config.robot:
         return check_start("q_start", config.q_start, robot)
     return np.zeros(robot.nq)
 
@@ -191,7 +314,7 @@ def check_start(name: str, value: Any, robot: Robot) -> np.ndarray:
 def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
     """The :class:`ExperimentResult` fields of a derived run (``robot_load``, ``setup``), or
     nothing for the report's set-up."""
-    if not isinstance(config, OnRobot):
+    if not config.robot:
         return {}
     return {
         "robot_load": {
@@ -210,7 +333,7 @@ def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
 def _example(config: RunConfig, name: str) -> str:
     """`` (e.g. the default ...)`` for a field whose class default is a value, else ``""`` (and
     for a derived set-up, whose class defaults are the report's or an arm's)."""
-    if isinstance(config, OnRobot):  # the class default is another robot's number
+    if config.robot:  # the class default is another robot's number
         return ""
     default = next(f.default for f in dataclasses.fields(config) if f.name == name)
     if default is None or default is dataclasses.MISSING or default == ():
@@ -365,6 +488,31 @@ def elastic_plane(config: RunConfig) -> ElasticPlane:
         stiffness=config.stiffness,  # type: ignore[attr-defined]
         normal=config.normal,  # type: ignore[attr-defined]
         rest_position=config.rest_position,  # type: ignore[attr-defined]
+    )
+
+
+def final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str | None]:
+    """Where a reference ends (the set point the analysis linearises at) and, for a moving
+    one, a note saying so: a constant's value; a spline's last way point; else the value at
+    ``duration`` [s]."""
+    from ppp_pin.trajectory import Constant, CubicSpline
+
+    if isinstance(reference, Constant):
+        return np.atleast_1d(np.asarray(reference.value, float)), None
+    positions = np.asarray(reference.sample(np.linspace(0.0, duration, 101))[0], float)
+    if np.all(positions == positions[:1]):  # e.g. a spline through equal waypoints
+        return positions[0], None
+    if isinstance(reference, CubicSpline):
+        end = float(np.asarray(reference.times)[-1])
+        value = np.asarray(reference(end)[0], float)
+        return value, (
+            f"time-varying reference (a spline until t = {end:g} s): the loop is analysed at "
+            "its final set point; along the reference the error dynamics hold"
+        )
+    value = np.asarray(reference(duration)[0], float)
+    return value, (
+        "time-varying reference (not constant to the end): the loop is analysed at the "
+        f"reference's value at t = {duration:g} s with zero rates; the error dynamics hold along it"
     )
 
 
@@ -562,7 +710,7 @@ class ExperimentResult:
                 "saturated": sim.saturated,
                 "limit_events": [event.to_dict() for event in sim.limit_events],
                 "notes": list(self.notes),
-                "config": dataclasses.asdict(self.config),
+                "config": self.config.to_dict(),
                 **derived,
             }
         )

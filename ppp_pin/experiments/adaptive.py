@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -15,6 +15,9 @@ from ppp_pin.control.adaptive import (
     SlotineLi,
 )
 from ppp_pin.experiments._base import (
+    JOINT_DAMPING,
+    JOINT_POSITION,
+    SINE_UNITS,
     ExperimentResult,
     ExperimentSpec,
     RunConfig,
@@ -26,10 +29,13 @@ from ppp_pin.experiments._base import (
     robot_of,
     saturation_notes,
 )
-from ppp_pin.experiments.joint import NV
+from ppp_pin.experiments.derived import Derivation, adaptive_parameters, vector
 from ppp_pin.robot import Robot, load_robot, urdf_path
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Sinusoid
+
+if TYPE_CHECKING:
+    from ppp_pin.analysis import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -68,6 +74,18 @@ class Adaptive1DoFConfig(RunConfig):
     :func:`excitation` and the result's metrics).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "amplitude": (JOINT_POSITION, "amplitude A of q_d = offset + A sin(ω t)"),
+        "omega": ("rad/s", "angular frequency ω of the sinusoidal reference"),
+        "offset": (
+            JOINT_POSITION, "mean of the reference q_d = offset + A sin(ω t) ({joints})"
+        ),
+        "Lambda": ("1/s", "Λ of the sliding surface σ = ė + Λ e"),
+        "KD": (JOINT_DAMPING, "gain K_D on the sliding variable σ ({joints})"),
+        "Gamma": ("θ²/(N m s)", "adaptation gains Γ = diag(γ1, γ2, γ3)"),
+        "theta0_fraction": ("-", "initial estimates θ̂(0) = fraction × true θ"),
+    }
+
     duration: float = 15.0
     amplitude: float = 1.0
     omega: float = 2.0
@@ -76,6 +94,13 @@ class Adaptive1DoFConfig(RunConfig):
     KD: float = 10.0
     Gamma: tuple[float, ...] = (2.0, 7.5, 35.0)
     theta0_fraction: float = 0.8
+
+    HOME_NV: ClassVar[int | None] = 1  # the link
+
+    @property
+    def home(self) -> str:
+        """The 1-DoF link of ``urdf/link1dof.urdf``."""
+        return "link1dof"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -97,6 +122,20 @@ class Adaptive1DoFConfig(RunConfig):
     def parameters(self, robot: Robot) -> np.ndarray:
         """θ = [I, F, G] of ``robot`` (:meth:`LinkRegressor.true_parameters`)."""
         return LinkRegressor.true_parameters(robot)
+
+    def for_robot(
+        self, robot: Robot, joint: Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig], dict[str, Any]]:
+        """On another robot the link's regressor gives way to the robot's own: the rule of
+        :meth:`AdaptivePPPConfig.for_robot` (one derived set-up of §8 on any robot)."""
+        return AdaptivePPPConfig().for_robot(robot, joint, setup)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _run_1dof(spec, self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): on the link."""
+        return _loop(self, load_robot(urdf_path("link1dof")))
 
 
 @dataclass(frozen=True)
@@ -124,9 +163,19 @@ class AdaptivePPPConfig(RunConfig):
     excitation eigenvalue ≈ 0.015).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        **SINE_UNITS,
+        "Lambda": ("1/s", "Λ of the sliding surface σ = ė + Λ e"),
+        "KD": (JOINT_DAMPING, "gain K_D on the sliding variable σ ({joints})"),
+        "Gamma": ("kg²/(N s)", "adaptation gains Γ = diag(γ1, γ2, γ3) of the three masses"),
+        "theta0_fraction": ("-", "initial estimates θ̂(0) = fraction × true θ"),
+        "columns": ("-", "columns of Pinocchio's joint-torque regressor that are estimated"),
+    }
+
     duration: float = 8.0
     amplitude: tuple[float, ...] = (0.1, 0.1, 0.1)
     omega: tuple[float, ...] = (4.0, 1.0, 5.0)
+    offset: tuple[float, ...] | None = None
     Lambda: float = 10.0
     KD: float = 40.0
     Gamma: tuple[float, ...] = (20.0, 0.5, 5.0)
@@ -139,6 +188,7 @@ class AdaptivePPPConfig(RunConfig):
         nv = self.nv
         check_vector(self, "amplitude", nv)
         check_vector(self, "omega", nv)
+        check_vector(self, "offset", nv, optional=True)
         check_scalar(self, "theta0_fraction")
         columns = self.columns
         if (
@@ -157,15 +207,29 @@ class AdaptivePPPConfig(RunConfig):
         object.__setattr__(self, "columns", tuple(int(c) for c in columns))
         check_gains(self, "Lambda", "KD", size=nv, positive=("Lambda",))
         check_gains(self, "Gamma", size=len(columns))
-
-    @property
-    def nv(self) -> int:
-        """Joints of the robot it runs on (the PPP's 3)."""
-        return NV
+        if self.robot:  # a derived set-up starts on its reference
+            start = np.asarray(self.reference()(0.0)[0], dtype=float)
+            object.__setattr__(self, "q_start", tuple(float(x) for x in start))
 
     def reference(self) -> Sinusoid:
-        """q_d(t) = A sin(ω t), per joint."""
-        return Sinusoid(amplitude=self.amplitude, omega=self.omega)
+        """q_d(t) = offset + A sin(ω t), per joint (``offset`` None: 0)."""
+        if self.offset is None:
+            return Sinusoid(amplitude=self.amplitude, omega=self.omega)
+        return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
+
+    def field_help(self) -> dict[str, tuple[str, str]]:
+        """On a derived set-up Γ has one gain per estimated regressor column."""
+        help = super().field_help()
+        if self.robot:
+            help["Gamma"] = ("θ²/(τ s)", "adaptation gains Γ, one per estimated regressor column")
+        return help
+
+    def refused_overrides(self) -> dict[str, str]:
+        """A derived set-up starts on its reference (``q_start`` follows ``offset``)."""
+        refused = super().refused_overrides()
+        if self.robot:
+            refused["q_start"] = "the run starts on its reference, q_d(0) = offset: set offset"
+        return refused
 
     def law(self, robot: Robot) -> SlotineLi:
         """The Slotine–Li law on ``robot``'s Pinocchio regressor, restricted to ``columns``."""
@@ -177,8 +241,52 @@ class AdaptivePPPConfig(RunConfig):
         ``robot`` (the PPP's masses), or on a set-up derived for another robot the base
         parameters the kept columns stand for (``setup["adaptive"]["theta_base"]``)."""
         if is_derived(self):
-            return np.asarray(self.setup["adaptive"]["theta_base"], dtype=float)  # type: ignore[attr-defined]
+            return np.asarray(self.setup["adaptive"]["theta_base"], dtype=float)
         return PinocchioRegressor.all_parameters(robot)[list(self.columns)]
+
+    def for_robot(
+        self, robot: Robot, joint: Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig], dict[str, Any]]:
+        """§8 on another robot (:mod:`ppp_pin.experiments.derived`): Slotine–Li on its own
+        regressor, the columns that matter (:func:`~ppp_pin.experiments.derived.
+        adaptive_parameters`, recorded in ``setup["adaptive"]``), per joint the sinusoid
+        q_s + Δ/2 + (Δ/2) sin(ω_i t), ω_i = 1, 1.5, 2, ... rad/s, Λ = 5 s⁻¹, K_D,i = 10 b_i."""
+        adaptive = adaptive_parameters(robot, joint)
+        setup["adaptive"] = adaptive
+        half = 0.5 * joint.delta
+        return AdaptivePPPConfig, {
+            "amplitude": vector(half),
+            "offset": vector(joint.q_start + half),
+            "omega": vector(1.0 + 0.5 * np.arange(robot.nv)),
+            "Lambda": 5.0,
+            "KD": vector(10.0 * joint.b_max),
+            "Gamma": vector(adaptive["gamma"]),
+            "columns": tuple(adaptive["columns"]),
+            "duration": 8.0,
+        }
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _run_ppp(spec, self, robot)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`)."""
+        return _loop(self, robot_of(self, plant))
+
+
+def _loop(config: Adaptive1DoFConfig | AdaptivePPPConfig, robot: Robot) -> ClosedLoop:
+    """The adaptive loop at the sinusoid's centre with the estimates frozen at the truth."""
+    from ppp_pin.analysis import ClosedLoop
+
+    reference = config.reference()
+    moving = "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"
+    return ClosedLoop(
+        robot,
+        config.law(robot),
+        np.asarray(reference.offset, float),
+        np.asarray(reference(0.0)[0], float),
+        theta_hat=config.parameters(robot),
+        time_varying=moving,
+    )
 
 
 def excitation(law: SlotineLi, sim: SimulationResult) -> np.ndarray:
@@ -292,10 +400,10 @@ def _run_ppp(
 EXPERIMENTS = (
     ExperimentSpec(
         "adaptive_1dof", 8, (), "Slotine-Li adaptive control of a 1-DoF link under gravity",
-        Adaptive1DoFConfig, _run_1dof,
+        Adaptive1DoFConfig,
     ),
     ExperimentSpec(
         "adaptive_ppp", 8, (), "Slotine-Li adaptive control of the PPP (beyond the report)",
-        AdaptivePPPConfig, _run_ppp,
+        AdaptivePPPConfig,
     ),
 )

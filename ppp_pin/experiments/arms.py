@@ -40,7 +40,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -65,6 +65,10 @@ from ppp_pin.control.redundancy import Redundancy, TaskInverse
 from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
 from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.experiments._base import (
+    ACCELERATION_GAINS,
+    JOINT_DAMPING,
+    JOINT_POSITION,
+    JOINT_STIFFNESS,
     ExperimentResult,
     ExperimentSpec,
     RunConfig,
@@ -87,10 +91,12 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Constant, CubicSpline
 
+if TYPE_CHECKING:
+    from ppp_pin.analysis import ClosedLoop
+
 __all__ = [
     "ARMS",
     "EXPERIMENTS",
-    "POSE_RUNNERS",
     "Arm",
     "ArmAdmittanceConfig",
     "ArmComplianceConfig",
@@ -103,7 +109,6 @@ __all__ = [
     "check_set_point",
     "load_arm",
     "pose_reference",
-    "pose_runner",
     "pose_setup",
 ]
 
@@ -181,6 +186,13 @@ class ArmConfig(RunConfig):
         min_sin_theta: smallest |sin θ| a pose reference may reach (module docstring).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "arm": ("-", '"ur5" or "panda"'),
+        "q0": (JOINT_POSITION, "start configuration, one value per joint ({joints})"),
+        "singular_threshold": ("-", "μ_0: below μ_min = λ_min(J_A B⁻¹ J_Aᵀ) the inverse is damped"),
+        "min_sin_theta": ("-", "smallest |sin θ| of the ZYZ angles a pose reference may reach"),
+    }
+
     duration: float = 2.5
     torque_limit: float | None = None
     arm: str = "ur5"
@@ -188,7 +200,11 @@ class ArmConfig(RunConfig):
     singular_threshold: float = 0.02
     min_sin_theta: float = 0.3
 
+    HOME_NV: ClassVar[int | None] = None
+
     def __post_init__(self) -> None:
+        if self.robot:
+            self._one_start()
         super().__post_init__()
         if not is_derived(self):
             check_choice(self, "arm", sorted(ARMS))
@@ -202,8 +218,38 @@ class ArmConfig(RunConfig):
 
     @property
     def nv(self) -> int | None:
-        """The arm's number of joints (None if :class:`Arm` does not say)."""
-        return ARMS[self.arm].nv
+        """The arm's number of joints (None if :class:`Arm` does not say); a derived set-up's
+        robot's."""
+        return super().nv if self.robot else ARMS[self.arm].nv
+
+    @property
+    def home(self) -> str:
+        """The arm of the catalogue's set-up (``arm``)."""
+        return self.arm
+
+    def _one_start(self) -> None:
+        """A derived set-up starts at ``q0`` = ``q_start``: the two are kept equal (an override
+        of either one sets both)."""
+        derived = tuple(self.setup.get("q_start", self.q_start))
+        check_vector(self, "q_start", len(derived))
+        check_vector(self, "q0", len(derived))
+        q0, q_start = tuple(self.q0), tuple(self.q_start)  # type: ignore[arg-type]
+        if q0 != q_start:
+            if q0 != derived and q_start != derived:
+                raise ValueError(
+                    f"q_start = {list(q_start)} and q0 = {list(q0)} are two starts of one run: "
+                    "give one of them (q_start)"
+                )
+            start = q0 if q_start == derived else q_start
+            object.__setattr__(self, "q0", start)
+            object.__setattr__(self, "q_start", start)
+
+    def refused_overrides(self) -> dict[str, str]:
+        """On a derived set-up the robot is chosen with ``--robot``, not ``arm``."""
+        refused = super().refused_overrides()
+        if self.robot:
+            refused["arm"] = "the robot of a derived set-up is chosen with --robot ROBOT"
+        return refused
 
     @property
     def label(self) -> str:
@@ -269,6 +315,12 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
     effort limits (gravity takes ≈ 26 N m of the shoulder's 150).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "times": ("s", "instants of the waypoints, strictly increasing"),
+        "waypoints": (JOINT_POSITION, "joint waypoints, one configuration per time after q0"),
+        **ACCELERATION_GAINS,
+    }
+
     times: tuple[float, ...] = (0.0, 1.0, 2.0)
     waypoints: tuple[tuple[float, ...], ...] | None = None
     Kp: float = 400.0
@@ -295,6 +347,22 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
         """§7's law on the arm."""
         return JointInverseDynamics(model=robot, Kp=self.Kp, Kd=self.Kd)
 
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _joint(spec, self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): its last way point."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = load_arm(self.arm)
+        q_d = np.asarray(self.waypoints[-1], float)  # type: ignore[index]
+        moving = (
+            f"time-varying reference (a joint spline until t = {self.times[-1]:g} s): the loop "
+            "is analysed at its final set point; along it e'' + Kd e' + Kp e = 0"
+        )
+        q0 = np.asarray(self.q0, float)
+        return ClosedLoop(robot, self.law(robot), q_d, q0, time_varying=moving)
+
 @dataclass(frozen=True)
 class ArmPDConfig(ArmConfig):
     """§9's PD on a pose task x = (p, φ) to a set point x_d (position [m], ZYZ angles [rad]).
@@ -307,6 +375,16 @@ class ArmPDConfig(ArmConfig):
     its start, orientation held (``operational_pd_*`` on an arm derive their own,
     :mod:`ppp_pin.experiments.derived`).
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "x_d": ("m, rad", "desired pose (x, y, z [m], ZYZ angles φ, θ, ψ [rad])"),
+        "Kp": ("N/m, N m/rad", "stiffness K_P (positions, angles)"),
+        "Kd": ("N s/m, N m s/rad", "damping K_D (positions, angles)"),
+        "gravity_compensation": ("-", "true: the law adds g(q)"),
+        "q_posture": (JOINT_POSITION, "null-space posture ({joints}); null: no posture term"),
+        "K_null": (JOINT_STIFFNESS, "stiffness of the null-space posture term"),
+        "D_null": (JOINT_DAMPING, "damping of the null-space posture term"),
+    }
 
     duration: float = 2.0
     x_d: tuple[float, ...] = (0.50, 0.269, 0.30, 0.30, 1.5708, 1.5708)
@@ -335,6 +413,24 @@ class ArmPDConfig(ArmConfig):
             null_space=redundancy if redundancy.q_posture is not None else None,
         )
 
+    def environment(self) -> ElasticPlane | None:
+        """No environment (the compliance configuration's plane)."""
+        return None
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _pd(spec, self, robot)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the same robot, start,
+        law (with the run's redundancy) and environment; the constant set point refused as
+        the run refuses it."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot, q0, redundancy = pose_setup(self, plant)
+        law = self.law(robot, redundancy)
+        check_set_point(self.x_d, self)
+        return ClosedLoop(robot, law, np.asarray(self.x_d, float), q0, self.environment())
+
 
 @dataclass(frozen=True)
 class ArmComplianceConfig(ArmPDConfig):
@@ -345,6 +441,12 @@ class ArmComplianceConfig(ArmPDConfig):
     nᵀx_e = (k_n nᵀx_d + K nᵀx_r) / (k_n + K), k_n = nᵀ K_P,pos n (n an eigenvector of the
     position block of K_P). The defaults: the UR5's tool 5 cm up into a plane 3 cm above it.
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "stiffness": ("N/m", "stiffness K of the elastic contact plane"),
+        "normal": ("-", "unit normal n of the plane, pointing into it"),
+        "rest_position": ("m", "a point x_r of the undeformed plane"),
+    }
 
     stiffness: float = 2000.0
     normal: tuple[float, ...] = (0.0, 0.0, 1.0)
@@ -387,6 +489,15 @@ class ArmPoseConfig(ArmConfig):
     no posture term (``q_posture=None`` with the other two 0).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "times": ("s", "instants of the waypoints, strictly increasing"),
+        "waypoints": ("m, rad", "pose waypoints (x, y, z [m], φ, θ, ψ [rad]) at `times`"),
+        **ACCELERATION_GAINS,
+        "q_posture": (JOINT_POSITION, "null-space posture ({joints}); null: no posture term"),
+        "K_null": (JOINT_STIFFNESS, "stiffness of the null-space posture term"),
+        "D_null": (JOINT_DAMPING, "damping of the null-space posture term"),
+    }
+
     times: tuple[float, ...] = (0.0, 1.0, 2.0)
     waypoints: tuple[tuple[float, ...], ...] = (
         (0.40, 0.37, 0.40, 0.60, 1.20, 1.90),
@@ -410,6 +521,36 @@ class ArmPoseConfig(ArmConfig):
             model=robot, Kp=self.Kp, Kd=self.Kd, task="pose", redundancy=redundancy
         )
 
+    def environment(self) -> ElasticPlane | None:
+        """No environment (the impedance and admittance configurations' plane)."""
+        return None
+
+    def controller(self, law: Any, reference: CubicSpline) -> Any:
+        """The controller that runs ``law`` along ``reference``: the task tracking."""
+        return TaskTracking(law=law, reference=reference)
+
+    def balance_stiffness(self, law: Any) -> np.ndarray:
+        """The stiffness of the spring balance against the plane: the law's K_P."""
+        return law.Kp
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _operational(spec, self, robot)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): at the pose spline's
+        end (checked as the run checks it)."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot, q0, redundancy = pose_setup(self, plant)
+        law = self.law(robot, redundancy)
+        pose_reference(robot, self, q0)  # the run's check of the spline
+        x_d = np.asarray(self.waypoints[-1], float)
+        moving = (
+            f"time-varying reference (a pose spline until t = {self.times[-1]:g} s): the loop "
+            "is analysed at its final set point"
+        )
+        return ClosedLoop(robot, law, x_d, q0, self.environment(), time_varying=moving)
+
 @dataclass(frozen=True)
 class ArmImpedanceConfig(ArmPoseConfig):
     """§12's impedance law on the UR5 pose task, pushing into a vertical wall.
@@ -422,6 +563,15 @@ class ArmImpedanceConfig(ArmPoseConfig):
     within 0.3 s). Balance along n: K_P (x_d − x_e) = K (x_e − x_r), x_e = (K_P x_d + K x_r) /
     (K_P + K) = 0.5583 m, f_e = 16.7 N.
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "Kp": ("N/m, N m/rad", "desired stiffness K_P (positions, angles)"),
+        "Kd": ("N s/m, N m s/rad", "desired damping K_D (positions, angles)"),
+        "Md": ("kg, kg m²", "desired inertia M_d (positions, angles)"),
+        "stiffness": ("N/m", "stiffness K of the elastic contact plane"),
+        "normal": ("-", "unit normal n of the plane, pointing into it"),
+        "rest_position": ("m", "a point x_r of the undeformed plane"),
+    }
 
     duration: float = 2.5
     times: tuple[float, ...] = (0.0, 1.5)
@@ -456,6 +606,17 @@ class ArmAdmittanceConfig(ArmPoseConfig):
     loop critically damped at 50 rad/s.
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "Kp": ("1/s²", "proportional gain K_P of the inner motion loop"),
+        "Kd": ("1/s", "derivative gain K_D of the inner motion loop"),
+        "Mt": ("kg, kg m²", "inertia M_t of the compliant frame (positions, angles)"),
+        "Kdt": ("N s/m, N m s/rad", "damping K_Dt of the compliant frame (positions, angles)"),
+        "Kpt": ("N/m, N m/rad", "stiffness K_Pt of the compliant frame (positions, angles)"),
+        "stiffness": ("N/m", "stiffness K of the elastic contact plane"),
+        "normal": ("-", "unit normal n of the plane, pointing into it"),
+        "rest_position": ("m", "a point x_r of the undeformed plane"),
+    }
+
     duration: float = 2.5
     times: tuple[float, ...] = (0.0, 1.5)
     waypoints: tuple[tuple[float, ...], ...] = ((0.60, 0.269, 0.30, 0.30, 1.5708, 1.5708),)
@@ -489,6 +650,14 @@ class ArmAdmittanceConfig(ArmPoseConfig):
             redundancy=redundancy,
         )
 
+    def controller(self, law: Any, reference: CubicSpline) -> Any:
+        """The admittance controller: the compliant frame's state along ``reference``."""
+        return AdmittanceController(law=law, reference=reference)
+
+    def balance_stiffness(self, law: Any) -> np.ndarray:
+        """The compliant frame's K_Pt: it balances the plane."""
+        return law.Kpt
+
 
 @dataclass(frozen=True)
 class ArmForceConfig(ArmConfig):
@@ -503,6 +672,21 @@ class ArmForceConfig(ArmConfig):
     K_I < K_D (1 + K_F K)/(M_d K) = 0.30 m/(N s). Before contact x_F moves at K_I f_d =
     0.25 m/s: the gap closes within 0.2 s. At rest f_e = f_d and z_e = z_r − f_d/K = 0.4175 m.
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "stiffness": ("N/m", "stiffness K of the elastic contact plane"),
+        "normal": ("-", "unit normal n of the plane, pointing into it"),
+        "rest_position": ("m", "a point x_r of the undeformed plane"),
+        "f_d": ("N", "desired force along the table's normal"),
+        "Md": ("kg, kg m²", "desired inertia M_d of the inner loop (positions, angles)"),
+        "Kd": ("N s/m", "damping K_D of the inner position loop (with M_d)"),
+        "Kp": ("N/m", "stiffness K_P of the inner position loop (with M_d)"),
+        "Kf": ("m/N", "proportional force gain K_F of C_F = K_F + K_I/s"),
+        "Ki": ("m/(N s)", "integral force gain K_I of C_F"),
+        "q_posture": (JOINT_POSITION, "null-space posture ({joints}); null: no posture term"),
+        "K_null": (JOINT_STIFFNESS, "stiffness of the null-space posture term"),
+        "D_null": (JOINT_DAMPING, "damping of the null-space posture term"),
+    }
 
     duration: float = 2.0
     arm: str = "panda"
@@ -546,10 +730,36 @@ class ArmForceConfig(ArmConfig):
             Kp=self.Kp,
             Kf=self.Kf,
             Ki=self.Ki,
-            parallel=isinstance(self, ArmParallelConfig),
+            parallel=self.PARALLEL,
             task="pose",
             redundancy=redundancy,
         )
+
+    #: §15's parallel scheme (x_d + x_F) instead of §14's x_F alone.
+    PARALLEL: ClassVar[bool] = False
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _force(spec, self, robot)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): f_d along n, the
+        integrator's start as the run's (bumpless: x_I(0) = x_e(0) − x_d − K_F (f_d − f_e))."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot, q0, redundancy = pose_setup(self, plant)
+        law = self.law(robot, redundancy)
+        environment = self.environment()
+        f_d = np.concatenate([self.f_d * environment.n, np.zeros(3)])
+        start = RobotState(robot, q0)
+        h0 = np.concatenate([environment.force(start.position), np.zeros(3)])
+        x_d = None
+        offset = start.task_pose("pose")
+        if law.parallel:
+            x_d = offset if self.x_d is None else np.asarray(self.x_d, float)  # type: ignore[attr-defined]
+            check_set_point(x_d, self)
+            offset = -task_error(x_d, offset, "pose")
+        x_I0 = offset - law.Kf @ (f_d - h0)
+        return ClosedLoop(robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0)
 
 
 @dataclass(frozen=True)
@@ -561,7 +771,13 @@ class ArmParallelConfig(ArmForceConfig):
     constant (f_d − f_e = 0 there).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "x_d": ("m, rad", "pose the position loop holds (null: the pose of q0)"),
+    }
+
     x_d: tuple[float, ...] | None = None
+
+    PARALLEL: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -821,7 +1037,7 @@ def _pd(
     robot, q0, redundancy = pose_setup(config, robot)
     law = config.law(robot, redundancy)
     check_set_point(config.x_d, config)
-    environment = config.environment() if isinstance(config, ArmComplianceConfig) else None
+    environment = config.environment()
     controller = TaskTracking(law=law, reference=Constant(config.x_d))
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
@@ -850,21 +1066,17 @@ def _operational(
 ) -> ExperimentResult:
     """§10 (and §12, §13 for the impedance and admittance configurations) on the pose task."""
     robot, q0, redundancy = pose_setup(config, robot)
-    environment = config.environment() if hasattr(config, "environment") else None
+    environment = config.environment()
     law = config.law(robot, redundancy)
     reference = pose_reference(robot, config, q0)
-    if isinstance(config, ArmAdmittanceConfig):
-        controller: Any = AdmittanceController(law=law, reference=reference)
-    else:
-        controller = TaskTracking(law=law, reference=reference)
+    controller = config.controller(law, reference)
     sim = simulate(robot, controller, q0, environment=environment, settings=config)
     metrics, notes, arrays = _pose_run_outputs(robot, sim, redundancy)
     metrics.update(_posture_metrics(sim, redundancy))
     if environment is not None:
-        stiffness = law.Kpt if isinstance(config, ArmAdmittanceConfig) else law.Kp
         x_d = reference(config.times[-1])[0][:3]
-        metrics.update(_plane_balance(sim, stiffness, x_d, environment))
-    if isinstance(config, ArmAdmittanceConfig):
+        metrics.update(_plane_balance(sim, config.balance_stiffness(law), x_d, environment))
+    if "x_t" in sim.signals:  # the admittance's compliant frame
         metrics["max_abs_x_t_minus_x_e"] = np.max(np.abs(sim.signals["x_t"] - sim.x), axis=0)
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
@@ -912,43 +1124,21 @@ def _force(
     return _result(spec, config, robot, sim, law.gains(), metrics, notes, arrays)
 
 
-#: The pose-task runner of each family's configuration class (the report's families on an
-#: arm, :mod:`ppp_pin.experiments.derived`, and the ``ur5_*``, ``panda_*`` experiments).
-POSE_RUNNERS = {
-    ArmPDConfig: _pd,
-    ArmComplianceConfig: _pd,
-    ArmPoseConfig: _operational,
-    ArmImpedanceConfig: _operational,
-    ArmAdmittanceConfig: _operational,
-    ArmForceConfig: _force,
-    ArmParallelConfig: _force,
-}
-
-
-def pose_runner(config: RunConfig) -> Any:
-    """The pose-task runner of ``config``'s family (:data:`POSE_RUNNERS`), or None for a
-    configuration of the position task."""
-    for cls in type(config).__mro__:
-        if cls in POSE_RUNNERS:
-            return POSE_RUNNERS[cls]
-    return None
-
-
 EXPERIMENTS = (
     ExperimentSpec(
         "ur5_joint_inverse_dynamics", 16, (),
         "UR5: joint-space inverse dynamics (beyond the report)",
-        ArmJointInverseDynamicsConfig, _joint,
+        ArmJointInverseDynamicsConfig,
     ),
     ExperimentSpec(
         "ur5_operational_inverse_dynamics", 16, (),
         "UR5: operational inverse dynamics, ZYZ pose task (beyond the report)",
-        ArmPoseConfig, _operational,
+        ArmPoseConfig,
     ),
     ExperimentSpec(
         "ur5_impedance_contact", 16, (),
         "UR5: impedance control against a wall (beyond the report)",
-        ArmImpedanceConfig, _operational,
+        ArmImpedanceConfig,
     ),
     ExperimentSpec(
         "panda_operational_inverse_dynamics", 16, (),
@@ -966,11 +1156,10 @@ EXPERIMENTS = (
             K_null=20.0,
             D_null=5.0,
         ),
-        _operational,
     ),
     ExperimentSpec(
         "panda_force_control", 16, (),
         "Panda: force control with inner position loop on a table (beyond the report)",
-        ArmForceConfig, _force,
+        ArmForceConfig,
     ),
 )

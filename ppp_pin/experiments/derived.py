@@ -127,7 +127,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -136,39 +136,11 @@ import pinocchio as pin
 
 from ppp_pin.control.adaptive import PinocchioRegressor
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments._base import OnRobot, RunConfig, check_vector
-from ppp_pin.experiments.adaptive import AdaptivePPPConfig
-from ppp_pin.experiments.arms import (
-    ARMS,
-    ArmAdmittanceConfig,
-    ArmComplianceConfig,
-    ArmConfig,
-    ArmForceConfig,
-    ArmImpedanceConfig,
-    ArmParallelConfig,
-    ArmPDConfig,
-    ArmPoseConfig,
-)
-from ppp_pin.experiments.interaction import (
-    AdmittanceConfig,
-    ComplianceConfig,
-    ForceControlConfig,
-    ImpedanceConfig,
-    ParallelForcePositionConfig,
-)
-from ppp_pin.experiments.joint import (
-    JointInverseDynamicsConfig,
-    JointPDConfig,
-    JointPDSineConfig,
-)
-from ppp_pin.experiments.operational import (
-    OperationalInverseDynamicsConfig,
-    OperationalPDConfig,
-)
+from ppp_pin.experiments._base import RunConfig
+from ppp_pin.experiments.arms import ARMS
 from ppp_pin.robot import Robot
 from ppp_pin.rotations import wrap_angles
 from ppp_pin.state import RobotState
-from ppp_pin.trajectory import CubicSpline, Sinusoid, Trajectory
 
 __all__ = [
     "Derivation",
@@ -190,10 +162,10 @@ ZETA = 1.0
 EFFORT_FRACTION = 0.6
 MIN_SIGMA = 0.02
 ADAPTATION = 10.0
-#: The pose task's limits on the way (the arm experiments' own, :mod:`ppp_pin.experiments.arms`).
-#: The arm configurations' own thresholds (their defaults), which the way must respect.
-MIN_SIN_THETA = ArmConfig.min_sin_theta
-SINGULAR_THRESHOLD = ArmConfig.singular_threshold
+#: The pose task's limits on the way: the arm configurations' own thresholds (the defaults of
+#: :class:`~ppp_pin.experiments.arms.ArmConfig`), which the way must respect.
+MIN_SIN_THETA = 0.3
+SINGULAR_THRESHOLD = 0.02
 #: Null-space posture gains of a redundant arm [N m/rad, N m s/rad] (the Panda experiments').
 K_NULL = 20.0
 D_NULL = 5.0
@@ -610,275 +582,82 @@ def derive_pose(robot: Robot, joint: Derivation) -> PoseDerivation:
     )
 
 
-def _pose_fields(pose: PoseDerivation, name: str) -> dict[str, Any]:
-    """Fields of the operational families (§9-15) on an arm, experiment ``name``."""
-    x_0, step, n = pose.x_0, pose.step, pose.normal
-    gains = {"Kp": _tuple(pose.Kp), "Kd": _tuple(pose.Kd)}
-    posture: dict[str, Any] = {"q_posture": None, "K_null": 0.0, "D_null": 0.0}
-    if pose.q_posture is not None:
-        posture = {"q_posture": _tuple(pose.q_posture), "K_null": K_NULL, "D_null": D_NULL}
-    stiffness = 2.0 * float(pose.Kp[0])
-    free = name.endswith("_free")
-    plane = {
+# --- what the families' rules share ----------------------------------------------------------
+
+
+def vector(v: Any) -> tuple[float, ...]:
+    """``v`` flattened to a tuple of floats (a configuration field)."""
+    return tuple(float(x) for x in np.asarray(v, dtype=float).ravel())
+
+
+def plane_fields(
+    x_0: np.ndarray, step: np.ndarray, stiffness: float, free: bool
+) -> dict[str, Any]:
+    """The contact plane of §11-15 (module docstring): normal n = Δx / |Δx|, stiffness K,
+    rest x_r = x_0 + 0.6 Δx (contact) or x_0 + 1.2 Δx (``free``) [m]."""
+    return {
         "stiffness": stiffness,
-        "normal": _tuple(n),
-        "rest_position": _tuple(x_0[:3] + (1.2 if free else 0.6) * step),
+        "normal": vector(step / np.linalg.norm(step)),
+        "rest_position": vector(x_0 + (1.2 if free else 0.6) * step),
     }
-    settle = 20.0 / ARM_OMEGA
-    if name == "operational_pd_no_gravity":
-        c = pose.stiffening
-        if pose.q_posture is not None:
-            posture.update({"K_null": c * K_NULL, "D_null": math.sqrt(c) * D_NULL})
-        stiff = {"Kp": _tuple(c * pose.Kp), "Kd": _tuple(math.sqrt(c) * pose.Kd)}
-        return {**posture, **stiff, "x_d": _tuple(wrap_angles(pose.x_d)), "duration": settle}
-    if name.startswith("operational_pd"):
-        return {**posture, **gains, "x_d": _tuple(wrap_angles(pose.x_d)), "duration": settle}
-    if name.startswith("compliance"):
-        return {**posture, **gains, **plane, "x_d": _tuple(wrap_angles(pose.x_d)),
-                "duration": settle}  # fmt: skip
-    spline = {
+
+
+def task_spline(task: TaskDerivation) -> dict[str, Any]:
+    """The position task's way points x_0, x_mid, x_d at t = 0, 1.5, 3 s (§10, §12-13)."""
+    axes = np.column_stack([task.x_0, task.x_mid, task.x_d])  # one row of way points per axis
+    return {
+        "times": (0.0, 1.5, 3.0),
+        "x_waypoints": vector(axes[0]),
+        "y_waypoints": vector(axes[1]),
+        "z_waypoints": vector(axes[2]),
+    }
+
+
+def pose_spline(pose: PoseDerivation) -> dict[str, Any]:
+    """The pose task's way points x_mid, x_d after the start at t = 1, 2 s, a 3.5 s run."""
+    return {
         "times": (0.0, 1.0, 2.0),
-        "waypoints": (_tuple(pose.x_mid), _tuple(pose.x_d)),
+        "waypoints": (vector(pose.x_mid), vector(pose.x_d)),
         "duration": 3.5,
     }
-    if name == "operational_inverse_dynamics":
-        gains = {"Kp": (2 * ARM_OMEGA) ** 2, "Kd": 2 * ZETA * 2 * ARM_OMEGA}
-        return {**posture, **spline, **gains, "duration": 2.5}
-    mass = _tuple(pose.mass)
-    if name.startswith("impedance"):
-        return {**posture, **plane, **spline, **gains, "Md": mass}
-    if name.startswith("admittance"):
-        return {
-            **posture,
-            **plane,
-            **spline,
-            "Mt": mass,
-            "Kdt": gains["Kd"],
-            "Kpt": gains["Kp"],
-            "Kp": (5 * ARM_OMEGA) ** 2,
-            "Kd": 2 * ZETA * 5 * ARM_OMEGA,
-        }
-    Kf = 5.0 / stiffness
-    Kd_force = 2 * 2.0 * 3 * ARM_OMEGA  # per unit of M_d: ζ = 2 at 3 ω
-    force = {
-        **posture,
-        **plane,
-        "rest_position": _tuple(x_0[:3] + 0.5 * step),
-        "f_d": 0.05 * float(pose.Kp[0]) * float(np.linalg.norm(step)),
-        "Md": mass,
-        "Kp": _tuple(pose.mass * (3 * ARM_OMEGA) ** 2),
-        "Kd": _tuple(pose.mass * Kd_force),
-        "Kf": Kf,
-        "Ki": Kd_force * (1 + Kf * stiffness) / stiffness / 7.0,
-        "duration": 2.0,
-    }
-    if name == "force_control":
-        return force
-    return {**force, "x_d": _tuple(x_0)}
 
 
-# --- the configurations on a robot -----------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class JointPDOnRobot(OnRobot, JointPDConfig):
-    """§6 on a robot: from q_s to q_d, gains from the inertia bounds (module docstring)."""
-
-
-@dataclass(frozen=True)
-class JointPDSineOnRobot(OnRobot, JointPDSineConfig):
-    """§6's sinusoid on a robot: offset q_s + Δ/2, amplitude Δ/2 (module docstring)."""
-
-    offset: tuple[float, ...] = ()
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        check_vector(self, "offset", self.nv)
-
-    def reference(self) -> Trajectory:
-        return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
-
-
-@dataclass(frozen=True)
-class JointInverseDynamicsOnRobot(OnRobot, JointInverseDynamicsConfig):
-    """§7 on a robot: a spline through q_s, q_s + Δ/2, q_d (module docstring)."""
-
-    joint_limits: str = "stop"
-    qk1: tuple[float, ...] = ()
-    qk2: tuple[float, ...] = ()
-    qk3: tuple[float, ...] = ()
-    waypoints: tuple[tuple[float, ...], ...] = ()
-
-    def _check_reference(self) -> None:
-        from ppp_pin.experiments._base import check_matrix, check_times
-
-        check_times(self)
-        check_matrix(self, "waypoints", len(self.times), self.nv)
-        object.__setattr__(self, "q_start", tuple(self.waypoints[0]))  # the run starts there
-
-    def refused_overrides(self) -> dict[str, str]:
-        """The report's per-joint way points (``qk1``..) and ``q_start`` (the run starts on
-        the first way point, ``q_start`` is recomputed from it) are not this set-up's."""
-        rows = "waypoints (one row of nv joint values per time; its first row is the start)"
-        return {
-            **super().refused_overrides(),
-            **{key: f"the way points on a derived set-up are {rows}" for key in
-               ("qk1", "qk2", "qk3")},
-            "q_start": f"the run starts on its first way point: set {rows}",
-        }
-
-    def reference(self) -> Trajectory:
-        return CubicSpline(times=self.times, waypoints=self.waypoints, velocities=self.velocities)
-
-
-@dataclass(frozen=True)
-class AdaptiveOnRobot(OnRobot, AdaptivePPPConfig):
-    """§8 on a robot: Slotine–Li on its own regressor (module docstring)."""
-
-    offset: tuple[float, ...] = ()
-    torque_limit: float | tuple[float, ...] | None = None
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        check_vector(self, "offset", self.nv)
-        start = np.asarray(self.reference()(0.0)[0], dtype=float)
-        object.__setattr__(self, "q_start", _tuple(start))  # the run starts on its reference
-
-    def refused_overrides(self) -> dict[str, str]:
-        return {
-            **super().refused_overrides(),
-            "q_start": "the run starts on its reference, q_d(0) = offset: set offset",
-        }
-
-    def reference(self) -> Trajectory:
-        return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
-
-
-class _StartsAtQStart:
-    """A derived position-task family: it starts at q_start, and x_0 = FK(q_start) is derived
-    (recomputed from an overridden q_start by :func:`follow_start`), never set."""
-
-    def refused_overrides(self) -> dict[str, str]:
-        return {
-            **super().refused_overrides(),  # type: ignore[misc]
-            "x_0": "a derived set-up starts at q_start and x_0 = FK(q_start) follows it: set "
-            "q_start",
-        }
-
-
-@dataclass(frozen=True)
-class OperationalPDOnRobot(_StartsAtQStart, OnRobot, OperationalPDConfig):
-    """§9 on a 3-DoF robot: from x_0 = FK(q_s) to x_d = FK(q_d) (module docstring)."""
-
-
-@dataclass(frozen=True)
-class OperationalInverseDynamicsOnRobot(OnRobot, OperationalInverseDynamicsConfig):
-    """§10 on a 3-DoF robot: splines through x_0, FK(q_s + Δ/2), x_d (module docstring)."""
-
-
-@dataclass(frozen=True)
-class ComplianceOnRobot(_StartsAtQStart, OnRobot, ComplianceConfig):
-    """§11 on a 3-DoF robot (module docstring for the plane)."""
-
-    joint_limits: str = "stop"
-
-
-@dataclass(frozen=True)
-class ImpedanceOnRobot(_StartsAtQStart, OnRobot, ImpedanceConfig):
-    """§12 on a 3-DoF robot (module docstring)."""
-
-
-@dataclass(frozen=True)
-class AdmittanceOnRobot(_StartsAtQStart, OnRobot, AdmittanceConfig):
-    """§13 on a 3-DoF robot (module docstring)."""
-
-
-@dataclass(frozen=True)
-class ForceControlOnRobot(_StartsAtQStart, OnRobot, ForceControlConfig):
-    """§14 on a 3-DoF robot (module docstring)."""
-
-
-@dataclass(frozen=True)
-class ParallelForcePositionOnRobot(_StartsAtQStart, OnRobot, ParallelForcePositionConfig):
-    """§15 on a 3-DoF robot (module docstring)."""
-
-
-@dataclass(frozen=True)
-class OnArm(OnRobot):
-    """The derived fields of an arm's pose families: the arm configurations start at ``q0``,
-    the derived ones at ``q_start``; the two are kept equal (an override of either one sets
-    both)."""
-
-    def __post_init__(self) -> None:
-        derived = tuple(self.setup.get("q_start", self.q_start))
-        check_vector(self, "q_start", len(derived))
-        check_vector(self, "q0", len(derived))
-        q0, q_start = tuple(self.q0), tuple(self.q_start)  # type: ignore[attr-defined]
-        if q0 != q_start:
-            if q0 != derived and q_start != derived:
-                raise ValueError(
-                    f"q_start = {list(q_start)} and q0 = {list(q0)} are two starts of one run: "
-                    "give one of them (q_start)"
-                )
-            start = q0 if q_start == derived else q_start
-            object.__setattr__(self, "q0", start)
-            object.__setattr__(self, "q_start", start)
-        super().__post_init__()  # type: ignore[misc]
-
-    def refused_overrides(self) -> dict[str, str]:
-        return {
-            **super().refused_overrides(),
-            "arm": "the robot of a derived set-up is chosen with --robot ROBOT",
-        }
-
-
-@dataclass(frozen=True)
-class OperationalPDOnArm(OnArm, ArmPDConfig):
-    """§9 on an arm: the pose PD from x_0 = FK(q_s) to x_d = FK(q_s + κΔ) (module docstring)."""
-
-
-@dataclass(frozen=True)
-class OperationalInverseDynamicsOnArm(OnArm, ArmPoseConfig):
-    """§10 on an arm: pose splines through x_0, FK(q_s + κΔ/2), x_d (module docstring)."""
-
-
-@dataclass(frozen=True)
-class ComplianceOnArm(OnArm, ArmComplianceConfig):
-    """§11 on an arm (module docstring for the plane)."""
-
-
-@dataclass(frozen=True)
-class ImpedanceOnArm(OnArm, ArmImpedanceConfig):
-    """§12 on an arm (module docstring)."""
-
-
-@dataclass(frozen=True)
-class AdmittanceOnArm(OnArm, ArmAdmittanceConfig):
-    """§13 on an arm (module docstring)."""
-
-
-@dataclass(frozen=True)
-class ForceControlOnArm(OnArm, ArmForceConfig):
-    """§14 on an arm (module docstring)."""
-
-
-@dataclass(frozen=True)
-class ParallelForcePositionOnArm(OnArm, ArmParallelConfig):
-    """§15 on an arm (module docstring)."""
-
-
-def _common(joint: Derivation, ee: str | None) -> dict[str, Any]:
+def posture_fields(pose: PoseDerivation, stiffening: float = 1.0) -> dict[str, Any]:
+    """The null-space posture of a redundant arm (q_s, K_null, D_null, times c and √c) or
+    none."""
+    if pose.q_posture is None:
+        return {"q_posture": None, "K_null": 0.0, "D_null": 0.0}
     return {
-        "robot": joint.robot,
-        "ee": ee,
-        "q_start": tuple(joint.q_start.tolist()),
-        "joint_limits": "stop",
-        "torque_limit": None,
+        "q_posture": vector(pose.q_posture),
+        "K_null": stiffening * K_NULL,
+        "D_null": math.sqrt(stiffening) * D_NULL,
     }
 
 
-def _tuple(v: Any) -> tuple[float, ...]:
-    return tuple(float(x) for x in np.asarray(v, dtype=float).ravel())
+def pose_plane(pose: PoseDerivation, free: bool) -> dict[str, Any]:
+    """:func:`plane_fields` for the position part of the pose step, K = 2 k_P."""
+    return plane_fields(pose.x_0[:3], pose.step, 2.0 * float(pose.Kp[0]), free)
+
+
+def task_family(
+    robot: Robot,
+    joint: Derivation,
+    setup: dict[str, Any],
+    position: Callable[[TaskDerivation], dict[str, Any]],
+    pose_family: type[RunConfig],
+    pose: Callable[[PoseDerivation], dict[str, Any]],
+) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+    """The common part of the operational families' rules: the position task on a 3-DoF robot
+    (``position`` gives the fields; the family's own class), the pose task on an arm of nv >= 6
+    (``pose``; the ``pose_family`` class); the task's numbers go to ``setup["task"]``."""
+    if robot.nv >= 6:
+        derivation = derive_pose(robot, joint)
+        setup["task"] = derivation.to_dict()
+        label = joint.robot if joint.robot in ARMS else ""
+        return pose_family, {**pose(derivation), "arm": label, "q0": vector(joint.q_start)}
+    task = derive_task(robot, joint)
+    setup["task"] = task.to_dict()
+    return None, position(task)
 
 
 def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
@@ -921,160 +700,12 @@ def adaptive_parameters(robot: Robot, joint: Derivation) -> dict[str, Any]:
     }
 
 
-def _joint_fields(
-    robot: Robot, joint: Derivation, name: str, adaptive: dict[str, Any] | None = None
-) -> dict[str, Any]:
-    """Fields of the joint-space families (§6-8) of experiment ``name``."""
-    half = 0.5 * joint.delta
-    if name in ("joint_pd_gravity", "joint_pd_no_gravity"):
-        return {"q_d": _tuple(joint.q_target), "Kp": _tuple(joint.Kp), "Kd": _tuple(joint.Kd)}
-    if name == "joint_pd_sine":
-        omega_r = OMEGA / 5.0
-        return {
-            "amplitude": _tuple(half),
-            "offset": _tuple(joint.q_start + half),
-            "omega": omega_r,
-            "Kp": _tuple(joint.Kp),
-            "Kd": _tuple(joint.Kd),
-            "duration": round(2 * 2 * np.pi / omega_r, 3),
-        }
-    if name in ("joint_inverse_dynamics", "joint_inverse_dynamics_mismatch"):
-        points = (joint.q_start, joint.q_start + half, joint.q_target)
-        return {
-            "waypoints": tuple(_tuple(p) for p in points),
-            "Kp": OMEGA**2,
-            "Kd": 2 * ZETA * OMEGA,
-        }
-    adaptive = adaptive or adaptive_parameters(robot, joint)
-    return {
-        "amplitude": _tuple(half),
-        "offset": _tuple(joint.q_start + half),
-        "omega": _tuple(1.0 + 0.5 * np.arange(robot.nv)),
-        "Lambda": 5.0,
-        "KD": _tuple(10.0 * joint.b_max),
-        "Gamma": _tuple(adaptive["gamma"]),
-        "columns": tuple(adaptive["columns"]),
-        "duration": 8.0,
-    }
-
-
-def _task_fields(task: TaskDerivation, name: str) -> dict[str, Any]:
-    """Fields of the operational families (§9-15) of experiment ``name``."""
-    x_0, x_d, step, n = task.x_0, task.x_d, task.step, task.normal
-    if name.startswith("operational_pd"):
-        plain = name == "operational_pd_no_gravity"
-        return {
-            "x_0": _tuple(x_0),
-            "x_d": _tuple(x_d),
-            "Kp": task.Kp_no_gravity if plain else task.Kp,
-            "Kd": task.Kd_no_gravity if plain else task.Kd,
-            "duration": task.settle,
-        }
-    axes = np.column_stack([x_0, task.x_mid, x_d])  # one row of way points per axis
-    spline = {
-        "times": (0.0, 1.5, 3.0),
-        "x_waypoints": _tuple(axes[0]),
-        "y_waypoints": _tuple(axes[1]),
-        "z_waypoints": _tuple(axes[2]),
-    }
-    if name == "operational_inverse_dynamics":
-        return {**spline, "Kp": OMEGA**2, "Kd": 2 * ZETA * OMEGA}
-    free = name.endswith("_free")
-    plane = {
-        "x_0": _tuple(x_0),
-        "stiffness": 2.0 * task.Kp,
-        "normal": _tuple(n),
-        "rest_position": _tuple(x_0 + (1.2 if free else 0.6) * step),
-    }
-    if name.startswith("compliance"):
-        return {
-            **plane,
-            "x_d": _tuple(x_d),
-            "Kp": task.Kp,
-            "Kd": task.Kd,
-            "duration": task.settle,
-        }
-    spline["duration"] = spline["times"][-1] + task.settle  # at rest after the spline
-    lam = task.lambda_max
-    if name.startswith("impedance"):
-        return {**plane, **spline, "Md": lam, "Kd": task.Kd, "Kp": task.Kp}
-    if name.startswith("admittance"):
-        return {
-            **plane,
-            **spline,
-            "Mt": lam,
-            "Kdt": task.Kd,
-            "Kpt": task.Kp,
-            "Kp": (5 * OMEGA) ** 2,
-            "Kd": 2 * ZETA * 5 * OMEGA,
-        }
-    stiffness = plane["stiffness"]
-    Kd = 2 * 2.0 * lam * 3 * OMEGA
-    Kf = 5.0 / stiffness
-    force = {
-        **plane,
-        "rest_position": _tuple(x_0 + 0.5 * step),
-        "f_d": _tuple(0.05 * task.Kp * np.linalg.norm(step) * n),
-        "Md": lam,
-        "Kp": lam * (3 * OMEGA) ** 2,
-        "Kd": Kd,
-        "Kf": Kf,
-        "Ki": Kd * (1 + Kf * stiffness) / (lam * stiffness) / 7.0,
-        "duration": 2.0,
-    }
-    if name == "force_control":
-        return force
-    return {**force, "x_d": _tuple(x_0), "x_d_ramp": 0.0, "x_I0": None}
-
-
-#: For each report experiment on another robot: its derived configuration class.
-_CLASSES: dict[str, type[RunConfig]] = {
-    "joint_pd_gravity": JointPDOnRobot,
-    "joint_pd_no_gravity": JointPDOnRobot,
-    "joint_pd_sine": JointPDSineOnRobot,
-    "joint_inverse_dynamics": JointInverseDynamicsOnRobot,
-    "joint_inverse_dynamics_mismatch": JointInverseDynamicsOnRobot,
-    "adaptive_1dof": AdaptiveOnRobot,
-    "adaptive_ppp": AdaptiveOnRobot,
-    "operational_pd_gravity": OperationalPDOnRobot,
-    "operational_pd_no_gravity": OperationalPDOnRobot,
-    "operational_inverse_dynamics": OperationalInverseDynamicsOnRobot,
-    "compliance_free": ComplianceOnRobot,
-    "compliance_contact": ComplianceOnRobot,
-    "impedance_free": ImpedanceOnRobot,
-    "impedance_contact": ImpedanceOnRobot,
-    "admittance_free": AdmittanceOnRobot,
-    "admittance_contact": AdmittanceOnRobot,
-    "force_control": ForceControlOnRobot,
-    "parallel_force_position": ParallelForcePositionOnRobot,
-}
-
-#: For each operational family on an arm (nv >= 6, the pose task): its configuration class.
-_ARM_CLASSES: dict[str, type[RunConfig]] = {
-    "operational_pd_gravity": OperationalPDOnArm,
-    "operational_pd_no_gravity": OperationalPDOnArm,
-    "operational_inverse_dynamics": OperationalInverseDynamicsOnArm,
-    "compliance_free": ComplianceOnArm,
-    "compliance_contact": ComplianceOnArm,
-    "impedance_free": ImpedanceOnArm,
-    "impedance_contact": ImpedanceOnArm,
-    "admittance_free": AdmittanceOnArm,
-    "admittance_contact": AdmittanceOnArm,
-    "force_control": ForceControlOnArm,
-    "parallel_force_position": ParallelForcePositionOnArm,
-}
-
-#: The fields a family fixes whatever the robot (the variants of one family).
-_VARIANTS: dict[str, dict[str, Any]] = {
-    "joint_pd_no_gravity": {"gravity_compensation": False},
-    "joint_inverse_dynamics_mismatch": {"mass_scale": 0.8},
-    "operational_pd_no_gravity": {"gravity_compensation": False},
-}
-
-
 def families() -> tuple[str, ...]:
-    """The experiment names that run on any robot (sections 6-15)."""
-    return tuple(_CLASSES)
+    """The experiment names that run on any robot (sections 6-15): those whose family has a
+    rule for another robot (``for_robot``)."""
+    from ppp_pin import experiments
+
+    return tuple(spec.name for spec in experiments.specs() if spec.config().derives)
 
 
 #: The values of the ``setup`` record that follow from an overridable field: they no longer
@@ -1090,8 +721,8 @@ def follow_start(
     config: RunConfig, robot: Robot, overridden: Collection[str] = ()
 ) -> RunConfig:
     """``config`` with the values derived from its start recomputed for its ``q_start`` (after
-    overrides): x_0 = FK(q_start) of a position-task family (the rest of the set-up is the
-    derivation's, or the overrides').
+    overrides): x_0 = FK(q_start) of a position-task family that has an ``x_0`` (the rest of
+    the set-up is the derivation's, or the overrides').
 
     With ``overridden`` (the keys the user set) the ``setup`` record says so: it is the
     derivation's, made before the overrides (``"before_overrides"``: the keys), and the values
@@ -1100,18 +731,18 @@ def follow_start(
     its midpoint) are dropped; the values the run used are the configuration's. (The gains
     stay: they are the derivation's, at its own start, and the run's unless overridden.)"""
     config = _record_overrides(config, overridden)
-    if not isinstance(config, _StartsAtQStart):
+    if "x_0" not in {f.name for f in dataclasses.fields(config)}:
         return config
     from ppp_pin.experiments._base import start_of
 
-    x_0 = _tuple(RobotState(robot, start_of(config, robot)).position)
-    return config if x_0 == tuple(config.x_0) else dataclasses.replace(config, x_0=x_0)
+    x_0 = vector(RobotState(robot, start_of(config, robot)).position)
+    return config if x_0 == tuple(config.x_0) else dataclasses.replace(config, x_0=x_0)  # type: ignore[attr-defined]
 
 
 def _record_overrides(config: RunConfig, overridden: Collection[str]) -> RunConfig:
     """``config`` whose ``setup`` says which keys were overridden after the derivation and has
     lost the values they made stale (:func:`follow_start`)."""
-    setup = getattr(config, "setup", None)
+    setup = config.setup
     if not overridden or not setup:
         return config
     setup = {key: dict(value) if key == "task" else value for key, value in setup.items()}
@@ -1124,12 +755,15 @@ def _record_overrides(config: RunConfig, overridden: Collection[str]) -> RunConf
 
 
 def derived_config(
-    name: str, robot: Robot, label: str | None = None, ee: str | None = None
+    base: RunConfig, name: str, robot: Robot, label: str | None = None, ee: str | None = None
 ) -> RunConfig:
-    """The configuration of experiment ``name`` on ``robot``, by the rule of the module docstring.
+    """The configuration of experiment ``name`` (default configuration ``base``) on ``robot``,
+    by its family's rule (``base.for_robot``, the module docstring).
 
     Args:
-        name: a report experiment (:func:`families`).
+        base: the experiment's default configuration: its family and variant (with or without
+            gravity compensation, a model mismatch, a plane in or out of reach).
+        name: the experiment's name (for the messages).
         robot: the loaded robot.
         label: how the robot was named (a built-in name or a path); default its name.
         ee: the end-effector frame as asked (recorded).
@@ -1137,30 +771,20 @@ def derived_config(
     Raises:
         ExperimentError: ``name`` has no derived set-up, or the robot does not fit the family.
     """
-    cls = _CLASSES.get(name)
-    if cls is None:
+    if not base.derives:
         raise ExperimentError(
             f"experiment {name!r} runs on its own robot only; the experiments that run on any "
             f"robot are: {', '.join(families())}"
         )
     joint = derive(robot, label)
-    fields = {**_common(joint, ee), **_VARIANTS.get(name, {})}
     setup = joint.to_dict()
-    if cls in (JointPDOnRobot, JointPDSineOnRobot, JointInverseDynamicsOnRobot, AdaptiveOnRobot):
-        adaptive = adaptive_parameters(robot, joint) if cls is AdaptiveOnRobot else None
-        fields.update(_joint_fields(robot, joint, name, adaptive))
-        if adaptive is not None:
-            setup["adaptive"] = adaptive
-    elif robot.nv >= 6:
-        pose = derive_pose(robot, joint)
-        setup["task"] = pose.to_dict()
-        fields.update(_pose_fields(pose, name))
-        label = joint.robot if joint.robot in ARMS else ""
-        fields.update({"arm": label, "q0": fields["q_start"]})
-        cls = _ARM_CLASSES[name]
-    else:
-        task = derive_task(robot, joint)
-        setup["task"] = task.to_dict()
-        fields.update(_task_fields(task, name))
-    fields["setup"] = setup
-    return cls(**fields)
+    family, fields = base.for_robot(robot, joint, setup)
+    family = family or type(base)
+    common = {
+        "robot": joint.robot,
+        "ee": ee,
+        "q_start": vector(joint.q_start),
+        "joint_limits": "stop",
+        "torque_limit": None,
+    }
+    return family(**{**common, **fields, "setup": setup})

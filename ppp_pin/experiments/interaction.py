@@ -29,7 +29,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -44,7 +44,9 @@ from ppp_pin.control.interaction import (
 )
 from ppp_pin.control.operational import TaskTracking
 from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
+from ppp_pin.experiments import derived
 from ppp_pin.experiments._base import (
+    TASK_SPLINE_UNITS,
     ExperimentResult,
     ExperimentSpec,
     RunConfig,
@@ -55,9 +57,18 @@ from ppp_pin.experiments._base import (
     check_vector,
     check_waypoints,
     elastic_plane,
+    final_set_point,
     on_robot,
     robot_of,
     saturation_notes,
+    x_0_follows_start,
+)
+from ppp_pin.experiments.arms import (
+    ArmAdmittanceConfig,
+    ArmComplianceConfig,
+    ArmForceConfig,
+    ArmImpedanceConfig,
+    ArmParallelConfig,
 )
 from ppp_pin.experiments.operational import (
     REPORT_START,
@@ -68,8 +79,13 @@ from ppp_pin.experiments.operational import (
     tracking_metrics,
 )
 from ppp_pin.robot import Robot
+from ppp_pin.rotations import wrap_angles
 from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.state import RobotState
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Trajectory
+
+if TYPE_CHECKING:
+    from ppp_pin.analysis import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -98,6 +114,13 @@ class ContactConfig(RunConfig):
         rest_position: a point x_r of the undeformed plane [m] (only n·x_r matters).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "x_0": ("m", "initial end-effector position"),
+        "stiffness": ("N/m", "stiffness K of the elastic contact plane"),
+        "normal": ("-", "unit normal n of the plane, pointing into it"),
+        "rest_position": ("m", "a point x_r of the undeformed plane"),
+    }
+
     x_0: tuple[float, ...] = REPORT_START
     stiffness: float = ENVIRONMENT_STIFFNESS
     normal: tuple[float, ...] = CONTACT_NORMAL
@@ -108,8 +131,43 @@ class ContactConfig(RunConfig):
         check_vector(self, "x_0", TASK)
         check_plane(self)
 
+    def refused_overrides(self) -> dict[str, str]:
+        """A derived set-up starts at q_start and x_0 = FK(q_start) follows it
+        (:func:`~ppp_pin.experiments.derived.follow_start`): x_0 is not set there."""
+        return {**super().refused_overrides(), **x_0_follows_start(self)}
+
     def environment(self) -> ElasticPlane:
         return elastic_plane(self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the law
+        against the plane at the reference's end (a family with a set point says its own)."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        x_d, moving = final_set_point(self.reference(), self.duration)  # type: ignore[attr-defined]
+        q0 = start_configuration(robot, self.x_0, self)
+        law = self.law(robot)  # type: ignore[attr-defined]
+        return ClosedLoop(robot, law, x_d, q0, self.environment(), time_varying=moving)
+
+    def _out_of_reach(self, target: Any) -> bool:
+        """Whether the plane lies beyond ``target`` [m] along its normal (a "free" variant: on
+        another robot its plane is put beyond the target too, :func:`_plane`)."""
+        n = np.asarray(self.normal, dtype=float)
+        return bool(n @ np.asarray(self.rest_position) > n @ np.asarray(target, dtype=float))
+
+
+def _plane(task: derived.TaskDerivation, free: bool) -> dict[str, Any]:
+    """The start and the plane of a position-task family on another robot (module docstring
+    of :mod:`ppp_pin.experiments.derived`): K = 2 K_P, rest beyond (``free``) or before x_d."""
+    return {
+        "x_0": derived.vector(task.x_0),
+        **derived.plane_fields(task.x_0, task.step, 2.0 * task.Kp, free),
+    }
+
+
+def _pose_gains(pose: derived.PoseDerivation) -> dict[str, Any]:
+    return {"Kp": derived.vector(pose.Kp), "Kd": derived.vector(pose.Kd)}
 
 
 @dataclass(frozen=True)
@@ -127,6 +185,12 @@ class ComplianceConfig(ContactConfig):
     (module docstring for this choice and the limits-respecting variants).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "x_d": ("m", "desired end-effector position"),
+        "Kp": ("N/m", "proportional gain K_P"),
+        "Kd": ("N s/m", "derivative gain K_D"),
+    }
+
     duration: float = 3.0
     joint_limits: str = "record"
     x_d: tuple[float, ...] = (0.3, 0.5, 0.3)
@@ -143,9 +207,54 @@ class ComplianceConfig(ContactConfig):
         """§11's compliance law on ``robot``."""
         return Compliance(model=robot, Kp=self.Kp, Kd=self.Kd)
 
+    def for_robot(
+        self, robot: Robot, joint: derived.Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§11 on another robot (:mod:`ppp_pin.experiments.derived`): the PD's target and
+        gains, the plane in reach or beyond x_d as here; on an arm the pose task
+        (:class:`~ppp_pin.experiments.arms.ArmComplianceConfig`)."""
+        free = self._out_of_reach(self.x_d)
+
+        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+            return {
+                **_plane(task, free),
+                "x_d": derived.vector(task.x_d),
+                "Kp": task.Kp,
+                "Kd": task.Kd,
+                "duration": task.settle,
+            }
+
+        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
+            return {
+                **derived.posture_fields(pose),
+                **_pose_gains(pose),
+                **derived.pose_plane(pose, free),
+                "x_d": derived.vector(wrap_angles(pose.x_d)),
+                "duration": 20.0 / derived.ARM_OMEGA,
+            }
+
+        return derived.task_family(robot, joint, setup, position, ArmComplianceConfig, pose)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _compliance(robot_of(self, robot), spec, self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at x_d against
+        the plane."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        q0 = start_configuration(robot, self.x_0, self)
+        x_d = np.asarray(self.x_d, float)
+        return ClosedLoop(robot, self.law(robot), x_d, q0, self.environment())
+
 @dataclass(frozen=True)
 class _SplineReference:
     """Per-axis cubic-spline waypoints of §12-13 (rest-to-rest where the slope changes sign)."""
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        **TASK_SPLINE_UNITS,
+    }
 
     times: tuple[float, ...] = WAYPOINT_TIMES
     x_waypoints: tuple[float, ...] = (0.2, 0.25, 0.3, 0.3, 0.3, 0.3)
@@ -161,6 +270,40 @@ class _SplineReference:
     def reference(self) -> Trajectory:
         """x_d(t): the per-axis cubic splines through the waypoints at ``times``."""
         return per_axis_reference(self)
+
+    def _spline_rule(
+        self,
+        robot: Robot,
+        joint: derived.Derivation,
+        setup: dict[str, Any],
+        gains: Callable[[float, Any, Any], dict[str, Any]],
+        pose_family: type[RunConfig],
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§12-13 on another robot (:mod:`ppp_pin.experiments.derived`): the plane in reach or
+        beyond the final x_d as here, splines through x_0, x_mid, x_d and a settling time;
+        ``gains(mass, K_D, K_P)`` the family's gains from the task's inertia and gains."""
+        free = self._out_of_reach(self.reference()(self.times[-1])[0])  # type: ignore[attr-defined]
+
+        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+            spline = derived.task_spline(task)
+            spline["duration"] = spline["times"][-1] + task.settle  # at rest after the spline
+            return {
+                **_plane(task, free),
+                **spline,
+                **gains(task.lambda_max, task.Kd, task.Kp, derived.OMEGA),
+            }
+
+        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
+            plain = _pose_gains(pose)
+            return {
+                **derived.posture_fields(pose),
+                **derived.pose_plane(pose, free),
+                **derived.pose_spline(pose),
+                **plain,
+                **gains(derived.vector(pose.mass), plain["Kd"], plain["Kp"], derived.ARM_OMEGA),
+            }
+
+        return derived.task_family(robot, joint, setup, position, pose_family, pose)
 
 
 @dataclass(frozen=True)
@@ -179,6 +322,12 @@ class ImpedanceConfig(_SplineReference, ContactConfig):
     y_e = (500 · 0.25 + 1000 · 0.23)/1500 = 0.2367 m, f_e = 6.7 N.
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "Md": ("kg", "desired inertia M_d"),
+        "Kd": ("N s/m", "desired damping K_D of the impedance"),
+        "Kp": ("N/m", "desired stiffness K_P of the impedance"),
+    }
+
     duration: float = 5.0
     rest_position: tuple[float, ...] = (0.2, 0.23, 0.2502)
     Md: float = 1.0
@@ -194,6 +343,20 @@ class ImpedanceConfig(_SplineReference, ContactConfig):
         """§12's impedance law on ``robot``."""
         return Impedance(model=robot, Md=self.Md, Kd=self.Kd, Kp=self.Kp)
 
+    def for_robot(
+        self, robot: Robot, joint: derived.Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§12 on another robot: M_d the task's inertia bound, K_D, K_P the task gains (on an
+        arm :class:`~ppp_pin.experiments.arms.ArmImpedanceConfig`)."""
+
+        def gains(mass: Any, Kd: Any, Kp: Any, omega: float) -> dict[str, Any]:
+            return {"Md": mass, "Kd": Kd, "Kp": Kp}
+
+        return self._spline_rule(robot, joint, setup, gains, ArmImpedanceConfig)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _impedance(robot_of(self, robot), spec, self)
+
 @dataclass(frozen=True)
 class AdmittanceConfig(_SplineReference, ContactConfig):
     """§13: y waypoints (0.2, 0.22, 0.3, …); rest (0.3, 0.31, 0.3) m free, y_r = 0.26 m contact.
@@ -205,6 +368,14 @@ class AdmittanceConfig(_SplineReference, ContactConfig):
     damped at 50 rad/s; the four closed-loop poles in contact are then −30 ± 24.5j (Σ_t with
     the environment) and −50 (double, the motion loop).
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "Mt": ("kg", "inertia M_t of the compliant frame Σ_t"),
+        "Kdt": ("N s/m", "damping K_Dt of the compliant frame"),
+        "Kpt": ("N/m", "stiffness K_Pt of the compliant frame"),
+        "Kp": ("1/s²", "proportional gain K_P of the inner motion loop"),
+        "Kd": ("1/s", "derivative gain K_D of the inner motion loop"),
+    }
 
     duration: float = 5.0
     y_waypoints: tuple[float, ...] = (0.2, 0.22, 0.3, 0.3, 0.3, 0.3)
@@ -226,6 +397,26 @@ class AdmittanceConfig(_SplineReference, ContactConfig):
             model=robot, Mt=self.Mt, Kdt=self.Kdt, Kpt=self.Kpt, Kp=self.Kp, Kd=self.Kd
         )
 
+    def for_robot(
+        self, robot: Robot, joint: derived.Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§13 on another robot: Σ_t with the impedance's numbers, the inner motion loop at
+        5 ω, ζ = 1 (on an arm :class:`~ppp_pin.experiments.arms.ArmAdmittanceConfig`)."""
+
+        def gains(mass: Any, Kd: Any, Kp: Any, omega: float) -> dict[str, Any]:
+            return {
+                "Mt": mass,
+                "Kdt": Kd,
+                "Kpt": Kp,
+                "Kp": (5 * omega) ** 2,
+                "Kd": 2 * derived.ZETA * 5 * omega,
+            }
+
+        return self._spline_rule(robot, joint, setup, gains, ArmAdmittanceConfig)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _admittance(robot_of(self, robot), spec, self)
+
 @dataclass(frozen=True)
 class ForceControlConfig(ContactConfig):
     """§14: f_d = 1 N along y against the plane y_r = 0.3 m; at rest K x_e = K x_r + f_d.
@@ -240,6 +431,16 @@ class ForceControlConfig(ContactConfig):
     the environment gives no force and f_d has none, so f_d − f_e = 0 there, x_F keeps its
     initial value and the end effector holds x_0 along those axes.
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "f_d": ("N", "desired contact force f_d"),
+        "Md": ("kg", "desired inertia M_d"),
+        "Kd": ("N s/m", "damping K_D of the inner position loop (with M_d)"),
+        "Kp": ("N/m", "stiffness K_P of the inner position loop (with M_d)"),
+        "Kf": ("m/N", "proportional force gain K_F of C_F = K_F + K_I/s"),
+        "Ki": ("m/(N s)", "integral force gain K_I of C_F"),
+        "x_I0": ("m", "initial state x_I(0) of the force integrator; null: bumpless start"),
+    }
 
     duration: float = 3.0
     rest_position: tuple[float, ...] = (0.2, 0.3, 0.2502)
@@ -257,6 +458,9 @@ class ForceControlConfig(ContactConfig):
         check_vector(self, "x_I0", TASK, optional=True)
         check_gains(self, "Md", "Kd", "Kp", "Kf", "Ki", size=TASK, positive=("Md",))
 
+    #: §15's parallel scheme (x_d + x_F) instead of §14's x_F alone.
+    PARALLEL: ClassVar[bool] = False
+
     def law(self, robot: Robot) -> ForceControl:
         """§14's force control on ``robot`` (§15's parallel scheme for
         :class:`ParallelForcePositionConfig`)."""
@@ -267,7 +471,101 @@ class ForceControlConfig(ContactConfig):
             Kp=self.Kp,
             Kf=self.Kf,
             Ki=self.Ki,
-            parallel=isinstance(self, ParallelForcePositionConfig),
+            parallel=self.PARALLEL,
+        )
+
+    def for_robot(
+        self, robot: Robot, joint: derived.Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§14 (§15) on another robot (:mod:`ppp_pin.experiments.derived`): the plane at
+        x_0 + 0.5 Δx, K = 2 K_P, f_d = 0.05 K_P |Δx| along n, M_d the task's inertia bound,
+        the inner loop at 3 ω with ζ = 2, K_F = 5 / K, K_I a seventh of the stability bound;
+        §15 holds x_d = x_0 (on an arm :class:`~ppp_pin.experiments.arms.ArmForceConfig`,
+        :class:`~ppp_pin.experiments.arms.ArmParallelConfig`)."""
+        parallel = self.PARALLEL
+
+        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+            plane = _plane(task, free=False)
+            lam, omega, x_0, step = task.lambda_max, derived.OMEGA, task.x_0, task.step
+            stiffness = plane["stiffness"]
+            Kd = 2 * 2.0 * lam * 3 * omega
+            Kf = 5.0 / stiffness
+            force = {
+                **plane,
+                "rest_position": derived.vector(x_0 + 0.5 * step),
+                "f_d": derived.vector(0.05 * task.Kp * np.linalg.norm(step) * task.normal),
+                "Md": lam,
+                "Kp": lam * (3 * omega) ** 2,
+                "Kd": Kd,
+                "Kf": Kf,
+                "Ki": Kd * (1 + Kf * stiffness) / (lam * stiffness) / 7.0,
+                "duration": 2.0,
+            }
+            if parallel:
+                force.update({"x_d": derived.vector(x_0), "x_d_ramp": 0.0, "x_I0": None})
+            return force
+
+        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
+            plane = derived.pose_plane(pose, free=False)
+            stiffness, step = plane["stiffness"], pose.step
+            Kf = 5.0 / stiffness
+            Kd = 2 * 2.0 * 3 * derived.ARM_OMEGA  # per unit of M_d: ζ = 2 at 3 ω
+            force = {
+                **derived.posture_fields(pose),
+                **plane,
+                "rest_position": derived.vector(pose.x_0[:3] + 0.5 * step),
+                "f_d": 0.05 * float(pose.Kp[0]) * float(np.linalg.norm(step)),
+                "Md": derived.vector(pose.mass),
+                "Kp": derived.vector(pose.mass * (3 * derived.ARM_OMEGA) ** 2),
+                "Kd": derived.vector(pose.mass * Kd),
+                "Kf": Kf,
+                "Ki": Kd * (1 + Kf * stiffness) / stiffness / 7.0,
+                "duration": 2.0,
+            }
+            if parallel:
+                force["x_d"] = derived.vector(pose.x_0)
+            return force
+
+        family = ArmParallelConfig if parallel else ArmForceConfig
+        return derived.task_family(robot, joint, setup, position, family, pose)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _force(robot_of(self, robot), spec, self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): f_d, the integrator's
+        start as the run's (§15: the final set point of the ramp)."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        environment = self.environment()
+        q0 = start_configuration(robot, self.x_0, self)
+        law = self.law(robot)
+        f_d = np.asarray(self.f_d, float)
+        x_e0 = RobotState(robot, q0).position
+        h0 = environment.force(x_e0)
+        x_d, moving, offset = None, None, x_e0
+        if self.PARALLEL:
+            reference = self.x_d_reference()  # type: ignore[attr-defined]
+            constant = isinstance(reference, Constant)
+            x_d = (
+                np.asarray(self.x_d, float)  # type: ignore[attr-defined]
+                if constant
+                else final_set_point(reference, self.duration)[0]
+            )
+            if not constant:
+                moving = (
+                    f"time-varying reference: x_d ramps for {self.x_d_ramp:g} s; the loop is "  # type: ignore[attr-defined]
+                    "analysed at its final set point"
+                )
+            offset = x_e0 - np.asarray(reference(0.0)[0], float)
+        x_I0 = (
+            np.asarray(self.x_I0, float)
+            if self.x_I0 is not None
+            else offset - law.Kf @ (f_d - h0)
+        )
+        return ClosedLoop(
+            robot, law, x_d, q0, environment, f_d=f_d, x_I0=x_I0, time_varying=moving
         )
 
 @dataclass(frozen=True)
@@ -287,10 +585,17 @@ class ParallelForcePositionConfig(ForceControlConfig):
     along the cubic the deceleration is 6 · 0.15 / 2² = 0.23 m/s².
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "x_d": ("m", "desired end-effector position"),
+        "x_d_ramp": ("s", "duration of the rest-to-rest cubic from x_0 to x_d (0: a step)"),
+    }
+
     duration: float = 4.0
     x_d: tuple[float, ...] = (0.3, 0.2, 0.1)
     x_d_ramp: float = 2.0
     x_I0: tuple[float, ...] | None = (0.0, 0.0, 0.0)
+
+    PARALLEL: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -444,53 +749,38 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     return _result(robot, spec, config, sim, law.gains(), metrics, checked, notes, arrays)
 
 
-def _on_the_ppp(
-    run: Callable[..., ExperimentResult],
-    spec: ExperimentSpec,
-    config: RunConfig,
-    robot: Robot | None = None,
-) -> ExperimentResult:
-    """``run(robot, spec, config)`` on the packaged PPP, or on ``robot`` (or the robot a derived
-    configuration names); as a runner: ``partial(_on_the_ppp, run)``, which pickles for the
-    report's worker processes."""
-    return run(robot_of(config, robot), spec, config)
-
-
 EXPERIMENTS = (
     ExperimentSpec(
         "compliance_free", 11, (18,),
         "Compliance control, environment out of reach (rest 0.51 m)",
         partial(ComplianceConfig, rest_position=(0.3, 0.51, 0.3)),
-        partial(_on_the_ppp, _compliance),
     ),
     ExperimentSpec(
         "compliance_contact", 11, (19,), "Compliance control in contact (rest 0.4 m)",
-        ComplianceConfig, partial(_on_the_ppp, _compliance),
+        ComplianceConfig,
     ),
     ExperimentSpec(
         "impedance_free", 12, (22,), "Impedance control, free motion",
         partial(ImpedanceConfig, rest_position=(0.2, 0.26, 0.2502)),
-        partial(_on_the_ppp, _impedance),
     ),
     ExperimentSpec(
         "impedance_contact", 12, (23,), "Impedance control in contact",
-        ImpedanceConfig, partial(_on_the_ppp, _impedance),
+        ImpedanceConfig,
     ),
     ExperimentSpec(
         "admittance_free", 13, (26,), "Admittance control, free motion",
         partial(AdmittanceConfig, rest_position=(0.3, 0.31, 0.3)),
-        partial(_on_the_ppp, _admittance),
     ),
     ExperimentSpec(
         "admittance_contact", 13, (27,), "Admittance control in contact",
-        AdmittanceConfig, partial(_on_the_ppp, _admittance),
+        AdmittanceConfig,
     ),
     ExperimentSpec(
         "force_control", 14, (30, 31), "Force control with inner position loop",
-        ForceControlConfig, partial(_on_the_ppp, _force),
+        ForceControlConfig,
     ),
     ExperimentSpec(
         "parallel_force_position", 15, (34, 35), "Parallel force/position control",
-        ParallelForcePositionConfig, partial(_on_the_ppp, _force),
+        ParallelForcePositionConfig,
     ),
 )

@@ -5,30 +5,43 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
 from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
 from ppp_pin.experiments._base import (
+    ACCELERATION_GAINS,
+    JOINT_DAMPING,
+    JOINT_POSITION,
+    JOINT_STIFFNESS,
+    SINE_UNITS,
+    VELOCITY_UNITS,
     ExperimentResult,
     ExperimentSpec,
     RunConfig,
     check_choice,
     check_gains,
+    check_matrix,
     check_scalar,
+    check_times,
     check_vector,
     check_waypoints,
+    final_set_point,
     is_derived,
     on_robot,
     robot_of,
     saturation_notes,
     start_of,
 )
+from ppp_pin.experiments.derived import OMEGA, ZETA, Derivation, vector
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Sinusoid, Trajectory
+
+if TYPE_CHECKING:
+    from ppp_pin.analysis import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -38,10 +51,6 @@ __all__ = [
     "check_gains",
     "scaled_masses",
 ]
-
-
-#: Joints of the PPP: every vector field of these configurations has this many entries.
-NV = 3
 
 
 @dataclass(frozen=True)
@@ -57,16 +66,18 @@ class JointPDConfig(RunConfig):
     is asked for 40 N only and does not saturate).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "q_d": (JOINT_POSITION, "joint set point ({joints})"),
+        "Kp": (JOINT_STIFFNESS, "proportional gain K_P"),
+        "Kd": (JOINT_DAMPING, "derivative gain K_D"),
+        "gravity_compensation": ("-", "true: the law adds g(q)"),
+    }
+
     duration: float = 3.0
     q_d: tuple[float, ...] = (0.1, 0.1, 0.15)
     Kp: float = 400.0
     Kd: float = 80.0
     gravity_compensation: bool = True
-
-    @property
-    def nv(self) -> int:
-        """Joints of the robot it runs on (the PPP's 3)."""
-        return NV
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -87,6 +98,29 @@ class JointPDConfig(RunConfig):
             gravity_compensation=self.gravity_compensation,
         )
 
+    def for_robot(
+        self, robot: Robot, joint: Derivation, setup: dict[str, Any]
+    ) -> tuple[None, dict[str, Any]]:
+        """§6 on another robot: from q_s to q_d = q_s + Δ with the rule's joint gains
+        (:mod:`ppp_pin.experiments.derived`), with or without gravity compensation as here."""
+        return None, {
+            "q_d": vector(joint.q_target),
+            "Kp": vector(joint.Kp),
+            "Kd": vector(joint.Kd),
+            "gravity_compensation": self.gravity_compensation,
+        }
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _run_pd(spec, self, robot)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at q_d."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        q0 = np.asarray(start_of(self, robot), float)
+        return ClosedLoop(robot, self.law(robot), np.asarray(self.q_d, float), q0)
+
 @dataclass(frozen=True)
 class JointPDSineConfig(RunConfig):
     """§6, figure 6: the PD law with gravity compensation tracking q_d = A sin(ω t).
@@ -106,30 +140,80 @@ class JointPDSineConfig(RunConfig):
     pole −5.2 s⁻¹) dies within 1 s; the default 8 s hold more than one steady period.
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        **SINE_UNITS,
+        "Kp": (JOINT_STIFFNESS, "proportional gain K_P"),
+        "Kd": (JOINT_DAMPING, "derivative gain K_D"),
+        "gravity_compensation": ("-", "true: the law adds g(q)"),
+    }
+
     duration: float = 8.0
     amplitude: tuple[float, ...] = (0.1, 0.1, 0.1)
     omega: float = 1.0
+    offset: tuple[float, ...] | None = None
     Kp: float = 400.0
     Kd: float = 80.0
     gravity_compensation: bool = True
 
-    @property
-    def nv(self) -> int:
-        """Joints of the robot it runs on (the PPP's 3)."""
-        return NV
-
     def __post_init__(self) -> None:
         super().__post_init__()
         check_vector(self, "amplitude", self.nv)
+        check_vector(self, "offset", self.nv, optional=True)
         check_scalar(self, "omega", minimum=0.0)
         check_gains(self, "Kp", "Kd", size=self.nv)
         check_choice(self, "gravity_compensation", (True, False))
 
     def reference(self) -> Trajectory:
-        """q_d(t) = A sin(ω t)."""
-        return Sinusoid(amplitude=self.amplitude, omega=self.omega)
+        """q_d(t) = offset + A sin(ω t) (``offset`` None: 0)."""
+        if self.offset is None:
+            return Sinusoid(amplitude=self.amplitude, omega=self.omega)
+        return Sinusoid(amplitude=self.amplitude, omega=self.omega, offset=self.offset)
 
     law = JointPDConfig.law  # the same §6 PD, with this configuration's gains
+
+    def for_robot(
+        self, robot: Robot, joint: Derivation, setup: dict[str, Any]
+    ) -> tuple[None, dict[str, Any]]:
+        """§6's sinusoid on another robot: q_s + Δ/2 + (Δ/2) sin(ω_r t), ω_r = ω/5, two
+        periods, the rule's joint gains (:mod:`ppp_pin.experiments.derived`)."""
+        half = 0.5 * joint.delta
+        omega_r = OMEGA / 5.0
+        return None, {
+            "amplitude": vector(half),
+            "offset": vector(joint.q_start + half),
+            "omega": omega_r,
+            "Kp": vector(joint.Kp),
+            "Kd": vector(joint.Kd),
+            "duration": round(2 * 2 * np.pi / omega_r, 3),
+            "gravity_compensation": self.gravity_compensation,
+        }
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        notes: tuple[str, ...] = ()
+        if not self.robot:
+            notes = (
+                "report §6 writes q_d = sin(wt), an amplitude of 1 m beyond every joint's "
+                f"range; run with amplitude {list(self.amplitude)} m and omega = "
+                f"{self.omega:.4g} rad/s (within the limits)",
+            )
+        return _run_pd(spec, self, robot, notes)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at the sinusoid's
+        centre, its frequency ω kept for the steady response."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        q_d = np.asarray(self.reference().offset, float)
+        moving = (
+            "time-varying reference q_d = offset + A sin(wt): the loop is analysed at its "
+            f"centre q_d = {np.round(q_d, 6).tolist()}; its steady response is q_d filtered "
+            "by the loop's transfer function"
+        )
+        q0 = np.asarray(start_of(self, robot), float)
+        return ClosedLoop(
+            robot, self.law(robot), q_d, q0, time_varying=moving, frequency=self.omega
+        )
 
 @dataclass(frozen=True)
 class JointInverseDynamicsConfig(RunConfig):
@@ -161,21 +245,35 @@ class JointInverseDynamicsConfig(RunConfig):
     law asks for up to 51.7 N and is saturated at 50 N (recorded in the result).
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "times": ("s", "instants of the waypoints, strictly increasing"),
+        "qk1": ("m", "waypoints of joint d1 at `times`"),
+        "qk2": ("m", "waypoints of joint d2 at `times`"),
+        "qk3": ("m", "waypoints of joint d3 at `times`"),
+        "waypoints": (
+            JOINT_POSITION,
+            "joint waypoints of a derived set-up, one row of every joint per time (null: qk1, "
+            "qk2, qk3)",
+        ),
+        **VELOCITY_UNITS,
+        **ACCELERATION_GAINS,
+        "mass_scale": (
+            "-",
+            "factor on every link's mass and inertia in the law's model (1: exact)",
+        ),
+    }
+
     duration: float = 3.0
     joint_limits: str = "record"
     times: tuple[float, ...] = (0.0, 1.0, 2.0)
     qk1: tuple[float, ...] = (0.0, 0.1, 0.2)
     qk2: tuple[float, ...] = (0.0, 0.1, 0.2)
     qk3: tuple[float, ...] = (0.0, -0.1, -0.2)
+    waypoints: tuple[tuple[float, ...], ...] | None = None
     velocities: str = "continuous"
     Kp: float = 100.0
     Kd: float = 20.0
     mass_scale: float = 1.0
-
-    @property
-    def nv(self) -> int:
-        """Joints of the robot it runs on (the PPP's 3)."""
-        return NV
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -185,10 +283,44 @@ class JointInverseDynamicsConfig(RunConfig):
         check_scalar(self, "mass_scale", minimum=0.0, strict=True)
 
     def _check_reference(self) -> None:
-        check_waypoints(self, "qk1", "qk2", "qk3")
+        """The report's per-joint way points ``qk1``.. or, on a derived set-up, ``waypoints``
+        (one row of nv joint values per time; the run starts on the first)."""
+        if self.waypoints is None:
+            check_waypoints(self, "qk1", "qk2", "qk3")
+            return
+        check_times(self)
+        check_matrix(self, "waypoints", len(self.times), self.nv)
+        object.__setattr__(self, "q_start", tuple(self.waypoints[0]))  # the run starts there
+
+    def field_help(self) -> dict[str, tuple[str, str]]:
+        """On a derived set-up ``qk1``.. are not the PPP's joints: ``waypoints`` holds them."""
+        help = super().field_help()
+        if self.waypoints is not None:
+            unused = ("-", "unused on a derived set-up (`waypoints` holds every joint's)")
+            help.update(dict.fromkeys(("qk1", "qk2", "qk3"), unused))
+        return help
+
+    def refused_overrides(self) -> dict[str, str]:
+        """On a derived set-up the report's per-joint way points (``qk1``..) and ``q_start``
+        (the run starts on the first way point, ``q_start`` is recomputed from it) are not
+        the set-up's; on the report's, ``waypoints`` is not."""
+        refused = super().refused_overrides()
+        if self.waypoints is None:
+            return {**refused, "waypoints": "the report's way points are qk1, qk2, qk3"}
+        rows = "waypoints (one row of nv joint values per time; its first row is the start)"
+        return {
+            **refused,
+            **{key: f"the way points on a derived set-up are {rows}" for key in
+               ("qk1", "qk2", "qk3")},
+            "q_start": f"the run starts on its first way point: set {rows}",
+        }
 
     def reference(self) -> Trajectory:
         """q_d(t): the cubic splines through the way points."""
+        if self.waypoints is not None:
+            return CubicSpline(
+                times=self.times, waypoints=self.waypoints, velocities=self.velocities
+            )
         return CubicSpline.per_axis(
             self.times, self.qk1, self.qk2, self.qk3, velocities=self.velocities
         )
@@ -197,6 +329,42 @@ class JointInverseDynamicsConfig(RunConfig):
         """§7's law on ``robot``, its model's masses and inertias times ``mass_scale``."""
         model = robot if self.mass_scale == 1.0 else scaled_masses(robot, self.mass_scale)
         return JointInverseDynamics(model=model, Kp=self.Kp, Kd=self.Kd)
+
+    def for_robot(
+        self, robot: Robot, joint: Derivation, setup: dict[str, Any]
+    ) -> tuple[None, dict[str, Any]]:
+        """§7 on another robot: a spline through q_s, q_s + Δ/2, q_d at 0, 1, 2 s, K_p = ω²,
+        K_d = 2 ζ ω (:mod:`ppp_pin.experiments.derived`), the model's mass scale as here."""
+        half = 0.5 * joint.delta
+        points = (joint.q_start, joint.q_start + half, joint.q_target)
+        return None, {
+            "waypoints": tuple(vector(p) for p in points),
+            "qk1": (),
+            "qk2": (),
+            "qk3": (),
+            "Kp": OMEGA**2,
+            "Kd": 2 * ZETA * OMEGA,
+            "mass_scale": self.mass_scale,
+        }
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _run_inverse_dynamics(spec, self, robot)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): at the spline's end."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        reference = self.reference()
+        q_d, moving = final_set_point(reference, self.duration)
+        return ClosedLoop(
+            robot,
+            self.law(robot),
+            q_d,
+            np.asarray(reference(self.times[0])[0], float),
+            time_varying=moving,
+            notes=["error dynamics (exact model): e'' + Kd e' + Kp e = 0, e = q_d - q"],
+        )
 
 def scaled_masses(robot: Robot, scale: float) -> Robot:
     """A copy of ``robot`` whose link masses and rotational inertias are ``scale`` times its own.
@@ -234,18 +402,14 @@ def _limit_notes(sim: SimulationResult) -> tuple[str, ...]:
 
 
 def _run_pd(
-    spec: ExperimentSpec, config: JointPDConfig | JointPDSineConfig, robot: Robot | None = None
+    spec: ExperimentSpec,
+    config: JointPDConfig | JointPDSineConfig,
+    robot: Robot | None = None,
+    notes: tuple[str, ...] = (),
 ) -> ExperimentResult:
     robot = robot_of(config, robot)
     law = config.law(robot)
-    notes: tuple[str, ...] = ()
     reference = config.reference()
-    if isinstance(config, JointPDSineConfig) and not is_derived(config):
-        notes = (
-            "report §6 writes q_d = sin(wt), an amplitude of 1 m beyond every joint's range; "
-            f"run with amplitude {list(config.amplitude)} m and omega = {config.omega:.4g} rad/s "
-            "(within the limits)",
-        )
     controller = JointTracking(law=law, reference=reference)
     sim = simulate(robot, controller, start_of(config, robot), settings=config)
     return ExperimentResult(
@@ -301,24 +465,24 @@ def _run_inverse_dynamics(
 EXPERIMENTS = (
     ExperimentSpec(
         "joint_pd_gravity", 6, (4,), "Joint-space PD with gravity compensation",
-        JointPDConfig, _run_pd,
+        JointPDConfig,
     ),
     ExperimentSpec(
         "joint_pd_no_gravity", 6, (5,), "Joint-space PD without gravity compensation",
-        partial(JointPDConfig, gravity_compensation=False), _run_pd,
+        partial(JointPDConfig, gravity_compensation=False),
     ),
     ExperimentSpec(
         "joint_pd_sine", 6, (6,),
         "Joint-space PD with gravity compensation, sinusoidal reference",
-        JointPDSineConfig, _run_pd,
+        JointPDSineConfig,
     ),
     ExperimentSpec(
         "joint_inverse_dynamics", 7, (9,), "Joint-space inverse dynamics, cubic-spline reference",
-        JointInverseDynamicsConfig, _run_inverse_dynamics,
+        JointInverseDynamicsConfig,
     ),
     ExperimentSpec(
         "joint_inverse_dynamics_mismatch", 7, (10,),
         "Joint-space inverse dynamics with a mismatched model",
-        partial(JointInverseDynamicsConfig, mass_scale=0.8), _run_inverse_dynamics,
+        partial(JointInverseDynamicsConfig, mass_scale=0.8),
     ),
 )

@@ -13,17 +13,21 @@ are chosen so that no motion needs more.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from ppp_pin import kinematics
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD, TaskTracking
 from ppp_pin.errors import ReachabilityError
+from ppp_pin.experiments import derived
 from ppp_pin.experiments._base import (
+    ACCELERATION_GAINS,
+    TASK_SPLINE_UNITS,
     ExperimentResult,
     ExperimentSpec,
     RunConfig,
@@ -31,15 +35,22 @@ from ppp_pin.experiments._base import (
     check_gains,
     check_vector,
     check_waypoints,
+    final_set_point,
     is_derived,
     on_robot,
     robot_of,
     saturation_notes,
     start_of,
+    x_0_follows_start,
 )
+from ppp_pin.experiments.arms import ArmPDConfig, ArmPoseConfig
 from ppp_pin.robot import Robot
+from ppp_pin.rotations import wrap_angles
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline
+
+if TYPE_CHECKING:
+    from ppp_pin.analysis import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -72,6 +83,14 @@ class OperationalPDConfig(RunConfig):
     47.8728 / 400 = 0.120 m below x_d,z, at 0.180 m (inside the box; report §9's "fall").
     """
 
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        "x_0": ("m", "initial end-effector position"),
+        "x_d": ("m", "desired end-effector position"),
+        "Kp": ("N/m", "proportional gain K_P"),
+        "Kd": ("N s/m", "derivative gain K_D"),
+        "gravity_compensation": ("-", "true: the law adds g(q)"),
+    }
+
     duration: float = 3.0
     x_0: tuple[float, ...] = REPORT_START
     x_d: tuple[float, ...] = (0.3, 0.3, 0.3)
@@ -86,11 +105,63 @@ class OperationalPDConfig(RunConfig):
         check_gains(self, "Kp", "Kd", size=TASK)
         check_choice(self, "gravity_compensation", (True, False))
 
+    def refused_overrides(self) -> dict[str, str]:
+        """A derived set-up starts at q_start and x_0 = FK(q_start) follows it
+        (:func:`~ppp_pin.experiments.derived.follow_start`): x_0 is not set there."""
+        return {**super().refused_overrides(), **x_0_follows_start(self)}
+
     def law(self, robot: Robot) -> OperationalPD:
         """§9's PD on ``robot``'s end-effector position."""
         return OperationalPD(
             model=robot, Kp=self.Kp, Kd=self.Kd, gravity_compensation=self.gravity_compensation
         )
+
+    def for_robot(
+        self, robot: Robot, joint: derived.Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§9 on another robot (:mod:`ppp_pin.experiments.derived`): from x_0 = FK(q_s) to
+        x_d = FK(q_d), the task gains (stiffened without gravity compensation), ten time
+        constants; on an arm the pose task (:class:`~ppp_pin.experiments.arms.ArmPDConfig`)."""
+        plain = not self.gravity_compensation
+
+        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+            return {
+                "x_0": derived.vector(task.x_0),
+                "x_d": derived.vector(task.x_d),
+                "Kp": task.Kp_no_gravity if plain else task.Kp,
+                "Kd": task.Kd_no_gravity if plain else task.Kd,
+                "duration": task.settle,
+                "gravity_compensation": self.gravity_compensation,
+            }
+
+        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
+            c = pose.stiffening if plain else 1.0
+            gains = {"Kp": derived.vector(pose.Kp), "Kd": derived.vector(pose.Kd)}
+            if plain:  # stiffened by c (module docstring of derived)
+                gains = {
+                    "Kp": derived.vector(c * pose.Kp),
+                    "Kd": derived.vector(math.sqrt(c) * pose.Kd),
+                }
+            return {
+                **derived.posture_fields(pose, c),
+                **gains,
+                "x_d": derived.vector(wrap_angles(pose.x_d)),
+                "duration": 20.0 / derived.ARM_OMEGA,
+                "gravity_compensation": self.gravity_compensation,
+            }
+
+        return derived.task_family(robot, joint, setup, position, ArmPDConfig, pose)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _pd(robot_of(self, robot), spec, self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at x_d."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        q0 = start_configuration(robot, self.x_0, self)
+        return ClosedLoop(robot, self.law(robot), np.asarray(self.x_d, float), q0)
 
 @dataclass(frozen=True)
 class OperationalInverseDynamicsConfig(RunConfig):
@@ -105,6 +176,11 @@ class OperationalInverseDynamicsConfig(RunConfig):
     damped with ω_n = 20 rad/s. The run starts on the reference, so only the sampling of the
     digital controller leaves an error.
     """
+
+    UNITS: ClassVar[dict[str, tuple[str, str]]] = {
+        **TASK_SPLINE_UNITS,
+        **ACCELERATION_GAINS,
+    }
 
     duration: float = 4.0
     times: tuple[float, ...] = (0.0, 1.5, 3.0)
@@ -128,6 +204,45 @@ class OperationalInverseDynamicsConfig(RunConfig):
     def reference(self) -> CubicSpline:
         """x_d(t): the per-axis cubic splines through the waypoints at ``times``."""
         return per_axis_reference(self)
+
+    def for_robot(
+        self, robot: Robot, joint: derived.Derivation, setup: dict[str, Any]
+    ) -> tuple[type[RunConfig] | None, dict[str, Any]]:
+        """§10 on another robot (:mod:`ppp_pin.experiments.derived`): splines through x_0,
+        FK(q_s + Δ/2), x_d, K_P = ω², K_D = 2 ζ ω; on an arm the pose task at 2 ω_arm
+        (:class:`~ppp_pin.experiments.arms.ArmPoseConfig`)."""
+
+        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+            return {
+                **derived.task_spline(task),
+                "Kp": derived.OMEGA**2,
+                "Kd": 2 * derived.ZETA * derived.OMEGA,
+            }
+
+        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
+            omega = 2 * derived.ARM_OMEGA
+            return {
+                **derived.posture_fields(pose),
+                **derived.pose_spline(pose),
+                "Kp": omega**2,
+                "Kd": 2 * derived.ZETA * omega,
+                "duration": 2.5,
+            }
+
+        return derived.task_family(robot, joint, setup, position, ArmPoseConfig, pose)
+
+    def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        return _inverse_dynamics(robot_of(self, robot), spec, self)
+
+    def loop(self, plant: Robot | None = None) -> ClosedLoop:
+        """The run's closed loop for the analysis (:meth:`RunConfig.loop`): at the spline's end."""
+        from ppp_pin.analysis import ClosedLoop
+
+        robot = robot_of(self, plant)
+        reference = self.reference()
+        x_d, moving = final_set_point(reference, self.duration)
+        q0 = start_configuration(robot, reference(0.0)[0], self)
+        return ClosedLoop(robot, self.law(robot), x_d, q0, time_varying=moving)
 
 # --- shared by the operational and interaction experiments ---------------------------------
 
@@ -221,30 +336,18 @@ def _inverse_dynamics(
     )
 
 
-def _run_pd(
-    spec: ExperimentSpec, config: OperationalPDConfig, robot: Robot | None = None
-) -> ExperimentResult:
-    return _pd(robot_of(config, robot), spec, config)
-
-
-def _run_inverse_dynamics(
-    spec: ExperimentSpec, config: OperationalInverseDynamicsConfig, robot: Robot | None = None
-) -> ExperimentResult:
-    return _inverse_dynamics(robot_of(config, robot), spec, config)
-
-
 EXPERIMENTS = (
     ExperimentSpec(
         "operational_pd_gravity", 9, (), "Operational-space PD with gravity compensation",
-        OperationalPDConfig, _run_pd,
+        OperationalPDConfig,
     ),
     ExperimentSpec(
         "operational_pd_no_gravity", 9, (), "Operational-space PD without gravity compensation",
-        partial(OperationalPDConfig, gravity_compensation=False), _run_pd,
+        partial(OperationalPDConfig, gravity_compensation=False),
     ),
     ExperimentSpec(
         "operational_inverse_dynamics", 10, (),
         "Operational-space inverse dynamics, cubic-spline reference",
-        OperationalInverseDynamicsConfig, _run_inverse_dynamics,
+        OperationalInverseDynamicsConfig,
     ),
 )
