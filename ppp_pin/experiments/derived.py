@@ -7,7 +7,12 @@ and the numbers the rule produced are recorded in ``NAME.json`` under ``"setup"`
 ``--set`` overrides: marked ``"before_overrides"``, the values they made stale dropped,
 :func:`follow_start`).
 
-The rule (:func:`derive`), every number stated:
+The rule, every number stated: its joint part (:func:`derive`), task part
+(:func:`derive_task`, :func:`derive_pose`) and the adaptive columns
+(:func:`adaptive_parameters`) are computed here; what each family makes of them is the
+family's own ``for_robot`` (its configuration class, beside its law and runner), with the
+experiment's variant read from its own configuration (gravity compensation, the model's mass
+scale, a plane beyond the target for the "free" variants):
 
 - **Box.** The joint box is [q_lower, q_upper] from the URDF (a revolute range wider than 2π,
   or a continuous joint, is taken as [−π, π]); r = q_upper − q_lower. The inner box leaves a
@@ -114,7 +119,7 @@ tests/test_arm_families.py run each): all 18 (``joint_*``, ``adaptive_*``, ``ope
 ``parallel_force_position``) on ``rrp``, ``rpr``, on the PPP with ``derive=True`` (or its
 card path), and on ``ur5`` and ``panda`` (sections 9-15 with the pose task; the ``ur5_*``
 and ``panda_*`` experiments are instances of the same pose families with their own
-set-ups, :data:`~ppp_pin.experiments.arms.POSE_RUNNERS`); ``link1dof`` is ``adaptive_1dof``'s
+set-ups, run by the same ``run`` of their classes); ``link1dof`` is ``adaptive_1dof``'s
 own robot (its report set-up); on it (and any 1-joint robot) the joint families and
 ``adaptive_ppp`` (Pinocchio's regressor, (1, p)) run. The joint damping is outside Pinocchio's
 regressor: on a damped robot (link1dof, rrp, rpr) the law leaves F q̇_r uncompensated
