@@ -44,6 +44,9 @@ class ExperimentSpec:
         title: one line for lists and the report page.
         configure: ``configure(**fields) -> RunConfig``: the default configuration (the
             report's values), with fields replaced by keyword.
+        runner: ``runner(spec, config) -> ExperimentResult`` for a user's own experiment;
+            None (the catalogue's): the configuration's family runs it,
+            :meth:`RunConfig.run`.
     """
 
     name: str
@@ -51,6 +54,7 @@ class ExperimentSpec:
     figures: tuple[int, ...]
     title: str
     configure: Callable[..., RunConfig]
+    runner: Callable[[ExperimentSpec, RunConfig], ExperimentResult] | None = None
 
     def config(self) -> RunConfig:
         """The default configuration."""
@@ -65,6 +69,10 @@ class ExperimentSpec:
                 f"experiment {self.name!r} got a {type(config).__name__}; expected a "
                 f"{expected.__name__} (experiments.config({self.name!r}, ...) makes one)"
             )
+        if self.runner is not None:
+            if robot is None:
+                return self.runner(self, config)
+            return self.runner(self, config, robot)  # type: ignore[call-arg]
         return config.run(self, robot)
 
 
