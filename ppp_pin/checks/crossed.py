@@ -45,8 +45,8 @@ import pinocchio as pin
 from ppp_pin import settling
 from ppp_pin.checks import printed
 from ppp_pin.checks.check import Check, make_check
-from ppp_pin.environment import spring_balance
 from ppp_pin.robot import Robot, load_robot, urdf_path
+from ppp_pin.sim.environment import spring_balance
 
 __all__ = ["CLAIMS", "experiment_checks", "model_checks"]
 

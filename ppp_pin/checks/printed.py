@@ -274,7 +274,7 @@ def _operational_checks(robot: Robot, rng: np.random.Generator) -> list[Check]:
 
 def _formula_checks(rng: np.random.Generator) -> list[Check]:
     """Printed formulas that the PPP cannot test (its B is constant): evaluated on a UR5."""
-    from ppp_pin.robots import resolve_robot
+    from ppp_pin.robot.catalog import resolve_robot
 
     robot = resolve_robot("ur5")
     n = robot.nv
