@@ -55,6 +55,7 @@ __all__ = [
     "ResultFileError",
     "Robot",
     "SimulationError",
+    "Experiment",
     "URDFError",
     "__version__",
     "load_robot",
@@ -66,6 +67,8 @@ if TYPE_CHECKING:
 
 
 def __getattr__(name: str) -> Any:
+    if name == "Experiment":  # your own experiment (ppp_pin.experiments.experiment)
+        return importlib.import_module("ppp_pin.experiments.experiment").Experiment
     if name in _SUBMODULES:
         return importlib.import_module(f"ppp_pin.{name}")
     raise AttributeError(f"module 'ppp_pin' has no attribute {name!r}")

@@ -291,6 +291,8 @@ class ClosedLoop:
 
 
 def _kind(law: Any) -> str:
+    if hasattr(law, "loop_kind"):  # a law of the user's (ppp_pin.Experiment)
+        return str(law.loop_kind)
     if isinstance(law, (JointPD, JointInverseDynamics)):
         return "joint"
     if isinstance(law, SlotineLi):
@@ -357,6 +359,8 @@ def _law_derivatives(loop: ClosedLoop, X: np.ndarray, H: np.ndarray) -> dict[str
     redundancy, at q̇ = 0 (where C q̇ and J̇ q̇, quadratic in q̇, have no first-order part).
     """
     law, kind, robot = loop.law, loop.kind, loop.robot
+    if getattr(law, "closed_form", True) is False:
+        raise AnalyticalUnavailable("a law of its own has no closed-form derivative")
     q, dq, c = loop.split(X)
     nv, nc, m = robot.nv, loop.nc, loop.m
     zeros_c = np.zeros((nv, nc))
@@ -501,6 +505,8 @@ def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
     law, robot, kind = loop.law, loop.robot, loop.kind
     if kind in ("joint", "adaptive"):
         q_d = np.asarray(loop.set_point, float)
+        if getattr(law, "closed_form", True) is False:
+            return q_d, "f(X*) = 0 (Newton from q = q_d: a law of its own)", None
         if isinstance(law, JointPD) and not law.gravity_compensation:
             g = RobotState(robot, q_d).g
             return q_d - np.linalg.solve(law.Kp, g), "Kp (q_d - q*) = g(q*)", None
@@ -1130,7 +1136,8 @@ def experiment_loop(
     from ppp_pin import experiments
 
     config = experiments.config(name, robot, ee, derive, **overrides)
-    return config_loop(config, robot if isinstance(robot, Robot) else None, name)
+    label = getattr(name, "name", name)
+    return config_loop(config, robot if isinstance(robot, Robot) else None, label)
 
 
 def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> ClosedLoop:
@@ -1143,7 +1150,8 @@ def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> Clos
     """
     from ppp_pin.experiments._base import is_derived
 
-    builder = _builder(config)
+    own = getattr(config, "loop", None)  # an experiment of the user's builds its own loop
+    builder = (lambda _, plant: own(plant)) if callable(own) else _builder(config)
     if builder is None:
         raise InvalidArgumentError(
             f"no analysis for experiment {name!r} ({type(config).__name__}); analysed: "
@@ -1159,10 +1167,16 @@ def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> Clos
 
 
 def analysable() -> tuple[str, ...]:
-    """The experiments :func:`analyze` covers."""
+    """The experiments of the catalogue :func:`analyze` covers."""
     from ppp_pin import experiments
 
-    return tuple(name for name in experiments.names() if _builder(experiments.get(name).config()))
+    return tuple(name for name in experiments.names() if covers(experiments.get(name).config()))
+
+
+def covers(config: Any) -> bool:
+    """Whether :func:`config_loop` has a loop for ``config`` (an experiment's configuration,
+    e.g. ``result.config``), without building any other."""
+    return callable(getattr(config, "loop", None)) or _builder(config) is not None
 
 
 def _builder(config: Any) -> Callable[[Any, Robot | None], ClosedLoop] | None:
@@ -1182,8 +1196,10 @@ def analyze(
 ) -> Analysis:
     """:func:`analyze_loop` of experiment ``name`` with its configuration's ``overrides``, on
     ``robot`` (:func:`experiment_loop`: the PPP's report set-up by default, on another robot
-    the set-up derived for it, as :func:`ppp_pin.experiments.run` runs it)."""
-    return analyze_loop(experiment_loop(name, robot, ee, derive, **overrides), name)
+    the set-up derived for it, as :func:`ppp_pin.experiments.run` runs it; ``name`` may be
+    an :class:`~ppp_pin.Experiment` of your own)."""
+    label = getattr(name, "name", name)
+    return analyze_loop(experiment_loop(name, robot, ee, derive, **overrides), label)
 
 
 def _final_set_point(reference: Any, duration: float) -> tuple[np.ndarray, str | None]:

@@ -3,6 +3,12 @@
 Exit status: 0 on success, 2 on bad usage or bad input (an unknown experiment lists the valid
 ones; a robot card that cannot be read; an output that is not a regular file), 1 on a failure
 reported in one readable line (a traceback only with ``--debug``).
+
+Your own experiments: ``run``, ``view``, ``analyze``, ``sweep`` and ``report`` take a Python
+file ``FILE.py`` (``FILE.py:NAME`` for one of several) that defines :class:`ppp_pin.Experiment`
+values where they take a name; ``--robot`` and ``--set`` then apply to them. A file that
+defines none gets a one-line error naming it (exit 2), one that raises the file and the line
+(exit 1).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from pathlib import Path
 
 from ppp_pin.errors import (
     ExperimentError,
+    ExperimentFileError,
     InvalidArgumentError,
     OutputTargetError,
     PppPinError,
@@ -26,6 +33,9 @@ DEFAULT_OUT = "ppp-pin-out"
 _DEFAULT_BUDGET = 8.0  # [s], ppp_pin.modelinfo.DEFAULT_SYMBOLIC_BUDGET (not imported: sympy)
 #: Options whose value is a list of numbers that may start with '-' (--q -0.5,0.1).
 _VECTOR_OPTIONS = ("--q", "--dq")
+
+
+_NAME_HELP = "experiment name (see 'list'), or FILE.py[:NAME] of your own"
 
 
 class UsageError(Exception):
@@ -81,7 +91,10 @@ def _parser() -> argparse.ArgumentParser:
     urdf.add_argument("card", metavar="CARD", help="robot card (.toml)")
     urdf.add_argument("-o", "--output", metavar="FILE", help="URDF file to write (default: stdout)")
     run = commands.add_parser("run", help="run experiments and write their result files")
-    run.add_argument("names", nargs="+", metavar="NAME", help="experiment names (see 'list')")
+    run.add_argument(
+        "names", nargs="+", metavar="NAME",
+        help="experiment names (see 'list'), or FILE.py defining experiments of your own",
+    )
     run.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     run.add_argument(
         "--set",
@@ -104,6 +117,10 @@ def _parser() -> argparse.ArgumentParser:
     report = commands.add_parser(
         "report", help="everything: all experiments, figures, verification table, one HTML page"
     )
+    report.add_argument(
+        "files", nargs="*", metavar="FILE.py",
+        help="only your own experiments of these files (with sections 1-5 of the robot)",
+    )
     report.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     report.add_argument("--no-progress", action="store_true", help="no progress bar")
     report.add_argument(
@@ -112,7 +129,7 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     _robot_options(report)
     view = commands.add_parser("view", help="play an experiment in the meshcat viewer")
-    view.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    view.add_argument("name", metavar="NAME", help=_NAME_HELP)
     view.add_argument("--html", metavar="FILE", help="write a standalone animated page instead")
     view.add_argument("--fps", type=float, default=30.0, help="frame rate [1/s] (default 30)")
     view.add_argument("--port", type=int, default=7000, help="first port to try (default 7000)")
@@ -152,7 +169,7 @@ def _analyze_parser(commands: argparse._SubParsersAction) -> None:
         "analyze",
         help="equilibrium, linearised closed loop, eigenvalues, modes, max stable dt",
     )
-    analyze.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    analyze.add_argument("name", metavar="NAME", help=_NAME_HELP)
     _robot_options(analyze)
     analyze.add_argument(
         "--set",
@@ -170,17 +187,18 @@ def _analyze_parser(commands: argparse._SubParsersAction) -> None:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from ppp_pin import analysis, experiments
 
-    _check_names([args.name])
-    if args.name not in analysis.analysable():
+    chosen = _one(args.name)
+    if isinstance(chosen, str) and not analysis.covers(experiments.get(chosen).config()):
         raise UsageError(
             f"no analysis for {args.name!r} yet; analysable: {', '.join(analysis.analysable())}"
         )
     overrides = _parse_overrides(args.set)
     choice = _robot_choice(args)  # the same robot and set-up as `ppp-pin run NAME --robot R`
-    result = analysis.analyze(args.name, **choice, **overrides)
+    result = analysis.analyze(chosen, **choice, **overrides)  # type: ignore[arg-type]
     comparison = None
     if args.compare:
-        comparison = analysis.compare(result, experiments.run(args.name, **choice, **overrides))
+        run = experiments.run(chosen, **choice, **overrides)  # type: ignore[arg-type]
+        comparison = analysis.compare(result, run)
     if args.json:
         data = result.to_dict()
         if comparison is not None:
@@ -279,7 +297,7 @@ def _add_sweep_parsers(commands: argparse._SubParsersAction) -> None:
         "by ';': --set 'Kp=[500,400,300];[250,200,150]' gives two vector gains. The grid is "
         "the product of every --set; --random draws --samples uniform values per grid point.",
     )
-    sweep.add_argument("name", metavar="NAME", help="experiment name (see 'list')")
+    sweep.add_argument("name", metavar="NAME", help=_NAME_HELP)
     _robot_options(sweep)
     sweep.add_argument(
         "--set", action="append", default=[], metavar="KEY=V1,V2,...",
@@ -353,6 +371,39 @@ def _robot_key(key: str) -> None:
             f"--set {key}=... is not a configuration field: give the robot with --robot and "
             "its end-effector frame with --ee"
         )
+
+
+def _experiments(words: Sequence[str]) -> list[object]:
+    """Each word as what :func:`ppp_pin.experiments.run` takes: a catalogue name (checked), or
+    the experiments of a Python file ``FILE.py`` (``FILE.py:NAME``: that one)."""
+    from ppp_pin.experiments.experiment import load
+
+    chosen: list[object] = []
+    for word in words:
+        path, sep, only = word.rpartition(".py:")
+        path = f"{path}.py" if sep else word
+        if not path.endswith(".py"):
+            _check_names([word])
+            chosen.append(word)
+            continue
+        found = load(path)
+        if sep:
+            found = [e for e in found if e.name == only]
+            if not found:
+                raise UsageError(f"{path} defines no experiment {only!r}; it defines "
+                                 f"{', '.join(e.name for e in load(path))}")
+        chosen.extend(found)
+    return chosen
+
+
+def _one(word: str) -> object:
+    """The one experiment ``word`` names (:func:`_experiments`)."""
+    chosen = _experiments([word])
+    if len(chosen) > 1:
+        names = [getattr(e, "name", e) for e in chosen]
+        raise UsageError(f"{word} defines {len(chosen)} experiments ({', '.join(names)}): "
+                         f"name one, e.g. {word}:{names[0]}")
+    return chosen[0]
 
 
 def _check_names(names: Sequence[str]) -> None:
@@ -481,24 +532,22 @@ def _cmd_run(
     max_memory: str | None = None,
     choice: dict[str, object] | None = None,
 ) -> int:
-    from ppp_pin import experiments, resources
+    from ppp_pin import experiments, resources, theory
 
-    _check_names(names)
     choice = choice or {}
     limit = None if max_memory is None else resources.parse_size(max_memory)
-    steps = {}
-    for name in names:  # every override and every run's size checked before running any
-        settings = experiments.config(name, **choice, **overrides)
-        steps[name] = resources.check_run(name, settings, limit).rows - 1
-    for name in names:
-        with resources.progress(name, steps[name]):
-            result = experiments.run(name, max_memory=limit, **choice, **overrides)
+    runs = []
+    for chosen in _experiments(names):  # every override and run's size checked before any run
+        config = experiments.config(chosen, **choice, **overrides)  # the one configuration
+        runs.append((chosen, config, resources.check_run(chosen, config, limit).rows - 1))
+    for chosen, config, steps in runs:
+        name = experiments.get(chosen).name
+        with resources.progress(name, steps):
+            result = experiments.run(chosen, config=config, max_memory=limit, **choice)
         paths = result.save(out, plot=plot)
         print(f"{name}: " + ", ".join(str(p) for p in paths.values()))
         _print_summary(result)
-        from ppp_pin import theory
-
-        print(f"  {theory.beside(result, overrides, choice).line()}")
+        print(f"  {theory.of_run(result).line()}")
     return 0
 
 
@@ -515,7 +564,7 @@ def _print_summary(result: object) -> None:
 
 def _cmd_report(
     out: str, progress: bool, choice: dict[str, object] | None = None,
-    q: list[float] | None = None,
+    q: list[float] | None = None, files: Sequence[str] = (),
 ) -> int:
     from ppp_pin import report
     from ppp_pin.errors import DimensionError, NonFiniteError
@@ -529,7 +578,12 @@ def _cmd_report(
             _validate.vector("q", q, robot.nv)
         except (DimensionError, NonFiniteError) as exc:
             raise UsageError(f"--q: {exc}") from exc
-    outcome = report.build_report(Path(out), progress=progress, q=q, **(choice or {}))  # type: ignore[arg-type]
+    for file in files:
+        if not file.endswith(".py") and ".py:" not in file:
+            raise UsageError(f"report takes Python files of your own experiments, got {file!r}")
+    names = _experiments(files) if files else None
+    outcome = report.build_report(Path(out), progress=progress, q=q, names=names,  # type: ignore[arg-type]
+                                  **(choice or {}))  # type: ignore[arg-type]
     print(f"report: {outcome.index}")
     if not outcome.ok:
         print(f"ppp-pin: {outcome.failures} verification(s) failed", file=sys.stderr)
@@ -541,18 +595,18 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from ppp_pin import experiments, resources, viewer
     from ppp_pin._files import check_target
 
-    _check_names([args.name])
+    chosen = _one(args.name)
     if args.html:
         check_target(args.html)  # before the run: only a regular file is replaced
     choice = _robot_choice(args)
-    resources.check_fps(args.fps, experiments.config(args.name, **choice).dt)
+    resources.check_fps(args.fps, experiments.config(chosen, **choice).dt)
     if not args.html:
         resources.check_port(args.port)
     if args.html:
-        path = viewer.export_experiment_html(args.name, Path(args.html), fps=args.fps, **choice)
+        path = viewer.export_experiment_html(chosen, Path(args.html), fps=args.fps, **choice)  # type: ignore[arg-type]
         print(f"wrote {path}")
         return 0
-    viewer.play_experiment(args.name, fps=args.fps, port=args.port, loop=args.loop, **choice)
+    viewer.play_experiment(chosen, fps=args.fps, port=args.port, loop=args.loop, **choice)  # type: ignore[arg-type]
     return 0
 
 
@@ -570,9 +624,10 @@ def _sweep_keys(items: Sequence[str], option: str) -> dict[str, str]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from ppp_pin import sweep
+    from ppp_pin import experiments, sweep
 
-    _check_names([args.name])
+    chosen = _one(args.name)
+    name = experiments.get(chosen).name
     grid = {key: sweep.parse_values(text) for key, text in _sweep_keys(args.set, "--set").items()}
     random = {
         key: sweep.parse_range(text, key)
@@ -591,9 +646,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.scheduler is not None and (args.workers is not None or args.oversubscribe):
         raise UsageError("--workers and --oversubscribe set the local workers; with "
                          "--scheduler the cluster's workers run the sweep")
-    out = args.out or str(Path(DEFAULT_OUT) / f"sweep-{args.name}")
+    out = args.out or str(Path(DEFAULT_OUT) / f"sweep-{name}")
     limit = sweep.MAX_VARIANTS if args.max_variants is None else args.max_variants
-    sweep.variants(args.name, grid, random, args.samples, args.seed, limit)  # before connecting
+    sweep.variants(chosen, grid, random, args.samples, args.seed, limit)  # before connecting
     client = None
     if args.scheduler is not None:
         try:
@@ -611,7 +666,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise UsageError(f"cannot use the Dask scheduler {args.scheduler}: {exc}") from exc
     try:
         table = sweep.sweep(
-            args.name, grid=grid, random=random, samples=args.samples, seed=args.seed,
+            chosen, grid=grid, random=random, samples=args.samples, seed=args.seed,
             workers=args.workers, client=client, out=out, save_runs=args.save_runs,
             max_variants=limit, progress=False if args.no_progress else None,
             max_memory=args.max_memory, oversubscribe=args.oversubscribe,
@@ -626,7 +681,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(f"ppp-pin: note: {table.parallel['workers']} worker(s) at once, limited by "
               f"{table.parallel['reason']}", file=sys.stderr)
     failed = f", {table.failed} failed (see their status)" if table.failed else ""
-    print(f"{args.name}: {len(table.rows)} variants{failed}: " + ", ".join(
+    print(f"{name}: {len(table.rows)} variants{failed}: " + ", ".join(
         str(Path(out) / file) for file in sweep.FILES))
     return 0
 
@@ -697,7 +752,8 @@ def _dispatch(argv: Sequence[str] | None) -> int:
             )
         if args.command == "report":
             return _cmd_report(
-                args.out, not args.no_progress, _robot_options_of(args), _parse_q(args.q)
+                args.out, not args.no_progress, _robot_options_of(args), _parse_q(args.q),
+                args.files,
             )
         if args.command == "view":
             return _cmd_view(args)
@@ -707,6 +763,9 @@ def _dispatch(argv: Sequence[str] | None) -> int:
             return _cmd_sweep(args)
         if args.command == "compare":
             return _cmd_compare(args)
+    except ExperimentFileError as exc:  # one line: the file and the line
+        print(f"ppp-pin: error: {exc}", file=sys.stderr)
+        return exc.exit_status
     except UsageError as exc:
         parser.print_usage(sys.stderr)
         print(f"ppp-pin: error: {exc}", file=sys.stderr)

@@ -2,13 +2,14 @@
 
 Every run has ``plot()``, ``to_pandas()`` and ``_repr_html_()`` (Jupyter's rich display), which
 call the functions here: an experiment's :class:`~ppp_pin.experiments.ExperimentResult` (the
-catalogue's or one of a user's own :class:`~ppp_pin.experiments.ExperimentSpec`) and a bare
-:class:`~ppp_pin.sim.SimulationResult` of :func:`ppp_pin.sim.simulate` (a user's own law).
+catalogue's or one of your own :class:`~ppp_pin.Experiment`) and a bare
+:class:`~ppp_pin.sim.SimulationResult` of :func:`ppp_pin.sim.simulate`, seen as the result
+:func:`ppp_pin.experiments.experiment.result_of` makes of it (named ``simulate``).
 
-- :func:`plot`: the scope of :func:`ppp_pin.plotting.scope`. A bare simulation is drawn with
-  the signals it has: positions (against ``q_d`` or ``x_d`` where its controller logged them)
-  in the robot's own joint units [m or rad], torques [N or N m], the contact force [N] where
-  there is an environment.
+- :func:`plot`: the scope of :func:`ppp_pin.plotting.scope`, with the signals the run has:
+  positions (against ``q_d`` or ``x_d`` where its controller logged them) in the robot's own
+  joint units [m or rad], torques [N or N m], the contact force [N] where there is an
+  environment.
 - :func:`to_pandas`: one row per sample, indexed by ``t [s]``; one column per component of each
   logged array, named ``NAME[COMPONENT] [UNIT]`` (``q[d1] [m]``, ``x[z] [m]``, ``tau[q2] [N m]``):
   the values of the ``NAME.npz`` arrays (:meth:`ExperimentResult.npz_arrays`) column by column.
@@ -27,7 +28,6 @@ import base64
 import html as html_escape
 import io
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -64,54 +64,16 @@ VIEW_FPS, MIN_VIEW_FPS = 30.0, 2.0
 _AXES = ("x", "y", "z")
 
 
-@dataclass(frozen=True)
-class _Spec:
-    name: str
-    title: str
-    section: int = 0
-    figures: tuple[int, ...] = ()
-
-
-@dataclass(frozen=True)
-class _BareRun:
-    """A bare simulation seen as a run (what the scope and the summary read): section 0, no
-    extra arrays, the robot the simulation holds."""
-
-    sim: SimulationResult
-    spec: _Spec
-    arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
-    controller: Mapping[str, Any] = field(default_factory=dict)
-    metrics: Mapping[str, Any] = field(default_factory=dict)
-    notes: tuple[str, ...] = ()
-    robot_load: Mapping[str, Any] | None = None
-    setup: Mapping[str, Any] | None = None
-
-    @property
-    def name(self) -> str:
-        return self.spec.name
-
-    @property
-    def title(self) -> str:
-        return self.spec.title
-
-    @property
-    def robot(self) -> str:
-        return "" if self.sim.robot is None else self.sim.robot.name
-
-
 def _run(result: Any) -> Any:
-    """An ExperimentResult as it is; a SimulationResult as a :class:`_BareRun`."""
+    """An ExperimentResult as it is; a SimulationResult as the result
+    :func:`~ppp_pin.experiments.experiment.result_of` makes of it."""
     from ppp_pin.sim import SimulationResult
 
     if not isinstance(result, SimulationResult):
         return result
-    robot = "" if result.robot is None else f" of {result.robot.name}"
-    settings = result.settings
-    title = (
-        f"simulation{robot}: {settings.duration:g} s, dt = {settings.dt:g} s, "
-        f"{settings.integrator}"
-    )
-    return _BareRun(sim=result, spec=_Spec(name="simulate", title=title))
+    from ppp_pin.experiments.experiment import result_of
+
+    return result_of(result)
 
 
 def plot(result: Any) -> Figure:
@@ -178,12 +140,6 @@ def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
     return [f"{name}[{label}] [{unit}]" for label, unit in zip(labels, units)]
 
 
-def _arrays(run: Any) -> dict[str, np.ndarray]:
-    if isinstance(run, _BareRun):
-        return run.sim.logged_arrays()
-    return run.npz_arrays()
-
-
 def to_pandas(result: Any) -> pd.DataFrame:
     """One row per sample of ``result`` (an ExperimentResult or a SimulationResult), indexed by
     ``t [s]``, one column per component of each per-sample array (see the module docstring);
@@ -200,7 +156,7 @@ def to_pandas(result: Any) -> pd.DataFrame:
             'pip install "ppp-pin[notebooks]" (or pip install pandas)'
         ) from exc
     run = _run(result)
-    arrays = _arrays(run)
+    arrays = run.npz_arrays()
     t = np.asarray(arrays.pop("t"), dtype=float)
     data: dict[str, np.ndarray] = {}
     other: dict[str, Any] = {}
@@ -225,7 +181,7 @@ def _robot(run: Any) -> Robot:
     (:func:`ppp_pin.viewer.robot_of`)."""
     if run.sim.robot is not None:
         return run.sim.robot
-    if isinstance(run, _BareRun):
+    if run.robot_load is None and not run.robot:
         raise PppPinError("the simulation holds no robot")
     from ppp_pin import viewer
 
@@ -334,11 +290,9 @@ def _scope_png(run: Any) -> str:
 
 
 def _theory_line(run: Any) -> str:
-    if isinstance(run, _BareRun):
-        return "theory: none for a bare simulation (ppp-pin analyze covers the experiments)"
     from ppp_pin import theory
 
-    return theory.of_run(run, _robot(run) if run.setup is not None else None).line()
+    return theory.of_run(run).line()
 
 
 def html(result: Any) -> str:
@@ -351,7 +305,7 @@ def html(result: Any) -> str:
     lines = [*summary.lines(), *(f"warning: {w}" for w in summary.warnings()), _theory_line(run)]
     page, caption = view_page(run)
     escape = html_escape.escape
-    title = run.title if isinstance(run, _BareRun) else f"{run.title} ({run.name})"
+    title = f"{run.title} ({run.name})"
     parts = [
         f'<div class="ppp-pin-result" data-name="{escape(run.name)}">',
         f"<h3>{escape(title)}</h3>",

@@ -52,6 +52,17 @@ class ExperimentError(PppPinError, ValueError):
     """An unknown experiment name or an invalid override."""
 
 
+class ExperimentFileError(ExperimentError):
+    """A Python file of experiments of one's own that cannot be used
+    (:func:`ppp_pin.experiments.experiment.load`): the message is one line naming the file and
+    the line; ``exit_status`` 2 for a file that is missing or defines none, 1 for one that
+    raises."""
+
+    def __init__(self, message: str, exit_status: int) -> None:
+        super().__init__(message)
+        self.exit_status = exit_status
+
+
 class ResultFileError(PppPinError, OSError):
     """A result that cannot be written where asked."""
 

@@ -53,10 +53,11 @@ class ReportOutcome:
 # --- running ---------------------------------------------------------------------------------
 
 
-def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> tuple[Any, str]:
-    """Run one experiment (on ``robot``: a name or path, None for the report's set-up), write
-    its files and its animation page, and build its closed-loop theory fragment (in a worker
-    process: the analysis runs beside its experiment, in parallel with the others)."""
+def _run_one(name: Any, out_dir: str, animate: bool, robot: Any = None) -> tuple[Any, str]:
+    """Run one experiment (a name or an :class:`~ppp_pin.Experiment`; on ``robot``: a name or
+    path, None for the report's set-up), write its files and its animation page, and build
+    its closed-loop theory fragment (in a worker process: the analysis runs beside its
+    experiment, in parallel with the others)."""
     from ppp_pin import experiments, theory
 
     result = experiments.run(name) if robot is None else experiments.run(name, **robot)
@@ -65,12 +66,13 @@ def _run_one(name: str, out_dir: str, animate: bool, robot: Any = None) -> tuple
         from ppp_pin import viewer
 
         page = viewer.experiment_html(result, fps=ANIMATION_FPS)
-        write_text(Path(out_dir) / ANIMATIONS_DIR / f"{name}.html", page)
+        write_text(Path(out_dir) / ANIMATIONS_DIR / f"{result.name}.html", page)
     return result, theory.html(result, choice=robot)
 
 
-def _run_named(job: tuple[str, str, bool, Any]) -> tuple[str, tuple[Any, str]]:
-    return job[0], _run_one(*job)
+def _run_named(job: tuple[Any, str, bool, Any]) -> tuple[str, tuple[Any, str]]:
+    result = _run_one(*job)
+    return result[0].name, result
 
 
 def _run_all(
@@ -92,13 +94,16 @@ def _run_all(
 
     from tqdm import tqdm
 
+    from ppp_pin import experiments
+
+    labels = [experiments.get(name).name for name in names]
     results: dict[str, tuple[Any, str]] = {}
     bar = tqdm(total=len(names), desc="experiments", unit="exp", disable=not progress)
     try:
         if workers <= 1:
-            for name in names:
-                bar.set_postfix_str(name)
-                results[name] = _run_one(name, str(out_dir), animate, robot)
+            for name, label in zip(names, labels):
+                bar.set_postfix_str(label)
+                results[label] = _run_one(name, str(out_dir), animate, robot)
                 bar.update()
         else:
             jobs = [(name, str(out_dir), animate, robot) for name in names]
@@ -115,7 +120,7 @@ def _run_all(
                 _remove_stale(out_dir)
     finally:
         bar.close()
-    return {name: results[name] for name in names}
+    return {label: results[label] for label in labels}
 
 
 def _remove_stale(out_dir: Path) -> None:
@@ -331,14 +336,17 @@ def _limits(values: Sequence[Any]) -> str:
 
 def _beyond_the_report(spec: Any) -> bool:
     """An experiment of ppp-pin's own: past the report's sections, or a report law run on a
-    set-up the report does not have (``adaptive_ppp``: §8's law on the PPP)."""
-    return spec.section > LAST_REPORT_SECTION or "beyond the report" in spec.title.lower()
+    set-up the report does not have (``adaptive_ppp``: §8's law on the PPP); or of yours
+    (section 0)."""
+    return (spec.section == 0 or spec.section > LAST_REPORT_SECTION
+            or "beyond the report" in spec.title.lower())
 
 
 def _figures_text(section: int, figures: Sequence[int], extra: bool = False) -> str:
     """What the report shows of an experiment: its figure numbers, or why there are none."""
     if extra:
-        return "Beyond the report: no figure of the report shows this experiment"
+        return ("Your own experiment (ppp_pin.Experiment): not in the report" if section == 0
+                else "Beyond the report: no figure of the report shows this experiment")
     if figures:
         return "Report figure" + ("s " if len(figures) > 1 else " ") + ", ".join(
             str(f) for f in figures
@@ -369,7 +377,7 @@ def _experiment_html(result: Any, animate: bool, theory: str) -> str:
     name = result.name
     section = result.spec.section
     extra = _beyond_the_report(result.spec)
-    heading = f"§{section} " if section <= LAST_REPORT_SECTION else ""
+    heading = f"§{section} " if 0 < section <= LAST_REPORT_SECTION else ""
     parts = [
         f'<section class="experiment" id="{_e(name)}">',
         f"<h4>{heading}{_e(result.title)} <code>{_e(name)}</code></h4>",
@@ -642,6 +650,8 @@ def _section_group(section: int) -> tuple[str, str]:
     """(anchor, heading) of the group of experiments of a report section."""
     from ppp_pin import captions
 
+    if section == 0:
+        return "own", "Your own experiments (ppp_pin.Experiment)"
     if section > LAST_REPORT_SECTION:
         return "extra", "Beyond the report: the same laws on other robots"
     return f"s{section}", f"§{section} {captions.SECTION_TITLES.get(section, '')}".strip()
@@ -770,7 +780,9 @@ def build_report(
         out_dir: folder for ``index.html``, ``verification.json``, the result files and
             ``animations/``.
         progress: show a progress bar on stderr.
-        names: experiments to run (default: all, in report order).
+        names: experiments to run (default: all, in report order): catalogue names or
+            :class:`~ppp_pin.Experiment` values of your own (each gets its section of the
+            page, on ``robot`` when given; the verification checks the catalogue's).
         animate: bake a meshcat animation per experiment.
         workers: processes running experiments (default: the machine's cores, at most 2).
         q: joint values [m or rad] of the numeric parts of sections 1-5 (default: those of
@@ -800,10 +812,11 @@ def build_report(
     _remove_stale(out)
     runs = _run_all(selected, out, animate, progress, workers, choice)
     results = {name: result for name, (result, _) in runs.items()}
+    catalogue = {name: r for name, r in results.items() if name in experiments.REGISTRY}
     theories = {name: fragment for name, (_, fragment) in runs.items()}
     if choice is None:
         sections = modelinfo.model_sections(q=q)
-        checks = [*verification.model_checks(), *verification.experiment_checks(results)]
+        checks = [*verification.model_checks(), *verification.experiment_checks(catalogue)]
         errata = _errata_html()
     else:
         from ppp_pin.robots import robot_card
@@ -817,7 +830,7 @@ def build_report(
                 loaded, chain[0] if chain else None, sections["robot"]["symbolic_budget"],
                 derived=bool(chain),
             ),
-            *robot_verification.experiment_checks(results),
+            *robot_verification.experiment_checks(catalogue),
         ]
         errata = (
             f'<section id="errata"><h2>{_NOT_RUN}</h2>'

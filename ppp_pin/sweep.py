@@ -616,7 +616,8 @@ def sweep(
     max_memory: int | str | None = None,
     oversubscribe: bool = False,
 ) -> SweepTable:
-    """Run experiment ``name`` over a grid and random samples of its overrides.
+    """Run experiment ``name`` (a catalogue name or an :class:`~ppp_pin.Experiment` of your
+    own, whose fields the keys then name) over a grid and random samples of its overrides.
 
     Args:
         name, grid, random, samples, seed, max_variants: the variants, see :func:`variants`.
@@ -672,6 +673,9 @@ def sweep(
         raise InvalidArgumentError("save_runs needs an output folder (out)")
     limit = resources.DEFAULT_MAX_MEMORY if max_memory is None else resources.parse_size(
         max_memory)
+    from ppp_pin import experiments
+
+    label = experiments.get(name).name
     overrides, configs = _variants(name, grid, random, samples, seed, max_variants)
     parallel = _parallel(name, configs, asked, limit, oversubscribe)
     workers = parallel["workers"]
@@ -693,7 +697,7 @@ def sweep(
     from tqdm import tqdm
 
     show = sys.stderr.isatty() if progress is None else progress
-    bar = tqdm(total=len(overrides), desc=name, unit="run", disable=not show)
+    bar = tqdm(total=len(overrides), desc=label, unit="run", disable=not show)
     outcomes: dict[int, dict[str, Any]] = {}
 
     def collect(finished: list[tuple[int, dict[str, Any]]]) -> None:
@@ -718,7 +722,7 @@ def sweep(
         elapsed["run"] = time.perf_counter() - run_start
         elapsed["variants_cpu"] = sum(outcome.get("cpu_s", 0.0) for outcome in outcomes.values())
         table = dataclasses.replace(
-            _table(name, overrides, outcomes, spec, parameters, complete, elapsed),
+            _table(label, overrides, outcomes, spec, parameters, complete, elapsed),
             sweep_id=sweep_id, parallel=parallel if client is None else {"dask": True},
         )
         if directory is not None:

@@ -67,9 +67,13 @@ def beside(
 
 def of_run(result: Any, robot: Any = None) -> Beside:
     """The theory of the very configuration ``result`` ran with (``result.config``, its
-    overrides included), on ``robot`` for a set-up derived for it (None: the robot the
-    configuration names); as :func:`beside` otherwise."""
+    overrides included), on ``robot`` for a set-up derived for it (None: the robot it was
+    simulated on); as :func:`beside` otherwise. Nothing is built again but the loop: this is
+    what ``ppp-pin run`` prints and the report page shows."""
     from ppp_pin import analysis
+
+    if robot is None and result.setup is not None:
+        robot = result.sim.robot
 
     return _compared(
         result,
@@ -85,7 +89,7 @@ def _compared(result: Any, analyse: Any) -> Beside:
     from ppp_pin import analysis
 
     name = result.name
-    if name not in analysis.analysable():
+    if not analysis.covers(result.config):
         return Beside(None, None, f"no analysis of {name!r}")
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise"):
@@ -133,15 +137,11 @@ def _number(value: Any, unit: str = "") -> str:
     return f"{float(value):.6g}{unit}"
 
 
-def html(
-    result: Any,
-    overrides: Mapping[str, Any] | None = None,
-    choice: Mapping[str, Any] | None = None,
-) -> str:
-    """The theory beside ``result`` for the report page (``overrides``, ``choice`` as in
-    :func:`beside`): a table (predicted vs measured) and the pole plot, or a line saying why
-    there is none."""
-    found = beside(result, overrides, choice)
+def html(result: Any, choice: Mapping[str, Any] | None = None) -> str:
+    """The theory of ``result`` (:func:`of_run`) for the report page: a table (predicted vs
+    measured) and the pole plot, or a line saying why there is none; ``choice``: the
+    ``robot=``, ``ee=`` the run was made with (for the ``ppp-pin analyze`` command shown)."""
+    found = of_run(result)
     if found.comparison is None:
         return f'<p class="theory">Closed-loop theory: {html_escape.escape(found.reason or "")}</p>'
     c, a = found.comparison, found.analysis

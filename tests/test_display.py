@@ -198,7 +198,7 @@ def test_a_users_own_experiment_displays_itself(tmp_path):
 def test_bare_simulation_html(bare):
     lines, png, page = _parts(bare._repr_html_())
     assert lines[0] == html.escape(run_summary.summarize(display._run(bare)).lines()[0])
-    assert "none for a bare simulation" in lines[-1]
+    assert "no analysis of &#x27;simulate&#x27;" in lines[-1]  # a result like any other
     assert _png_size(png)[0] > 0
     assert page is not None and "meshcat-pane" in page
 

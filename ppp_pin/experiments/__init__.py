@@ -16,6 +16,10 @@ built-in name, a URDF or robot-card path, or a loaded :class:`~ppp_pin.robot.Rob
 set-up derived from R by the rule of :mod:`ppp_pin.experiments.derived`; ``robot`` None or
 ``"ppp"`` (an experiment's own robot: ``"link1dof"`` for ``adaptive_1dof``, the arm of the
 ``ur5_*`` and ``panda_*`` experiments) keeps the report's set-up.
+
+Your own: an :class:`Experiment` (:mod:`ppp_pin.experiments.experiment`) goes wherever a name
+does: ``get``, ``config`` and ``run`` here (``robot=`` and ``ee=`` then replace its own), and so
+the sweep, the viewer, the analysis and the report page.
 """
 
 from __future__ import annotations
@@ -37,9 +41,11 @@ from ppp_pin.experiments._base import (
     is_derived,
     robot_of,
 )
+from ppp_pin.experiments.experiment import Experiment
 from ppp_pin.robot import Robot
 
 __all__ = [
+    "Experiment",
     "ExperimentResult",
     "ExperimentSpec",
     "RunConfig",
@@ -73,8 +79,11 @@ def names() -> tuple[str, ...]:
     return tuple(REGISTRY)
 
 
-def get(name: str) -> ExperimentSpec:
-    """The specification of ``name``; raises :class:`ExperimentError` listing valid names."""
+def get(name: str | Experiment) -> ExperimentSpec:
+    """The specification of ``name`` (an :class:`Experiment`'s own); raises
+    :class:`ExperimentError` listing valid names."""
+    if isinstance(name, Experiment):
+        return name.spec
     spec = REGISTRY.get(name) if isinstance(name, str) else None
     if spec is None:
         raise ExperimentError(f"unknown experiment {name!r}; valid names: {', '.join(names())}")
@@ -166,9 +175,28 @@ def config(
         derive: force (True) or refuse (False) the derived set-up; default: derived on any
             robot but the experiment's own.
     """
+    return _chosen(name, robot, ee, derive, overrides)[0]
+
+
+def _chosen(
+    name: str | Experiment,
+    robot: RobotArgument,
+    ee: str | None,
+    derive: bool | None,
+    overrides: dict[str, Any],
+) -> tuple[RunConfig, Robot | None]:
+    """The configuration of :func:`config` and the loaded robot of a derived set-up (None
+    for the report's set-up and for an :class:`Experiment`, which loads its own)."""
+    if isinstance(name, Experiment):
+        if derive is False and (robot is not None or ee is not None):
+            raise ExperimentError(f"{name.name!r} is your own experiment: derive=False "
+                                  "(its report set-up) does not apply; omit derive")
+        moved = {key: value for key, value in (("robot", robot), ("ee", ee)) if value}
+        return name.with_fields(**moved).configured(**overrides), None
     if _on_home(name, robot, ee, derive):
-        return apply_overrides(get(name).config(), overrides, name, get(name).configure)
-    return _derived_run(name, robot, ee, overrides)[0]
+        spec = get(name)
+        return apply_overrides(spec.config(), overrides, name, spec.configure), None
+    return _derived_run(name, robot, ee, overrides)
 
 
 def _derived_run(
@@ -182,11 +210,12 @@ def _derived_run(
 
 
 def run(
-    name: str,
+    name: str | Experiment,
     robot: RobotArgument = None,
     ee: str | None = None,
     derive: bool | None = None,
     *,
+    config: RunConfig | None = None,
     max_memory: int | str | None = None,
     **overrides: Any,
 ) -> ExperimentResult:
@@ -194,8 +223,10 @@ def run(
 
     ``robot``, ``ee`` and ``derive`` as :func:`config`: on any robot but the PPP (or the
     experiment's own) the set-up is derived from the robot and recorded in the result's
-    ``setup`` (``NAME.json``). ``max_memory`` [B] (or ``"4G"``) bounds the run's estimated
-    memory, default 2 GiB (:mod:`ppp_pin.resources`).
+    ``setup`` (``NAME.json``). ``config``: the configuration :func:`config` gave for the same
+    ``name``, ``robot`` and ``ee`` (then no override: it is run as it is, not built again).
+    ``max_memory`` [B] (or ``"4G"``) bounds the run's estimated memory, default 2 GiB
+    (:mod:`ppp_pin.resources`).
 
     Raises:
         ExperimentError: an unknown name or an invalid override (the message lists the valid
@@ -203,14 +234,19 @@ def run(
             which robots do), or a run too big for ``max_memory``.
     """
     spec = get(name)
-    if _on_home(name, robot, ee, derive):
-        chosen = apply_overrides(spec.config(), overrides, name, spec.configure)
-        resources.check_run(name, chosen, max_memory)
-        result = spec.run(chosen)
-        loaded = None
+    if config is None:
+        chosen, loaded = _chosen(name, robot, ee, derive, overrides)
+    elif overrides:
+        raise ExperimentError(f"run({spec.name!r}, config=...) takes no overrides: "
+                              "config(name, ..., **overrides) sets them")
     else:
-        chosen, loaded = _derived_run(name, robot, ee, overrides)
-        resources.check_run(name, chosen, max_memory)
+        chosen = config
+        loaded = None if not is_derived(config) else (
+            robot if isinstance(robot, Robot) else robot_of(config))
+    resources.check_run(name, chosen, max_memory)
+    if loaded is None:
+        result = spec.run(chosen)
+    else:
         family = REGISTRY["adaptive_ppp"] if name == "adaptive_1dof" else spec
         runner = arms.pose_runner(chosen) or family.runner  # the pose task on an arm
         result = runner(spec, chosen, loaded)  # type: ignore[call-arg]

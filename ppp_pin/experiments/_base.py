@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -53,7 +54,11 @@ class ExperimentSpec:
     runner: Callable[[ExperimentSpec, RunConfig], ExperimentResult]
 
     def config(self) -> RunConfig:
-        """The default configuration."""
+        """The default configuration (built once: a configuration is immutable)."""
+        return self._default
+
+    @functools.cached_property
+    def _default(self) -> RunConfig:
         return self.configure()
 
     def run(self, config: RunConfig, robot: Robot | None = None) -> ExperimentResult:
@@ -96,6 +101,15 @@ class RunConfig(SimulationSettings):
         to set instead (:func:`apply_overrides` refuses them): a field the run does not use
         here, or one derived from others. None on the report's set-ups."""
         return {}
+
+    def settable(self) -> dict[str, Any]:
+        """The fields an override may name, with their values (their types read an override
+        given as text): every field here."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def record(self) -> dict[str, Any]:
+        """The configuration as ``NAME.json`` records it (``"config"``)."""
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)
@@ -193,14 +207,16 @@ def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
     nothing for the report's set-up."""
     if not isinstance(config, OnRobot):
         return {}
+    return {"robot_load": robot_load(robot), "setup": dict(config.setup)}
+
+
+def robot_load(robot: Robot) -> dict[str, Any]:
+    """The keyword arguments of :func:`ppp_pin.robot.load_robot` that rebuild ``robot``."""
     return {
-        "robot_load": {
-            "urdf": str(robot.urdf),
-            "ee_frame": robot.ee_frame,
-            "locked_joints": list(robot.locked_joints),
-            "package_dirs": list(robot.package_dirs),
-        },
-        "setup": dict(config.setup),
+        "urdf": str(robot.urdf),
+        "ee_frame": robot.ee_frame,
+        "locked_joints": list(robot.locked_joints),
+        "package_dirs": list(robot.package_dirs),
     }
 
 
@@ -433,7 +449,7 @@ def apply_overrides(
     overrides, so that defaults which depend on other fields (an arm's start ``q0``) follow
     them; ``config`` then only gives the fields' types.
     """
-    valid = {f.name: f for f in dataclasses.fields(config)}
+    valid = config.settable()
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
         raise ExperimentError(
@@ -448,7 +464,7 @@ def apply_overrides(
     changes = {}
     for key, value in overrides.items():
         try:
-            changes[key] = _coerce(value, getattr(config, key))
+            changes[key] = _coerce(value, valid[key])
         except ValueError as exc:
             raise ExperimentError(f"override {key}={value!r} for {name!r}: {exc}") from exc
     try:
@@ -562,7 +578,7 @@ class ExperimentResult:
                 "saturated": sim.saturated,
                 "limit_events": [event.to_dict() for event in sim.limit_events],
                 "notes": list(self.notes),
-                "config": dataclasses.asdict(self.config),
+                "config": self.config.record(),
                 **derived,
             }
         )

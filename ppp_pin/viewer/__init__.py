@@ -362,7 +362,7 @@ def play_experiment(
     :func:`ppp_pin.experiments.run`) and play it live (see :func:`play`)."""
     from ppp_pin import experiments
 
-    print(f"running {name}...", file=sys.stderr, flush=True)
+    print(f"running {getattr(name, 'name', name)}...", file=sys.stderr, flush=True)
     result = experiments.run(name, **run_options)
     robot = robot_of(result)
     play(

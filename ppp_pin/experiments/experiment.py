@@ -1,0 +1,339 @@
+"""Your own experiment: a robot, a law (or a controller), a reference, an optional environment
+and the simulation settings, run into the same :class:`~ppp_pin.experiments.ExperimentResult`
+the catalogue's experiments give.
+
+>>> from ppp_pin import Experiment
+>>> def pd(state, reference, Kp=400.0, Kd=40.0):   # doctest: +SKIP
+...     return Kp * (reference.q - state.q) - Kd * state.dq + state.g
+>>> result = Experiment(name="my_pd", robot="rrp", law=pd, reference=[0.3, -0.2, 0.1]).run()
+>>> result.save("out/")                                                  # doctest: +SKIP
+
+Whatever is built from it gets what the catalogue gets: ``save`` (npz, json and the scope of
+the signals it has), the viewer (:func:`ppp_pin.viewer.export_experiment_html`),
+:func:`ppp_pin.analysis.analyze` (for a ``law``: the closed loop linearised with the law's
+Jacobian by finite differences), :func:`ppp_pin.sweep.sweep` over its fields and a section of
+the report page (:func:`ppp_pin.report.build_report`); each takes the experiment where it
+takes a catalogue name. Its fields (what ``--set KEY=VALUE`` and a sweep set) are the
+simulation settings, ``q0``, ``reference`` (a set point) and the keyword parameters of a law
+function (``Kp``, ``Kd`` above); the command line reads them from a Python file of the user's
+that defines one or more experiments (:func:`load`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import os
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ppp_pin.errors import ExperimentError, ExperimentFileError, InvalidArgumentError
+from ppp_pin.experiments._base import (
+    ExperimentResult,
+    ExperimentSpec,
+    RunConfig,
+    apply_overrides,
+    check_start,
+    robot_load,
+    saturation_notes,
+)
+from ppp_pin.sim import SimulationResult, simulate
+
+__all__ = ["Experiment", "ExperimentFileError", "load", "result_of"]
+
+
+class _Law:
+    """A law function ``function(state, reference, **params) -> tau`` as a law object: what
+    :class:`~ppp_pin.control.joint.JointTracking` binds to the reference and what the
+    closed-loop analysis linearises (by finite differences: it has no closed form)."""
+
+    loop_kind = "joint"
+    closed_form = False
+
+    def __init__(self, function: Callable[..., Any], params: Mapping[str, Any], model: Any):
+        self.function, self.params, self.model = function, dict(params), model
+
+    def torque(self, state: Any, reference: Any) -> np.ndarray:
+        return np.asarray(self.function(state, reference, **self.params), dtype=float)
+
+    def gains(self) -> dict[str, Any]:
+        return {"law": getattr(self.function, "__qualname__", repr(self.function)),
+                **self.params}
+
+
+def _parameters(function: Any) -> dict[str, Any]:
+    """The keyword parameters of a law function after ``(state, reference)``, with defaults."""
+    if hasattr(function, "torque") or not callable(function):
+        return {}
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):
+        return {}
+    return {
+        name: p.default
+        for name, p in list(signature.parameters.items())[2:]
+        if p.default is not inspect.Parameter.empty
+    }
+
+
+@dataclass(frozen=True, kw_only=True)
+class Experiment(RunConfig):
+    """An experiment of your own (module docstring).
+
+    Attributes:
+        name: its name: the result files are ``NAME.npz``, ``NAME.json``, ``NAME.png``.
+        law: ``law(state, reference, **params) -> tau`` [N or N m] (nv,), with ``state`` the
+            :class:`~ppp_pin.state.RobotState` (``q``, ``dq``, ``g``, ``B``, ``J_P``, ``h_e``
+            ...) and ``reference`` the :class:`~ppp_pin.control.references.JointReference`
+            (``q``, ``dq``, ``ddq``) of ``reference`` at t; or a law object with
+            ``torque(state, reference)`` (a law of :mod:`ppp_pin.control`).
+        controller: instead of ``law``: what :func:`ppp_pin.sim.simulate` takes, a
+            :class:`~ppp_pin.control.controller.Controller` or ``f(t, q, dq, h_e)`` (no
+            closed-loop analysis: it has its own time and state).
+        reference: q_d(t) for ``law``: a :class:`~ppp_pin.trajectory.Trajectory`, or nv
+            numbers [m or rad] (a set point).
+        robot: a built-in robot name, a URDF or robot-card path (``--robot``).
+        ee: its end-effector frame (``--ee``; None: the robot's own).
+        environment: an :class:`~ppp_pin.environment.ElasticPlane`, or None (free motion).
+        q0: the start configuration [m or rad] (nv,); None: zero.
+        params: values of the law function's keyword parameters (its defaults otherwise).
+        title: one line for the scope and the report page.
+        duration, dt, integrator, joint_limits, torque_limit: the simulation settings
+            (:class:`~ppp_pin.experiments.RunConfig`; torque_limit None: the URDF's efforts).
+    """
+
+    name: str
+    law: Any = None
+    controller: Any = None
+    reference: Any = None
+    robot: str = "ppp"
+    ee: str | None = None
+    environment: Any = None
+    q0: tuple[float, ...] | None = None
+    params: Mapping[str, Any] = field(default_factory=dict)
+    title: str = ""
+    source: tuple[str, str] | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise InvalidArgumentError(
+                f"an experiment's name must be a word (letters, digits, _), got {self.name!r}"
+            )
+        from ppp_pin.experiments import REGISTRY
+
+        if self.name in REGISTRY:
+            raise InvalidArgumentError(
+                f"{self.name!r} is the name of a catalogue experiment (ppp-pin list); name "
+                "your own otherwise, so that their result files stay apart"
+            )
+        if (self.law is None) == (self.controller is None):
+            raise InvalidArgumentError(
+                f"experiment {self.name!r} needs one of law= (law(state, reference, ...) -> tau "
+                "with reference=) or controller= (a Controller or f(t, q, dq, h_e))"
+            )
+        if self.law is not None and self.reference is None:
+            raise InvalidArgumentError(
+                f"experiment {self.name!r}: law= needs reference= (a Trajectory or a set point)"
+            )
+        unknown = sorted(set(self.params) - set(_parameters(self.law)))
+        if unknown:
+            raise InvalidArgumentError(
+                f"experiment {self.name!r}: params {unknown} are not keyword parameters of its "
+                f"law; its parameters: {sorted(_parameters(self.law))}"
+            )
+        if isinstance(self.reference, (list, tuple, np.ndarray)):
+            object.__setattr__(self, "reference", tuple(float(v) for v in self.reference))
+        if self.q0 is not None:
+            object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
+
+    # --- its fields ---
+
+    def settable(self) -> dict[str, Any]:
+        """The fields ``--set`` and a sweep may set, with their values: the simulation
+        settings, ``q0``, ``reference`` and the law function's keyword parameters."""
+        names = [f.name for f in dataclasses.fields(RunConfig)] + ["q0", "reference"]
+        fields = {name: getattr(self, name) for name in names}
+        fields.update({**_parameters(self.law), **self.params})
+        return fields
+
+    def with_fields(self, **changes: Any) -> Experiment:
+        """This experiment with ``changes`` (settable fields, ``robot`` or ``ee``) replaced."""
+        if not changes:
+            return self
+        laws = _parameters(self.law)
+        params = {**self.params, **{k: v for k, v in changes.items() if k in laws}}
+        others = {k: v for k, v in changes.items() if k not in laws}
+        return dataclasses.replace(self, params=params, source=None, **others)
+
+    def configured(self, **overrides: Any) -> Experiment:
+        """:meth:`with_fields` of ``overrides`` as the command line gives them (strings are
+        read as the fields' types), refusing unknown keys (:func:`apply_overrides`)."""
+        if not overrides:
+            return self
+        return apply_overrides(self, overrides, self.name, self.with_fields)  # type: ignore[return-value]
+
+    def record(self) -> dict[str, Any]:
+        """What ``NAME.json`` records as ``config``: the settable fields and the robot."""
+        return {"robot": self.robot, "ee": self.ee, **self.settable()}
+
+    @property
+    def spec(self) -> ExperimentSpec:
+        """The experiment as the catalogue's :class:`ExperimentSpec` (section 0, no figure)."""
+        return ExperimentSpec(self.name, 0, (), self.title or f"{self.name} (your own)",
+                              self.with_fields, _run)
+
+    # --- running ---
+
+    def run(self) -> ExperimentResult:
+        """Simulate it: the :class:`~ppp_pin.experiments.ExperimentResult` of the catalogue."""
+        from ppp_pin.robots import resolve_robot
+
+        robot = resolve_robot(self.robot, ee=self.ee)
+        q0 = np.zeros(robot.nq) if self.q0 is None else check_start("q0", self.q0, robot)
+        controller, gains = self._controller(robot)
+        sim = simulate(robot, controller, q0, settings=self, environment=self.environment)
+        metrics = {}
+        if "q_d" in sim.signals:
+            error = sim.signals["q_d"] - sim.q
+            metrics = {"final_error": error[-1],
+                       "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0))}
+        return result_of(sim, self.spec, config=self, controller=gains, metrics=metrics)
+
+    def _controller(self, robot: Any) -> tuple[Any, dict[str, Any]]:
+        from ppp_pin.control.joint import JointTracking
+
+        if self.controller is not None:
+            name = getattr(self.controller, "__qualname__", type(self.controller).__name__)
+            return self.controller, {"law": name}
+        law = self._law(robot)
+        return JointTracking(law=law, reference=self._reference(robot)), law.gains()
+
+    def _law(self, robot: Any) -> Any:
+        if hasattr(self.law, "torque"):
+            return self.law
+        return _Law(self.law, {**_parameters(self.law), **self.params}, robot)
+
+    def _reference(self, robot: Any) -> Any:
+        from ppp_pin.trajectory import Constant
+
+        reference = self.reference
+        if isinstance(reference, tuple):
+            if len(reference) != robot.nv:
+                raise ExperimentError(
+                    f"reference must be {robot.nv} numbers (one per joint of {robot.name!r}: "
+                    f"{', '.join(robot.joint_names)}), got {list(reference)}"
+                )
+            return Constant(reference)
+        return reference
+
+    def loop(self, robot: Any = None) -> Any:
+        """The :class:`~ppp_pin.analysis.ClosedLoop` of the law at the reference's final set
+        point, on ``robot`` (None: its own); :func:`ppp_pin.analysis.config_loop` adds the
+        simulation settings and linearises it (the law's Jacobian by finite differences)."""
+        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.robots import resolve_robot
+
+        if self.law is None:
+            raise InvalidArgumentError(
+                f"no closed-loop analysis of {self.name!r}: it is given a controller, which "
+                "has its own time and state; give law= and reference= to analyse it"
+            )
+        robot = resolve_robot(self.robot if robot is None else robot, ee=self.ee)
+        reference = self._reference(robot)
+        set_point = np.asarray(reference(self.duration)[0], dtype=float)
+        moving = not np.allclose(reference(0.0)[0], set_point)
+        q0 = np.zeros(robot.nq) if self.q0 is None else check_start("q0", self.q0, robot)
+        return ClosedLoop(
+            robot=robot, law=self._law(robot), set_point=set_point, q_start=q0,
+            environment=self.environment,
+            time_varying="the reference moves: the loop is its final set point's" if moving
+            else None,
+        )
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        """Pickled by its file where it was read from one (:func:`load`): a worker process of
+        a sweep reads the file again, so the user's functions need not be importable."""
+        if self.source is None:
+            return super().__reduce_ex__(protocol)
+        return _from_file, self.source
+
+
+def _run(spec: ExperimentSpec, config: Experiment, robot: Any = None) -> ExperimentResult:
+    return (config if robot is None else config.with_fields(robot=robot)).run()
+
+
+def result_of(
+    sim: SimulationResult,
+    spec: ExperimentSpec | None = None,
+    **fields: Any,
+) -> ExperimentResult:
+    """``sim`` as an :class:`ExperimentResult` (``spec`` None: a bare simulation of
+    :func:`ppp_pin.sim.simulate`, named ``simulate``), with its saturation notes; ``fields``:
+    the result's other fields (``config``, ``controller``, ``metrics``...)."""
+    robot = sim.robot
+    if spec is None:
+        settings = sim.settings
+        title = (f"simulation{'' if robot is None else f' of {robot.name}'}: "
+                 f"{settings.duration:g} s, dt = {settings.dt:g} s, {settings.integrator}")
+        spec = ExperimentSpec("simulate", 0, (), title, RunConfig, _run)
+    fields.setdefault("config", RunConfig(**dataclasses.asdict(sim.settings)))
+    fields.setdefault("controller", {})
+    environment = sim.environment
+    return ExperimentResult(
+        spec=spec, robot="" if robot is None else robot.name, sim=sim,
+        environment=None if environment is None else dataclasses.asdict(environment),
+        notes=tuple(saturation_notes(sim)), robot_load=None if robot is None else robot_load(robot),
+        **fields,
+    )
+
+
+# --- a file of experiments -----------------------------------------------------------------
+
+
+def _from_file(path: str, name: str) -> Experiment:
+    return next(e for e in load(path) if e.name == name)
+
+
+def load(path: str | os.PathLike[str]) -> list[Experiment]:
+    """The experiments a Python file defines (its module-level :class:`Experiment` values, in
+    their order), each remembering its file (a worker process reads the file again).
+
+    Raises:
+        ExperimentFileError: one line naming the file and the line: the file is missing or
+            defines none (exit status 2), or raises (exit status 1).
+    """
+    import importlib.util
+    import sys
+
+    file = Path(path).expanduser().resolve()
+    if not file.is_file():
+        raise ExperimentFileError(f"{path}: no such Python file of experiments", 2)
+    module_name = f"ppp_pin_user_{file.stem}_{abs(hash(str(file))):x}"
+    module_spec = importlib.util.spec_from_file_location(module_name, file)
+    module = importlib.util.module_from_spec(module_spec)  # type: ignore[arg-type]
+    sys.modules[module_name] = module
+    try:
+        module_spec.loader.exec_module(module)  # type: ignore[union-attr]
+    except Exception as exc:
+        del sys.modules[module_name]
+        line = exc.lineno if isinstance(exc, SyntaxError) else next(
+            (f.lineno for f in reversed(traceback.extract_tb(exc.__traceback__))
+             if Path(f.filename).resolve() == file), "?")
+        text = " ".join(str(exc.msg if isinstance(exc, SyntaxError) else exc).split())
+        raise ExperimentFileError(
+            f"{path}, line {line}: {type(exc).__name__}: {text}", 1
+        ) from exc
+    found = [value for value in vars(module).values() if isinstance(value, Experiment)]
+    if not found:
+        lines = len(file.read_text(encoding="utf-8", errors="replace").splitlines())
+        raise ExperimentFileError(
+            f"{path}, line {lines} (its end): defines no experiment (a module-level "
+            "ppp_pin.Experiment(name=..., law=..., reference=...))", 2
+        )
+    return [dataclasses.replace(e, source=(str(file), e.name)) for e in found]
