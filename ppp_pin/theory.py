@@ -158,7 +158,8 @@ def html(result: Any, choice: Mapping[str, Any] | None = None) -> str:
         for label, predicted, measured in rows
     )
     notes = "".join(f"<li>{html_escape.escape(note)}</li>" for note in a.notes)
-    command = " ".join([result.name, *_robot_words(choice)])
+    command = " ".join([getattr(result.config, "command_name", result.name),
+                        *_robot_words(choice)])
     return (
         '<div class="theory"><p>Closed-loop theory (<code>ppp-pin analyze '
         f"{html_escape.escape(command)}</code>): verdict "

@@ -169,7 +169,7 @@ class Experiment(RunConfig):
         laws = _parameters(self.law)
         params = {**self.params, **{k: v for k, v in changes.items() if k in laws}}
         others = {k: v for k, v in changes.items() if k not in laws}
-        return dataclasses.replace(self, params=params, source=None, **others)
+        return dataclasses.replace(self, params=params, **others)
 
     def configured(self, **overrides: Any) -> Experiment:
         """:meth:`with_fields` of ``overrides`` as the command line gives them (strings are
@@ -256,12 +256,19 @@ class Experiment(RunConfig):
             else None,
         )
 
+    @property
+    def command_name(self) -> str:
+        """How the command line names it: ``FILE.py:NAME`` where it was read from a file."""
+        return self.name if self.source is None else f"{self.source[0]}:{self.name}"
+
     def __reduce_ex__(self, protocol: Any) -> Any:
-        """Pickled by its file where it was read from one (:func:`load`): a worker process of
-        a sweep reads the file again, so the user's functions need not be importable."""
+        """Pickled by its file where it was read from one (:func:`load`), with its fields: a
+        worker process of a sweep reads the file again, so the user's functions need not be
+        importable."""
         if self.source is None:
             return super().__reduce_ex__(protocol)
-        return _from_file, self.source
+        fields = {**self.settable(), "robot": self.robot, "ee": self.ee}
+        return _from_file, (*self.source, fields)
 
 
 def _run(spec: ExperimentSpec, config: Experiment, robot: Any = None) -> ExperimentResult:
@@ -296,8 +303,8 @@ def result_of(
 # --- a file of experiments -----------------------------------------------------------------
 
 
-def _from_file(path: str, name: str) -> Experiment:
-    return next(e for e in load(path) if e.name == name)
+def _from_file(path: str, name: str, fields: Mapping[str, Any]) -> Experiment:
+    return next(e for e in load(path) if e.name == name).with_fields(**fields)
 
 
 def load(path: str | os.PathLike[str]) -> list[Experiment]:
