@@ -217,3 +217,16 @@ def test_a_file_that_defines_none_or_raises_gets_one_line(tmp_path, capsys, text
     assert len(err) == 1 and err[0].startswith(f"ppp-pin: error: {file}, ") and line in err[0]
     assert cli.main(["run", str(tmp_path / "none.py")]) == 2
     assert "no such Python file" in capsys.readouterr().err
+
+
+def test_its_fields_are_set_from_the_command_lines_text():
+    own = Experiment(name="mine", robot="rrp", law=pd_gravity, reference=[0.3, -0.2, 0.1],
+                     duration=0.1)
+    chosen = experiments.config(own, q0="0.1,0.1,0.05", reference="[0.2, 0.1, 0.1]", Kd="60")
+    assert (chosen.q0, chosen.reference, chosen.params) == ((0.1, 0.1, 0.05), (0.2, 0.1, 0.1),
+                                                            {"Kd": 60.0})
+    result = experiments.run(own, robot="ppp", q0=[0.05, 0.0, 0.0])
+    np.testing.assert_array_equal(result.sim.q[0], [0.05, 0.0, 0.0])
+    assert result.robot == "ppp" and result.summary()["config"]["robot"] == "ppp"
+    with pytest.raises(ExperimentError, match="q0 must be numbers"):
+        experiments.config(own, q0="abc")

@@ -321,8 +321,9 @@ def test_ctrl_c_on_the_command_exits_130_with_a_partial_table(tmp_path):
 
 def test_readme_sweep_example_runs(tmp_path):
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    block = next(b for b in readme.split("```bash\n")[1:] if "ppp-pin sweep" in b)
-    lines = [line for line in block.split("```")[0].splitlines() if line.strip()]
+    blocks = [b.split("```")[0] for b in readme.split("```bash\n")[1:]]
+    block = next(b for b in blocks if "ppp-pin sweep" in b)
+    lines = [line for line in block.splitlines() if line.strip()]
     assert len(lines) == 3
     for line in lines:
         words = shlex.split(line.split("#")[0])

@@ -66,6 +66,16 @@ class _Law:
                 **self.params}
 
 
+def _numbers(name: str, value: Any) -> tuple[float, ...]:
+    """``value`` (numbers, or their text ``"0.1,0.2"`` from the command line) as floats."""
+    if isinstance(value, str):
+        value = value.strip("[]() ").split(",") if value.strip("[]() ") else []
+    try:
+        return tuple(float(v) for v in np.asarray(value, dtype=float).reshape(-1))
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(f"{name} must be numbers [m or rad], got {value!r}") from exc
+
+
 def _parameters(function: Any) -> dict[str, Any]:
     """The keyword parameters of a law function after ``(state, reference)``, with defaults."""
     if hasattr(function, "torque") or not callable(function):
@@ -100,7 +110,7 @@ class Experiment(RunConfig):
         robot: a built-in robot name, a URDF or robot-card path (``--robot``).
         ee: its end-effector frame (``--ee``; None: the robot's own).
         environment: an :class:`~ppp_pin.environment.ElasticPlane`, or None (free motion).
-        q0: the start configuration [m or rad] (nv,); None: zero.
+        q0: the start configuration [m or rad] (nv,); empty: zero.
         params: values of the law function's keyword parameters (its defaults otherwise).
         title: one line for the scope and the report page.
         duration, dt, integrator, joint_limits, torque_limit: the simulation settings
@@ -114,7 +124,7 @@ class Experiment(RunConfig):
     robot: str = "ppp"
     ee: str | None = None
     environment: Any = None
-    q0: tuple[float, ...] | None = None
+    q0: tuple[float, ...] = ()
     params: Mapping[str, Any] = field(default_factory=dict)
     title: str = ""
     source: tuple[str, str] | None = field(default=None, compare=False, repr=False)
@@ -137,6 +147,11 @@ class Experiment(RunConfig):
                 f"experiment {self.name!r} needs one of law= (law(state, reference, ...) -> tau "
                 "with reference=) or controller= (a Controller or f(t, q, dq, h_e))"
             )
+        if self.law is not None and not (callable(self.law) or hasattr(self.law, "torque")):
+            raise InvalidArgumentError(
+                f"experiment {self.name!r}: law must be a function law(state, reference, ...) "
+                f"or have torque(state, reference), got {self.law!r}"
+            )
         if self.law is not None and self.reference is None:
             raise InvalidArgumentError(
                 f"experiment {self.name!r}: law= needs reference= (a Trajectory or a set point)"
@@ -147,10 +162,9 @@ class Experiment(RunConfig):
                 f"experiment {self.name!r}: params {unknown} are not keyword parameters of its "
                 f"law; its parameters: {sorted(_parameters(self.law))}"
             )
-        if isinstance(self.reference, (list, tuple, np.ndarray)):
-            object.__setattr__(self, "reference", tuple(float(v) for v in self.reference))
-        if self.q0 is not None:
-            object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
+        object.__setattr__(self, "q0", _numbers("q0", self.q0))
+        if not callable(self.reference) and self.reference is not None:
+            object.__setattr__(self, "reference", _numbers("reference", self.reference))
 
     # --- its fields ---
 
@@ -180,7 +194,8 @@ class Experiment(RunConfig):
 
     def record(self) -> dict[str, Any]:
         """What ``NAME.json`` records as ``config``: the settable fields and the robot."""
-        return {"robot": self.robot, "ee": self.ee, **self.settable()}
+        return {"robot": getattr(self.robot, "name", self.robot), "ee": self.ee,
+                **self.settable()}
 
     @property
     def spec(self) -> ExperimentSpec:
@@ -195,7 +210,7 @@ class Experiment(RunConfig):
         from ppp_pin.robots import resolve_robot
 
         robot = resolve_robot(self.robot, ee=self.ee)
-        q0 = np.zeros(robot.nq) if self.q0 is None else check_start("q0", self.q0, robot)
+        q0 = check_start("q0", self.q0, robot) if self.q0 else np.zeros(robot.nq)
         controller, gains = self._controller(robot)
         sim = simulate(robot, controller, q0, settings=self, environment=self.environment)
         metrics = {}
@@ -248,7 +263,7 @@ class Experiment(RunConfig):
         reference = self._reference(robot)
         set_point = np.asarray(reference(self.duration)[0], dtype=float)
         moving = not np.allclose(reference(0.0)[0], set_point)
-        q0 = np.zeros(robot.nq) if self.q0 is None else check_start("q0", self.q0, robot)
+        q0 = check_start("q0", self.q0, robot) if self.q0 else np.zeros(robot.nq)
         return ClosedLoop(
             robot=robot, law=self._law(robot), set_point=set_point, q_start=q0,
             environment=self.environment,
