@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -59,7 +60,11 @@ class ExperimentSpec:
     claims: tuple[str, ...] = ()
 
     def config(self) -> RunConfig:
-        """The default configuration."""
+        """The default configuration (built once: a configuration is immutable)."""
+        return self._default
+
+    @functools.cached_property
+    def _default(self) -> RunConfig:
         return self.configure()
 
     def run(self, config: RunConfig, robot: Robot | None = None) -> ExperimentResult:
@@ -259,6 +264,11 @@ class RunConfig(SimulationSettings):
             ),
         }
 
+    def settable(self) -> dict[str, Any]:
+        """The fields an override may name, with their values (their types read an override
+        given as text): every field here."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
 
 def x_0_follows_start(config: RunConfig) -> dict[str, str]:
     """The refusal of ``x_0`` on a derived set-up of a position-task family: it starts at
@@ -326,14 +336,16 @@ def on_robot(config: RunConfig, robot: Robot) -> dict[str, Any]:
     nothing for the report's set-up."""
     if not config.robot:
         return {}
+    return {"robot_load": robot_load(robot), "setup": dict(config.setup)}
+
+
+def robot_load(robot: Robot) -> dict[str, Any]:
+    """The keyword arguments of :func:`ppp_pin.robot.load_robot` that rebuild ``robot``."""
     return {
-        "robot_load": {
-            "urdf": str(robot.urdf),
-            "ee_frame": robot.ee_frame,
-            "locked_joints": list(robot.locked_joints),
-            "package_dirs": list(robot.package_dirs),
-        },
-        "setup": dict(config.setup),
+        "urdf": str(robot.urdf),
+        "ee_frame": robot.ee_frame,
+        "locked_joints": list(robot.locked_joints),
+        "package_dirs": list(robot.package_dirs),
     }
 
 
@@ -591,7 +603,7 @@ def apply_overrides(
     overrides, so that defaults which depend on other fields (an arm's start ``q0``) follow
     them; ``config`` then only gives the fields' types.
     """
-    valid = {f.name: f for f in dataclasses.fields(config)}
+    valid = config.settable()
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
         raise ExperimentError(
@@ -606,7 +618,7 @@ def apply_overrides(
     changes = {}
     for key, value in overrides.items():
         try:
-            changes[key] = _coerce(value, getattr(config, key))
+            changes[key] = _coerce(value, valid[key])
         except ValueError as exc:
             raise ExperimentError(f"override {key}={value!r} for {name!r}: {exc}") from exc
     try:
