@@ -78,13 +78,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ppp_pin.control.adaptive import LinkRegressor, SlotineLi
-from ppp_pin.control.interaction import Admittance, ForceControl, Impedance
-from ppp_pin.control.joint import JointInverseDynamics, JointPD
-from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
-from ppp_pin.control.references import ForceReference, JointReference, TaskReference
+from ppp_pin.control.linear import NoClosedForm, jacobian_derivatives, transpose_product
+from ppp_pin.control.references import JointReference, TaskReference
 from ppp_pin.control.task import task_error
-from ppp_pin.environment import ElasticPlane, force_balance, spring_balance
+from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
@@ -121,11 +118,10 @@ SETTLING_BAND = BAND
 SETTLING_TOLERANCE = 0.05
 #: Overshoot tolerance in :func:`compare` [percentage points].
 OVERSHOOT_TOLERANCE = 2.0
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class AnalyticalUnavailable(Exception):  # noqa: N818 (a signal, not an error the user sees)
-    """The law's derivative has no closed form here (pose task, redundancy, q̇ ≠ 0)."""
+#: The law's derivative has no closed form here (:class:`ppp_pin.control.linear.NoClosedForm`).
+AnalyticalUnavailable = NoClosedForm
 
 
 # --- the loop --------------------------------------------------------------------------------
@@ -182,33 +178,29 @@ class ClosedLoop:
             self.torque_limit = np.full(nv, np.inf)
         self.torque_limit = np.broadcast_to(np.asarray(self.torque_limit, float), (nv,)).copy()
         self.q_start = np.asarray(self.q_start, dtype=float)
-        law = self.law
-        self.kind = _kind(law)
-        self.task = getattr(law, "task", None)
+        for name in ("f_d", "x_I0"):
+            if getattr(self, name) is not None:
+                setattr(self, name, np.asarray(getattr(self, name), float))
+        self.task = getattr(self.law, "task", None)
         self.m = task_dimension(self.task) if self.task else nv
-        self.U = np.zeros((self.m, 0))
-        if self.kind == "force":
-            if self.f_d is None or self.x_I0 is None:
-                raise InvalidArgumentError("a force-control loop needs f_d and x_I0")
-            self.f_d = np.asarray(self.f_d, float)
-            self.x_I0 = np.asarray(self.x_I0, float)
-            directions = [law.Ki @ self.f_d]
-            if self.environment is not None:
-                directions.append(law.Ki @ _task_vector(self.environment.n, self.m))
-            basis, values, _ = np.linalg.svd(np.column_stack(directions), full_matrices=False)
-            self.U = basis[:, values > 1e-12 * max(1.0, values.max(initial=0.0))]
-        self.nc = {"admittance": 2 * self.m, "force": self.U.shape[1]}.get(self.kind, 0)
+        loop_states = getattr(self.law, "loop_states", None)
+        self.states = None if loop_states is None else loop_states(self)
+        self.nc = 0 if self.states is None else self.states.size
         self.n = 2 * nv + self.nc
 
     # --- state layout ---
 
+    def _rows(self, controller: np.ndarray | None) -> np.ndarray:
+        mask = np.zeros(self.n, bool)
+        if self.states is not None:
+            mask[2 * self.robot.nv :] = controller
+        return mask
+
     @property
     def position_rows(self) -> np.ndarray:
         """Rows integrated with the new velocity (q, z̃): the mask S_P of the discrete map."""
-        nv, mask = self.robot.nv, np.zeros(self.n, bool)
-        mask[:nv] = True
-        if self.kind == "admittance":
-            mask[2 * nv : 2 * nv + self.m] = True
+        mask = self._rows(None if self.states is None else self.states.position)
+        mask[: self.robot.nv] = True
         return mask
 
     @property
@@ -220,10 +212,7 @@ class ClosedLoop:
         """A name per state coordinate."""
         joints = list(self.robot.joint_names)
         names = [f"q:{j}" for j in joints] + [f"dq:{j}" for j in joints]
-        if self.kind == "admittance":
-            names += [f"z{i}" for i in range(self.m)] + [f"dz{i}" for i in range(self.m)]
-        names += [f"xi{i}" for i in range(self.nc if self.kind == "force" else 0)]
-        return names
+        return names + ([] if self.states is None else list(self.states.names))
 
     def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         nv = self.robot.nv
@@ -237,49 +226,40 @@ class ClosedLoop:
             return np.zeros(3)
         return self.environment.force(RobotState(self.robot, q).position)
 
-    def _reference(self, state: RobotState, c: np.ndarray, extra: np.ndarray | None) -> Any:
-        law, kind = self.law, self.kind
-        if kind in ("joint", "adaptive"):
-            return JointReference(self.set_point)
-        if kind == "admittance":
-            z, dz = c[: self.m], c[self.m :]
-            ddz = law.compliant_frame_acceleration(z, dz, _task_vector(state.h_e, self.m))
-            return TaskReference(self.set_point - z, -dz, -ddz)
-        if kind == "force":
-            x_F = law.Kf @ (self.f_d - _task_vector(state.h_e, self.m)) + self.x_I0 + self.U @ c
-            if extra is not None:
-                x_F = x_F + extra
-            return ForceReference(self.f_d, x_F, self.set_point if law.parallel else None)
-        return TaskReference(self.set_point)
-
-    def torque(self, X: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
-        """τ_law [N or N m] (nv,) at X, from the law itself; ``extra`` [m] is added to the force
-        loop's x_F (the input of the force loop's plant, :func:`force_loop_margin`)."""
+    def law_input(self, X: np.ndarray) -> tuple[RobotState, Any]:
+        """The law's state (q, q̇, h_e(q)) and reference at X: the set point q_d or x_d, or
+        the reference the law's internal states c give (its ``loop_states``)."""
         q, dq, c = self.split(X)
         state = RobotState(self.robot, q, dq, self.contact_force(q))
-        reference = self._reference(state, c, extra)
-        if self.kind == "adaptive":
-            return np.asarray(self.law.torque(state, reference, self.theta_hat).tau)
-        return np.asarray(self.law.torque(state, reference))
+        if self.states is not None:
+            return state, self.states.reference(_task_vector(state.h_e, self.m), c)
+        if self.task is None:
+            return state, JointReference(self.set_point)
+        return state, TaskReference(self.set_point)
 
-    def field(self, X: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+    @property
+    def estimate(self) -> tuple[np.ndarray, ...]:
+        """The law's extra argument: (θ̂,) for an adaptive law, else ()."""
+        return () if self.theta_hat is None else (self.theta_hat,)
+
+    def torque(self, X: np.ndarray) -> np.ndarray:
+        """τ_law [N or N m] (nv,) at X, from the law itself."""
+        out = self.law.torque(*self.law_input(X), *self.estimate)
+        return np.asarray(out if self.theta_hat is None else out.tau)
+
+    def field(self, X: np.ndarray) -> np.ndarray:
         """f(X) = (q̇, q̈, ċ): the closed loop's vector field (module docstring)."""
         q, dq, c = self.split(X)
-        h_e = self.contact_force(q)
-        state = RobotState(self.robot, q, dq, h_e)
-        tau = self.torque(X, extra)
-        out = [dq, state.forward_dynamics(tau)]
-        if self.kind == "admittance":
-            z, dz = c[: self.m], c[self.m :]
-            out += [dz, self.law.compliant_frame_acceleration(z, dz, _task_vector(h_e, self.m))]
-        elif self.kind == "force":
-            out.append(self.U.T @ self.law.Ki @ (self.f_d - _task_vector(h_e, self.m)))
+        state = RobotState(self.robot, q, dq, self.contact_force(q))
+        out = [dq, state.forward_dynamics(self.torque(X))]
+        if self.states is not None:
+            out.append(self.states.rate(_task_vector(state.h_e, self.m), c))
         return np.concatenate(out)
 
     def output(self, X: np.ndarray) -> np.ndarray:
         """y: q for joint laws, the end-effector position x_e [m] for task laws."""
         q = self.split(X)[0]
-        if self.kind in ("joint", "adaptive"):
+        if self.task is None:
             return q.copy()
         return RobotState(self.robot, q).position.copy()
 
@@ -288,24 +268,6 @@ class ClosedLoop:
         X0 = np.zeros(self.n)
         X0[: self.robot.nv] = self.q_start
         return X0
-
-
-def _kind(law: Any) -> str:
-    if isinstance(law, (JointPD, JointInverseDynamics)):
-        return "joint"
-    if isinstance(law, SlotineLi):
-        return "adaptive"
-    if isinstance(law, Admittance):
-        return "admittance"
-    if isinstance(law, ForceControl):
-        return "force"
-    if isinstance(law, (OperationalPD, OperationalInverseDynamics, Impedance)):
-        return "task"
-    raise InvalidArgumentError(
-        f"no analysis for a {type(law).__name__}; analysed laws: JointPD, JointInverseDynamics, "
-        "SlotineLi, OperationalPD, Compliance, OperationalInverseDynamics, Impedance, "
-        "Admittance, ForceControl"
-    )
 
 
 def _task_vector(force: np.ndarray, m: int) -> np.ndarray:
@@ -331,129 +293,11 @@ def numerical_jacobian(
     return np.column_stack(columns)
 
 
-def _frame_jacobian_derivatives(robot: Robot, q: np.ndarray) -> list[np.ndarray]:
-    """∂J_P/∂q_k (3, nv) for each k: J̇_P at q̇ = e_k (J̇ = Σ_k ∂J/∂q_k q̇_k, additive joints)."""
-    model, data, frame = robot.model, robot.data, robot.ee_frame_id
-    out = []
-    for k in range(model.nv):
-        e_k = np.zeros(model.nv)
-        e_k[k] = 1.0
-        pin.computeJointJacobiansTimeVariation(model, data, q, e_k)
-        pin.updateFramePlacements(model, data)
-        J_dot = pin.getFrameJacobianTimeVariation(model, data, frame, _LWA)
-        out.append(np.array(J_dot).reshape(6, model.nv)[:3])
-    return out
-
-
-def _transpose_product(dJ: list[np.ndarray], force: np.ndarray) -> np.ndarray:
-    """∂(J_Pᵀ f)/∂q at a fixed f: column k is (∂J_P/∂q_k)ᵀ f."""
-    return np.column_stack([d.T @ force for d in dJ])
-
-
-def _law_derivatives(loop: ClosedLoop, X: np.ndarray, H: np.ndarray) -> dict[str, np.ndarray]:
-    """∂τ_law/∂q, ∂τ_law/∂q̇, ∂τ_law/∂c and the controller rows ∂ċ/∂(q, q̇, c), in closed form.
-
-    ``H`` = ∂h_e/∂q = K n nᵀ J_P in contact (3, nv), else zeros. Task laws: position task, no
-    redundancy, at q̇ = 0 (where C q̇ and J̇ q̇, quadratic in q̇, have no first-order part).
-    """
-    law, kind, robot = loop.law, loop.kind, loop.robot
-    q, dq, c = loop.split(X)
-    nv, nc, m = robot.nv, loop.nc, loop.m
-    zeros_c = np.zeros((nv, nc))
-    if kind == "joint":
-        model = law.model
-        if isinstance(law, JointPD):
-            Tq = -law.Kp
-            if law.gravity_compensation:
-                Tq = Tq + pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
-            return {"q": Tq, "v": -law.Kd, "c": zeros_c}
-        y = law.Kp @ (loop.set_point - q) - law.Kd @ dq
-        dRq, dRv, B = pin.computeRNEADerivatives(model.model, model.data, q, dq, y)
-        B = np.triu(B) + np.triu(B, 1).T
-        damping = np.diag(np.asarray(model.model.damping, float))
-        return {"q": dRq - B @ law.Kp, "v": dRv + damping - B @ law.Kd, "c": zeros_c}
-    if np.any(dq != 0.0):
-        raise AnalyticalUnavailable("the closed-form law derivative is taken at q̇ = 0")
-    if kind == "adaptive":
-        if not np.allclose(q, loop.set_point):
-            raise AnalyticalUnavailable("the adaptive law's closed form is taken at q = q_d")
-        # τ = Y θ̂ + K_D σ with Y θ̂ = B q̈_r + C q̇_r [+ F q̇_r] + g at θ̂ = θ; at q = q_d,
-        # q̇ = 0: ∂q̇_r/∂q = −Λ, ∂q̈_r/∂q̇ = −Λ. F only where the regressor models the damping
-        # (the link's Y = [q̈_r, q̇_r, sin q]; Pinocchio's regressor has none).
-        model = law.regressor.robot if hasattr(law.regressor, "robot") else robot
-        dG = pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
-        B = pin.crba(model.model, model.data, q)
-        F = np.diag(np.asarray(model.model.damping, float))
-        if not isinstance(law.regressor, LinkRegressor):
-            F = np.zeros_like(F)
-        return {"q": dG - (F + law.KD) @ law.Lambda, "v": -B @ law.Lambda - law.KD, "c": zeros_c}
-    if loop.task != "position" or getattr(law, "redundancy", None) is not None:
-        raise AnalyticalUnavailable(
-            "the closed-form law derivative covers the position task without redundancy"
-        )
-    model = law.model
-    state = RobotState(model, q, dq, loop.contact_force(q))
-    J = state.J_P
-    dJ = _frame_jacobian_derivatives(model, q)
-    dG = pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
-    x_e = state.position
-    if isinstance(law, OperationalPD):  # also Compliance
-        f = law.Kp @ (loop.set_point - x_e) - law.Kd @ J @ dq
-        Tq = _transpose_product(dJ, f) - J.T @ law.Kp @ J
-        if law.gravity_compensation:
-            Tq = Tq + dG
-        return {"q": Tq, "v": -J.T @ law.Kd @ J, "c": zeros_c}
-    # Resolved acceleration: tau = RNEA(q, 0, y) + F q̇ [+ J_Pᵀ h_e], y = J⁻¹ (a − J̇ q̇).
-    h_e = state.h_e
-    rows: dict[str, np.ndarray] = {}
-    if isinstance(law, OperationalInverseDynamics):
-        a = law.Kp @ (loop.set_point - x_e)
-        a_q, a_v, a_c = -law.Kp @ J, -law.Kd @ J, np.zeros((m, nc))
-    elif isinstance(law, Impedance):
-        a = law.Md_inv @ (law.Kp @ (loop.set_point - x_e) - h_e)
-        a_q, a_v, a_c = -law.Md_inv @ (law.Kp @ J + H), -law.Md_inv @ law.Kd @ J, np.zeros((m, 0))
-    elif isinstance(law, Admittance):
-        z, dz = c[:m], c[m:]
-        ddz = law.Mt_inv @ (h_e - law.Kdt @ dz - law.Kpt @ z)
-        a = -ddz + law.Kd @ (-dz) + law.Kp @ (loop.set_point - z - x_e)
-        a_q = -law.Mt_inv @ H - law.Kp @ J
-        a_v = -law.Kd @ J
-        a_c = np.hstack([law.Mt_inv @ law.Kpt - law.Kp, law.Mt_inv @ law.Kdt - law.Kd])
-        zero = np.zeros((m, nv))
-        rows = {
-            "cq": np.vstack([zero, law.Mt_inv @ H]),
-            "cv": np.vstack([zero, zero]),
-            "cc": np.block(
-                [[np.zeros((m, m)), np.eye(m)], [-law.Mt_inv @ law.Kpt, -law.Mt_inv @ law.Kdt]]
-            ),
-        }
-    else:  # ForceControl
-        x_F = law.Kf @ (loop.f_d - h_e) + loop.x_I0 + loop.U @ c
-        target = x_F + (loop.set_point if law.parallel else 0.0)
-        a = law.Md_inv @ law.Kp @ (target - x_e)
-        a_q = law.Md_inv @ law.Kp @ (-law.Kf @ H - J)
-        a_v = -law.Md_inv @ law.Kd @ J
-        a_c = law.Md_inv @ law.Kp @ loop.U
-        rows = {
-            "cq": -loop.U.T @ law.Ki @ H,
-            "cv": np.zeros((nc, nv)),
-            "cc": np.zeros((nc, nc)),
-        }
-    J_inv = np.linalg.inv(J)
-    y = J_inv @ a
-    dRq, _, B = pin.computeRNEADerivatives(model.model, model.data, q, dq, y)
-    B = np.triu(B) + np.triu(B, 1).T
-    y_q = J_inv @ (a_q - np.column_stack([d @ y for d in dJ]))
-    damping = np.diag(np.asarray(model.model.damping, float))
-    Tq = dRq + B @ y_q
-    if not isinstance(law, OperationalInverseDynamics):  # contact=True: + J_Pᵀ h_e(q)
-        Tq = Tq + J.T @ H + _transpose_product(dJ, h_e)
-    return {"q": Tq, "v": damping + B @ J_inv @ a_v, "c": B @ J_inv @ a_c, **rows}
-
-
 def analytical_jacobian(loop: ClosedLoop, X: np.ndarray) -> np.ndarray:
     """A = ∂f/∂X at X in closed form: the plant by ``computeABADerivatives`` (with the URDF
-    damping F_v and the contact stiffness), the law by :func:`_law_derivatives`.
+    damping F_v and the contact stiffness), the law by its own ``torque_derivatives``
+    (:mod:`ppp_pin.control.linear`), through the force h_e(q) (∂h_e/∂q = H = K n nᵀ J_P in
+    contact) and, for a law with internal states c, through the reference they give:
 
     .. math:: \\frac{\\partial \\ddot q}{\\partial q}
               = \\frac{\\partial\\,\\mathrm{ABA}}{\\partial q}
@@ -464,32 +308,41 @@ def analytical_jacobian(loop: ClosedLoop, X: np.ndarray) -> np.ndarray:
               + B^{-1}\\Big(\\frac{\\partial \\tau_{law}}{\\partial \\dot q} - F_v\\Big)
 
     Raises:
-        AnalyticalUnavailable: for a pose task, a redundant law or q̇ ≠ 0 (task laws).
+        AnalyticalUnavailable: the law has no closed form here (a pose task, a redundant law,
+            q̇ ≠ 0 for task laws) or none at all (no ``torque_derivatives``: a law of one's own).
     """
     robot, nv, n = loop.robot, loop.robot.nv, loop.n
     q, dq, _ = loop.split(X)
-    h_e = loop.contact_force(q)
-    state = RobotState(robot, q, dq, h_e)
+    state, reference = loop.law_input(X)
     H = np.zeros((3, nv))
     contact = np.zeros((nv, nv))
     if state.in_contact:
         env = loop.environment
         H = env.stiffness * np.outer(env.n, env.n) @ state.J_P
-        contact = state.J_P.T @ H + _transpose_product(_frame_jacobian_derivatives(robot, q), h_e)
-    T = _law_derivatives(loop, X, H)
+        contact = state.J_P.T @ H + transpose_product(jacobian_derivatives(state), state.h_e)
+    derivatives = getattr(loop.law, "torque_derivatives", None)
+    if derivatives is None:
+        raise AnalyticalUnavailable(f"{type(loop.law).__name__} has no torque_derivatives")
+    law = derivatives(state, reference, *loop.estimate)
+    T_q, T_c = law.q + law.h_e @ H, np.zeros((nv, loop.nc))
+    A = np.zeros((n, n))
+    if loop.states is not None:
+        states = loop.states.derivatives()
+        H_A = np.vstack([H, np.zeros((loop.m - 3, nv))])
+        for T_r, r_c, r_h in zip(law.reference, states.reference_c, states.reference_h):
+            if T_r is not None:
+                T_c = T_c + T_r @ r_c
+                T_q = T_q + T_r @ r_h @ H_A
+        A[2 * nv :, :nv] = states.rate_h @ H_A
+        A[2 * nv :, 2 * nv :] = states.rate_c
     damping = np.diag(np.asarray(robot.model.damping, float))
     tau_net = loop.torque(X) - damping @ dq - state.contact_torque
     ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(robot.model, robot.data, q, dq, tau_net)
     Minv = np.triu(Minv) + np.triu(Minv, 1).T
-    A = np.zeros((n, n))
     A[:nv, nv : 2 * nv] = np.eye(nv)
-    A[nv : 2 * nv, :nv] = ddq_dq + Minv @ (T["q"] - contact)
-    A[nv : 2 * nv, nv : 2 * nv] = ddq_dv + Minv @ (T["v"] - damping)
-    A[nv : 2 * nv, 2 * nv :] = Minv @ T["c"]
-    if loop.nc:
-        A[2 * nv :, :nv] = T["cq"]
-        A[2 * nv :, nv : 2 * nv] = T["cv"]
-        A[2 * nv :, 2 * nv :] = T["cc"]
+    A[nv : 2 * nv, :nv] = ddq_dq + Minv @ (T_q - contact)
+    A[nv : 2 * nv, nv : 2 * nv] = ddq_dv + Minv @ (law.dq - damping)
+    A[nv : 2 * nv, 2 * nv :] = Minv @ T_c
     return A
 
 
@@ -497,43 +350,17 @@ def analytical_jacobian(loop: ClosedLoop, X: np.ndarray) -> np.ndarray:
 
 
 def _theory(loop: ClosedLoop) -> tuple[np.ndarray, str, np.ndarray | None]:
-    """The theory's equilibrium: q* (by IK for task laws), the rule's text, x_e* (or None)."""
-    law, robot, kind = loop.law, loop.robot, loop.kind
-    if kind in ("joint", "adaptive"):
-        q_d = np.asarray(loop.set_point, float)
-        if isinstance(law, JointPD) and not law.gravity_compensation:
-            g = RobotState(robot, q_d).g
-            return q_d - np.linalg.solve(law.Kp, g), "Kp (q_d - q*) = g(q*)", None
-        if isinstance(law, JointInverseDynamics) and law.model is not robot:
-            own, plant = RobotState(law.model, q_d), RobotState(robot, q_d)
-            sag = np.linalg.solve(own.B @ law.Kp, plant.g - own.g)
-            return q_d - sag, "B_hat Kp (q_d - q*) = g(q*) - g_hat(q*) (model mismatch)", None
-        if kind == "adaptive":
-            return q_d, "q* = q_d (theta_hat frozen at theta)", None
-        return q_d, "q* = q_d", None
-    env = loop.environment
-    set_point = None if loop.set_point is None else np.asarray(loop.set_point, float)
-    if kind == "force":
-        held = loop.x_I0 + (set_point if law.parallel else 0.0)
-        x_star = held.copy()
-        x_star[:3] = force_balance(held[:3], loop.f_d[:3], env)
-        rule = "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
-    elif isinstance(law, OperationalPD) and not law.gravity_compensation:
-        start = RobotState(robot, loop.q_start)  # a first guess: g_A at the start
-        g_A = np.linalg.lstsq(start.task_jacobian(loop.task).T, start.g, rcond=None)[0]
-        x_star = set_point - np.linalg.solve(law.Kp, g_A)
-        rule = "Kp (x_d - x_e*) = g_A"
+    """The theory's equilibrium: the law's ``equilibrium(loop)`` (q* of a joint law; x_e* of a
+    task law, q* by IK), its rule's text, x_e* (or None). A law without one: the set point,
+    the guess the refinement starts from."""
+    rule_of = getattr(loop.law, "equilibrium", None)
+    if rule_of is None:
+        target, rule = np.asarray(loop.set_point, float), "the set point (first guess)"
     else:
-        K_P = law.Kpt if kind == "admittance" else law.Kp
-        x_star = set_point.copy()
-        x_star[:3] = spring_balance(K_P[:3, :3], set_point[:3], env)
-        free = env is None or env.penetration(set_point[:3]) <= 0
-        rule = (
-            "x_e* = x_d"
-            if free
-            else "K_P (x_d - x_e) = K n n^T (x_e - x_r): x_e = (K_P x_d + K x_r)/(K_P + K) along n"
-        )
-    return _task_ik(robot, x_star, loop.task, loop.q_start), rule, x_star
+        target, rule = rule_of(loop)
+    if loop.task is None:
+        return target, rule, None
+    return _task_ik(loop.robot, target, loop.task, loop.q_start), rule, target
 
 
 def _task_ik(robot: Robot, x: np.ndarray, task: str, q: np.ndarray) -> np.ndarray:
@@ -557,15 +384,11 @@ def _task_ik(robot: Robot, x: np.ndarray, task: str, q: np.ndarray) -> np.ndarra
 
 
 def _controller_equilibrium(loop: ClosedLoop, q: np.ndarray) -> np.ndarray:
-    """c* for q*: z̃* = x_d − x_e* (admittance), ξ* = Uᵀ(x_e* [− x_d] − x_I0) (force)."""
-    if loop.kind == "admittance":
-        x_e = RobotState(loop.robot, q).task_pose(loop.task)
-        return np.concatenate([loop.set_point - x_e, np.zeros(loop.m)])
-    if loop.kind == "force":
-        x_e = RobotState(loop.robot, q).task_pose(loop.task)
-        x_I = x_e - (loop.set_point if loop.law.parallel else 0.0)
-        return loop.U.T @ (x_I - loop.x_I0)
-    return np.zeros(0)
+    """c* for q*: the law's internal states at rest (z̃* = x_d − x_e*, ξ* = Uᵀ(x_e* [− x_d] −
+    x_I0)), from its ``loop_states``; none for a law without."""
+    if loop.states is None:
+        return np.zeros(0)
+    return loop.states.equilibrium(RobotState(loop.robot, q).task_pose(loop.task))
 
 
 #: The largest Newton step of :func:`_refine` on any unknown [rad, m or the controller
@@ -576,10 +399,8 @@ _NEWTON_STEP = 0.5
 def _refine(loop: ClosedLoop, X: np.ndarray) -> tuple[np.ndarray, float]:
     """Newton on f(X) = 0 over (q, z̃, ξ) with q̇ = ż̃ = 0, each step at most
     ``_NEWTON_STEP`` and halved until the residual falls; returns X* and |f(X*)|_inf."""
-    velocity = np.zeros(loop.n, bool)
+    velocity = loop._rows(None if loop.states is None else loop.states.rest)
     velocity[loop.robot.nv : 2 * loop.robot.nv] = True
-    if loop.kind == "admittance":
-        velocity[2 * loop.robot.nv + loop.m :] = True
     unknown = ~velocity
     residual_rows = ~loop.position_rows
 
@@ -854,17 +675,14 @@ def _modes(eigenvalues: np.ndarray) -> list[dict[str, float]]:
 
 
 def _error_dynamics(law: Any) -> dict[str, Any] | None:
-    """The tracking error's linear dynamics of the inverse-dynamics laws with their own model
-    as the plant: ë + K_d ė + K_p e = 0 (§7, §10), M_d ẍ̃ + K_D ẋ̃ + K_P x̃ = h_A (§12), as
-    the equation and the eigenvalues of [[0, I], [−K_p, −K_d]] (M_d⁻¹ K_P, M_d⁻¹ K_D)."""
-    if isinstance(law, (JointInverseDynamics, OperationalInverseDynamics)):
-        Kp, Kd = law.Kp, law.Kd
-        equation = "e'' + Kd e' + Kp e = 0, e = reference - output (exact model)"
-    elif isinstance(law, Impedance):
-        Kp, Kd = law.Md_inv @ law.Kp, law.Md_inv @ law.Kd
-        equation = "Md e'' + Kd e' + Kp e = h_A, e = x_d - x_e (exact model)"
-    else:
+    """The tracking error's linear dynamics of a law with its own model as the plant (the
+    law's ``error_dynamics()``: ë + K_d ė + K_p e = 0 for inverse dynamics, §7, §10;
+    M_d ẍ̃ + K_D ẋ̃ + K_P x̃ = h_A, §12), as the equation and the eigenvalues of
+    [[0, I], [−K_p, −K_d]]; None for a law without."""
+    rule = getattr(law, "error_dynamics", None)
+    if rule is None:
         return None
+    Kp, Kd, equation = rule()
     size = Kp.shape[0]
     E = np.block([[np.zeros((size, size)), np.eye(size)], [-Kp, -Kd]])
     values = np.linalg.eigvals(E)
@@ -874,7 +692,7 @@ def _error_dynamics(law: Any) -> dict[str, Any] | None:
 
 def _input_matrix(loop: ClosedLoop, X_star: np.ndarray) -> np.ndarray:
     """∂f/∂(set point) at X* by central differences: q_d, x_d, or (force laws) f_d."""
-    name = "f_d" if loop.kind == "force" else "set_point"
+    name = "set_point" if loop.f_d is None else "f_d"
     base = np.array(getattr(loop, name), dtype=float)
 
     def shifted(value: np.ndarray) -> np.ndarray:
@@ -898,19 +716,13 @@ def force_loop_margin(loop: ClosedLoop, X_star: np.ndarray) -> dict[str, float]:
     import control
 
     nv, n = loop.robot.nv, _task_vector(loop.environment.n, loop.m)
-    X = X_star.copy()
-    law = loop.law
-    x_F_star = law.Kf @ (loop.f_d - _task_vector(loop.contact_force(X[:nv]), loop.m)) + (
-        loop.x_I0 + loop.U @ X[2 * nv :]
-    )
+    X, law = X_star.copy(), loop.law
+    frozen = loop.states.reference(_task_vector(loop.contact_force(X[:nv]), loop.m), X[2 * nv :])
 
     def plant(Y: np.ndarray, u: float = 0.0) -> np.ndarray:
         q, dq = Y[:nv], Y[nv:]
         state = RobotState(loop.robot, q, dq, loop.contact_force(q))
-        reference = ForceReference(
-            loop.f_d, x_F_star + u * n, loop.set_point if law.parallel else None
-        )
-        tau = law.torque(state, reference)
+        tau = law.torque(state, frozen._replace(x_F=frozen.x_F + u * n))
         return np.concatenate([dq, state.forward_dynamics(tau)])
 
     Y = X[: 2 * nv]
@@ -952,7 +764,7 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
     X_star, residual = _refine(loop, X_theory)
     nv = loop.robot.nv
     q_star = X_star[:nv]
-    x_star = None if loop.kind in ("joint", "adaptive") else loop.output(X_star)
+    x_star = None if loop.task is None else loop.output(X_star)
     equilibrium = {
         "rule": rule,
         "q": q_star,
@@ -990,7 +802,7 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
         reasons.append("Coulomb friction F_s sign(dq) has no linearisation at dq = 0")
     if loop.time_varying:
         reasons.append(loop.time_varying)
-    if loop.kind == "adaptive":
+    if loop.theta_hat is not None:
         reasons.append(
             "adaptive law: theta_hat is frozen at the true theta (the ideal-adaptation loop); "
             "in the run it moves, so the prediction is indicative only"
@@ -1069,7 +881,7 @@ def _analyze_loop(loop: ClosedLoop, name: str) -> Analysis:
             reasons.append("contact switching: the response crosses the contact plane")
         elif inside.all():
             notes.append("in contact throughout: the linear model includes the plane's stiffness K")
-    margin = force_loop_margin(loop, X_star) if loop.kind == "force" else None
+    margin = None if loop.f_d is None else force_loop_margin(loop, X_star)
     if loop.frequency is not None:
         omega = loop.frequency
         H = C @ np.linalg.solve(1j * omega * np.eye(loop.n) - A, B)
@@ -1447,7 +1259,7 @@ def compare(analysis: Analysis, result: Any) -> Comparison:
     y_star = analysis.loop.output(
         np.concatenate([analysis.equilibrium["q"], np.zeros(loop.n - loop.robot.nv)])
     )
-    y = sim.q if loop.kind in ("joint", "adaptive") else sim.x
+    y = sim.q if loop.task is None else sim.x
     error = y - y_star
     measured = settling_time(sim.t, error)
     measured_over = overshoot(error)

@@ -66,11 +66,11 @@ def prediction_plot(analysis: Analysis, result: Any, ax: Any) -> Any:
 
     sim = getattr(result, "sim", result)
     loop = analysis.loop
-    measured = sim.q if loop.kind in ("joint", "adaptive") else sim.x
+    measured = sim.q if loop.task is None else sim.x
     comparison = compare(analysis, result)
     predicted_t = analysis.predicted["t"]
     predicted = comparison.equilibrium + analysis.predicted["error"]
-    unit = "m or rad" if loop.kind in ("joint", "adaptive") else "m"
+    unit = "m or rad" if loop.task is None else "m"
     for i in range(measured.shape[1]):
         (line,) = ax.plot(sim.t, measured[:, i], label=f"run {i + 1}")
         ax.plot(predicted_t, predicted[:, i], "--", color=line.get_color(), label=f"linear {i + 1}")

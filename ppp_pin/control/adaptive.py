@@ -23,6 +23,7 @@ import pinocchio as pin
 from ppp_pin import _validate
 from ppp_pin.control.deprecated import old_arguments
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.control.linear import NoClosedForm, TorqueDerivatives, rnea_derivatives
 from ppp_pin.control.references import JointReference, SampledReference
 from ppp_pin.errors import DimensionError
 from ppp_pin.robot import Robot
@@ -40,7 +41,11 @@ __all__ = [
 
 
 class Regressor(Protocol):
-    """Y(q, q̇, q̇_r, q̈_r), (nv, p), with Y θ = B q̈_r + C(q, q̇) q̇_r + F q̇_r + g."""
+    """Y(q, q̇, q̇_r, q̈_r), (nv, p), with Y θ = B q̈_r + C(q, q̇) q̇_r + F q̇_r + g.
+
+    A regressor may also have ``derivatives(q, dq, dq_r, ddq_r, theta)``: the partials of
+    Y θ with respect to q, q̇, q̇_r and q̈_r, (nv, nv) each (:meth:`SlotineLi.torque_derivatives`;
+    without it the analysis takes finite differences)."""
 
     nv: int
     parameter_names: tuple[str, ...]
@@ -77,6 +82,16 @@ class LinkRegressor:
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray:
         return np.array([[ddq_r[0], dq_r[0], np.sin(q[0])]])
+
+    def derivatives(
+        self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray, theta: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """∂(Y θ)/∂(q, q̇, q̇_r, q̈_r) = (G cos q, 0, F, I), (1, 1) each, θ = [I, F, G]."""
+        inertia, damping, gravity = theta
+        return (
+            np.array([[gravity * np.cos(q[0])]]), np.zeros((1, 1)),
+            np.array([[damping]]), np.array([[inertia]]),
+        )
 
     @staticmethod
     def true_parameters(robot: Robot) -> np.ndarray:
@@ -147,6 +162,23 @@ class PinocchioRegressor:
         Y = pin.computeJointTorqueRegressor(model, self.robot.data, q, dq_r, ddq_r)
         return np.asarray(Y).reshape(self.robot.nv, -1)[:, self.columns]  # (10,) for nv = 1
 
+    def derivatives(
+        self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray, theta: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """∂(Y θ)/∂(q, q̇, q̇_r, q̈_r), (nv, nv) each, where Y θ is the robot's own dynamics
+        RNEA(q, q̇_r, q̈_r) (θ its parameters, e.g. the ideal-adaptation loop): Pinocchio's
+        RNEA derivatives, ∂/∂q̇ = 0.
+
+        Raises:
+            NoClosedForm: Y θ is not the robot's RNEA at this point (θ is another estimate).
+        """
+        model, data = self.robot.model, self.robot.data
+        own = pin.rnea(model, data, q, dq_r, ddq_r)
+        if not np.allclose(self(q, dq, dq_r, ddq_r).dot(theta), own, rtol=1e-9, atol=1e-9):
+            raise NoClosedForm("the adaptive law's closed form is taken at theta_hat = theta")
+        dRq, dRv, B = rnea_derivatives(self.robot, q, dq_r, ddq_r)
+        return dRq, np.zeros_like(dRq), dRv, B
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class SlotineLi:
@@ -216,6 +248,35 @@ class SlotineLi:
         Y = self.regressor(q, dq, dq_r, ddq_r)
         tau = Y.dot(theta_hat) + self.KD.dot(sigma)
         return AdaptiveTorque(tau, self.Gamma.dot(Y.T.dot(sigma)), sigma)
+
+    def torque_derivatives(
+        self, state: RobotState, reference: JointReference, theta_hat: Any
+    ) -> TorqueDerivatives:
+        """∂τ/∂(q, q̇, q_d, q̇_d, q̈_d) of τ = Y θ̂ + K_D σ at the estimate θ̂, by the chain rule
+        through q̇_r, q̈_r and σ (∂q̇_r/∂q = −Λ, ∂q̈_r/∂q̇ = −Λ, ∂σ/∂q = −Λ, ∂σ/∂q̇ = −I) with
+        the regressor's ``derivatives`` of Y θ̂.
+
+        Raises:
+            NoClosedForm: the regressor has no ``derivatives`` (or none at this θ̂).
+        """
+        derivatives = getattr(self.regressor, "derivatives", None)
+        if derivatives is None:
+            raise NoClosedForm(f"{type(self.regressor).__name__} has no derivatives")
+        q, dq = state.q, state.dq
+        q_d, dq_d, ddq_d = reference
+        Lambda, KD = self.Lambda, self.KD
+        dq_r = dq_d + Lambda.dot(q_d - q)
+        ddq_r = ddq_d + Lambda.dot(dq_d - dq)
+        Y_q, Y_dq, Y_r, Y_rr = derivatives(q, dq, dq_r, ddq_r, theta_hat)
+        to_q_d = (Y_r + KD) @ Lambda
+        reference_part = (to_q_d, Y_r + Y_rr @ Lambda + KD, Y_rr)
+        return TorqueDerivatives(
+            Y_q - to_q_d, Y_dq - Y_rr @ Lambda - KD, np.zeros((self.nv, 3)), reference_part
+        )
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """q* = q_d: the loop with θ̂ frozen at θ (the ideal adaptation)."""
+        return np.asarray(loop.set_point, float), "q* = q_d (theta_hat frozen at theta)"
 
     def gains(self) -> dict[str, Any]:
         """The law's name, gains and parameter names for the result's JSON."""

@@ -26,7 +26,19 @@ from typing import Any
 import numpy as np
 
 from ppp_pin import _validate
-from ppp_pin.control.operational import OperationalPD, old_task_call, tracking_acceleration
+from ppp_pin.control.linear import (
+    StateDerivatives,
+    TorqueDerivatives,
+    check_covered,
+    resolved_derivatives,
+)
+from ppp_pin.control.operational import (
+    OperationalPD,
+    old_task_call,
+    spring_equilibrium,
+    tracking_acceleration,
+    tracking_derivatives,
+)
 from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.control.references import ForceReference, SampledReference, TaskReference
 from ppp_pin.control.task import (
@@ -38,6 +50,7 @@ from ppp_pin.control.task import (
     task_force,
     with_redundancy,
 )
+from ppp_pin.environment import force_balance
 from ppp_pin.errors import DimensionError, InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState
@@ -47,8 +60,10 @@ __all__ = [
     "Admittance",
     "AdmittanceController",
     "Compliance",
+    "CompliantFrame",
     "ForceControl",
     "ForceController",
+    "ForceIntegrator",
     "Impedance",
 ]
 
@@ -119,17 +134,42 @@ class Impedance:
             state, given = old_task_call(self, names, (state, reference, *old))
             reference = TaskReference(given["x_d"], given["dx_d"], given["ddx_d"])
         own = state.of(self.model)
-        task = self.task
-        J_A = own.task_jacobian(task)
-        error = own.task_error(reference.x, task)
+        return resolved_acceleration_torque(
+            own, self._acceleration(own, reference), self.task, self.redundancy, contact=True
+        )
+
+    def _acceleration(self, own: RobotState, reference: TaskReference) -> np.ndarray:
+        """a = ẍ_d + M_d⁻¹ (K_D (ẋ_d − J_A q̇) + K_P x̃ − h_A), (m,)."""
+        J_A = own.task_jacobian(self.task)
         impedance = (
             self.Kd.dot(reference.dx - J_A.dot(own.dq))
-            + self.Kp.dot(error)
-            - _measured_force(own, task)
+            + self.Kp.dot(own.task_error(reference.x, self.task))
+            - _measured_force(own, self.task)
         )
-        acceleration = reference.ddx + self.Md_inv.dot(impedance)  # type: ignore[attr-defined]
-        return resolved_acceleration_torque(
-            own, acceleration, task, self.redundancy, contact=True
+        return reference.ddx + self.Md_inv.dot(impedance)  # type: ignore[attr-defined]
+
+    def torque_derivatives(self, state: RobotState, reference: TaskReference) -> TorqueDerivatives:
+        """Position task, no redundancy, q̇ = 0: ∂a/∂q = −M_d⁻¹ K_P J_P, ∂a/∂q̇ = −M_d⁻¹ K_D J_P,
+        ∂a/∂h_e = −M_d⁻¹, ∂a/∂(x_d, ẋ_d, ẍ_d) = (M_d⁻¹ K_P, M_d⁻¹ K_D, I), through
+        :func:`~ppp_pin.control.linear.resolved_derivatives` with the contact torque."""
+        own = state.of(self.model)
+        check_covered(self, own)
+        J, Md_inv = own.J_P, self.Md_inv  # type: ignore[attr-defined]
+        partials = (-Md_inv @ self.Kp @ J, -Md_inv @ self.Kd @ J, -Md_inv)
+        on_reference = (Md_inv @ self.Kp, Md_inv @ self.Kd, np.eye(3))
+        return resolved_derivatives(
+            own, self._acceleration(own, reference), *partials, on_reference, contact=True
+        )
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """x_e* (:func:`~ppp_pin.control.operational.spring_equilibrium` with K_P)."""
+        return spring_equilibrium(self.Kp, loop)
+
+    def error_dynamics(self) -> tuple[np.ndarray, np.ndarray, str]:
+        """(M_d⁻¹ K_P, M_d⁻¹ K_D) of M_d ë + K_D ė + K_P e = h_A (exact model), and its text."""
+        Md_inv = self.Md_inv  # type: ignore[attr-defined]
+        return Md_inv @ self.Kp, Md_inv @ self.Kd, (
+            "Md e'' + Kd e' + Kp e = h_A, e = x_d - x_e (exact model)"
         )
 
     def gains(self) -> dict[str, Any]:
@@ -202,6 +242,19 @@ class Admittance:
         return resolved_acceleration_torque(
             own, acceleration, self.task, self.redundancy, contact=True
         )
+
+    def torque_derivatives(self, state: RobotState, reference: TaskReference) -> TorqueDerivatives:
+        """:func:`~ppp_pin.control.operational.tracking_derivatives` with the contact torque:
+        the law's reference is the compliant frame x_t (:meth:`loop_states`)."""
+        return tracking_derivatives(self, state, reference, contact=True)
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """x_e* (:func:`~ppp_pin.control.operational.spring_equilibrium` with K_Pt)."""
+        return spring_equilibrium(self.Kpt, loop)
+
+    def loop_states(self, loop: Any) -> CompliantFrame:
+        """The compliant frame Σ_t as states of ``loop`` (:class:`CompliantFrame`)."""
+        return CompliantFrame(self, loop)
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -338,15 +391,42 @@ class ForceControl:
             need = "needs x_d" if self.parallel else "takes no x_d (set parallel=True)"
             raise InvalidArgumentError(f"{type(self).__name__}(parallel={self.parallel}) {need}")
         own = state.of(self.model)
-        task = self.task
-        target = reference.x_F if reference.x is None else reference.x + reference.x_F
-        error = own.task_error(target, task)
-        J_A = own.task_jacobian(task)
-        motion = self.Kp.dot(error) - self.Kd.dot(J_A.dot(own.dq))
-        acceleration = self.Md_inv.dot(motion)  # type: ignore[attr-defined]
         return resolved_acceleration_torque(
-            own, acceleration, task, self.redundancy, contact=True
+            own, self._acceleration(own, reference), self.task, self.redundancy, contact=True
         )
+
+    def _acceleration(self, own: RobotState, reference: ForceReference) -> np.ndarray:
+        """a = M_d⁻¹ (K_P (x_F [+ x_d] − x_e) − K_D J_A q̇), (m,)."""
+        target = reference.x_F if reference.x is None else reference.x + reference.x_F
+        error = own.task_error(target, self.task)
+        motion = self.Kp.dot(error) - self.Kd.dot(own.task_jacobian(self.task).dot(own.dq))
+        return self.Md_inv.dot(motion)  # type: ignore[attr-defined]
+
+    def torque_derivatives(self, state: RobotState, reference: ForceReference) -> TorqueDerivatives:
+        """Position task, no redundancy, q̇ = 0: ∂a/∂q = −M_d⁻¹ K_P J_P, ∂a/∂q̇ = −M_d⁻¹ K_D J_P,
+        ∂a/∂(f_d, x_F, x_d) = (0, M_d⁻¹ K_P, M_d⁻¹ K_P), through
+        :func:`~ppp_pin.control.linear.resolved_derivatives` with the contact torque."""
+        own = state.of(self.model)
+        check_covered(self, own)
+        J, Md_inv = own.J_P, self.Md_inv  # type: ignore[attr-defined]
+        to_target = Md_inv @ self.Kp
+        partials = (-to_target @ J, -Md_inv @ self.Kd @ J, np.zeros((3, 3)))
+        on_reference = (np.zeros((3, 3)), to_target, None if reference.x is None else to_target)
+        return resolved_derivatives(
+            own, self._acceleration(own, reference), *partials, on_reference, contact=True
+        )
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """x_e*: f_e = f_d along n, the held x_I0 (+ x_d) across n
+        (:func:`~ppp_pin.environment.force_balance`)."""
+        held = loop.x_I0 + (np.asarray(loop.set_point, float) if self.parallel else 0.0)
+        x_star = held.copy()
+        x_star[:3] = force_balance(held[:3], loop.f_d[:3], loop.environment)
+        return x_star, "f_e = f_d along n: n.x_e = n.x_r + n.f_d / K; x_e = x_I0 (+ x_d) across n"
+
+    def loop_states(self, loop: Any) -> ForceIntegrator:
+        """The integrator of C_F as states of ``loop`` (:class:`ForceIntegrator`)."""
+        return ForceIntegrator(self, loop)
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -443,3 +523,106 @@ class ForceController:
             signals.update(zip(("x_d", "dx_d", "ddx_d"), self._x_d.table))
         signals["x_F"] = np.array(self._x_F, dtype=float).reshape(len(self._x_F), -1)
         return split_pose_signals(self.law.task, signals)
+
+
+# --- the internal states in a closed loop (ppp_pin.analysis) --------------------------------
+
+
+class CompliantFrame:
+    """The admittance's compliant frame Σ_t as states of a closed loop ``loop`` (its
+    ``set_point`` x_d [m]): c = (z̃, ż̃) [m, m/s], z̃ = x_d − x_t, with the measured h_A [N]
+
+    .. math:: \\dot c = \\big(\\dot{\\tilde z},\\; M_t^{-1}(h_A - K_{Dt} \\dot{\\tilde z}
+              - K_{Pt} \\tilde z)\\big), \\qquad (x_t, \\dot x_t, \\ddot x_t)
+              = (x_d - \\tilde z, -\\dot{\\tilde z}, -\\ddot{\\tilde z})
+
+    as :class:`AdmittanceController` runs it. ``position`` marks z̃ (integrated with the new
+    ż̃ in a step), ``rest`` marks ż̃ (zero at rest).
+    """
+
+    def __init__(self, law: Admittance, loop: Any) -> None:
+        self.law, self.loop = law, loop
+        self.m = m = task_dimension(law.task)
+        self.size = 2 * m
+        self.names = [f"z{i}" for i in range(m)] + [f"dz{i}" for i in range(m)]
+        self.position = np.arange(2 * m) < m
+        self.rest = ~self.position
+
+    def reference(self, h_A: np.ndarray, c: np.ndarray) -> TaskReference:
+        """The law's reference x_t, ẋ_t, ẍ_t for the states c and the measured h_A."""
+        z, dz = c[: self.m], c[self.m :]
+        ddz = self.law.compliant_frame_acceleration(z, dz, h_A)
+        return TaskReference(self.loop.set_point - z, -dz, -ddz)
+
+    def rate(self, h_A: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """ċ = (ż̃, z̈̃)."""
+        z, dz = c[: self.m], c[self.m :]
+        return np.concatenate([dz, self.law.compliant_frame_acceleration(z, dz, h_A)])
+
+    def equilibrium(self, x_e: np.ndarray) -> np.ndarray:
+        """c* = (x_d − x_e*, 0): Σ_t on the end effector at rest."""
+        return np.concatenate([self.loop.set_point - x_e, np.zeros(self.m)])
+
+    def derivatives(self) -> StateDerivatives:
+        """The constant partials of the reference and of ċ with respect to c and h_A."""
+        law, m = self.law, self.m
+        Mt_inv = law.Mt_inv  # type: ignore[attr-defined]
+        eye, zero = np.eye(m), np.zeros((m, m))
+        stiffness, damping = Mt_inv @ law.Kpt, Mt_inv @ law.Kdt
+        return StateDerivatives(
+            (np.hstack([-eye, zero]), np.hstack([zero, -eye]), np.hstack([stiffness, damping])),
+            (zero, zero, -Mt_inv),
+            np.block([[zero, eye], [-stiffness, -damping]]),
+            np.vstack([zero, Mt_inv]),
+        )
+
+
+class ForceIntegrator:
+    """The integrator of C_F as states of a closed loop ``loop`` (its ``f_d`` [N], ``x_I0``
+    [m], ``environment`` and, parallel, ``set_point`` x_d): x_I = x_I0 + U ξ, U an orthonormal
+    basis of the directions K_I (f_d − f_e) can take (those of K_I f_d and K_I n; the others
+    stay constant), with
+
+    .. math:: \\dot \\xi = U^T K_I (f_d - h_A), \\qquad x_F = K_F (f_d - h_A) + x_I0 + U \\xi
+
+    as :class:`ForceController` runs it (forward Euler: neither ``position`` nor ``rest``).
+    """
+
+    def __init__(self, law: ForceControl, loop: Any) -> None:
+        if loop.f_d is None or loop.x_I0 is None:
+            raise InvalidArgumentError("a force-control loop needs f_d and x_I0")
+        self.law, self.loop = law, loop
+        directions = [law.Ki @ loop.f_d]
+        if loop.environment is not None:
+            directions.append(law.Ki @ task_force(loop.environment.n, law.task))
+        basis, values, _ = np.linalg.svd(np.column_stack(directions), full_matrices=False)
+        self.U = basis[:, values > 1e-12 * max(1.0, values.max(initial=0.0))]
+        self.size = self.U.shape[1]
+        self.names = [f"xi{i}" for i in range(self.size)]
+        self.position = self.rest = np.zeros(self.size, bool)
+
+    def reference(self, h_A: np.ndarray, c: np.ndarray) -> ForceReference:
+        """f_d, x_F and (parallel) x_d for the states ξ and the measured h_A."""
+        loop = self.loop
+        x_F = self.law.Kf @ (loop.f_d - h_A) + loop.x_I0 + self.U @ c
+        return ForceReference(loop.f_d, x_F, loop.set_point if self.law.parallel else None)
+
+    def rate(self, h_A: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """ξ̇ = Uᵀ K_I (f_d − h_A)."""
+        return self.U.T @ self.law.Ki @ (self.loop.f_d - h_A)
+
+    def equilibrium(self, x_e: np.ndarray) -> np.ndarray:
+        """ξ* = Uᵀ (x_e* [− x_d] − x_I0): the integrator holding the end effector at x_e*."""
+        x_I = x_e - (self.loop.set_point if self.law.parallel else 0.0)
+        return self.U.T @ (x_I - self.loop.x_I0)
+
+    def derivatives(self) -> StateDerivatives:
+        """The constant partials of the reference and of ξ̇ with respect to ξ and h_A."""
+        m, k = len(self.U), self.size
+        none = np.zeros((m, k))
+        return StateDerivatives(
+            (none, self.U, none),
+            (np.zeros((m, m)), -self.law.Kf, np.zeros((m, m))),
+            np.zeros((k, k)),
+            -self.U.T @ self.law.Ki,
+        )

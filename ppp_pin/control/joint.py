@@ -7,9 +7,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ppp_pin.control.deprecated import old_arguments
 from ppp_pin.control.gains import gain_matrix
+from ppp_pin.control.linear import EXACT_ERROR_DYNAMICS, TorqueDerivatives, rnea_derivatives
 from ppp_pin.control.references import JointReference, SampledReference
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState
@@ -57,6 +59,26 @@ class JointPD:
         own = state.of(self.model)
         tau = self.Kp.dot(reference.q - own.q) - self.Kd.dot(own.dq)
         return tau + own.g if self.gravity_compensation else tau
+
+    def torque_derivatives(self, state: RobotState, reference: JointReference) -> TorqueDerivatives:
+        """∂τ/∂q = ∂g/∂q − K_p (∂g/∂q of the law's model, with gravity compensation),
+        ∂τ/∂q̇ = −K_d, ∂τ/∂(q_d, q̇_d, q̈_d) = (K_p, 0, 0)."""
+        tau_q = -self.Kp
+        if self.gravity_compensation:
+            model = self.model
+            q = state.of(model).q
+            tau_q = tau_q + pin.computeGeneralizedGravityDerivatives(model.model, model.data, q)
+        zero = np.zeros_like(self.Kp)
+        return TorqueDerivatives(tau_q, -self.Kd, np.zeros((len(zero), 3)), (self.Kp, zero, zero))
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """q* at rest on ``loop.robot`` at the set point q_d: q_d, or without gravity
+        compensation the first guess q* = q_d − K_p⁻¹ g(q_d) of K_p (q_d − q*) = g(q*)."""
+        q_d = np.asarray(loop.set_point, float)
+        if self.gravity_compensation:
+            return q_d, "q* = q_d"
+        g = RobotState(loop.robot, q_d).g
+        return q_d - np.linalg.solve(self.Kp, g), "Kp (q_d - q*) = g(q*)"
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
@@ -106,6 +128,35 @@ class JointInverseDynamics:
         q_d, dq_d, ddq_d = reference
         y = ddq_d + self.Kd.dot(dq_d - own.dq) + self.Kp.dot(q_d - own.q)
         return own.required_torque(y)
+
+    def torque_derivatives(self, state: RobotState, reference: JointReference) -> TorqueDerivatives:
+        """With τ = RNEA(q, q̇, y) + F q̇ of the law's model: ∂τ/∂q = ∂RNEA/∂q − B K_p,
+        ∂τ/∂q̇ = ∂RNEA/∂q̇ + F − B K_d, ∂τ/∂(q_d, q̇_d, q̈_d) = (B K_p, B K_d, B)."""
+        own = state.of(self.model)
+        q_d, dq_d, ddq_d = reference
+        y = ddq_d + self.Kd.dot(dq_d - own.dq) + self.Kp.dot(q_d - own.q)
+        dRq, dRv, B = rnea_derivatives(self.model, own.q, own.dq, y)
+        damping = np.diag(np.asarray(self.model.model.damping, float))
+        return TorqueDerivatives(
+            dRq - B @ self.Kp,
+            dRv + damping - B @ self.Kd,
+            np.zeros((len(B), 3)),
+            (B @ self.Kp, B @ self.Kd, B),
+        )
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """q* = q_d with the true model; with a model B̂, ĝ other than the plant's the first
+        guess of B̂ K_p (q_d − q*) = g(q*) − ĝ(q*) (q̇ = 0)."""
+        q_d = np.asarray(loop.set_point, float)
+        if self.model is loop.robot:
+            return q_d, "q* = q_d"
+        own, plant = RobotState(self.model, q_d), RobotState(loop.robot, q_d)
+        sag = np.linalg.solve(own.B @ self.Kp, plant.g - own.g)
+        return q_d - sag, "B_hat Kp (q_d - q*) = g(q*) - g_hat(q*) (model mismatch)"
+
+    def error_dynamics(self) -> tuple[np.ndarray, np.ndarray, str]:
+        """(K_p, K_d) of the error's ë + K_d ė + K_p e = 0 with the exact model, and its text."""
+        return self.Kp, self.Kd, EXACT_ERROR_DYNAMICS
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""

@@ -11,8 +11,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ppp_pin.control.deprecated import old_arguments
+from ppp_pin.control.linear import (
+    EXACT_ERROR_DYNAMICS,
+    TorqueDerivatives,
+    check_covered,
+    jacobian_derivatives,
+    resolved_derivatives,
+    transpose_product,
+)
 from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.control.references import SampledReference, TaskReference
 from ppp_pin.control.task import (
@@ -27,6 +36,7 @@ from ppp_pin.control.task import (
     task_pose,
     with_redundancy,
 )
+from ppp_pin.environment import spring_balance
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Trajectory
@@ -39,11 +49,13 @@ __all__ = [
     "contact_torque",
     "old_task_call",
     "resolved_acceleration_torque",
+    "spring_equilibrium",
     "task_dimension",
     "task_error",
     "task_force",
     "task_pose",
     "tracking_acceleration",
+    "tracking_derivatives",
     "with_redundancy",
 ]
 
@@ -69,6 +81,34 @@ def tracking_acceleration(
     J_A = state.task_jacobian(task)
     error = state.task_error(reference.x, task)
     return reference.ddx + law.Kd.dot(reference.dx - J_A.dot(state.dq)) + law.Kp.dot(error)
+
+
+def tracking_derivatives(
+    law: Any, state: RobotState, reference: TaskReference, contact: bool
+) -> TorqueDerivatives:
+    """The torque derivatives of a law that resolves :func:`tracking_acceleration` a
+    (position task, q̇ = 0): ∂a/∂q = −K_P J_P, ∂a/∂q̇ = −K_D J_P, ∂a/∂(x, ẋ, ẍ) =
+    (K_P, K_D, I), through :func:`~ppp_pin.control.linear.resolved_derivatives`."""
+    own = state.of(law.model)
+    check_covered(law, own)
+    J = own.J_P
+    acceleration = tracking_acceleration(law, own, reference)
+    partials = (-law.Kp @ J, -law.Kd @ J, np.zeros((3, 3)), (law.Kp, law.Kd, np.eye(3)))
+    return resolved_derivatives(own, acceleration, *partials, contact=contact)
+
+
+def spring_equilibrium(stiffness: np.ndarray, loop: Any) -> tuple[np.ndarray, str]:
+    """x_e* of a task law of active stiffness K_P at rest at ``loop.set_point`` x_d against
+    ``loop.environment``: x_e* = x_d in free space, else the springs in series
+    K_P (x_d − x_e) = K n nᵀ (x_e − x_r) (:func:`~ppp_pin.environment.spring_balance`)."""
+    environment, x_d = loop.environment, np.asarray(loop.set_point, float)
+    x_star = x_d.copy()
+    x_star[:3] = spring_balance(stiffness[:3, :3], x_d[:3], environment)
+    if environment is None or environment.penetration(x_d[:3]) <= 0:
+        return x_star, "x_e* = x_d"
+    return x_star, (
+        "K_P (x_d - x_e) = K n n^T (x_e - x_r): x_e = (K_P x_d + K x_r)/(K_P + K) along n"
+    )
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -126,6 +166,37 @@ class OperationalPD:
             tau = tau + self.null_space.null_space_torque(J_A, inverse, own.q, own.dq)
         return tau + own.g if self.gravity_compensation else tau
 
+    def torque_derivatives(self, state: RobotState, reference: TaskReference) -> TorqueDerivatives:
+        """Position task without null-space term, at q̇ = 0, with f = K_P x̃ − K_D J_P q̇:
+
+        .. math:: \\frac{\\partial \\tau}{\\partial q}
+                  = \\Big[\\frac{\\partial J_P^T}{\\partial q_k} f\\Big]_k - J_P^T K_P J_P
+                  \\Big[+ \\frac{\\partial g}{\\partial q}\\Big], \\quad
+                  \\frac{\\partial \\tau}{\\partial \\dot q} = -J_P^T K_D J_P, \\quad
+                  \\frac{\\partial \\tau}{\\partial x_d} = J_P^T K_P
+        """
+        own = state.of(self.model)
+        check_covered(self, own)
+        J = own.J_P
+        f = self.Kp @ own.task_error(reference.x) - self.Kd @ J @ own.dq
+        tau_q = transpose_product(jacobian_derivatives(own), f) - J.T @ self.Kp @ J
+        if self.gravity_compensation:
+            model = self.model
+            tau_q = tau_q + pin.computeGeneralizedGravityDerivatives(model.model, model.data, own.q)
+        zero = np.zeros_like(J.T)
+        return TorqueDerivatives(tau_q, -J.T @ self.Kd @ J, zero, (J.T @ self.Kp, zero, zero))
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """x_e*: the springs' balance with gravity compensation (:func:`spring_equilibrium`);
+        without, the first guess x_e* = x_d − K_P⁻¹ g_A, g_A = J_A^{T+} g at the start."""
+        if self.gravity_compensation:
+            return spring_equilibrium(self.Kp, loop)
+        start = RobotState(loop.robot, loop.q_start)
+        g_A = np.linalg.lstsq(start.task_jacobian(self.task).T, start.g, rcond=None)[0]
+        return np.asarray(loop.set_point, float) - np.linalg.solve(self.Kp, g_A), (
+            "Kp (x_d - x_e*) = g_A"
+        )
+
     def _law(self) -> str:
         compensation = "g(q) + " if self.gravity_compensation else ""
         return f"tau = {compensation}J_A^T Kp (x_d - x_e) - J_A^T Kd J_A dq"
@@ -182,6 +253,18 @@ class OperationalInverseDynamics:
         own = state.of(self.model)
         acceleration = tracking_acceleration(self, own, reference)
         return resolved_acceleration_torque(own, acceleration, self.task, self.redundancy)
+
+    def torque_derivatives(self, state: RobotState, reference: TaskReference) -> TorqueDerivatives:
+        """:func:`tracking_derivatives` (position task, no redundancy, q̇ = 0)."""
+        return tracking_derivatives(self, state, reference, contact=False)
+
+    def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
+        """x_e* = x_d (:func:`spring_equilibrium` with K_P against a plane, if any)."""
+        return spring_equilibrium(self.Kp, loop)
+
+    def error_dynamics(self) -> tuple[np.ndarray, np.ndarray, str]:
+        """(K_P, K_D) of ẍ̃ + K_D ẋ̃ + K_P x̃ = 0 with the exact model, and its text."""
+        return self.Kp, self.Kd, EXACT_ERROR_DYNAMICS
 
     def gains(self) -> dict[str, Any]:
         """The law's name and gains for the result's JSON."""
