@@ -2,7 +2,8 @@
 
 For a robot under one of the report's laws at a set point this module gives
 
-1. the **equilibrium** the theory predicts: q* = q_d (joint laws), x_e* = x_d (task laws),
+1. the **equilibrium** the theory predicts (the law's ``equilibrium``): q* = q_d (joint
+   laws), x_e* = x_d (task laws),
    K_p (q_d − q*) = g(q*) without gravity compensation, the springs in series
    K_P (x_d − x_e) = K n nᵀ (x_e − x_r) in contact (compliance §11, impedance §12, admittance
    §13 with K_Pt), f_e = f_d along the contact normal for the force laws (§14-15); for a
@@ -15,15 +16,15 @@ For a robot under one of the report's laws at a set point this module gives
              \\mathrm{ABA}(q, \\dot q, \\tau_{law}(q, \\dot q, c) - F_v \\dot q
              - J_P^T h_e(q)),\\; \\dot c\\big), \\qquad A = \\partial f / \\partial X
 
-   twice: analytically (Pinocchio's ``computeABADerivatives`` for the plant, the law's
-   derivative in closed form per law family, ``computeRNEADerivatives`` and
-   ``computeGeneralizedGravityDerivatives`` for its model terms, ∂J/∂q_k from
-   ``getFrameJacobianTimeVariation`` at q̇ = e_k, the contact stiffness K n nᵀ) and by central
-   finite differences of f computed by calling the real ``law.torque(RobotState(...), ref)``;
-   ``jacobian_check`` gives their difference. Controller states c: the admittance's compliant
-   frame (z̃, ż̃) with z̃ = x_d − x_t [m, m/s], the force integrator's x_I [m] along the
-   directions its rate K_I (f_d − f_e) can take (the others are constant), none otherwise; the
-   adaptive estimate θ̂ is frozen at the true θ (the ideal-adaptation loop; said in the notes);
+   twice: analytically (Pinocchio's ``computeABADerivatives`` for the plant, the contact
+   stiffness K n nᵀ, and the law's own ``torque_derivatives``, written beside its torque in
+   :mod:`ppp_pin.control`) and by central finite differences of f computed by calling the
+   real ``law.torque(RobotState(...), ref)``; ``jacobian_check`` gives their difference. A law
+   without ``torque_derivatives`` (one's own) gets the finite differences. Controller states c
+   (the law's ``loop_states``): the admittance's compliant frame (z̃, ż̃) with z̃ = x_d − x_t
+   [m, m/s], the force integrator's x_I [m] along the directions its rate K_I (f_d − f_e) can
+   take (the others are constant), none otherwise; the adaptive estimate θ̂ is frozen at the
+   true θ (the ideal-adaptation loop; said in the notes);
 3. the continuous **eigenvalues** λ and **modes**: ω_n = |λ| [rad/s], ζ = −Re λ / |λ|, time
    constant −1/Re λ [s]; the 2 % settling time and overshoot predicted from the linear loop's
    response (rule of :func:`settling_time` and :func:`overshoot`);
@@ -52,8 +53,9 @@ settling time is the first sample after the last one where |e| > 0.02 |e(0)|; th
 initial size. The prediction is the sampled linear loop's response Φ^k (X0 − X*) from the
 run's start X0 = (q0, 0, 0).
 
-Scope: the law derivative's closed form covers the joint laws, the adaptive law at its set
-point, and the position-task laws without redundancy at q̇ = 0 (every equilibrium here);
+Scope: the law derivative's closed form covers the joint laws, the adaptive law (at θ̂ = θ for
+Pinocchio's regressor), and the position-task laws without redundancy at q̇ = 0 (every
+equilibrium here);
 for the arms' pose-task laws (ZYZ angles, damped inverse, null-space term) the Jacobian is
 the finite-difference one and ``jacobian_check`` says so.
 
@@ -131,14 +133,17 @@ AnalyticalUnavailable = NoClosedForm
 class ClosedLoop:
     """A robot under a law at one set point: the closed-loop vector field f(X) and what it needs.
 
-    State X = (q [m or rad] (nv), q̇ (nv), c) with the controller states c of the law: none for
-    joint, adaptive and motion/impedance laws; for :class:`Admittance` c = (z̃, ż̃) (m each),
-    z̃ = x_d − x_t; for :class:`ForceControl` c = ξ with x_I = x_I0 + U ξ [m], U an
-    orthonormal basis of the directions K_I (f_d − f_e) can take.
+    State X = (q [m or rad] (nv), q̇ (nv), c) with the controller states c the law gives by its
+    ``loop_states(loop)`` (``states``; none for a law without): for the admittance c = (z̃, ż̃)
+    (m each), z̃ = x_d − x_t; for force control c = ξ with x_I = x_I0 + U ξ [m], U an
+    orthonormal basis of the directions K_I (f_d − f_e) can take. The output is q for a law
+    without a ``task`` (joint laws), x_e for a task law.
 
     Attributes:
         robot: the plant.
-        law: the control law (its ``torque(state, reference)`` is called as it is).
+        law: the control law (its ``torque(state, reference)`` is called as it is; its
+            ``torque_derivatives``, ``equilibrium``, ``error_dynamics`` and ``loop_states``
+            where it has them, :mod:`ppp_pin.control.linear`).
         set_point: q_d (joint laws) or x_d (task laws; for parallel force control x_d, else
             None) [m or rad].
         environment: the contact plane or None.
@@ -190,16 +195,17 @@ class ClosedLoop:
 
     # --- state layout ---
 
-    def _rows(self, controller: np.ndarray | None) -> np.ndarray:
+    def rows(self, of_states: str) -> np.ndarray:
+        """The mask over X of the law's states marked ``of_states`` ("position" or "rest")."""
         mask = np.zeros(self.n, bool)
         if self.states is not None:
-            mask[2 * self.robot.nv :] = controller
+            mask[2 * self.robot.nv :] = getattr(self.states, of_states)
         return mask
 
     @property
     def position_rows(self) -> np.ndarray:
         """Rows integrated with the new velocity (q, z̃): the mask S_P of the discrete map."""
-        mask = self._rows(None if self.states is None else self.states.position)
+        mask = self.rows("position")
         mask[: self.robot.nv] = True
         return mask
 
@@ -399,7 +405,7 @@ _NEWTON_STEP = 0.5
 def _refine(loop: ClosedLoop, X: np.ndarray) -> tuple[np.ndarray, float]:
     """Newton on f(X) = 0 over (q, z̃, ξ) with q̇ = ż̃ = 0, each step at most
     ``_NEWTON_STEP`` and halved until the residual falls; returns X* and |f(X*)|_inf."""
-    velocity = loop._rows(None if loop.states is None else loop.states.rest)
+    velocity = loop.rows("rest")
     velocity[loop.robot.nv : 2 * loop.robot.nv] = True
     unknown = ~velocity
     residual_rows = ~loop.position_rows

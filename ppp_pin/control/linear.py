@@ -19,12 +19,15 @@ import pinocchio as pin
 from ppp_pin.state import RobotState
 
 __all__ = [
+    "EXACT_ERROR_DYNAMICS",
     "NoClosedForm",
     "StateDerivatives",
     "TorqueDerivatives",
+    "check_covered",
     "jacobian_derivatives",
     "resolved_derivatives",
     "rnea_derivatives",
+    "transpose_product",
 ]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

@@ -255,14 +255,9 @@ def builtin_robot(name):
 # --- derivatives against finite differences ---------------------------------------------------
 
 
-def fd(function, x, h=1e-6):
-    x = np.asarray(x, float)
-    columns = []
-    for i in range(x.size):
-        step = np.zeros(x.size)
-        step[i] = h
-        columns.append((function(x + step) - function(x - step)) / (2 * h))
-    return np.column_stack(columns)
+def fd(function, x):
+    """∂function/∂x by central differences (step 1e-6 max(1, |x_i|))."""
+    return analysis.numerical_jacobian(function, np.asarray(x, float))
 
 
 def check_derivatives(law, s, ref, *extra, atol=1e-6):
