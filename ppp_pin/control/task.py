@@ -30,6 +30,7 @@ __all__ = [
     "TASK_DIMENSIONS",
     "check_task_size",
     "contact_torque",
+    "measured_force",
     "resolved_acceleration_torque",
     "set_up_task_law",
     "split_pose_signals",
@@ -94,6 +95,12 @@ def task_force(h_e: Any, task: str = "position") -> np.ndarray:
     m = task_dimension(task)
     force = _validate.vector("h_e", h_e, 3)
     return force if m == 3 else np.concatenate([force, np.zeros(3)])
+
+
+def measured_force(state: RobotState, task: str) -> np.ndarray:
+    """h_A of the state's measured force, unchecked (the laws' per-sample form of
+    :func:`task_force`): h_e (position task) or (h_e, 0, 0, 0) (pose)."""
+    return state.h_e if task == "position" else np.concatenate([state.h_e, np.zeros(3)])
 
 
 def contact_torque(robot: Robot, q: Any, h_e: Any) -> np.ndarray:
