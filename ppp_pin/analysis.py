@@ -81,7 +81,7 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin.control.linear import NoClosedForm, jacobian_derivatives, transpose_product
-from ppp_pin.control.references import JointReference, TaskReference
+from ppp_pin.control.references import ForceReference, JointReference, TaskReference
 from ppp_pin.control.task import task_error
 from ppp_pin.environment import ElasticPlane
 from ppp_pin.errors import InvalidArgumentError
@@ -723,12 +723,15 @@ def force_loop_margin(loop: ClosedLoop, X_star: np.ndarray) -> dict[str, float]:
 
     nv, n = loop.robot.nv, _task_vector(loop.environment.n, loop.m)
     X, law = X_star.copy(), loop.law
-    frozen = loop.states.reference(_task_vector(loop.contact_force(X[:nv]), loop.m), X[2 * nv :])
+    x_F_star = law.Kf @ (loop.f_d - _task_vector(loop.contact_force(X[:nv]), loop.m)) + (
+        loop.x_I0 + loop.states.U @ X[2 * nv :]
+    )
 
     def plant(Y: np.ndarray, u: float = 0.0) -> np.ndarray:
         q, dq = Y[:nv], Y[nv:]
         state = RobotState(loop.robot, q, dq, loop.contact_force(q))
-        tau = law.torque(state, frozen._replace(x_F=frozen.x_F + u * n))
+        x_d = loop.set_point if law.parallel else None
+        tau = law.torque(state, ForceReference(loop.f_d, x_F_star + u * n, x_d))
         return np.concatenate([dq, state.forward_dynamics(tau)])
 
     Y = X[: 2 * nv]
