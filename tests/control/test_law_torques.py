@@ -396,3 +396,54 @@ def test_a_law_of_ones_own_is_analysed_by_finite_differences(rrp):
     np.testing.assert_allclose(own.A, ours.A, atol=1e-5 * np.abs(ours.A).max())
     np.testing.assert_allclose(np.sort_complex(own.eigenvalues), np.sort_complex(ours.eigenvalues),
                                rtol=1e-5)
+
+
+# --- the laws' equilibria and error dynamics --------------------------------------------------
+
+
+def test_equilibria_of_the_laws_against_their_closed_forms(rrp):
+    """Each law's ``equilibrium(loop)`` against the rest condition written out here: the PD
+    without g sags by K_p⁻¹ g(q_d); springs in series along the plane's normal n = y,
+    x_e,y = (K_P x_d,y + K x_r,y)/(K_P + K); force control n·x_e = n·x_r + n·f_d / K."""
+    from types import SimpleNamespace
+
+    plane = ElasticPlane(stiffness=2000.0, normal=(0.0, 1.0, 0.0), rest_position=(0, 0.2, 0))
+    q_d = np.array([0.2, 0.6, 0.25])
+    loop = SimpleNamespace(robot=rrp, set_point=q_d, environment=None, q_start=q_d)
+    sag = JointPD(model=rrp, Kp=400.0, Kd=20.0, gravity_compensation=False).equilibrium(loop)[0]
+    np.testing.assert_allclose(sag, q_d - g(rrp, q_d) / 400.0)
+    np.testing.assert_array_equal(JointPD(model=rrp, Kp=400.0, Kd=20.0).equilibrium(loop)[0], q_d)
+    x_d = np.array([0.3, 0.25, 0.4])  # 5 cm into the plane
+    loop = SimpleNamespace(robot=rrp, set_point=x_d, environment=plane, q_start=q_d)
+    K_P = np.diag([300.0, 500.0, 700.0])
+    for law, k in (
+        (Compliance(model=rrp, Kp=K_P, Kd=10.0), 500.0),
+        (Impedance(model=rrp, Md=1.0, Kd=10.0, Kp=K_P), 500.0),
+        (Admittance(model=rrp, Mt=1.0, Kdt=10.0, Kpt=800.0, Kp=K_P, Kd=10.0), 800.0),
+    ):
+        x_star, rule = law.equilibrium(loop)
+        assert "K_P (x_d - x_e)" in rule
+        np.testing.assert_allclose(x_star, [0.3, (k * 0.25 + 2000.0 * 0.2) / (k + 2000.0), 0.4])
+    force = ForceControl(model=rrp, Md=1.0, Kd=10.0, Kp=100.0, Kf=0.01, Ki=0.1, parallel=True)
+    loop.f_d, loop.x_I0 = np.array([0.0, 6.0, 0.0]), np.array([0.01, 0.02, 0.03])
+    x_star = force.equilibrium(loop)[0]
+    np.testing.assert_allclose(x_star, [0.31, 0.2 + 6.0 / 2000.0, 0.43])
+    mismatch = JointInverseDynamics(model=builtin_robot("rrp"), Kp=100.0, Kd=20.0)
+    assert mismatch.equilibrium(SimpleNamespace(robot=rrp, set_point=q_d))[1].endswith(
+        "(model mismatch)"
+    )  # another Robot object: its model is not the plant's
+
+
+def test_error_dynamics_are_the_laws_gains():
+    robot = builtin_robot("rrp")
+    Kp, Kd = np.diag([100.0, 200.0, 300.0]), np.diag([20.0, 30.0, 40.0])
+    for law, stiffness, damping in (
+        (JointInverseDynamics(model=robot, Kp=Kp, Kd=Kd), Kp, Kd),
+        (OperationalInverseDynamics(model=robot, Kp=Kp, Kd=Kd), Kp, Kd),
+        (Impedance(model=robot, Md=2.0, Kd=Kd, Kp=Kp), Kp / 2.0, Kd / 2.0),
+    ):
+        got_Kp, got_Kd, equation = law.error_dynamics()
+        np.testing.assert_allclose(got_Kp, stiffness)
+        np.testing.assert_allclose(got_Kd, damping)
+        assert "e''" in equation
+    assert not hasattr(JointPD(model=robot, Kp=Kp, Kd=Kd), "error_dynamics")
