@@ -43,9 +43,8 @@ __all__ = [
 class Regressor(Protocol):
     """Y(q, q̇, q̇_r, q̈_r), (nv, p), with Y θ = B q̈_r + C(q, q̇) q̇_r + F q̇_r + g.
 
-    A regressor may also have ``derivatives(q, dq, dq_r, ddq_r, theta)``: the partials of
-    Y θ with respect to q, q̇, q̇_r and q̈_r, (nv, nv) each (:meth:`SlotineLi.torque_derivatives`;
-    without it the analysis takes finite differences)."""
+    It may have ``derivatives(q, dq, dq_r, ddq_r, theta)``: ∂(Y θ)/∂(q, q̇, q̇_r, q̈_r), (nv, nv)
+    each, for :meth:`SlotineLi.torque_derivatives` (without, the analysis differentiates)."""
 
     nv: int
     parameter_names: tuple[str, ...]
@@ -87,11 +86,8 @@ class LinkRegressor:
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray, theta: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """∂(Y θ)/∂(q, q̇, q̇_r, q̈_r) = (G cos q, 0, F, I), (1, 1) each, θ = [I, F, G]."""
-        inertia, damping, gravity = theta
-        return (
-            np.array([[gravity * np.cos(q[0])]]), np.zeros((1, 1)),
-            np.array([[damping]]), np.array([[inertia]]),
-        )
+        inertia, damping, gravity = (np.array([[float(value)]]) for value in theta)
+        return gravity * np.cos(q[0]), np.zeros((1, 1)), damping, inertia
 
     @staticmethod
     def true_parameters(robot: Robot) -> np.ndarray:
@@ -165,13 +161,9 @@ class PinocchioRegressor:
     def derivatives(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray, theta: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """∂(Y θ)/∂(q, q̇, q̇_r, q̈_r), (nv, nv) each, where Y θ is the robot's own dynamics
-        RNEA(q, q̇_r, q̈_r) (θ its parameters, e.g. the ideal-adaptation loop): Pinocchio's
-        RNEA derivatives, ∂/∂q̇ = 0.
-
-        Raises:
-            NoClosedForm: Y θ is not the robot's RNEA at this point (θ is another estimate).
-        """
+        """∂(Y θ)/∂(q, q̇, q̇_r, q̈_r), (nv, nv) each, where Y θ = RNEA(q, q̇_r, q̈_r) of the robot
+        (θ its parameters: the ideal-adaptation loop): Pinocchio's RNEA derivatives, ∂/∂q̇ = 0.
+        Raises :class:`NoClosedForm` where Y θ is not the robot's RNEA (another estimate)."""
         model, data = self.robot.model, self.robot.data
         own = pin.rnea(model, data, q, dq_r, ddq_r)
         if not np.allclose(self(q, dq, dq_r, ddq_r).dot(theta), own, rtol=1e-9, atol=1e-9):
@@ -254,11 +246,7 @@ class SlotineLi:
     ) -> TorqueDerivatives:
         """∂τ/∂(q, q̇, q_d, q̇_d, q̈_d) of τ = Y θ̂ + K_D σ at the estimate θ̂, by the chain rule
         through q̇_r, q̈_r and σ (∂q̇_r/∂q = −Λ, ∂q̈_r/∂q̇ = −Λ, ∂σ/∂q = −Λ, ∂σ/∂q̇ = −I) with
-        the regressor's ``derivatives`` of Y θ̂.
-
-        Raises:
-            NoClosedForm: the regressor has no ``derivatives`` (or none at this θ̂).
-        """
+        the regressor's ``derivatives`` of Y θ̂ (:class:`NoClosedForm` without)."""
         derivatives = getattr(self.regressor, "derivatives", None)
         if derivatives is None:
             raise NoClosedForm(f"{type(self.regressor).__name__} has no derivatives")

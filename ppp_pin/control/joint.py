@@ -137,12 +137,9 @@ class JointInverseDynamics:
         y = ddq_d + self.Kd.dot(dq_d - own.dq) + self.Kp.dot(q_d - own.q)
         dRq, dRv, B = rnea_derivatives(self.model, own.q, own.dq, y)
         damping = np.diag(np.asarray(self.model.model.damping, float))
-        return TorqueDerivatives(
-            dRq - B @ self.Kp,
-            dRv + damping - B @ self.Kd,
-            np.zeros((len(B), 3)),
-            (B @ self.Kp, B @ self.Kd, B),
-        )
+        reference_part = (B @ self.Kp, B @ self.Kd, B)
+        tau_dq = dRv + damping - B @ self.Kd
+        return TorqueDerivatives(dRq - B @ self.Kp, tau_dq, np.zeros((len(B), 3)), reference_part)
 
     def equilibrium(self, loop: Any) -> tuple[np.ndarray, str]:
         """q* = q_d with the true model; with a model B̂, ĝ other than the plant's the first
