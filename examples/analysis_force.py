@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ppp_pin import analysis, experiments
-from ppp_pin.analysis_plot import pole_plot, prediction_plot
+from ppp_pin.theory.plot import pole_plot, prediction_plot
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "examples-out")
 out.mkdir(parents=True, exist_ok=True)

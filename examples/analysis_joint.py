@@ -15,7 +15,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from ppp_pin import analysis, experiments
-from ppp_pin.analysis_plot import pole_plot, prediction_plot
+from ppp_pin.theory.plot import pole_plot, prediction_plot
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "examples-out")
 out.mkdir(parents=True, exist_ok=True)

@@ -419,7 +419,7 @@ def test_state_space_static_gain_and_pole_plot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ppp_pin.analysis_plot import pole_plot
+    from ppp_pin.theory.plot import pole_plot
 
     result = analysis.analyze("joint_pd_gravity")
     system = result.state_space()

@@ -305,11 +305,11 @@ def test_the_theory_beside_a_run_on_a_robot(tmp_path, capsys):
     from ppp_pin import theory
 
     run = experiments.run("joint_pd_gravity", robot="rrp")
-    found = theory.beside(run, choice={"robot": "rrp", "ee": None})
+    found = analysis.beside(run, choice={"robot": "rrp", "ee": None})
     expected = analysis.analyze("joint_pd_gravity", robot="rrp")
     np.testing.assert_array_equal(found.analysis.A, expected.A)
     assert found.comparison.summary() == analysis.compare(expected, run).summary()
-    assert theory.beside(run).comparison is None  # the robot is not known: no guess
+    assert analysis.beside(run).comparison is None  # the robot is not known: no guess
     page = theory.html(run, choice={"robot": "rrp", "ee": None})
     assert "ppp-pin analyze joint_pd_gravity --robot rrp</code>" in page
     out = str(tmp_path / "out")

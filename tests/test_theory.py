@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ppp_pin import experiments, theory
+from ppp_pin import analysis, experiments, theory
 from ppp_pin.cli import main
 
 
@@ -22,7 +22,7 @@ def test_an_unsaturated_set_point_run_agrees_with_its_theory():
     b_i s² + Kd s + Kp in tests/test_analysis.py)."""
     overrides = {"torque_limit": 1e9}
     result = experiments.run("joint_pd_gravity", **overrides)
-    found = theory.beside(result, overrides)
+    found = analysis.beside(result, overrides)
     assert found.comparison.agrees and found.comparison.verdict == "agrees"
     error = result.sim.q - np.asarray(result.config.q_d)
     measured = _measured_settling(result.sim.t, error)
@@ -34,7 +34,7 @@ def test_an_unsaturated_set_point_run_agrees_with_its_theory():
 
 def test_a_saturated_run_is_not_comparable_and_says_why():
     result = experiments.run("joint_pd_gravity")
-    line = theory.beside(result).line()
+    line = analysis.beside(result).line()
     assert "not comparable" in line and "saturation" in line
 
 

@@ -273,14 +273,14 @@ def _check_sampled_loop(result: ExperimentResult, robot: Robot | None) -> None:
     sim = result.sim
     if sim.settings.joint_limits != "stop" or not sim.limit_events:
         return
-    from ppp_pin import analysis
+    from ppp_pin import theory
     from ppp_pin.errors import PppPinError
     from ppp_pin.sim import envelope
 
     try:
         with np.errstate(all="ignore"):
-            loop = analysis.config_loop(result.config, robot, result.name)
-            found = analysis.analyze_loop(loop, result.name)
+            loop = theory.config_loop(result.config, robot, result.name)
+            found = theory.analyze_loop(loop, result.name)
     except (PppPinError, ValueError, ArithmeticError, np.linalg.LinAlgError):
         return
     envelope.check_sampled_loop(loop.robot, sim, found.spectral_radius, found.max_stable_dt)

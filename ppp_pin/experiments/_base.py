@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
 
 @dataclass(frozen=True)

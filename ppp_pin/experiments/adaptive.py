@@ -35,7 +35,7 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Sinusoid
 
 if TYPE_CHECKING:
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -275,7 +275,7 @@ class AdaptivePPPConfig(RunConfig):
 
 def _loop(config: Adaptive1DoFConfig | AdaptivePPPConfig, robot: Robot) -> ClosedLoop:
     """The adaptive loop at the sinusoid's centre with the estimates frozen at the truth."""
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
     reference = config.reference()
     moving = "time-varying reference (a sinusoid): the loop is analysed at its centre q_d = offset"

@@ -93,7 +93,7 @@ from ppp_pin.state import RobotState
 from ppp_pin.trajectory import Constant, CubicSpline
 
 if TYPE_CHECKING:
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
 __all__ = [
     "ARMS",
@@ -323,7 +323,7 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): its last way point."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = load_arm(self.arm)
         q_d = np.asarray(self.waypoints[-1], float)  # type: ignore[index]
@@ -395,7 +395,7 @@ class ArmPDConfig(ArmConfig):
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the same robot, start,
         law (with the run's redundancy) and environment; the constant set point refused as
         the run refuses it."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot, q0, redundancy = pose_setup(self, plant)
         law = self.law(robot, redundancy)
@@ -510,7 +510,7 @@ class ArmPoseConfig(ArmConfig):
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): at the pose spline's
         end (checked as the run checks it)."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot, q0, redundancy = pose_setup(self, plant)
         law = self.law(robot, redundancy)
@@ -715,7 +715,7 @@ class ArmForceConfig(ArmConfig):
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): f_d along n, the
         integrator's start as the run's (bumpless: x_I(0) = x_e(0) − x_d − K_F (f_d − f_e))."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot, q0, redundancy = pose_setup(self, plant)
         law = self.law(robot, redundancy)

@@ -252,10 +252,10 @@ class Experiment(RunConfig):
 
     def loop(self, robot: Any = None) -> Any:
         """The :class:`~ppp_pin.analysis.ClosedLoop` of the law at the reference's final set
-        point, on ``robot`` (None: its own); :func:`ppp_pin.analysis.config_loop` adds the
+        point, on ``robot`` (None: its own); :func:`ppp_pin.theory.config_loop` adds the
         simulation settings and linearises it (the law's Jacobian by finite differences)."""
-        from ppp_pin.analysis import ClosedLoop
         from ppp_pin.robot.catalog import resolve_robot
+        from ppp_pin.theory.loop import ClosedLoop
 
         if self.law is None:
             raise InvalidArgumentError(

@@ -85,7 +85,7 @@ from ppp_pin.state import RobotState
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Trajectory
 
 if TYPE_CHECKING:
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -142,7 +142,7 @@ class ContactConfig(RunConfig):
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the law
         against the plane at the reference's end (a family with a set point says its own)."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         x_d, moving = final_set_point(self.reference(), self.duration)  # type: ignore[attr-defined]
@@ -241,7 +241,7 @@ class ComplianceConfig(ContactConfig):
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at x_d against
         the plane."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         q0 = start_configuration(robot, self.x_0, self)
@@ -535,7 +535,7 @@ class ForceControlConfig(ContactConfig):
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): f_d, the integrator's
         start as the run's (§15: the final set point of the ramp)."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         environment = self.environment()

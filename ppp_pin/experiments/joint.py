@@ -41,7 +41,7 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Sinusoid, Trajectory
 
 if TYPE_CHECKING:
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -115,7 +115,7 @@ class JointPDConfig(RunConfig):
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at q_d."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         q0 = np.asarray(start_of(self, robot), float)
@@ -201,7 +201,7 @@ class JointPDSineConfig(RunConfig):
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at the sinusoid's
         centre, its frequency ω kept for the steady response."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         q_d = np.asarray(self.reference().offset, float)
@@ -352,7 +352,7 @@ class JointInverseDynamicsConfig(RunConfig):
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): at the spline's end."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         reference = self.reference()

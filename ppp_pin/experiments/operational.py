@@ -50,7 +50,7 @@ from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline
 
 if TYPE_CHECKING:
-    from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.theory.loop import ClosedLoop
 
 __all__ = [
     "EXPERIMENTS",
@@ -157,7 +157,7 @@ class OperationalPDConfig(RunConfig):
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): the PD at x_d."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         q0 = start_configuration(robot, self.x_0, self)
@@ -236,7 +236,7 @@ class OperationalInverseDynamicsConfig(RunConfig):
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:
         """The run's closed loop for the analysis (:meth:`RunConfig.loop`): at the spline's end."""
-        from ppp_pin.analysis import ClosedLoop
+        from ppp_pin.theory.loop import ClosedLoop
 
         robot = robot_of(self, plant)
         reference = self.reference()

@@ -1,28 +1,32 @@
 """The closed-loop theory beside a run: what ``ppp-pin run`` prints and the report page shows.
 
-For a run of a report experiment with the report's robot, :func:`beside` analyses the same
-configuration (:func:`ppp_pin.analysis.analyze`: equilibrium, linearised loop, modes) and
-compares it with the run (:func:`ppp_pin.analysis.compare`: predicted vs measured 2 % settling
-time and overshoot, final state vs equilibrium, verdict). :func:`html` renders that as a table
-and the pole plot (s-plane and the sampled loop's z-plane with the unit circle) for the page.
-A run on another robot (``setup`` derived from it) gets the analysis of the same set-up when
-the robot is given (``choice``: the ``robot=``, ``ee=`` the run was made with); an experiment
-the analysis does not cover gets no theory; an analysis that fails says why instead.
+For a run, :func:`of_run` analyses the very configuration it ran with
+(:func:`ppp_pin.theory.response.analyze_loop`: equilibrium, linearised loop, modes) and
+compares it with the run (:func:`ppp_pin.theory.compare.compare`: predicted vs measured 2 %
+settling time and overshoot, final state vs equilibrium, verdict). :func:`html` renders that
+as a table and the pole plot (s-plane and the sampled loop's z-plane with the unit circle) for
+the page. A run on another robot (``setup`` derived from it) gets the analysis of the same
+set-up on the robot it was simulated on; an experiment the analysis does not cover gets no
+theory; an analysis that fails says why instead. The same by experiment name and overrides
+(the catalogue's): :func:`ppp_pin.analysis.beside`.
 """
 
 from __future__ import annotations
 
 import html as html_escape
 import io
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ppp_pin.errors import PppPinError
+from ppp_pin.theory.compare import compare
+from ppp_pin.theory.loop import config_loop, covers
+from ppp_pin.theory.response import Analysis, analyze_loop
 
-__all__ = ["Beside", "beside", "html", "of_run"]
+__all__ = ["Beside", "compared", "html", "of_run"]
 
 
 @dataclass(frozen=True)
@@ -46,55 +50,30 @@ class Beside:
         return f"theory: {self.comparison.summary()}"
 
 
-def beside(
-    result: Any,
-    overrides: Mapping[str, Any] | None = None,
-    choice: Mapping[str, Any] | None = None,
-) -> Beside:
-    """The theory of ``result``'s configuration beside the run (an ExperimentResult).
-
-    ``overrides`` are the configuration overrides the run was made with and ``choice`` its
-    ``robot=``, ``ee=`` (the analysis builds the same loop from them).
-    """
-    from ppp_pin import analysis
-
-    name = result.name
-    choice = dict(choice or {})
-    if getattr(result, "setup", None) is not None and not choice:
-        return Beside(None, None, "none: the run's robot is not given (choice=)")
-    return _compared(result, lambda: analysis.analyze(name, **choice, **dict(overrides or {})))
-
-
 def of_run(result: Any, robot: Any = None) -> Beside:
     """The theory of the very configuration ``result`` ran with (``result.config``, its
     overrides included), on ``robot`` for a set-up derived for it (None: the robot it was
-    simulated on); as :func:`beside` otherwise. Nothing is built again but the loop: this is
-    what ``ppp-pin run`` prints and the report page shows."""
-    from ppp_pin import analysis
-
+    simulated on). Nothing is built again but the loop: this is what ``ppp-pin run`` prints
+    and the report page shows."""
     if robot is None and result.setup is not None:
         robot = result.sim.robot
 
-    return _compared(
+    return compared(
         result,
-        lambda: analysis.analyze_loop(
-            analysis.config_loop(result.config, robot, result.name), result.name
-        ),
+        lambda: analyze_loop(config_loop(result.config, robot, result.name), result.name),
     )
 
 
-def _compared(result: Any, analyse: Any) -> Beside:
+def compared(result: Any, analyse: Callable[[], Analysis]) -> Beside:
     """``analyse()`` beside ``result``, or why there is none (no analysis of the experiment,
     a prediction that is not finite, an analysis that fails)."""
-    from ppp_pin import analysis
-
     name = result.name
-    if not analysis.covers(result.config):
+    if not covers(result.config):
         return Beside(None, None, f"no analysis of {name!r}")
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise"):
             found = analyse()
-            return Beside(found, analysis.compare(found, result))
+            return Beside(found, compare(found, result))
     except FloatingPointError as exc:  # e.g. the sampled linear loop grows without bound
         return Beside(None, None, f"the linear prediction is not finite ({exc})")
     except (PppPinError, ValueError, ArithmeticError) as exc:
@@ -107,7 +86,7 @@ def _pole_svg(found: Any, prefix: str) -> str:
     import matplotlib
     from matplotlib.figure import Figure
 
-    from ppp_pin.analysis_plot import pole_plot
+    from ppp_pin.theory.plot import pole_plot
 
     figure = Figure(figsize=(7.0, 3.0), layout="constrained")
     pole_plot(found, figure.subplots(1, 2))

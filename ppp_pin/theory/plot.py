@@ -1,4 +1,4 @@
-"""Pole plots of a closed-loop analysis (:mod:`ppp_pin.analysis`), for the report page.
+"""Pole plots of a closed-loop analysis (:mod:`ppp_pin.theory.response`), for the report page.
 
 ``pole_plot(analysis, ax)`` draws on a Matplotlib axes pair given by the caller; nothing here
 opens a window.
@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin.analysis import Analysis
+from ppp_pin.theory.compare import compare
+from ppp_pin.theory.response import Analysis
 
 __all__ = ["pole_plot", "prediction_plot"]
 
@@ -62,8 +63,6 @@ def prediction_plot(analysis: Analysis, result: Any, ax: Any) -> Any:
     Returns:
         ``ax``.
     """
-    from ppp_pin.analysis import compare
-
     sim = getattr(result, "sim", result)
     loop = analysis.loop
     measured = sim.q if loop.task is None else sim.x
