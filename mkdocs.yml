@@ -23,6 +23,7 @@ nav:
       - sim: api/sim.md
       - control: api/control.md
       - experiments: api/experiments.md
+      - theory and analysis: api/theory.md
       - plotting: api/plotting.md
       - viewer: api/viewer.md
       - report and verification: api/report.md

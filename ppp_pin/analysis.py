@@ -16,8 +16,9 @@ the configuration's ``law(robot)``); a family that does not fit R raises the
 
 >>> from ppp_pin import analysis
 >>> result = analysis.analyze("joint_pd_gravity")
->>> [round(mode["zeta"], 3) for mode in result.modes][:1]
-[0.718]
+>>> first = result.modes[0]
+>>> round(first["zeta"], 3)
+0.718
 """
 
 from __future__ import annotations

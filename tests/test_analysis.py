@@ -14,6 +14,7 @@ from ppp_pin.control.joint import JointInverseDynamics, JointPD
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD
 from ppp_pin.errors import InvalidArgumentError, SimulationError
 from ppp_pin.experiments.arms import load_arm
+from ppp_pin.state import RobotState
 
 UNSATURATED = {"torque_limit": 1e9}
 
@@ -179,7 +180,7 @@ def _arm_loops(robot, rng):
     nv = robot.nv
     q = robot.q_lower + (robot.q_upper - robot.q_lower) * rng.uniform(0.3, 0.7, nv)
     q_d = q + rng.uniform(-0.2, 0.2, nv)
-    x_d = analysis.RobotState(robot, q).position + rng.uniform(-0.05, 0.05, 3)
+    x_d = RobotState(robot, q).position + rng.uniform(-0.05, 0.05, 3)
     Kp, Kd = np.diag(rng.uniform(50, 200, nv)), np.diag(rng.uniform(5, 20, nv))
     laws = [
         (JointPD(model=robot, Kp=Kp, Kd=Kd), q_d),

@@ -1,4 +1,4 @@
-"""Closed-loop analysis: the linear theory of an experiment beside its simulation (issue 15).
+"""Closed-loop analysis: the linear theory of a loop beside its simulation (issue 15).
 
 For a robot under one of the report's laws at a set point this module gives
 
@@ -59,15 +59,7 @@ equilibrium here);
 for the arms' pose-task laws (ZYZ angles, damped inverse, null-space term) the Jacobian is
 the finite-difference one and ``jacobian_check`` says so.
 
-Any robot: ``analyze(name, robot=R, ee=FRAME)`` analyses the loop ``experiments.run(name,
-robot=R)`` runs, R's plant under the set-up derived for it (:mod:`ppp_pin.experiments.derived`,
-the configuration's ``law(robot)``); a family that does not fit R raises the
-:class:`~ppp_pin.errors.ExperimentError` that says why and which robots fit.
-
->>> from ppp_pin import analysis
->>> result = analysis.analyze("joint_pd_gravity")
->>> [round(mode["zeta"], 3) for mode in result.modes][:1]
-[0.718]
+By experiment name, on any robot (``analyze(name, robot=R)``): :mod:`ppp_pin.analysis`.
 """
 
 from __future__ import annotations
