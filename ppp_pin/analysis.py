@@ -26,58 +26,21 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ppp_pin import experiments
+from ppp_pin import experiments, theory
 from ppp_pin.errors import InvalidArgumentError
 from ppp_pin.robot import Robot
 from ppp_pin.settling import settling_time
-from ppp_pin.theory import loop as _loop
-from ppp_pin.theory.compare import (
-    OVERSHOOT_TOLERANCE,
-    SETTLING_BAND,
-    SETTLING_TOLERANCE,
-    Comparison,
-    compare,
-)
-from ppp_pin.theory.design import Gains, pd_gains, task_pd_gains
-from ppp_pin.theory.linearize import (
-    AnalyticalUnavailable,
-    analytical_jacobian,
-    discrete_map,
-    force_loop_margin,
-    max_stable_dt,
-    rk4_discrete_map,
-)
-from ppp_pin.theory.loop import ClosedLoop, covers, numerical_jacobian
-from ppp_pin.theory.response import Analysis, analyze_loop, overshoot
-from ppp_pin.theory.runs import Beside, compared
+from ppp_pin.theory import *  # noqa: F403  (the theory's public names, re-exported here)
+from ppp_pin.theory import Analysis, Beside, ClosedLoop, analyze_loop, covers
+from ppp_pin.theory.runs import compared
 
 __all__ = [
-    "OVERSHOOT_TOLERANCE",
-    "SETTLING_BAND",
-    "SETTLING_TOLERANCE",
-    "Analysis",
-    "AnalyticalUnavailable",
-    "ClosedLoop",
-    "Comparison",
-    "Gains",
+    *theory.__all__,
     "analysable",
-    "analytical_jacobian",
     "analyze",
-    "analyze_loop",
     "beside",
-    "compare",
-    "config_loop",
-    "covers",
-    "discrete_map",
     "experiment_loop",
-    "force_loop_margin",
-    "max_stable_dt",
-    "numerical_jacobian",
-    "overshoot",
-    "pd_gains",
-    "rk4_discrete_map",
     "settling_time",
-    "task_pd_gains",
 ]
 
 
@@ -119,7 +82,7 @@ def config_loop(config: Any, robot: Robot | None = None, name: str = "") -> Clos
             f"no analysis for experiment {name!r} ({type(config).__name__}); analysed: "
             f"{', '.join(analysable())}"
         )
-    return _loop.config_loop(config, robot, name)
+    return theory.config_loop(config, robot, name)
 
 
 def analysable() -> tuple[str, ...]:

@@ -14,7 +14,13 @@
 By experiment name (the catalogue's, :mod:`ppp_pin.experiments`): :mod:`ppp_pin.analysis`.
 """
 
-from ppp_pin.theory.compare import Comparison, compare
+from ppp_pin.theory.compare import (
+    OVERSHOOT_TOLERANCE,
+    SETTLING_BAND,
+    SETTLING_TOLERANCE,
+    Comparison,
+    compare,
+)
 from ppp_pin.theory.design import Gains, pd_gains, task_pd_gains
 from ppp_pin.theory.linearize import (
     AnalyticalUnavailable,
@@ -29,6 +35,9 @@ from ppp_pin.theory.response import Analysis, analyze_loop, overshoot
 from ppp_pin.theory.runs import Beside, html, of_run
 
 __all__ = [
+    "OVERSHOOT_TOLERANCE",
+    "SETTLING_BAND",
+    "SETTLING_TOLERANCE",
     "Analysis",
     "AnalyticalUnavailable",
     "Beside",
