@@ -57,3 +57,19 @@ def test_a_bottom_layer_imports_only_what_is_below_it(module):
         allowed = BELOW[module]
         above = {n for n in _imports(path) if n not in allowed and _layer(n) not in allowed}
         assert not above, f"{path.relative_to(PACKAGE)} imports {sorted(above)}"
+
+
+#: What the closed-loop theory (ppp_pin/theory/) must never import: the catalogue and what is
+#: built on it, the name-based facade ppp_pin.analysis among them.
+ABOVE_THE_THEORY = {"experiments", "analysis", "display", "sweep", "report", "cli"}
+
+
+def test_the_theory_knows_no_catalogue():
+    """theory/ imports nothing of the experiments or above, and the experiments take the theory
+    from theory/, not from the facade ppp_pin.analysis (which imports them): no
+    experiments <-> analysis circle."""
+    for path in sorted((PACKAGE / "theory").glob("*.py")):
+        above = {n for n in _imports(path) if _layer(n) in ABOVE_THE_THEORY}
+        assert not above, f"{path.relative_to(PACKAGE)} imports {sorted(above)}"
+    for path in sorted((PACKAGE / "experiments").glob("*.py")):
+        assert "analysis" not in {_layer(n) for n in _imports(path)}, path.name
