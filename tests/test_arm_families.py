@@ -17,7 +17,7 @@ from _motion import assert_equations_of_motion
 
 from ppp_pin import experiments, kinematics
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments import derived
+from ppp_pin.experiments import arm_base, derived, derived_task
 from ppp_pin.robots import resolve_robot
 from ppp_pin.rotations import wrap_angles
 
@@ -77,7 +77,7 @@ def test_no_limit_no_saturation_off_the_singularities(runs, robots, arm, name):
     if name != "operational_pd_no_gravity":
         assert not sim.saturated, result.notes
         assert np.all(np.abs(sim.tau_command) < sim.torque_limit)
-    assert np.abs(np.sin(result.arrays["phi"][:, 1])).min() >= derived.MIN_SIN_THETA
+    assert np.abs(np.sin(result.arrays["phi"][:, 1])).min() >= arm_base.MIN_SIN_THETA
     summary = result.summary()
     assert summary["setup"]["task"]["task"] == "pose"
     assert summary["controller"]["task"] == "pose"
@@ -125,7 +125,7 @@ def test_gains_from_the_inertia_bounds_and_the_efforts(robots, arm):
         lam_P = max(lam_P, np.linalg.eigvalsh(0.5 * (B_A[:3, :3] + B_A[:3, :3].T))[-1])
         lam_O = max(lam_O, np.linalg.eigvalsh(0.5 * (B_A[3:, 3:] + B_A[3:, 3:].T))[-1])
     lam = np.repeat([lam_P, lam_O], 3)
-    omega = derived.ARM_OMEGA
+    omega = derived_task.ARM_OMEGA
     np.testing.assert_allclose(config.Kp, lam * omega**2, rtol=1e-9)
     np.testing.assert_allclose(config.Kd, 2 * np.sqrt(lam * omega**2 * lam), rtol=1e-9)
     J_0 = kinematics.analytical_jacobian(robot, q_s)
@@ -271,7 +271,7 @@ def test_a_path_through_a_singularity_is_refused(robots):
     q_start = joint.q_start.copy()
     q_start[4] = 0.0
     with pytest.raises(ExperimentError, match=r"kinematic singularity.*mu_min"):
-        derived.derive_pose(robot, dataclasses.replace(joint, q_start=q_start))
+        derived_task.derive_pose(robot, dataclasses.replace(joint, q_start=q_start))
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -332,7 +332,7 @@ def test_the_no_gravity_variant_stiffens_by_the_sag_rule(robots, arm):
     need = max(
         s_P / (np.linalg.norm(x_d[:3] - x_0[:3]) / 4), s_O / (np.linalg.norm(x_d[3:] - x_0[3:]) / 4)
     )
-    c = min(derived.MAX_STIFFENING, max(1.0, need))
+    c = min(derived_task.MAX_STIFFENING, max(1.0, need))
     assert task["no_gravity_stiffening"] == pytest.approx(c, rel=1e-12)
     np.testing.assert_allclose(plain.Kp, c * np.asarray(nominal.Kp), rtol=1e-12)
     np.testing.assert_allclose(plain.Kd, np.sqrt(c) * np.asarray(nominal.Kd), rtol=1e-12)

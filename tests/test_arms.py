@@ -21,7 +21,7 @@ from ppp_pin.control.redundancy import Redundancy
 from ppp_pin.control.references import TaskReference
 from ppp_pin.errors import DimensionError, ExperimentError, InvalidArgumentError, URDFError
 from ppp_pin.experiments import RunConfig
-from ppp_pin.experiments.arms import ARMS, UR5_Q0, load_arm
+from ppp_pin.experiments.arm_base import ARMS, UR5_Q0, load_arm
 from ppp_pin.robot import load_robot
 from ppp_pin.state import RobotState
 
@@ -377,10 +377,10 @@ def test_pose_reference_near_the_zyz_singularity_is_refused(ur5):
 def test_diagnostics_recorded_during_the_run_equal_their_recomputation(runs, name):
     """mu_min and task_damping are recorded as the law computes them; recomputed afterwards
     from the logged states (a plain Redundancy) they are the same bits, and so is phi."""
-    from ppp_pin.experiments.arms import _redundancy, task_diagnostics
+    from ppp_pin.experiments.arm_base import recording_redundancy, task_diagnostics
 
     result = runs[name]
-    fresh = _redundancy(result.config)  # the run's settings, nothing recorded: recomputed
+    fresh = recording_redundancy(result.config)  # the run's settings, nothing recorded: recomputed
     plain = Redundancy(
         singular_threshold=fresh.singular_threshold,
         q_posture=fresh.q_posture,
@@ -398,7 +398,7 @@ def test_changing_the_arm_rederives_its_start_and_way_points():
     """``--set arm=panda`` on the UR5 experiment: q0 and the way points become the Panda's own
     (defaults that depend on the arm follow it), the run stays inside the Panda's limits and
     tracks as critically damped inverse dynamics does (error ~ sampling, far below 1 mrad)."""
-    from ppp_pin.experiments.arms import JOINT_WAYPOINTS, START
+    from ppp_pin.experiments.arm_base import JOINT_WAYPOINTS, START
 
     config = experiments.config("ur5_joint_inverse_dynamics", arm="panda")
     assert config.q0 == START["panda"] and config.waypoints == JOINT_WAYPOINTS["panda"]

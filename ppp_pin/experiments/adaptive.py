@@ -25,10 +25,10 @@ from ppp_pin.experiments._base import (
     check_scalar,
     check_vector,
     is_derived,
-    on_robot,
     robot_of,
     saturation_notes,
 )
+from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.derived import Derivation, adaptive_parameters, vector
 from ppp_pin.robot import Robot, load_robot, urdf_path
 from ppp_pin.sim import SimulationResult, simulate
@@ -343,16 +343,9 @@ def _run(
     sim = simulate(robot, controller, reference(0.0)[0], settings=config)
     notes = (*notes, _THETA_NOTE.format(fraction=config.theta0_fraction))
     notes = (*notes, *saturation_notes(sim))
-    return ExperimentResult(
-        spec=spec,
-        robot=robot.name,
-        sim=sim,
-        controller=law.gains(),
-        config=config,
-        metrics=_metrics(law, sim, theta),
-        notes=notes,
-        arrays={"theta": theta},
-        **on_robot(config, robot),
+    metrics = _metrics(law, sim, theta)
+    return family_result(
+        spec, config, robot, sim, law.gains(), metrics, notes, arrays={"theta": theta}
     )
 
 

@@ -30,11 +30,11 @@ from ppp_pin.experiments._base import (
     check_waypoints,
     final_set_point,
     is_derived,
-    on_robot,
     robot_of,
     saturation_notes,
     start_of,
 )
+from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.derived import OMEGA, ZETA, Derivation, vector
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
@@ -412,16 +412,8 @@ def _run_pd(
     reference = config.reference()
     controller = JointTracking(law=law, reference=reference)
     sim = simulate(robot, controller, start_of(config, robot), settings=config)
-    return ExperimentResult(
-        spec=spec,
-        robot=robot.name,
-        sim=sim,
-        controller=law.gains(),
-        config=config,
-        metrics=_tracking_metrics(sim),
-        notes=(*notes, *saturation_notes(sim), *_limit_notes(sim)),
-        **on_robot(config, robot),
-    )
+    notes = (*notes, *saturation_notes(sim), *_limit_notes(sim))
+    return family_result(spec, config, robot, sim, law.gains(), _tracking_metrics(sim), notes)
 
 
 def _run_inverse_dynamics(
@@ -449,16 +441,9 @@ def _run_inverse_dynamics(
     )
     if is_derived(config):
         notes = ()
-    return ExperimentResult(
-        spec=spec,
-        robot=robot.name,
-        sim=sim,
-        controller=law.gains(),
-        config=config,
-        model_mismatch=mismatch,
-        metrics=metrics,
-        notes=(*notes, *saturation_notes(sim), *_limit_notes(sim)),
-        **on_robot(config, robot),
+    notes = (*notes, *saturation_notes(sim), *_limit_notes(sim))
+    return family_result(
+        spec, config, robot, sim, law.gains(), metrics, notes, model_mismatch=mismatch
     )
 
 

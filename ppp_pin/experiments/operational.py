@@ -24,7 +24,7 @@ import numpy as np
 from ppp_pin import kinematics
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD, TaskTracking
 from ppp_pin.errors import ReachabilityError
-from ppp_pin.experiments import derived
+from ppp_pin.experiments import derived, derived_task
 from ppp_pin.experiments._base import (
     ACCELERATION_GAINS,
     TASK_SPLINE_UNITS,
@@ -37,13 +37,13 @@ from ppp_pin.experiments._base import (
     check_waypoints,
     final_set_point,
     is_derived,
-    on_robot,
     robot_of,
     saturation_notes,
     start_of,
     x_0_follows_start,
 )
 from ppp_pin.experiments.arms import ArmPDConfig, ArmPoseConfig
+from ppp_pin.experiments.common import family_result
 from ppp_pin.robot import Robot
 from ppp_pin.rotations import wrap_angles
 from ppp_pin.sim import SimulationResult, simulate
@@ -124,7 +124,7 @@ class OperationalPDConfig(RunConfig):
         constants; on an arm the pose task (:class:`~ppp_pin.experiments.arms.ArmPDConfig`)."""
         plain = not self.gravity_compensation
 
-        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+        def position(task: derived_task.TaskDerivation) -> dict[str, Any]:
             return {
                 "x_0": derived.vector(task.x_0),
                 "x_d": derived.vector(task.x_d),
@@ -134,7 +134,7 @@ class OperationalPDConfig(RunConfig):
                 "gravity_compensation": self.gravity_compensation,
             }
 
-        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
+        def pose(pose: derived_task.PoseDerivation) -> dict[str, Any]:
             c = pose.stiffening if plain else 1.0
             gains = {"Kp": derived.vector(pose.Kp), "Kd": derived.vector(pose.Kd)}
             if plain:  # stiffened by c (module docstring of derived)
@@ -143,14 +143,14 @@ class OperationalPDConfig(RunConfig):
                     "Kd": derived.vector(math.sqrt(c) * pose.Kd),
                 }
             return {
-                **derived.posture_fields(pose, c),
+                **derived_task.posture_fields(pose, c),
                 **gains,
                 "x_d": derived.vector(wrap_angles(pose.x_d)),
-                "duration": 20.0 / derived.ARM_OMEGA,
+                "duration": 20.0 / derived_task.ARM_OMEGA,
                 "gravity_compensation": self.gravity_compensation,
             }
 
-        return derived.task_family(robot, joint, setup, position, ArmPDConfig, pose)
+        return derived_task.task_family(robot, joint, setup, position, ArmPDConfig, pose)
 
     def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
         return _pd(robot_of(self, robot), spec, self)
@@ -212,24 +212,24 @@ class OperationalInverseDynamicsConfig(RunConfig):
         FK(q_s + Δ/2), x_d, K_P = ω², K_D = 2 ζ ω; on an arm the pose task at 2 ω_arm
         (:class:`~ppp_pin.experiments.arms.ArmPoseConfig`)."""
 
-        def position(task: derived.TaskDerivation) -> dict[str, Any]:
+        def position(task: derived_task.TaskDerivation) -> dict[str, Any]:
             return {
-                **derived.task_spline(task),
+                **derived_task.task_spline(task),
                 "Kp": derived.OMEGA**2,
                 "Kd": 2 * derived.ZETA * derived.OMEGA,
             }
 
-        def pose(pose: derived.PoseDerivation) -> dict[str, Any]:
-            omega = 2 * derived.ARM_OMEGA
+        def pose(pose: derived_task.PoseDerivation) -> dict[str, Any]:
+            omega = 2 * derived_task.ARM_OMEGA
             return {
-                **derived.posture_fields(pose),
-                **derived.pose_spline(pose),
+                **derived_task.posture_fields(pose),
+                **derived_task.pose_spline(pose),
                 "Kp": omega**2,
                 "Kd": 2 * derived.ZETA * omega,
                 "duration": 2.5,
             }
 
-        return derived.task_family(robot, joint, setup, position, ArmPoseConfig, pose)
+        return derived_task.task_family(robot, joint, setup, position, ArmPoseConfig, pose)
 
     def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
         return _inverse_dynamics(robot_of(self, robot), spec, self)
@@ -302,16 +302,8 @@ def _pd(robot: Robot, spec: ExperimentSpec, config: OperationalPDConfig) -> Expe
             "no gravity compensation: the equilibrium is Kp (x_d - x_e) = g_A, so z settles "
             "g_A,z / Kp,z below x_d,z"
         )
-    return ExperimentResult(
-        spec=spec,
-        robot=robot.name,
-        sim=sim,
-        controller=law.gains(),
-        config=config,
-        metrics=metrics,
-        notes=(*notes, *saturation_notes(sim)),
-        **on_robot(config, robot),
-    )
+    notes = (*notes, *saturation_notes(sim))
+    return family_result(spec, config, robot, sim, law.gains(), metrics, notes)
 
 
 def _inverse_dynamics(
@@ -324,16 +316,8 @@ def _inverse_dynamics(
     sim = simulate(robot, controller, q0, settings=config)
     waypoints = np.column_stack([config.x_waypoints, config.y_waypoints, config.z_waypoints])
     notes = limit_notes(robot, {f"waypoint {k}": point for k, point in enumerate(waypoints)})
-    return ExperimentResult(
-        spec=spec,
-        robot=robot.name,
-        sim=sim,
-        controller=law.gains(),
-        config=config,
-        metrics=tracking_metrics(sim),
-        notes=(*notes, *saturation_notes(sim)),
-        **on_robot(config, robot),
-    )
+    notes = (*notes, *saturation_notes(sim))
+    return family_result(spec, config, robot, sim, law.gains(), tracking_metrics(sim), notes)
 
 
 EXPERIMENTS = (
