@@ -7,9 +7,10 @@ and the numbers the rule produced are recorded in ``NAME.json`` under ``"setup"`
 ``--set`` overrides: marked ``"before_overrides"``, the values they made stale dropped,
 :func:`follow_start`).
 
-The rule, every number stated: its joint part (:func:`derive`), task part
-(:func:`derive_task`, :func:`derive_pose`) and the adaptive columns
-(:func:`adaptive_parameters`) are computed here; what each family makes of them is the
+The rule, every number stated: its joint part (:func:`derive`) and the adaptive columns
+(:func:`adaptive_parameters`) are computed here, its task part in
+:mod:`~ppp_pin.experiments.derived_task` (``derive_task``,
+``derive_pose``); what each family makes of them is the
 family's own ``for_robot`` (its configuration class, beside its law and runner), with the
 experiment's variant read from its own configuration (gravity compensation, the model's mass
 scale, a plane beyond the target for the "free" variants):

@@ -52,6 +52,12 @@ __all__ = [
     "scaled_masses",
 ]
 
+#: The joint PD's gains and switch (§6, on a set point and on a sine).
+PD_UNITS = {
+    "Kp": (JOINT_STIFFNESS, "proportional gain K_P"),
+    "Kd": (JOINT_DAMPING, "derivative gain K_D"),
+    "gravity_compensation": ("-", "true: the law adds g(q)"),
+}
 
 @dataclass(frozen=True)
 class JointPDConfig(RunConfig):
@@ -68,9 +74,7 @@ class JointPDConfig(RunConfig):
 
     UNITS: ClassVar[dict[str, tuple[str, str]]] = {
         "q_d": (JOINT_POSITION, "joint set point ({joints})"),
-        "Kp": (JOINT_STIFFNESS, "proportional gain K_P"),
-        "Kd": (JOINT_DAMPING, "derivative gain K_D"),
-        "gravity_compensation": ("-", "true: the law adds g(q)"),
+        **PD_UNITS,
     }
 
     duration: float = 3.0
@@ -142,9 +146,7 @@ class JointPDSineConfig(RunConfig):
 
     UNITS: ClassVar[dict[str, tuple[str, str]]] = {
         **SINE_UNITS,
-        "Kp": (JOINT_STIFFNESS, "proportional gain K_P"),
-        "Kd": (JOINT_DAMPING, "derivative gain K_D"),
-        "gravity_compensation": ("-", "true: the law adds g(q)"),
+        **PD_UNITS,
     }
 
     duration: float = 8.0
