@@ -12,8 +12,6 @@ import numpy as np
 from ppp_pin import settling
 from ppp_pin.experiments import derived, derived_task
 from ppp_pin.experiments._base import (
-    ExperimentResult,
-    ExperimentSpec,
     RunConfig,
     check_vector,
     final_set_point,
@@ -21,7 +19,7 @@ from ppp_pin.experiments._base import (
     saturation_notes,
     x_0_follows_start,
 )
-from ppp_pin.experiments.common import PlaneFields, family_result
+from ppp_pin.experiments.common import PlaneFields
 from ppp_pin.experiments.operational import (
     REPORT_START,
     TASK,
@@ -125,24 +123,17 @@ def contact_metrics(sim: SimulationResult, predicted: np.ndarray) -> dict[str, A
     }
 
 
-def contact_result(
-    robot: Robot,
-    spec: ExperimentSpec,
-    config: ContactConfig,
-    sim: SimulationResult,
-    controller: dict[str, Any],
-    metrics: dict[str, Any],
-    checked: dict[str, Any],
+def contact_notes(
+    robot: Robot, config: ContactConfig, sim: SimulationResult, checked: dict[str, Any],
     notes: tuple[str, ...] = (),
-    arrays: dict[str, np.ndarray] | None = None,
-) -> ExperimentResult:
+) -> tuple[str, ...]:
+    """The notes of a §11-15 run: each ``checked`` point [m] beyond the joint limits (with
+    ``joint_limits="record"`` why the run went on there), then ``notes``, then the
+    saturations."""
     limit = limit_notes(robot, checked)
     if limit and config.joint_limits == "record":
         limit.append(
             "joint_limits='record': the report's model had no end stops, so the run goes on "
             "beyond the limit and the excursion is in limit_events"
         )
-    return family_result(
-        spec, config, robot, sim, controller, metrics, (*limit, *notes, *saturation_notes(sim)),
-        arrays=arrays or {},
-    )
+    return (*limit, *notes, *saturation_notes(sim))

@@ -28,7 +28,7 @@ from ppp_pin.experiments.arms import (
     ArmForceConfig,
     ArmParallelConfig,
 )
-from ppp_pin.experiments.common import FORCE_LOOP_UNITS
+from ppp_pin.experiments.common import FORCE_LOOP_UNITS, family_result
 from ppp_pin.experiments.operational import (
     TASK,
     start_configuration,
@@ -42,7 +42,7 @@ from ppp_pin.trajectory import Constant, CubicSpline, Trajectory
 
 if TYPE_CHECKING:
     from ppp_pin.analysis import ClosedLoop
-from ppp_pin.experiments.contact import ContactConfig, contact_metrics, contact_result, task_plane
+from ppp_pin.experiments.contact import ContactConfig, contact_metrics, contact_notes, task_plane
 
 
 @dataclass(frozen=True)
@@ -271,4 +271,5 @@ def _force(robot: Robot, spec: ExperimentSpec, config: ForceControlConfig) -> Ex
     x_I0 = sim.signals["x_F"][0] - law.Kf @ law.force_error(sim.signals["f_d"][0], sim.h_e[0])
     notes = (f"integrator initial state x_I(0) = {np.round(x_I0, 6).tolist()} m",)
     arrays = {"identity_lhs": np.asarray(lhs), "identity_rhs": np.asarray(rhs)}
-    return contact_result(robot, spec, config, sim, law.gains(), metrics, checked, notes, arrays)
+    notes = contact_notes(robot, config, sim, checked, notes)
+    return family_result(spec, config, robot, sim, law.gains(), metrics, notes, arrays=arrays)

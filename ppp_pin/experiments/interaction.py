@@ -58,6 +58,7 @@ from ppp_pin.experiments.arms import (
     ArmComplianceConfig,
     ArmImpedanceConfig,
 )
+from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.operational import (
     TASK,
     per_axis_reference,
@@ -77,7 +78,7 @@ from ppp_pin.experiments.contact import (
     WAYPOINT_TIMES,
     ContactConfig,
     contact_metrics,
-    contact_result,
+    contact_notes,
     pose_gains,
     task_plane,
 )
@@ -356,7 +357,8 @@ def _compliance(robot: Robot, spec: ExperimentSpec, config: ComplianceConfig) ->
     predicted = spring_balance(law.Kp, config.x_d, environment)
     metrics = {**tracking_metrics(sim), **contact_metrics(sim, predicted)}
     checked = {"set point x_d": config.x_d, "predicted equilibrium": predicted}
-    return contact_result(robot, spec, config, sim, law.gains(), metrics, checked)
+    notes = contact_notes(robot, config, sim, checked)
+    return family_result(spec, config, robot, sim, law.gains(), metrics, notes)
 
 
 def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> ExperimentResult:
@@ -370,7 +372,8 @@ def _impedance(robot: Robot, spec: ExperimentSpec, config: ImpedanceConfig) -> E
     predicted = spring_balance(law.Kp, x_final, environment)
     metrics = {**tracking_metrics(sim), **contact_metrics(sim, predicted)}
     checked = {"final x_d": x_final, "predicted equilibrium": predicted}
-    return contact_result(robot, spec, config, sim, law.gains(), metrics, checked)
+    notes = contact_notes(robot, config, sim, checked)
+    return family_result(spec, config, robot, sim, law.gains(), metrics, notes)
 
 
 def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) -> ExperimentResult:
@@ -390,7 +393,8 @@ def _admittance(robot: Robot, spec: ExperimentSpec, config: AdmittanceConfig) ->
         "max_abs_x_t_minus_x_e": np.max(np.abs(sim.signals["x_t"] - sim.x), axis=0),
     }
     checked = {"final x_d": x_final, "predicted equilibrium": predicted}
-    return contact_result(robot, spec, config, sim, law.gains(), metrics, checked)
+    notes = contact_notes(robot, config, sim, checked)
+    return family_result(spec, config, robot, sim, law.gains(), metrics, notes)
 
 
 EXPERIMENTS = (
