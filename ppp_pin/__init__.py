@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from ppp_pin import _run
 from ppp_pin.errors import (
     DimensionError,
     ExperimentError,
@@ -64,6 +65,16 @@ __all__ = [
 
 if TYPE_CHECKING:
     from ppp_pin import dynamics, experiments, kinematics  # noqa: F401
+
+
+def _result_of(sim: Any) -> Any:
+    """A bare simulation shown as the experiments' result of it (``simulate``)."""
+    from ppp_pin.experiments.result import result_of
+
+    return result_of(sim)
+
+
+_run.show_with(_result_of)
 
 
 def __getattr__(name: str) -> Any:

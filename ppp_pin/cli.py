@@ -596,11 +596,13 @@ def _cmd_view(args: argparse.Namespace) -> int:
     resources.check_fps(args.fps, experiments.config(chosen, **choice).dt)
     if not args.html:
         resources.check_port(args.port)
+    if not args.html:
+        print(f"running {getattr(chosen, 'name', chosen)}...", file=sys.stderr, flush=True)
+    result = experiments.run(chosen, **choice)  # type: ignore[arg-type]
     if args.html:
-        path = viewer.export_experiment_html(chosen, Path(args.html), fps=args.fps, **choice)  # type: ignore[arg-type]
-        print(f"wrote {path}")
+        print(f"wrote {viewer.export_experiment_html(result, Path(args.html), fps=args.fps)}")
         return 0
-    viewer.play_experiment(chosen, fps=args.fps, port=args.port, loop=args.loop, **choice)  # type: ignore[arg-type]
+    viewer.play_experiment(result, fps=args.fps, port=args.port, loop=args.loop)
     return 0
 
 

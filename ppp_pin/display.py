@@ -2,9 +2,11 @@
 
 Every run has ``plot()``, ``to_pandas()`` and ``_repr_html_()`` (Jupyter's rich display), which
 call the functions here: an experiment's :class:`~ppp_pin.experiments.ExperimentResult` (the
-catalogue's or one of your own :class:`~ppp_pin.Experiment`) and a bare
-:class:`~ppp_pin.sim.SimulationResult` of :func:`ppp_pin.sim.simulate`, seen as the result
-:func:`ppp_pin.experiments.experiment.result_of` makes of it (named ``simulate``).
+catalogue's or one of your own :class:`~ppp_pin.Experiment`), and a bare
+:class:`~ppp_pin.sim.SimulationResult` of :func:`ppp_pin.sim.simulate` through the result it is
+shown as (:meth:`~ppp_pin.sim.SimulationResult.shown`, named ``simulate``). The functions take
+any :class:`~ppp_pin._run.Run` (what a result holds), so that they import nothing of the
+experiments.
 
 - :func:`plot`: the scope of :func:`ppp_pin.plotting.scope`, with the signals the run has:
   positions (against ``q_d`` or ``x_d`` where its controller logged them) in the robot's own
@@ -14,11 +16,11 @@ catalogue's or one of your own :class:`~ppp_pin.Experiment`) and a bare
   logged array, named ``NAME[COMPONENT] [UNIT]`` (``q[d1] [m]``, ``x[z] [m]``, ``tau[q2] [N m]``):
   the values of the ``NAME.npz`` arrays (:meth:`ExperimentResult.npz_arrays`) column by column.
 - :func:`html`: the title, the run summary (:mod:`ppp_pin.run_summary`), the closed-loop theory
-  line (:mod:`ppp_pin.theory`), the notes, the scope as an inline PNG and the 3D motion: the
-  viewer's standalone animated page (:func:`ppp_pin.viewer.animation_html`, meshcat's bundle
-  inlined) in an ``<iframe srcdoc>``, which plays offline with no server. The page is kept
-  within :data:`MAX_VIEW_BYTES`: its frame rate is halved until it fits; a robot whose meshes
-  alone weigh more (the UR5's, the Panda's) is drawn with a box for each mesh
+  line it is given (:func:`ppp_pin.theory.of_run`), the notes, the scope as an inline PNG and
+  the 3D motion: the viewer's standalone animated page (:func:`ppp_pin.viewer.animation_html`,
+  meshcat's bundle inlined) in an ``<iframe srcdoc>``, which plays offline with no server. The
+  page is kept within :data:`MAX_VIEW_BYTES`: its frame rate is halved until it fits; a robot
+  whose meshes alone weigh more (the UR5's, the Panda's) is drawn with a box for each mesh
   (:func:`bounding_boxes`), and the view says so and how to write the full page.
 """
 
@@ -38,6 +40,7 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
+    from ppp_pin._run import Run
     from ppp_pin.robot import Robot
     from ppp_pin.sim import SimulationResult
 
@@ -64,24 +67,12 @@ VIEW_FPS, MIN_VIEW_FPS = 30.0, 2.0
 _AXES = ("x", "y", "z")
 
 
-def _run(result: Any) -> Any:
-    """An ExperimentResult as it is; a SimulationResult as the result
-    :func:`~ppp_pin.experiments.experiment.result_of` makes of it."""
-    from ppp_pin.sim import SimulationResult
-
-    if not isinstance(result, SimulationResult):
-        return result
-    from ppp_pin.experiments.experiment import result_of
-
-    return result_of(result)
-
-
-def plot(result: Any) -> Figure:
-    """The scope of ``result`` (an ExperimentResult or a SimulationResult) as a matplotlib
-    figure (:func:`ppp_pin.plotting.scope`)."""
+def plot(run: Run) -> Figure:
+    """The scope of ``run`` (an ExperimentResult) as a matplotlib figure
+    (:func:`ppp_pin.plotting.scope`)."""
     from ppp_pin import plotting
 
-    return plotting.scope(_run(result))
+    return plotting.scope(run)
 
 
 # --- the table ---------------------------------------------------------------------------------
@@ -113,7 +104,7 @@ def _parameter_unit(name: str) -> str:
     return next((unit for prefix, unit in _PARAMETER_PREFIXES if name.startswith(prefix)), MIXED)
 
 
-def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
+def columns(run: Run, name: str, values: np.ndarray) -> list[str]:
     """The column names of array ``name`` (N, k) of ``run``: ``NAME[COMPONENT] [UNIT]``."""
     from ppp_pin import plotting
     from ppp_pin.robot import joint_quantity_units
@@ -140,8 +131,8 @@ def columns(run: Any, name: str, values: np.ndarray) -> list[str]:
     return [f"{name}[{label}] [{unit}]" for label, unit in zip(labels, units)]
 
 
-def to_pandas(result: Any) -> pd.DataFrame:
-    """One row per sample of ``result`` (an ExperimentResult or a SimulationResult), indexed by
+def to_pandas(run: Run) -> pd.DataFrame:
+    """One row per sample of ``run`` (an ExperimentResult), indexed by
     ``t [s]``, one column per component of each per-sample array (see the module docstring);
     arrays that are not per sample (θ of the adaptive runs, (p,)) are in ``frame.attrs``.
 
@@ -155,7 +146,6 @@ def to_pandas(result: Any) -> pd.DataFrame:
             "to_pandas() needs pandas, which ppp-pin installs with its 'notebooks' extra: "
             'pip install "ppp-pin[notebooks]" (or pip install pandas)'
         ) from exc
-    run = _run(result)
     arrays = run.npz_arrays()
     t = np.asarray(arrays.pop("t"), dtype=float)
     data: dict[str, np.ndarray] = {}
@@ -176,7 +166,7 @@ def to_pandas(result: Any) -> pd.DataFrame:
 # --- the notebook view -------------------------------------------------------------------------
 
 
-def _robot(run: Any) -> Robot:
+def _robot(run: Run) -> Robot:
     """The robot to draw: the simulation's own, else the experiment's rebuilt
     (:func:`ppp_pin.viewer.robot_of`)."""
     if run.sim.robot is not None:
@@ -188,8 +178,8 @@ def _robot(run: Any) -> Robot:
     return viewer.robot_of(run)
 
 
-def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None, str]:
-    """The standalone animated page of ``result`` escaped for an ``srcdoc`` attribute and what
+def view_page(run: Run, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None, str]:
+    """The standalone animated page of ``run`` escaped for an ``srcdoc`` attribute and what
     it shows, or ``(None, why not)``.
 
     The page at the highest frame rate of :data:`VIEW_FPS`, half of it, a quarter, ... (not
@@ -199,7 +189,6 @@ def view_page(result: Any, max_bytes: int = MAX_VIEW_BYTES) -> tuple[str | None,
     """
     from ppp_pin import viewer
 
-    run = _run(result)
     try:
         robot = _robot(run)
     except PppPinError as exc:
@@ -280,7 +269,7 @@ def bounding_boxes(robot: Robot) -> Robot:
     return dataclasses.replace(robot, visual_model=boxes)
 
 
-def _scope_png(run: Any) -> str:
+def _scope_png(run: Run) -> str:
     from ppp_pin import plotting
 
     figure = plotting.scope(run)
@@ -289,20 +278,14 @@ def _scope_png(run: Any) -> str:
     return base64.b64encode(stream.getvalue()).decode("ascii")
 
 
-def _theory_line(run: Any) -> str:
-    from ppp_pin import theory
-
-    return theory.of_run(run).line()
-
-
-def html(result: Any) -> str:
-    """Jupyter's view of ``result``: title, summary and theory lines, notes, the scope (inline
-    PNG) and the 3D motion (an ``<iframe srcdoc>`` that plays offline)."""
+def html(run: Run, theory: str) -> str:
+    """Jupyter's view of ``run``: title, summary and ``theory`` lines (the closed-loop theory
+    beside the run, :func:`ppp_pin.theory.of_run`), notes, the scope (inline PNG) and the 3D
+    motion (an ``<iframe srcdoc>`` that plays offline)."""
     from ppp_pin import run_summary
 
-    run = _run(result)
     summary = run_summary.summarize(run)
-    lines = [*summary.lines(), *(f"warning: {w}" for w in summary.warnings()), _theory_line(run)]
+    lines = [*summary.lines(), *(f"warning: {w}" for w in summary.warnings()), theory]
     page, caption = view_page(run)
     escape = html_escape.escape
     title = f"{run.title} ({run.name})"

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ppp_pin.experiments import ExperimentResult
+    from ppp_pin._run import Run
 
 __all__ = ["DPI", "LEGEND_FONTSIZE", "LIMIT_MARGIN", "save_scope", "scope"]
 
@@ -47,7 +47,7 @@ _MIN_POSITION_SPAN = 1e-3
 _AXES = ("x", "y", "z")
 
 
-def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[str, np.ndarray]]:
+def _position_panels(result: Run) -> tuple[str, np.ndarray, dict[str, np.ndarray]]:
     """``("x" or "q", actual (N, n), {reference name: (N, n)})``."""
     signals = result.sim.signals
     if "x_d" in signals or ("q_d" not in signals and result.spec.section >= 9):
@@ -61,7 +61,7 @@ def _position_panels(result: ExperimentResult) -> tuple[str, np.ndarray, dict[st
     return "q", result.sim.q, references
 
 
-def _robot(result: ExperimentResult) -> Any:
+def _robot(result: Run) -> Any:
     """The simulated robot (the one the simulation holds, else rebuilt), or None where it
     cannot be rebuilt."""
     from ppp_pin.robot.catalog import rebuild_robot
@@ -140,7 +140,7 @@ def _finish(axis: Axes, ylabel: str) -> None:
     axis.legend(loc="best", fontsize=LEGEND_FONTSIZE)
 
 
-def _coordinate(kind: str, result: ExperimentResult, i: int) -> tuple[str, str, str]:
+def _coordinate(kind: str, result: Run, i: int) -> tuple[str, str, str]:
     """(panel name, unit, subscript) of coordinate ``i``."""
     sim = result.sim
     if kind == "x":
@@ -150,7 +150,7 @@ def _coordinate(kind: str, result: ExperimentResult, i: int) -> tuple[str, str, 
     return name, unit, str(i + 1)
 
 
-def _positions(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None:
+def _positions(result: Run, figure: Figure, cells: list[Any]) -> None:
     sim = result.sim
     kind, actual, references = _position_panels(result)
     robot = _robot(result)
@@ -185,7 +185,7 @@ def _positions(result: ExperimentResult, figure: Figure, cells: list[Any]) -> No
         _finish(axis, f"{name} [{unit}]")
 
 
-def _velocities(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None:
+def _velocities(result: Run, figure: Figure, cells: list[Any]) -> None:
     """ẋ_e (from the logged x by central differences) or q̇ against the reference's."""
     sim = result.sim
     kind, _, _ = _position_panels(result)
@@ -204,7 +204,7 @@ def _velocities(result: ExperimentResult, figure: Figure, cells: list[Any]) -> N
         _finish(axis, f"d{name}/dt [{unit}/s]")
 
 
-def _torques(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None:
+def _torques(result: Run, figure: Figure, cells: list[Any]) -> None:
     sim = result.sim
     for i, cell in enumerate(cells):
         axis = figure.add_subplot(cell)
@@ -226,7 +226,7 @@ def _torques(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None
         _finish(axis, f"τ{i + 1} [{joint_quantity_units([unit], 'effort')[0]}]")
 
 
-def _force(result: ExperimentResult, figure: Figure, cell: Any) -> None:
+def _force(result: Run, figure: Figure, cell: Any) -> None:
     sim = result.sim
     axis = figure.add_subplot(cell)
     normal = sim.environment.n if sim.environment is not None else np.array([0.0, 1.0, 0.0])
@@ -236,7 +236,7 @@ def _force(result: ExperimentResult, figure: Figure, cell: Any) -> None:
     _finish(axis, "force [N]")
 
 
-def _estimates(result: ExperimentResult, figure: Figure, cell: Any) -> None:
+def _estimates(result: Run, figure: Figure, cell: Any) -> None:
     r"""θ̂ (solid) against the true θ (dashed), one panel per parameter.
 
     Drawn as mathtext ``$\hat{\theta}$``: a combining hat (θ̂) renders as a plain θ in
@@ -266,7 +266,7 @@ ESTIMATES_PER_ROW = 6
 
 
 def _estimate_errors(
-    result: ExperimentResult, figure: Figure, cell: Any, estimates: np.ndarray, truth: Any
+    result: Run, figure: Figure, cell: Any, estimates: np.ndarray, truth: Any
 ) -> None:
     """The p estimates of a robot's own regressor in one panel: θ̂_i − θ_i (θ̂_i without a
     known θ), one line each, unlabelled (their names are the JSON's ``controller.parameters``,
@@ -282,7 +282,7 @@ def _estimate_errors(
     axis.set_ylabel(r"$\hat{\theta}_i$" if truth is None else r"$\hat{\theta}_i - \theta_i$")
 
 
-def _identity(result: ExperimentResult, figure: Figure, cell: Any) -> None:
+def _identity(result: Run, figure: Figure, cell: Any) -> None:
     """A steady-state identity ``lhs = rhs`` (report figures 31, 35), one panel per component.
 
     Drawn from ``result.arrays["identity_lhs"]``, ``["identity_rhs"]`` (N, 3), labelled by the
@@ -303,14 +303,14 @@ def _identity(result: ExperimentResult, figure: Figure, cell: Any) -> None:
         _finish(axis, f"{component} [{unit}]")
 
 
-def identity_unit(result: ExperimentResult) -> str:
+def identity_unit(result: Run) -> str:
     """The unit of a steady-state identity (:func:`_identity`): N for a force identity
     (K x_e = K x_r + f_d), m for a position identity (x_e = x_d + C_F(...))."""
     left = str(result.metrics.get("identity", "lhs = rhs")).partition(" = ")[0]
     return "N" if left.lstrip().startswith("K") else "m"
 
 
-def _orientation_panels(result: ExperimentResult, figure: Figure, cells: list[Any]) -> None:
+def _orientation_panels(result: Run, figure: Figure, cells: list[Any]) -> None:
     """ZYZ angles φ_e (``arrays["phi"]``, (N, 3)) against φ_d of a pose task: the logged
     ``phi_d`` signal, or ``arrays["phi_d"]`` where the experiment derived one."""
     phi = result.arrays["phi"]
@@ -333,7 +333,7 @@ def section_label(section: int) -> str:
     return f"§{section}" if section <= LAST_REPORT_SECTION else "beyond the report"
 
 
-def scope(result: ExperimentResult) -> Figure:
+def scope(result: Run) -> Figure:
     """The experiment's scope figure (a matplotlib :class:`~matplotlib.figure.Figure`)."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import ScalarFormatter
@@ -378,7 +378,7 @@ def scope(result: ExperimentResult) -> Figure:
     return figure
 
 
-def save_scope(result: ExperimentResult, path: str | os.PathLike[str], dpi: int = DPI) -> None:
+def save_scope(result: Run, path: str | os.PathLike[str], dpi: int = DPI) -> None:
     """Render :func:`scope` to a PNG file at ``path`` (``dpi`` [dots per inch])."""
     figure = scope(result)
     figure.savefig(path, format="png", dpi=dpi)

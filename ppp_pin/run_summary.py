@@ -26,7 +26,7 @@ import numpy as np
 from ppp_pin import settling
 
 if TYPE_CHECKING:
-    from ppp_pin.experiments import ExperimentResult
+    from ppp_pin._run import Run
 
 __all__ = [
     "ENVELOPE_TOLERANCE",
@@ -78,7 +78,7 @@ class RunSummary:
         return out
 
 
-def _unit(result: ExperimentResult, kind: str) -> str:
+def _unit(result: Run, kind: str) -> str:
     if kind == "x":
         return "m"
     units = set(result.sim.joint_units)
@@ -86,7 +86,7 @@ def _unit(result: ExperimentResult, kind: str) -> str:
 
 
 def _settling(
-    result: ExperimentResult, kind: str, reference: np.ndarray | None, error: np.ndarray | None
+    result: Run, kind: str, reference: np.ndarray | None, error: np.ndarray | None
 ) -> tuple[bool, str]:
     sim = result.sim
     n = len(sim.t)
@@ -118,7 +118,7 @@ def _settling(
     )
 
 
-def summarize(result: ExperimentResult) -> RunSummary:
+def summarize(result: Run) -> RunSummary:
     """How the run went, from its arrays (see the module docstring for the criteria)."""
     sim = result.sim
     signals = sim.signals

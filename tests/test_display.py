@@ -161,9 +161,11 @@ def test_theory_line_is_the_runs_own_configuration():
     """An override changes the theory: K_P of the run, not the report's."""
     default = experiments.run("joint_pd_gravity", duration=1.0)
     stiffer = experiments.run("joint_pd_gravity", duration=1.0, Kp=[900.0, 900.0, 900.0])
-    line = display._theory_line(stiffer)  # the last line of the view (checked above)
-    assert line != display._theory_line(default)
     from ppp_pin import analysis, theory
+
+    line = _parts(stiffer._repr_html_())[0][-1]  # the last line of the view
+    assert line != _parts(default._repr_html_())[0][-1]
+    line = html.unescape(line)
 
     found = analysis.analyze("joint_pd_gravity", duration=1.0, Kp=[900.0, 900.0, 900.0])
     assert line == theory.Beside(found, analysis.compare(found, stiffer)).line()
@@ -197,7 +199,7 @@ def test_a_users_own_experiment_displays_itself(tmp_path):
 
 def test_bare_simulation_html(bare):
     lines, png, page = _parts(bare._repr_html_())
-    assert lines[0] == html.escape(run_summary.summarize(display._run(bare)).lines()[0])
+    assert lines[0] == html.escape(run_summary.summarize(bare.shown()).lines()[0])
     assert "no analysis of &#x27;simulate&#x27;" in lines[-1]  # a result like any other
     assert _png_size(png)[0] > 0
     assert page is not None and "meshcat-pane" in page
@@ -206,15 +208,15 @@ def test_bare_simulation_html(bare):
 def test_view_is_decimated_to_fit_and_refused_past_the_minimum(rrp):
     long = simulate(rrp, lambda t, q, dq, h_e: dynamics.gravity(rrp, q) - 2.0 * dq,
                     [0.3, 0.2, 0.05], dq0=[1.0, -1.0, 0.0], duration=20.0, dt=0.01)  # fmt: skip
-    motion = viewer.experiment_motion(display._run(long), rrp)
-    title = display._run(long).title
+    motion = viewer.experiment_motion(long.shown(), rrp)
+    title = long.shown().title
     full = html.escape(viewer.animation_html(rrp, fps=30.0, title=title, **motion))
     half = html.escape(viewer.animation_html(rrp, fps=15.0, title=title, **motion))
     assert len(half.encode()) < len(full.encode())  # 600 frames hold more than 300
-    page, caption = display.view_page(long, max_bytes=len(full.encode()) - 1)
+    page, caption = display.view_page(long.shown(), max_bytes=len(full.encode()) - 1)
     assert _scene(html.unescape(page)) == _scene(html.unescape(half))
     assert caption.startswith("3D motion at 15 frames/s")
-    page, caption = display.view_page(long, max_bytes=100_000)  # less than meshcat's bundle
+    page, caption = display.view_page(long.shown(), max_bytes=100_000)  # less than meshcat's bundle
     assert page is None and "more than 0.1 MB" in caption and "2 frames/s" in caption
     assert "even with a box for each mesh" in caption
     text = long._repr_html_()

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ppp_pin import Experiment, analysis, cli, display, experiments, sweep
+from ppp_pin import Experiment, analysis, cli, experiments, sweep
 from ppp_pin.errors import ExperimentError, InvalidArgumentError
 from ppp_pin.experiments import experiment as experiment_module
 from ppp_pin.robots import resolve_robot
@@ -172,7 +172,7 @@ def test_a_controller_function_logs_its_own_signals(tmp_path):
 def test_a_bare_simulation_is_a_result_like_any_other(tmp_path):
     robot = resolve_robot("rrp")
     sim = simulate(robot, lambda t, q, dq, h_e: -dq, [0.1, 0.0, 0.05], duration=0.1)
-    result = display._run(sim)
+    result = sim.shown()
     assert isinstance(result, experiments.ExperimentResult) and result.name == "simulate"
     paths = result.save(tmp_path)
     assert json.loads(paths["json"].read_text())["config"]["duration"] == 0.1

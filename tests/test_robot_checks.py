@@ -250,7 +250,7 @@ def test_a_degenerate_cos_sin_pair_is_refused(continuous_pair):
 
 def test_a_joint_without_an_effort_limit_is_said_in_the_notes(tmp_path):
     """effort 0 in a URDF means no limit: a run on the URDF's limits says which joints."""
-    from ppp_pin.experiments._base import saturation_notes
+    from ppp_pin.experiments.result import saturation_notes
     from ppp_pin.robot import urdf_path
 
     text = urdf_path("ppp").read_text()

@@ -33,16 +33,15 @@ import numpy as np
 from ppp_pin import resources
 from ppp_pin.errors import ExperimentError, PppPinError
 from ppp_pin.experiments import adaptive, arms, derived, interaction, joint, operational
-from ppp_pin.experiments._base import (
-    ExperimentResult,
+from ppp_pin.experiments.config import (
     ExperimentSpec,
     RunConfig,
     apply_overrides,
-    derived_title,
     is_derived,
     robot_of,
 )
 from ppp_pin.experiments.experiment import Experiment
+from ppp_pin.experiments.result import ExperimentResult, derived_title
 from ppp_pin.robot import Robot
 
 __all__ = [
@@ -137,7 +136,7 @@ def runs_on(name: str, robot: RobotArgument = None) -> bool:
 
 def title(name: str, robot: RobotArgument = None, ee: str | None = None) -> str:
     """The title of ``run(name, robot=robot, ee=ee)``: the catalogue's on the experiment's own
-    set-up, else :func:`~ppp_pin.experiments._base.derived_title` for the robot (as
+    set-up, else :func:`~ppp_pin.experiments.result.derived_title` for the robot (as
     :attr:`ExperimentResult.title` reads it)."""
     spec = get(name)
     if _on_home(name, robot, ee, None):

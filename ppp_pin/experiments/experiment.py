@@ -33,18 +33,11 @@ from typing import Any
 import numpy as np
 
 from ppp_pin.errors import ExperimentError, ExperimentFileError, InvalidArgumentError
-from ppp_pin.experiments._base import (
-    ExperimentResult,
-    ExperimentSpec,
-    RunConfig,
-    apply_overrides,
-    check_start,
-    robot_load,
-    saturation_notes,
-)
-from ppp_pin.sim import SimulationResult, simulate
+from ppp_pin.experiments.config import ExperimentSpec, RunConfig, apply_overrides, check_start
+from ppp_pin.experiments.result import ExperimentResult, result_of
+from ppp_pin.sim import simulate
 
-__all__ = ["Experiment", "ExperimentFileError", "load", "result_of"]
+__all__ = ["Experiment", "ExperimentFileError", "load"]
 
 
 class _Law:
@@ -288,31 +281,6 @@ class Experiment(RunConfig):
 
 def _run(spec: ExperimentSpec, config: Experiment, robot: Any = None) -> ExperimentResult:
     return (config if robot is None else config.with_fields(robot=robot)).run()
-
-
-def result_of(
-    sim: SimulationResult,
-    spec: ExperimentSpec | None = None,
-    **fields: Any,
-) -> ExperimentResult:
-    """``sim`` as an :class:`ExperimentResult` (``spec`` None: a bare simulation of
-    :func:`ppp_pin.sim.simulate`, named ``simulate``), with its saturation notes; ``fields``:
-    the result's other fields (``config``, ``controller``, ``metrics``...)."""
-    robot = sim.robot
-    if spec is None:
-        settings = sim.settings
-        title = (f"simulation{'' if robot is None else f' of {robot.name}'}: "
-                 f"{settings.duration:g} s, dt = {settings.dt:g} s, {settings.integrator}")
-        spec = ExperimentSpec("simulate", 0, (), title, RunConfig, _run)
-    fields.setdefault("config", RunConfig(**dataclasses.asdict(sim.settings)))
-    fields.setdefault("controller", {})
-    environment = sim.environment
-    return ExperimentResult(
-        spec=spec, robot="" if robot is None else robot.name, sim=sim,
-        environment=None if environment is None else dataclasses.asdict(environment),
-        notes=tuple(saturation_notes(sim)), robot_load=None if robot is None else robot_load(robot),
-        **fields,
-    )
 
 
 # --- a file of experiments -----------------------------------------------------------------

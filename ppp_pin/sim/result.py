@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ppp_pin import _run
 from ppp_pin.robot import Robot
 from ppp_pin.sim.environment import ElasticPlane
 
@@ -161,9 +162,10 @@ class SimulationResult:
             zeros otherwise), (N, nv); None when not given.
         robot: the simulated robot (what :meth:`plot` and the notebook view draw), or None.
 
-    A result shows itself (:mod:`ppp_pin.display`): :meth:`plot` draws its scope,
-    :meth:`to_pandas` tabulates it and, in Jupyter, it displays its summary, its scope and its
-    3D motion playing in the cell.
+    A result shows itself as the experiments' result of it (:meth:`shown`, through
+    :mod:`ppp_pin._run`: the simulation imports nothing of the outputs): :meth:`plot` draws its
+    scope, :meth:`to_pandas` tabulates it and, in Jupyter, it displays its summary, its scope
+    and its 3D motion playing in the cell.
     """
 
     t: np.ndarray
@@ -212,23 +214,23 @@ class SimulationResult:
         out.update({key: np.asarray(value) for key, value in self.signals.items()})
         return out
 
+    def shown(self) -> Any:
+        """The run as it is shown: the experiments' result of a bare simulation, named
+        ``simulate`` (:func:`ppp_pin.experiments.result.result_of`), whose scope, table and
+        notebook view :meth:`plot`, :meth:`to_pandas` and Jupyter give."""
+        return _run.shown(self)
+
     def plot(self) -> Figure:
         """The scope of the run (:func:`ppp_pin.display.plot`): positions (against their
         references where the controller logged them) in the robot's joint units [m or rad],
         torques [N or N m], and the contact force [N] where there is an environment."""
-        from ppp_pin import display
-
-        return display.plot(self)
+        return self.shown().plot()
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per sample, one column per component, named with its unit
         (:func:`ppp_pin.display.to_pandas`; needs the ``notebooks`` extra's pandas)."""
-        from ppp_pin import display
-
-        return display.to_pandas(self)
+        return self.shown().to_pandas()
 
     def _repr_html_(self) -> str:
         """Jupyter's view: summary, scope and 3D motion (:func:`ppp_pin.display.html`)."""
-        from ppp_pin import display
-
-        return display.html(self)
+        return self.shown()._repr_html_()

@@ -1,8 +1,9 @@
 """The meshcat viewer: live playback on a loopback server, and standalone animated pages.
 
->>> from ppp_pin import viewer
->>> viewer.play_experiment("joint_pd_gravity")                  # doctest: +SKIP
->>> viewer.export_experiment_html("joint_pd_gravity", Path("pd.html"))   # doctest: +SKIP
+>>> from ppp_pin import experiments, viewer
+>>> result = experiments.run("joint_pd_gravity")               # doctest: +SKIP
+>>> viewer.play_experiment(result)                              # doctest: +SKIP
+>>> viewer.export_experiment_html(result, Path("pd.html"))      # doctest: +SKIP
 >>> viewer.export_html(robot, "ur5.html", t, q)                 # any URDF robot  # doctest: +SKIP
 
 The scene is the robot's visual geometry (Pinocchio's ``MeshcatVisualizer``), its
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -41,7 +41,7 @@ from ppp_pin.viewer._scene import Framing, Motion, Scene, frame_indices, framing
 from ppp_pin.viewer._server import LOOPBACK, LoopbackServer
 
 if TYPE_CHECKING:
-    from ppp_pin.experiments import ExperimentResult
+    from ppp_pin._run import Run
 
 __all__ = [
     "LOOPBACK",
@@ -266,7 +266,7 @@ def play(
                 break
 
 
-def robot_of(result: ExperimentResult) -> Robot:
+def robot_of(result: Run) -> Robot:
     """The robot an experiment ran on (:func:`ppp_pin.robot.catalog.rebuild_robot`): rebuilt
     from ``result.robot_load`` where the experiment recorded how it loaded its robot, else the
     built-in robot of that name (``ppp``, ``link1dof``, ``ur5``, ...).
@@ -283,7 +283,7 @@ def robot_of(result: ExperimentResult) -> Robot:
                           f"{error}") from error  # fmt: skip
 
 
-def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
+def experiment_motion(result: Run, robot: Robot) -> dict[str, Any]:
     """Keyword arguments (t, q, x_d, environment, h_e) drawing an experiment's run.
 
     The desired point is ``x_d`` (the position, (N, 3), for a pose task too) where the
@@ -306,13 +306,13 @@ def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
     return {"t": sim.t, "q": sim.q, "x_d": x_d, "environment": environment, "h_e": h_e}
 
 
-def experiment_commands(result: ExperimentResult, *, fps: float = DEFAULT_FPS) -> list[bytes]:
+def experiment_commands(result: Run, *, fps: float = DEFAULT_FPS) -> list[bytes]:
     """:func:`animation_commands` of an experiment's run."""
     robot = robot_of(result)
     return animation_commands(robot, fps=fps, **experiment_motion(result, robot))
 
 
-def experiment_html(result: ExperimentResult, *, fps: float = DEFAULT_FPS) -> str:
+def experiment_html(result: Run, *, fps: float = DEFAULT_FPS) -> str:
     """The standalone animated page of an experiment's run, as a string."""
     robot = robot_of(result)
     return animation_html(
@@ -324,38 +324,27 @@ def experiment_html(result: ExperimentResult, *, fps: float = DEFAULT_FPS) -> st
 
 
 def experiment_fragment(
-    result: ExperimentResult, element_id: str, *, fps: float = DEFAULT_FPS, style: str = ""
+    result: Run, element_id: str, *, fps: float = DEFAULT_FPS, style: str = ""
 ) -> str:
     """The animated scene of an experiment's run as a page fragment (see
     :func:`scene_fragment`; the page needs :func:`meshcat_script` once)."""
     return scene_fragment(experiment_commands(result, fps=fps), element_id, style)
 
 
-def export_experiment_html(
-    name: str, html: Path, fps: float = DEFAULT_FPS, **run_options: Any
-) -> Path:
-    """Run experiment ``name`` (``run_options``: ``robot=``, ``ee=`` of
-    :func:`ppp_pin.experiments.run`) and write its standalone animated page to ``html``."""
-    from ppp_pin import experiments
-
-    result = experiments.run(name, **run_options)
+def export_experiment_html(result: Run, html: Path, fps: float = DEFAULT_FPS) -> Path:
+    """Write the standalone animated page of ``result`` (a run of
+    :func:`ppp_pin.experiments.run`, the catalogue's or your own) to ``html``."""
     return _write_atomically(Path(html), experiment_html(result, fps=fps))
 
 
 def play_experiment(
-    name: str,
+    result: Run,
     fps: float = DEFAULT_FPS,
     port: int = 7000,
     loop: bool = False,
     wait_for_browser: bool = True,
-    **run_options: Any,
 ) -> None:
-    """Run experiment ``name`` (``run_options``: ``robot=``, ``ee=`` of
-    :func:`ppp_pin.experiments.run`) and play it live (see :func:`play`)."""
-    from ppp_pin import experiments
-
-    print(f"running {getattr(name, 'name', name)}...", file=sys.stderr, flush=True)
-    result = experiments.run(name, **run_options)
+    """Play ``result`` (a run of :func:`ppp_pin.experiments.run`) live (see :func:`play`)."""
     robot = robot_of(result)
     play(
         robot,
