@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from ppp_pin import _run
+from ppp_pin import _shown
 from ppp_pin.errors import (
     DimensionError,
     ExperimentError,
@@ -74,7 +74,7 @@ def _result_of(sim: Any) -> Any:
     return result_of(sim)
 
 
-_run.show_with(_result_of)
+_shown.show_with(_result_of)
 
 
 def __getattr__(name: str) -> Any:

@@ -5,7 +5,7 @@ call the functions here: an experiment's :class:`~ppp_pin.experiments.Experiment
 catalogue's or one of your own :class:`~ppp_pin.Experiment`), and a bare
 :class:`~ppp_pin.sim.SimulationResult` of :func:`ppp_pin.sim.simulate` through the result it is
 shown as (:meth:`~ppp_pin.sim.SimulationResult.shown`, named ``simulate``). The functions take
-any :class:`~ppp_pin._run.Run` (what a result holds), so that they import nothing of the
+any :class:`~ppp_pin.sim.Run` (what a result holds), so that they import nothing of the
 experiments.
 
 - :func:`plot`: the scope of :func:`ppp_pin.plotting.scope`, with the signals the run has:
@@ -40,9 +40,9 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
-    from ppp_pin._run import Run
     from ppp_pin.robot import Robot
     from ppp_pin.sim import SimulationResult
+    from ppp_pin.sim.result import Run
 
 __all__ = [
     "MAX_VIEW_BYTES",

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ppp_pin._run import Run
+    from ppp_pin.sim.result import Run
 
 __all__ = ["DPI", "LEGEND_FONTSIZE", "LIMIT_MARGIN", "save_scope", "scope"]
 

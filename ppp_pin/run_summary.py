@@ -26,7 +26,7 @@ import numpy as np
 from ppp_pin import settling
 
 if TYPE_CHECKING:
-    from ppp_pin._run import Run
+    from ppp_pin.sim.result import Run
 
 __all__ = [
     "ENVELOPE_TOLERANCE",

@@ -25,8 +25,8 @@ from ppp_pin.sim import SimulationSettings
 from ppp_pin.sim.environment import ElasticPlane
 
 if TYPE_CHECKING:
-    from ppp_pin._run import Run
     from ppp_pin.analysis import ClosedLoop
+    from ppp_pin.sim.result import Run
 
 __all__ = [
     "ACCELERATION_GAINS", "JOINT_DAMPING", "JOINT_EFFORT", "JOINT_POSITION", "JOINT_STIFFNESS",

@@ -1,7 +1,8 @@
 """What a run is given and what it gives: :class:`SimulationSettings` (duration, step,
 integrator, joint-limit policy, saturation) and :class:`SimulationResult` (the logged arrays
 and every parameter that made them), with :class:`LimitEvent` (a joint that left its range).
-:func:`ppp_pin.sim.simulate` takes the one and returns the other.
+:func:`ppp_pin.sim.simulate` takes the one and returns the other. :class:`Run` is what the
+outputs read of a run (an experiment's result).
 """
 
 from __future__ import annotations
@@ -10,11 +11,11 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ppp_pin import _run
+from ppp_pin import _shown
 from ppp_pin.robot import Robot
 from ppp_pin.sim.environment import ElasticPlane
 
@@ -26,6 +27,7 @@ __all__ = [
     "INTEGRATORS",
     "JOINT_LIMIT_POLICIES",
     "LimitEvent",
+    "Run",
     "SimulationResult",
     "SimulationSettings",
     "check_whole_steps",
@@ -163,7 +165,7 @@ class SimulationResult:
         robot: the simulated robot (what :meth:`plot` and the notebook view draw), or None.
 
     A result shows itself as the experiments' result of it (:meth:`shown`, through
-    :mod:`ppp_pin._run`: the simulation imports nothing of the outputs): :meth:`plot` draws its
+    :mod:`ppp_pin._shown`: the simulation imports nothing of the outputs): :meth:`plot` draws its
     scope, :meth:`to_pandas` tabulates it and, in Jupyter, it displays its summary, its scope
     and its 3D motion playing in the cell.
     """
@@ -218,7 +220,7 @@ class SimulationResult:
         """The run as it is shown: the experiments' result of a bare simulation, named
         ``simulate`` (:func:`ppp_pin.experiments.result.result_of`), whose scope, table and
         notebook view :meth:`plot`, :meth:`to_pandas` and Jupyter give."""
-        return _run.shown(self)
+        return _shown.shown(self)
 
     def plot(self) -> Figure:
         """The scope of the run (:func:`ppp_pin.display.plot`): positions (against their
@@ -234,3 +236,41 @@ class SimulationResult:
     def _repr_html_(self) -> str:
         """Jupyter's view: summary, scope and 3D motion (:func:`ppp_pin.display.html`)."""
         return self.shown()._repr_html_()
+
+
+class Run(Protocol):
+    """One run as the outputs read it: what :class:`ppp_pin.experiments.ExperimentResult` holds.
+    The outputs (:mod:`ppp_pin.plotting`, :mod:`ppp_pin.run_summary`, :mod:`ppp_pin.display`,
+    :mod:`ppp_pin.viewer`) take any object with these attributes, so that they sit between the
+    simulation and the experiments and import nothing of the experiments.
+
+    Attributes:
+        spec: its ``name``, report ``section``, ``figures`` and ``title``.
+        robot: the robot's name; ``robot_load``: the keyword arguments of
+            :func:`ppp_pin.robot.load_robot` that rebuild it (None: the packaged PPP).
+        sim: the simulation's arrays (:class:`~ppp_pin.sim.SimulationResult`).
+        controller: the law and its gains; ``config``: the configuration it ran with;
+            ``environment``: the contact plane's parameters (None: free motion).
+        setup: a derived set-up's rule (None: the report's); ``notes``, ``metrics``,
+            ``arrays``: what the run adds to the simulation.
+    """
+
+    spec: Any
+    robot: str
+    sim: SimulationResult
+    controller: Mapping[str, Any]
+    config: Any
+    environment: Mapping[str, Any] | None
+    metrics: Mapping[str, Any]
+    notes: tuple[str, ...]
+    arrays: Mapping[str, np.ndarray]
+    robot_load: Mapping[str, Any] | None
+    setup: Mapping[str, Any] | None
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def title(self) -> str: ...
+
+    def npz_arrays(self) -> dict[str, np.ndarray]: ...

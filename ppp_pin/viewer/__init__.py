@@ -41,7 +41,7 @@ from ppp_pin.viewer._scene import Framing, Motion, Scene, frame_indices, framing
 from ppp_pin.viewer._server import LOOPBACK, LoopbackServer
 
 if TYPE_CHECKING:
-    from ppp_pin._run import Run
+    from ppp_pin.sim.result import Run
 
 __all__ = [
     "LOOPBACK",
