@@ -43,10 +43,8 @@ __all__ = ["Experiment", "ExperimentFileError", "load"]
 class _Law:
     """A law function ``function(state, reference, **params) -> tau`` as a law object: what
     :class:`~ppp_pin.control.joint.JointTracking` binds to the reference and what the
-    closed-loop analysis linearises (by finite differences: it has no closed form)."""
-
-    loop_kind = "joint"
-    closed_form = False
+    closed-loop analysis linearises (by finite differences: it has no
+    ``torque_derivatives``)."""
 
     def __init__(self, function: Callable[..., Any], params: Mapping[str, Any], model: Any):
         self.function, self.params, self.model = function, dict(params), model
@@ -164,7 +162,8 @@ class Experiment(RunConfig):
     def settable(self) -> dict[str, Any]:
         """The fields ``--set`` and a sweep may set, with their values: the simulation
         settings, ``q0``, ``reference`` and the law function's keyword parameters."""
-        names = [f.name for f in dataclasses.fields(RunConfig)] + ["q0", "reference"]
+        settings = [f.name for f in dataclasses.fields(RunConfig) if not f.metadata.get("derived")]
+        names = [*settings, "q0", "reference"]
         fields = {name: getattr(self, name) for name in names}
         fields.update({**_parameters(self.law), **self.params})
         return fields
@@ -194,24 +193,28 @@ class Experiment(RunConfig):
     def spec(self) -> ExperimentSpec:
         """The experiment as the catalogue's :class:`ExperimentSpec` (section 0, no figure)."""
         return ExperimentSpec(self.name, 0, (), self.title or f"{self.name} (your own)",
-                              self.with_fields, _run)
+                              self.with_fields)
 
     # --- running ---
 
-    def run(self) -> ExperimentResult:
-        """Simulate it: the :class:`~ppp_pin.experiments.ExperimentResult` of the catalogue."""
+    def run(self, spec: ExperimentSpec | None = None, robot: Any = None) -> ExperimentResult:
+        """Simulate it: the :class:`~ppp_pin.experiments.ExperimentResult` of the catalogue,
+        on ``robot`` (a :class:`~ppp_pin.robot.Robot` or what ``robot=`` takes; None: its
+        own), named by ``spec`` (None: its own :attr:`spec`), as every family's runner
+        (:meth:`RunConfig.run`) is called."""
         from ppp_pin.robot.catalog import resolve_robot
 
-        robot = resolve_robot(self.robot, ee=self.ee)
+        config = self if robot is None else self.with_fields(robot=robot)
+        robot = resolve_robot(config.robot, ee=self.ee)
         q0 = check_start("q0", self.q0, robot) if self.q0 else np.zeros(robot.nq)
-        controller, gains = self._controller(robot)
+        controller, gains = config._controller(robot)
         sim = simulate(robot, controller, q0, settings=self, environment=self.environment)
         metrics = {}
         if "q_d" in sim.signals:
             error = sim.signals["q_d"] - sim.q
             metrics = {"final_error": error[-1],
                        "rms_tracking_error": np.sqrt(np.mean(error**2, axis=0))}
-        return result_of(sim, self.spec, config=self, controller=gains, metrics=metrics)
+        return result_of(sim, spec or self.spec, config=config, controller=gains, metrics=metrics)
 
     def _controller(self, robot: Any) -> tuple[Any, dict[str, Any]]:
         from ppp_pin.control.joint import JointTracking
@@ -277,10 +280,6 @@ class Experiment(RunConfig):
             return super().__reduce_ex__(protocol)
         fields = {**self.settable(), "robot": self.robot, "ee": self.ee}
         return _from_file, (*self.source, fields)
-
-
-def _run(spec: ExperimentSpec, config: Experiment, robot: Any = None) -> ExperimentResult:
-    return (config if robot is None else config.with_fields(robot=robot)).run()
 
 
 # --- a file of experiments -----------------------------------------------------------------
