@@ -13,7 +13,7 @@ import pytest
 from ppp_pin import _files, dynamics, experiments, load_robot
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError, ResultFileError
-from ppp_pin.experiments import _base, arms, interaction, joint, operational
+from ppp_pin.experiments import arms, configuration, interaction, joint, operational
 from ppp_pin.jsonable import jsonable
 
 
@@ -294,8 +294,8 @@ def test_an_infinite_torque_limit_is_no_saturation():
 def test_a_vector_override_as_comma_separated_numbers():
     """``--set x_d=0.3,0.25,0.2`` is the JSON list [0.3, 0.25, 0.2]; a non-number stays a
     string and is refused by the field's check."""
-    assert _base._coerce("0.3,0.25,0.2", (0.0, 0.0, 0.0)) == (0.3, 0.25, 0.2)
-    assert _base._coerce("[0.3, 0.25, 0.2]", (0.0, 0.0, 0.0)) == (0.3, 0.25, 0.2)
+    assert configuration._coerce("0.3,0.25,0.2", (0.0, 0.0, 0.0)) == (0.3, 0.25, 0.2)
+    assert configuration._coerce("[0.3, 0.25, 0.2]", (0.0, 0.0, 0.0)) == (0.3, 0.25, 0.2)
     config = experiments.config("operational_pd_gravity", x_d="0.3,0.25,0.2")
     assert config.x_d == (0.3, 0.25, 0.2)
     with pytest.raises(ExperimentError, match="x_d must be a list of 3 numbers"):

@@ -33,7 +33,7 @@ import numpy as np
 from ppp_pin import resources
 from ppp_pin.errors import ExperimentError, PppPinError
 from ppp_pin.experiments import adaptive, arms, derived, interaction, joint, operational
-from ppp_pin.experiments.config import (
+from ppp_pin.experiments.configuration import (
     ExperimentSpec,
     RunConfig,
     apply_overrides,

@@ -33,7 +33,12 @@ from typing import Any
 import numpy as np
 
 from ppp_pin.errors import ExperimentError, ExperimentFileError, InvalidArgumentError
-from ppp_pin.experiments.config import ExperimentSpec, RunConfig, apply_overrides, check_start
+from ppp_pin.experiments.configuration import (
+    ExperimentSpec,
+    RunConfig,
+    apply_overrides,
+    check_start,
+)
 from ppp_pin.experiments.result import ExperimentResult, result_of
 from ppp_pin.sim import simulate
 

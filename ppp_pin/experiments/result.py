@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ppp_pin._files import save_result
-from ppp_pin.experiments.config import ExperimentSpec, RunConfig
+from ppp_pin.experiments.configuration import ExperimentSpec, RunConfig
 from ppp_pin.jsonable import jsonable
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, envelope

@@ -33,7 +33,6 @@ import numpy as np
 from ppp_pin._files import write_text
 from ppp_pin.errors import ResultFileError, URDFError, ViewerError
 from ppp_pin.robot import Robot
-from ppp_pin.sim.environment import ElasticPlane
 from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
 from ppp_pin.viewer._page import scene_fragment as _scene_fragment
@@ -111,26 +110,25 @@ def animation_commands(
     t: Any,
     q: Any,
     *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
     fps: float = DEFAULT_FPS,
     force_scale: float | None = None,
     repetitions: int = 1,
+    **motion: Any,
 ) -> list[bytes]:
     """The animated scene as meshcat commands (msgpack bytes), for :func:`scene_fragment`.
 
     Args:
         robot: any URDF robot with visual geometry.
         t: sample times [s], (N,); q: configurations, (N, nq).
-        x_d: desired end-effector position [m], (N, 3) or (3,), base frame.
-        environment: contact plane drawn at its rest position.
-        h_e: force on the environment [N], (N, 3): an arrow from the end effector.
+        motion: ``x_d`` (desired end-effector position [m], (N, 3) or (3,), base frame),
+            ``environment`` (the contact plane, drawn at its rest position) and ``h_e`` (force
+            on the environment [N], (N, 3): an arrow from the end effector), as
+            :meth:`Motion.checked` takes them.
         fps: frames per second of the animation [1/s] (the motion is subsampled to it).
         force_scale: arrow length per newton [m/N]; None: the peak force is 30 % of the robot.
         repetitions: how many times the page plays the animation.
     """
-    motion = Motion.checked(robot, t, q, x_d=x_d, environment=environment, h_e=h_e)
+    motion = Motion.checked(robot, t, q, **motion)
     window = RecordingWindow()
     visualizer = _visualizer(window)
     scene = Scene(robot, motion, visualizer, force_scale=force_scale)
@@ -149,22 +147,12 @@ def scene_fragment(commands: list[bytes], element_id: str, style: str = "") -> s
 
 
 def animation_html(
-    robot: Robot,
-    t: Any,
-    q: Any,
-    *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
-    fps: float = DEFAULT_FPS,
-    force_scale: float | None = None,
-    title: str | None = None,
+    robot: Robot, t: Any, q: Any, *, title: str | None = None, **options: Any
 ) -> str:
-    """A standalone page (str) that plays the motion offline; arguments as
+    """A standalone page (str) that plays the motion offline, titled ``title`` (None: the
+    robot's name); ``options`` (``x_d``, ``environment``, ``h_e``, ``fps``, ``force_scale``) as
     :func:`animation_commands`. In the page, the global ``viewer`` is meshcat's viewer."""
-    commands = animation_commands(
-        robot, t, q, x_d=x_d, environment=environment, h_e=h_e, fps=fps, force_scale=force_scale
-    )
+    commands = animation_commands(robot, t, q, **options)
     name = title or robot.name
     return page(commands, title=f"{name} - ppp-pin", caption=name)
 
@@ -191,22 +179,16 @@ def export_html(robot: Robot, path: str | os.PathLike[str], t: Any, q: Any, **kw
 
 @contextlib.contextmanager
 def live_scene(
-    robot: Robot,
-    t: Any,
-    q: Any,
-    *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
-    port: int = 7000,
-    force_scale: float | None = None,
+    robot: Robot, t: Any, q: Any, *, port: int = 7000, force_scale: float | None = None,
+    **motion: Any,
 ) -> Iterator[tuple[LoopbackServer, Scene]]:
-    """A loopback server with the scene drawn at the first sample; stopped on exit.
+    """A loopback server with the scene drawn at the first sample; stopped on exit;
+    ``motion`` (``x_d``, ``environment``, ``h_e``) as :func:`animation_commands`.
 
     Yields the server (``.web_url``, ``.browsers``) and the :class:`Scene`
     (``scene.show(index)`` moves everything to sample ``index``).
     """
-    motion = Motion.checked(robot, t, q, x_d=x_d, environment=environment, h_e=h_e)
+    motion = Motion.checked(robot, t, q, **motion)
     with LoopbackServer(port) as server:
         window = _LoopbackWindow(server)
         try:
@@ -222,17 +204,14 @@ def play(
     t: Any,
     q: Any,
     *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
     fps: float = DEFAULT_FPS,
-    port: int = 7000,
     loop: bool = False,
     wait_for_browser: bool = True,
-    force_scale: float | None = None,
     announce: Callable[[str], None] | None = None,
+    **drawing: Any,
 ) -> None:
-    """Serve the scene on 127.0.0.1 and play the motion in real time at ``fps``.
+    """Serve the scene on 127.0.0.1 and play the motion in real time at ``fps``; ``drawing``
+    (``x_d``, ``environment``, ``h_e``, ``port``, ``force_scale``) as :func:`live_scene`.
 
     Prints the URL (through ``announce``, default: stdout), waits until a browser has the
     page open (``wait_for_browser``), plays once or, with ``loop``, until interrupted, and
@@ -240,16 +219,7 @@ def play(
     """
     indices = frame_indices(np.asarray(t, dtype=float), fps)
     say = announce or (lambda line: print(line, flush=True))
-    with live_scene(
-        robot,
-        t,
-        q,
-        x_d=x_d,
-        environment=environment,
-        h_e=h_e,
-        port=port,
-        force_scale=force_scale,
-    ) as (server, scene):
+    with live_scene(robot, t, q, **drawing) as (server, scene):
         say(f"meshcat viewer at {server.web_url} (listening on {LOOPBACK} only; Ctrl-C to quit)")
         if wait_for_browser:
             say("waiting for a browser to open it...")
