@@ -1,8 +1,9 @@
 """The meshcat viewer: live playback on a loopback server, and standalone animated pages.
 
->>> from ppp_pin import viewer
->>> viewer.play_experiment("joint_pd_gravity")                  # doctest: +SKIP
->>> viewer.export_experiment_html("joint_pd_gravity", Path("pd.html"))   # doctest: +SKIP
+>>> from ppp_pin import experiments, viewer
+>>> result = experiments.run("joint_pd_gravity")               # doctest: +SKIP
+>>> viewer.play_experiment(result)                              # doctest: +SKIP
+>>> viewer.export_experiment_html(result, Path("pd.html"))      # doctest: +SKIP
 >>> viewer.export_html(robot, "ur5.html", t, q)                 # any URDF robot  # doctest: +SKIP
 
 The scene is the robot's visual geometry (Pinocchio's ``MeshcatVisualizer``), its
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -33,7 +33,6 @@ import numpy as np
 from ppp_pin._files import write_text
 from ppp_pin.errors import ResultFileError, URDFError, ViewerError
 from ppp_pin.robot import Robot
-from ppp_pin.sim.environment import ElasticPlane
 from ppp_pin.viewer import _meshcat
 from ppp_pin.viewer._page import RecordingWindow, meshcat_script, page
 from ppp_pin.viewer._page import scene_fragment as _scene_fragment
@@ -41,7 +40,7 @@ from ppp_pin.viewer._scene import Framing, Motion, Scene, frame_indices, framing
 from ppp_pin.viewer._server import LOOPBACK, LoopbackServer
 
 if TYPE_CHECKING:
-    from ppp_pin.experiments import ExperimentResult
+    from ppp_pin.sim.result import Run
 
 __all__ = [
     "LOOPBACK",
@@ -111,26 +110,25 @@ def animation_commands(
     t: Any,
     q: Any,
     *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
     fps: float = DEFAULT_FPS,
     force_scale: float | None = None,
     repetitions: int = 1,
+    **motion: Any,
 ) -> list[bytes]:
     """The animated scene as meshcat commands (msgpack bytes), for :func:`scene_fragment`.
 
     Args:
         robot: any URDF robot with visual geometry.
         t: sample times [s], (N,); q: configurations, (N, nq).
-        x_d: desired end-effector position [m], (N, 3) or (3,), base frame.
-        environment: contact plane drawn at its rest position.
-        h_e: force on the environment [N], (N, 3): an arrow from the end effector.
+        motion: ``x_d`` (desired end-effector position [m], (N, 3) or (3,), base frame),
+            ``environment`` (the contact plane, drawn at its rest position) and ``h_e`` (force
+            on the environment [N], (N, 3): an arrow from the end effector), as
+            :meth:`Motion.checked` takes them.
         fps: frames per second of the animation [1/s] (the motion is subsampled to it).
         force_scale: arrow length per newton [m/N]; None: the peak force is 30 % of the robot.
         repetitions: how many times the page plays the animation.
     """
-    motion = Motion.checked(robot, t, q, x_d=x_d, environment=environment, h_e=h_e)
+    motion = Motion.checked(robot, t, q, **motion)
     window = RecordingWindow()
     visualizer = _visualizer(window)
     scene = Scene(robot, motion, visualizer, force_scale=force_scale)
@@ -149,22 +147,12 @@ def scene_fragment(commands: list[bytes], element_id: str, style: str = "") -> s
 
 
 def animation_html(
-    robot: Robot,
-    t: Any,
-    q: Any,
-    *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
-    fps: float = DEFAULT_FPS,
-    force_scale: float | None = None,
-    title: str | None = None,
+    robot: Robot, t: Any, q: Any, *, title: str | None = None, **options: Any
 ) -> str:
-    """A standalone page (str) that plays the motion offline; arguments as
+    """A standalone page (str) that plays the motion offline, titled ``title`` (None: the
+    robot's name); ``options`` (``x_d``, ``environment``, ``h_e``, ``fps``, ``force_scale``) as
     :func:`animation_commands`. In the page, the global ``viewer`` is meshcat's viewer."""
-    commands = animation_commands(
-        robot, t, q, x_d=x_d, environment=environment, h_e=h_e, fps=fps, force_scale=force_scale
-    )
+    commands = animation_commands(robot, t, q, **options)
     name = title or robot.name
     return page(commands, title=f"{name} - ppp-pin", caption=name)
 
@@ -191,22 +179,16 @@ def export_html(robot: Robot, path: str | os.PathLike[str], t: Any, q: Any, **kw
 
 @contextlib.contextmanager
 def live_scene(
-    robot: Robot,
-    t: Any,
-    q: Any,
-    *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
-    port: int = 7000,
-    force_scale: float | None = None,
+    robot: Robot, t: Any, q: Any, *, port: int = 7000, force_scale: float | None = None,
+    **motion: Any,
 ) -> Iterator[tuple[LoopbackServer, Scene]]:
-    """A loopback server with the scene drawn at the first sample; stopped on exit.
+    """A loopback server with the scene drawn at the first sample; stopped on exit;
+    ``motion`` (``x_d``, ``environment``, ``h_e``) as :func:`animation_commands`.
 
     Yields the server (``.web_url``, ``.browsers``) and the :class:`Scene`
     (``scene.show(index)`` moves everything to sample ``index``).
     """
-    motion = Motion.checked(robot, t, q, x_d=x_d, environment=environment, h_e=h_e)
+    motion = Motion.checked(robot, t, q, **motion)
     with LoopbackServer(port) as server:
         window = _LoopbackWindow(server)
         try:
@@ -222,17 +204,14 @@ def play(
     t: Any,
     q: Any,
     *,
-    x_d: Any = None,
-    environment: ElasticPlane | None = None,
-    h_e: Any = None,
     fps: float = DEFAULT_FPS,
-    port: int = 7000,
     loop: bool = False,
     wait_for_browser: bool = True,
-    force_scale: float | None = None,
     announce: Callable[[str], None] | None = None,
+    **drawing: Any,
 ) -> None:
-    """Serve the scene on 127.0.0.1 and play the motion in real time at ``fps``.
+    """Serve the scene on 127.0.0.1 and play the motion in real time at ``fps``; ``drawing``
+    (``x_d``, ``environment``, ``h_e``, ``port``, ``force_scale``) as :func:`live_scene`.
 
     Prints the URL (through ``announce``, default: stdout), waits until a browser has the
     page open (``wait_for_browser``), plays once or, with ``loop``, until interrupted, and
@@ -240,16 +219,7 @@ def play(
     """
     indices = frame_indices(np.asarray(t, dtype=float), fps)
     say = announce or (lambda line: print(line, flush=True))
-    with live_scene(
-        robot,
-        t,
-        q,
-        x_d=x_d,
-        environment=environment,
-        h_e=h_e,
-        port=port,
-        force_scale=force_scale,
-    ) as (server, scene):
+    with live_scene(robot, t, q, **drawing) as (server, scene):
         say(f"meshcat viewer at {server.web_url} (listening on {LOOPBACK} only; Ctrl-C to quit)")
         if wait_for_browser:
             say("waiting for a browser to open it...")
@@ -266,7 +236,7 @@ def play(
                 break
 
 
-def robot_of(result: ExperimentResult) -> Robot:
+def robot_of(result: Run) -> Robot:
     """The robot an experiment ran on (:func:`ppp_pin.robot.catalog.rebuild_robot`): rebuilt
     from ``result.robot_load`` where the experiment recorded how it loaded its robot, else the
     built-in robot of that name (``ppp``, ``link1dof``, ``ur5``, ...).
@@ -283,7 +253,7 @@ def robot_of(result: ExperimentResult) -> Robot:
                           f"{error}") from error  # fmt: skip
 
 
-def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
+def experiment_motion(result: Run, robot: Robot) -> dict[str, Any]:
     """Keyword arguments (t, q, x_d, environment, h_e) drawing an experiment's run.
 
     The desired point is ``x_d`` (the position, (N, 3), for a pose task too) where the
@@ -306,13 +276,13 @@ def experiment_motion(result: ExperimentResult, robot: Robot) -> dict[str, Any]:
     return {"t": sim.t, "q": sim.q, "x_d": x_d, "environment": environment, "h_e": h_e}
 
 
-def experiment_commands(result: ExperimentResult, *, fps: float = DEFAULT_FPS) -> list[bytes]:
+def experiment_commands(result: Run, *, fps: float = DEFAULT_FPS) -> list[bytes]:
     """:func:`animation_commands` of an experiment's run."""
     robot = robot_of(result)
     return animation_commands(robot, fps=fps, **experiment_motion(result, robot))
 
 
-def experiment_html(result: ExperimentResult, *, fps: float = DEFAULT_FPS) -> str:
+def experiment_html(result: Run, *, fps: float = DEFAULT_FPS) -> str:
     """The standalone animated page of an experiment's run, as a string."""
     robot = robot_of(result)
     return animation_html(
@@ -324,38 +294,27 @@ def experiment_html(result: ExperimentResult, *, fps: float = DEFAULT_FPS) -> st
 
 
 def experiment_fragment(
-    result: ExperimentResult, element_id: str, *, fps: float = DEFAULT_FPS, style: str = ""
+    result: Run, element_id: str, *, fps: float = DEFAULT_FPS, style: str = ""
 ) -> str:
     """The animated scene of an experiment's run as a page fragment (see
     :func:`scene_fragment`; the page needs :func:`meshcat_script` once)."""
     return scene_fragment(experiment_commands(result, fps=fps), element_id, style)
 
 
-def export_experiment_html(
-    name: str, html: Path, fps: float = DEFAULT_FPS, **run_options: Any
-) -> Path:
-    """Run experiment ``name`` (``run_options``: ``robot=``, ``ee=`` of
-    :func:`ppp_pin.experiments.run`) and write its standalone animated page to ``html``."""
-    from ppp_pin import experiments
-
-    result = experiments.run(name, **run_options)
+def export_experiment_html(result: Run, html: Path, fps: float = DEFAULT_FPS) -> Path:
+    """Write the standalone animated page of ``result`` (a run of
+    :func:`ppp_pin.experiments.run`, the catalogue's or your own) to ``html``."""
     return _write_atomically(Path(html), experiment_html(result, fps=fps))
 
 
 def play_experiment(
-    name: str,
+    result: Run,
     fps: float = DEFAULT_FPS,
     port: int = 7000,
     loop: bool = False,
     wait_for_browser: bool = True,
-    **run_options: Any,
 ) -> None:
-    """Run experiment ``name`` (``run_options``: ``robot=``, ``ee=`` of
-    :func:`ppp_pin.experiments.run`) and play it live (see :func:`play`)."""
-    from ppp_pin import experiments
-
-    print(f"running {getattr(name, 'name', name)}...", file=sys.stderr, flush=True)
-    result = experiments.run(name, **run_options)
+    """Play ``result`` (a run of :func:`ppp_pin.experiments.run`) live (see :func:`play`)."""
     robot = robot_of(result)
     play(
         robot,
