@@ -14,11 +14,11 @@ from ppp_pin.control.adaptive import (
     PinocchioRegressor,
     SlotineLi,
 )
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.configuration import (
     JOINT_DAMPING,
     JOINT_POSITION,
     SINE_UNITS,
-    ExperimentResult,
     ExperimentSpec,
     RunConfig,
     check_gains,
@@ -26,10 +26,9 @@ from ppp_pin.experiments._base import (
     check_vector,
     is_derived,
     robot_of,
-    saturation_notes,
 )
-from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.derived import Derivation, adaptive_parameters, vector
+from ppp_pin.experiments.result import ExperimentResult, saturation_notes
 from ppp_pin.robot import Robot, load_robot, urdf_path
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import Sinusoid

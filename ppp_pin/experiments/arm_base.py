@@ -17,11 +17,11 @@ from ppp_pin.control.operational import (
 )
 from ppp_pin.control.redundancy import Redundancy, TaskInverse
 from ppp_pin.errors import ExperimentError, InvalidArgumentError
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.configuration import (
     JOINT_DAMPING,
     JOINT_POSITION,
     JOINT_STIFFNESS,
-    ExperimentResult,
     ExperimentSpec,
     RunConfig,
     check_choice,
@@ -33,9 +33,8 @@ from ppp_pin.experiments._base import (
     check_vector,
     is_derived,
     robot_of,
-    saturation_notes,
 )
-from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.result import ExperimentResult, saturation_notes
 from ppp_pin.robot import Robot, load_robot
 from ppp_pin.robot.catalog import BuiltinRobot, builtin_robots
 from ppp_pin.sim import SimulationResult

@@ -49,15 +49,6 @@ from ppp_pin.control.interaction import ForceControl, ForceController
 from ppp_pin.control.joint import JointInverseDynamics, JointTracking
 from ppp_pin.control.operational import task_error, task_pose
 from ppp_pin.control.redundancy import Redundancy
-from ppp_pin.experiments._base import (
-    ACCELERATION_GAINS,
-    JOINT_POSITION,
-    ExperimentResult,
-    ExperimentSpec,
-    check_gains,
-    check_scalar,
-    check_vector,
-)
 from ppp_pin.experiments.arm_base import (
     ARMS,
     JOINT_WAYPOINTS,
@@ -84,6 +75,15 @@ from ppp_pin.experiments.arms_pose import (
     ArmPoseConfig,
 )
 from ppp_pin.experiments.common import FORCE_LOOP_UNITS, PlaneFields
+from ppp_pin.experiments.configuration import (
+    ACCELERATION_GAINS,
+    JOINT_POSITION,
+    ExperimentSpec,
+    check_gains,
+    check_scalar,
+    check_vector,
+)
+from ppp_pin.experiments.result import ExperimentResult
 from ppp_pin.robot import Robot
 from ppp_pin.sim import simulate
 from ppp_pin.sim.environment import force_balance

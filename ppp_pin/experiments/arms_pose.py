@@ -21,15 +21,15 @@ from ppp_pin.control.operational import (
     TaskTracking,
 )
 from ppp_pin.control.redundancy import Redundancy
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.common import PlaneFields
+from ppp_pin.experiments.configuration import (
     ACCELERATION_GAINS,
-    ExperimentResult,
     ExperimentSpec,
     check_choice,
     check_gains,
     check_vector,
 )
-from ppp_pin.experiments.common import PlaneFields
+from ppp_pin.experiments.result import ExperimentResult
 from ppp_pin.robot import Robot
 from ppp_pin.sim import simulate
 from ppp_pin.sim.environment import ElasticPlane

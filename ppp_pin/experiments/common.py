@@ -6,14 +6,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any, ClassVar
 
-from ppp_pin.experiments._base import (
-    ExperimentResult,
-    ExperimentSpec,
-    RunConfig,
-    check_plane,
-    elastic_plane,
-    on_robot,
-)
+from ppp_pin.experiments.configuration import ExperimentSpec, RunConfig, check_plane, elastic_plane
+from ppp_pin.experiments.result import ExperimentResult, on_robot
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult
 from ppp_pin.sim.environment import ElasticPlane

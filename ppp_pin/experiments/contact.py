@@ -11,21 +11,21 @@ import numpy as np
 
 from ppp_pin import settling
 from ppp_pin.experiments import derived, derived_task
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.common import PlaneFields
+from ppp_pin.experiments.configuration import (
     RunConfig,
     check_vector,
     final_set_point,
     robot_of,
-    saturation_notes,
     x_0_follows_start,
 )
-from ppp_pin.experiments.common import PlaneFields
 from ppp_pin.experiments.operational import (
     REPORT_START,
     TASK,
     limit_notes,
     start_configuration,
 )
+from ppp_pin.experiments.result import saturation_notes
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult
 

@@ -142,7 +142,7 @@ import pinocchio as pin
 
 from ppp_pin.control.adaptive import PinocchioRegressor
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments._base import RunConfig
+from ppp_pin.experiments.configuration import RunConfig
 from ppp_pin.robot import Robot
 from ppp_pin.state import RobotState
 
@@ -375,7 +375,7 @@ def follow_start(
     config = _record_overrides(config, overridden)
     if "x_0" not in {f.name for f in dataclasses.fields(config)}:
         return config
-    from ppp_pin.experiments._base import start_of
+    from ppp_pin.experiments.configuration import start_of
 
     x_0 = vector(RobotState(robot, start_of(config, robot)).position)
     return config if x_0 == tuple(config.x_0) else dataclasses.replace(config, x_0=x_0)  # type: ignore[attr-defined]

@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from ppp_pin.errors import ExperimentError
-from ppp_pin.experiments._base import RunConfig
 from ppp_pin.experiments.arm_base import ARMS, MIN_SIN_THETA, SINGULAR_THRESHOLD
+from ppp_pin.experiments.configuration import RunConfig
 from ppp_pin.experiments.derived import EFFORT_FRACTION, OMEGA, ZETA, Derivation, vector
 from ppp_pin.robot import Robot
 from ppp_pin.rotations import wrap_angles

@@ -14,8 +14,12 @@ from ppp_pin.control.interaction import (
     ForceController,
 )
 from ppp_pin.experiments import derived, derived_task
-from ppp_pin.experiments._base import (
-    ExperimentResult,
+from ppp_pin.experiments.arms import (
+    ArmForceConfig,
+    ArmParallelConfig,
+)
+from ppp_pin.experiments.common import FORCE_LOOP_UNITS, family_result
+from ppp_pin.experiments.configuration import (
     ExperimentSpec,
     RunConfig,
     check_gains,
@@ -24,16 +28,12 @@ from ppp_pin.experiments._base import (
     final_set_point,
     robot_of,
 )
-from ppp_pin.experiments.arms import (
-    ArmForceConfig,
-    ArmParallelConfig,
-)
-from ppp_pin.experiments.common import FORCE_LOOP_UNITS, family_result
 from ppp_pin.experiments.operational import (
     TASK,
     start_configuration,
     tracking_metrics,
 )
+from ppp_pin.experiments.result import ExperimentResult
 from ppp_pin.robot import Robot
 from ppp_pin.sim import simulate
 from ppp_pin.sim.environment import force_balance

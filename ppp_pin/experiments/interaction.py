@@ -42,9 +42,14 @@ from ppp_pin.control.interaction import (
 )
 from ppp_pin.control.operational import TaskTracking
 from ppp_pin.experiments import derived, derived_task
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.arms import (
+    ArmAdmittanceConfig,
+    ArmComplianceConfig,
+    ArmImpedanceConfig,
+)
+from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.configuration import (
     TASK_SPLINE_UNITS,
-    ExperimentResult,
     ExperimentSpec,
     RunConfig,
     check_choice,
@@ -53,18 +58,13 @@ from ppp_pin.experiments._base import (
     check_waypoints,
     robot_of,
 )
-from ppp_pin.experiments.arms import (
-    ArmAdmittanceConfig,
-    ArmComplianceConfig,
-    ArmImpedanceConfig,
-)
-from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.operational import (
     TASK,
     per_axis_reference,
     start_configuration,
     tracking_metrics,
 )
+from ppp_pin.experiments.result import ExperimentResult
 from ppp_pin.robot import Robot
 from ppp_pin.rotations import wrap_angles
 from ppp_pin.sim import simulate

@@ -11,14 +11,14 @@ import numpy as np
 import pinocchio as pin
 
 from ppp_pin.control.joint import JointInverseDynamics, JointPD, JointTracking
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.configuration import (
     ACCELERATION_GAINS,
     JOINT_DAMPING,
     JOINT_POSITION,
     JOINT_STIFFNESS,
     SINE_UNITS,
     VELOCITY_UNITS,
-    ExperimentResult,
     ExperimentSpec,
     RunConfig,
     check_choice,
@@ -31,11 +31,10 @@ from ppp_pin.experiments._base import (
     final_set_point,
     is_derived,
     robot_of,
-    saturation_notes,
     start_of,
 )
-from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.derived import OMEGA, ZETA, Derivation, vector
+from ppp_pin.experiments.result import ExperimentResult, saturation_notes
 from ppp_pin.robot import Robot
 from ppp_pin.sim import SimulationResult, simulate
 from ppp_pin.trajectory import VELOCITY_RULES, Constant, CubicSpline, Sinusoid, Trajectory

@@ -25,10 +25,11 @@ from ppp_pin import kinematics
 from ppp_pin.control.operational import OperationalInverseDynamics, OperationalPD, TaskTracking
 from ppp_pin.errors import ReachabilityError
 from ppp_pin.experiments import derived, derived_task
-from ppp_pin.experiments._base import (
+from ppp_pin.experiments.arms import ArmPDConfig, ArmPoseConfig
+from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.configuration import (
     ACCELERATION_GAINS,
     TASK_SPLINE_UNITS,
-    ExperimentResult,
     ExperimentSpec,
     RunConfig,
     check_choice,
@@ -38,12 +39,10 @@ from ppp_pin.experiments._base import (
     final_set_point,
     is_derived,
     robot_of,
-    saturation_notes,
     start_of,
     x_0_follows_start,
 )
-from ppp_pin.experiments.arms import ArmPDConfig, ArmPoseConfig
-from ppp_pin.experiments.common import family_result
+from ppp_pin.experiments.result import ExperimentResult, saturation_notes
 from ppp_pin.robot import Robot
 from ppp_pin.rotations import wrap_angles
 from ppp_pin.sim import SimulationResult, simulate
