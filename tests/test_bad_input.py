@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from ppp_pin import cards, compare, experiments, robots, sweep
+from ppp_pin.studies import execution
 from ppp_pin._files import save_result
 from ppp_pin.cards import CardError
 from ppp_pin.cli import main
@@ -213,7 +214,7 @@ def test_a_scheduler_that_is_not_dask_is_refused_in_bounded_time(
     tmp_path, capsys, monkeypatch, reply, message
 ):
     pytest.importorskip("distributed")
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", 1.0)
+    monkeypatch.setattr(execution, "SCHEDULER_TIMEOUT", 1.0)
     with _Loopback(reply) as server:
         start = time.monotonic()
         status, err = _status(capsys, "sweep", NAME, "--set", "Kp=100", "--scheduler",
@@ -354,7 +355,7 @@ def test_sweep_files_replace_only_regular_files_before_anything_runs(
     tmp_path, capsys, monkeypatch, kind, file
 ):
     calls = []
-    monkeypatch.setattr(sweep, "_run_batch", lambda *a: calls.append(a) or [])
+    monkeypatch.setattr(execution, "run_batch", lambda *a: calls.append(a) or [])
     out = tmp_path / "out"
     out.mkdir()
     target, _ = _non_regular(tmp_path, kind)

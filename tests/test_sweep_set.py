@@ -19,6 +19,7 @@ import pytest
 from PIL import Image
 
 from ppp_pin import experiments, resources, sweep
+from ppp_pin.studies import execution, files
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError
 
@@ -66,7 +67,7 @@ def test_a_sweep_failing_while_it_writes_leaves_the_folder_as_it_was(tmp_path, m
     def broken(table):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(sweep, "metrics_figure", broken)  # the last file fails
+    monkeypatch.setattr(files, "metrics_figure", broken)  # the last file fails
     with pytest.raises(OSError):
         sweep.sweep(NAME, grid={"Kp": [900], "duration": [0.1]}, workers=1, out=tmp_path)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
@@ -77,7 +78,7 @@ def test_ctrl_c_while_the_files_are_written_never_says_complete(tmp_path, monkey
     def interrupted(table):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sweep, "metrics_figure", interrupted)
+    monkeypatch.setattr(files, "metrics_figure", interrupted)
     with pytest.raises(KeyboardInterrupt):
         sweep.sweep(NAME, grid=GRID, workers=1, out=tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no sweep.json "complete": true
@@ -186,9 +187,9 @@ def test_a_sweep_runs_fewer_workers_when_max_memory_holds_fewer(tmp_path, capsys
     run_bytes = (round(2.0 / experiments.config(NAME).dt) + 1) * _columns(NAME) * 8 * \
         resources.OVERHEAD
     seen = []
-    real = sweep._run_local
-    monkeypatch.setattr(sweep, "_run_local",
-                        lambda *args: seen.append(args[3]) or real(*args))
+    real = execution._run_local
+    monkeypatch.setattr(execution, "_run_local",
+                        lambda *args: seen.append(args[2]) or real(*args))
     status = main(["sweep", NAME, *(f"--set={k}=" + ",".join(map(str, v))
                                     for k, v in grid.items()),
                    "--workers", "3", "--oversubscribe", "--max-memory", str(int(1.5 * run_bytes)),

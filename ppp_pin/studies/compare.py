@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ppp_pin.errors import ExperimentError
-from ppp_pin.sweep import flatten_metrics, main_signal
+from ppp_pin.studies.rows import flatten_metrics, main_signal
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
