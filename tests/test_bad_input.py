@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 
 from ppp_pin import cards, compare, experiments, robots, sweep
-from ppp_pin.studies import execution
 from ppp_pin._files import save_result
 from ppp_pin.cards import CardError
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError, OutputTargetError, URDFError
 from ppp_pin.robot import data_dir, load_robot
+from ppp_pin.studies import execution
 
 NAME = "joint_pd_gravity"
 RRP = (data_dir() / "rrp.toml").read_text()

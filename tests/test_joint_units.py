@@ -14,8 +14,9 @@ import re
 import matplotlib
 import pytest
 
-from ppp_pin import experiments, modelinfo, report, robots
+from ppp_pin import experiments, modelinfo, robots
 from ppp_pin.cli import main
+from ppp_pin.report import model_page
 
 matplotlib.use("Agg")
 
@@ -158,7 +159,7 @@ def test_page_gives_joint_limits_in_the_joints_units(robot):
     head = f"joint limits [{uniform.pop()}]" if len(kinds) == 1 else "joint limits"
     loaded = robots.resolve_robot(robot)
     sections = modelinfo.model_sections(loaded, card=robots.robot_card(robot))
-    page = html.unescape(report._model_html(sections)).lower()
+    page = html.unescape(model_page.model_html(sections)).lower()
     assert f"{head}: {', '.join(parts)}".lower() in page
     assert "[m]:" not in page or kinds == {P}
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from ppp_pin import captions, experiments, report
+from ppp_pin.report import html as report_html
 
 NAMES = ("joint_pd_gravity", "joint_inverse_dynamics", "adaptive_1dof", "adaptive_ppp",
          "operational_inverse_dynamics", "force_control", "ur5_impedance_contact")
@@ -133,7 +134,7 @@ def test_the_reports_captions_are_quoted_beside_the_figures(built):
         for (source, caption), html_quote in zip(expected, quoted):
             assert source in html_quote
             # verbatim, the report's inline LaTeX read as text ($x_r$ -> x_r, \hat{\theta} -> θ̂)
-            assert html.escape(report._readable(caption)) in html_quote
+            assert html.escape(report_html.readable(caption)) in html_quote
             assert "$" not in html_quote
     # §10 has no numbered figure: its text is quoted, not "Report figure(s): —"
     assert "Report figure(s): —" not in text

@@ -42,10 +42,11 @@ def test_verification_row_says_sympy_checks_were_skipped(monkeypatch):
     counts = verification.summarize(checks)
     assert counts["skipped"] == 1 and counts["fail"] == 0
     assert counts["pass"] == len(checks) - 1
-    from ppp_pin.report import _summary_html, _verification_html
+    from ppp_pin.report.sections import verification_html
+    from ppp_pin.report.style import summary_html
 
-    assert '<span class="skipped">skipped</span>' in _verification_html(checks, "rpr")
-    assert "1 skipped" in _summary_html(checks, counts, "", 0, 0.0, "rpr", 0)
+    assert '<span class="skipped">skipped</span>' in verification_html(checks, "rpr")
+    assert "1 skipped" in summary_html(checks, counts, "", 0, 0.0, "rpr", 0)
 
 
 def test_verification_reuses_the_sections_chain(monkeypatch):

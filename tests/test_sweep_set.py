@@ -19,9 +19,9 @@ import pytest
 from PIL import Image
 
 from ppp_pin import experiments, resources, sweep
-from ppp_pin.studies import execution, files
 from ppp_pin.cli import main
 from ppp_pin.errors import ExperimentError
+from ppp_pin.studies import execution, files
 
 NAME = "joint_pd_gravity"
 GRID = {"Kp": [100, 400], "duration": [0.1]}
