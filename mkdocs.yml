@@ -25,6 +25,7 @@ nav:
       - experiments: api/experiments.md
       - plotting: api/plotting.md
       - viewer: api/viewer.md
+      - studies and the command line: api/studies.md
       - report and verification: api/report.md
       - errors: api/errors.md
 plugins:
