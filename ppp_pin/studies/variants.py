@@ -81,14 +81,16 @@ def check_range(key: str, bounds: Any) -> tuple[float, float]:
     return low, high
 
 
-def variants(
-    name: str,
-    grid: Mapping[str, Sequence[Any]] | None = None,
-    random: Mapping[str, Sequence[float]] | None = None,
-    samples: int | None = None,
-    seed: int = 0,
-    max_variants: int = MAX_VARIANTS,
-) -> list[dict[str, Any]]:
+Grid = Mapping[str, Sequence[Any]]
+"""``{KEY: [value, ...]}``: the values of each swept key."""
+
+Ranges = Mapping[str, Sequence[float]]
+"""``{KEY: (low, high)}``: the range of each randomly drawn key."""
+
+
+def variants(name: str, grid: Grid | None = None, random: Ranges | None = None,
+             samples: int | None = None, seed: int = 0,
+             max_variants: int = MAX_VARIANTS) -> list[dict[str, Any]]:
     """Every variant's overrides, each checked with :func:`ppp_pin.experiments.config`.
 
     Args:
@@ -110,11 +112,7 @@ def variants(
 
 
 def variants_and_configs(
-    name: str,
-    grid: Mapping[str, Sequence[Any]] | None,
-    random: Mapping[str, Sequence[float]] | None,
-    samples: int | None,
-    seed: int,
+    name: str, grid: Grid | None, random: Ranges | None, samples: int | None, seed: int,
     max_variants: int,
 ) -> tuple[list[dict[str, Any]], list[Any]]:
     """:func:`variants` and each variant's configuration."""
