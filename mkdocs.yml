@@ -26,6 +26,7 @@ nav:
       - theory and analysis: api/theory.md
       - plotting: api/plotting.md
       - viewer: api/viewer.md
+      - studies and the command line: api/studies.md
       - report and verification: api/report.md
       - errors: api/errors.md
 plugins:
