@@ -285,6 +285,7 @@ def test_report_for_another_robot(tmp_path):
     outcome = report.build_report(
         tmp_path, progress=False, robot="rpr", animate=False, workers=1,
         names=["joint_pd_no_gravity", "compliance_contact", "force_control"],
+        symbolic_budget=None,  # every sympy check compared, however loaded the machine
     )  # fmt: skip
     checks = json.loads(outcome.verification.read_text())["checks"]
     ids = {check["id"] for check in checks}

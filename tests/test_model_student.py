@@ -8,6 +8,7 @@ import multiprocessing
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from ppp_pin import cli, kinematics, robots, symbolic
 
@@ -80,10 +81,33 @@ def test_budget_keeps_the_stages_it_finished():
     assert not multiprocessing.active_children()
 
 
-def test_bad_budget_is_bad_usage(capsys):
-    for value in ("0", "-1", "abc", "nan"):
-        assert cli.main(["model", "--robot", "rrp", "--symbolic-budget", value]) == 2
-        assert "--symbolic-budget takes seconds > 0" in capsys.readouterr().err
+def test_bad_budget_is_bad_usage(capsys, tmp_path):
+    for command in ("model", "report"):
+        for value in ("0", "-1", "abc", "nan"):
+            argv = [command, "--robot", "rrp", "--symbolic-budget", value]
+            assert cli.main(argv + (["--out", str(tmp_path)] if command == "report" else [])) == 2
+            assert "--symbolic-budget takes seconds > 0" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # refused before anything ran
+
+
+def test_report_budget_reaches_the_report(tmp_path, monkeypatch):
+    """``report --symbolic-budget S`` is the budget :func:`ppp_pin.report.build_report`
+    derives sections 1-5 within (its ``symbolic_budget``; 'inf': None)."""
+    from ppp_pin import report
+
+    seen = []
+
+    def recording(*args, **kwargs):
+        seen.append(kwargs["symbolic_budget"])
+        raise RuntimeError("stop before running anything")
+
+    monkeypatch.setattr(report, "build_report", recording)
+    for value, expected in (("2.5", 2.5), ("inf", None)):
+        argv = ["--debug", "report", "--robot", "rrp", "--symbolic-budget", value,
+                "--out", str(tmp_path)]
+        with pytest.raises(RuntimeError, match="stop before"):
+            cli.main(argv)
+        assert seen[-1] == expected
 
 
 def test_massless_urdf_gives_its_kinematics_and_says_why_no_dynamics(capsys, tmp_path):

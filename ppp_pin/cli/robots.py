@@ -52,14 +52,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
         metavar="V1,V2,...",
         help="joint rates [m/s or rad/s] of C dq, tau and C_A xdot (default 0)",
     )
-    model.add_argument(
-        "--symbolic-budget",
-        metavar="SECONDS",
-        default=None,
-        help="time limit of the symbolic derivation (default "
-        f"{_DEFAULT_BUDGET:g} s; 'inf': none); the numeric sections are always given, the "
-        "symbolic parts not derived in time are named with the reason",
-    )
+    budget_option(model)
     model.set_defaults(handler=_model)
     commands.add_parser("robots", help="the built-in robots (names for --robot)").set_defaults(
         handler=_robots)
@@ -71,7 +64,19 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
     urdf.set_defaults(handler=_urdf)
 
 
-def _parse_budget(text: str | None) -> float | None:
+def budget_option(parser: argparse.ArgumentParser) -> None:
+    """``--symbolic-budget SECONDS`` of ``model`` and ``report``."""
+    parser.add_argument(
+        "--symbolic-budget",
+        metavar="SECONDS",
+        default=None,
+        help="time limit of the symbolic derivation (default "
+        f"{_DEFAULT_BUDGET:g} s; 'inf': none); the numeric sections are always given, the "
+        "symbolic parts not derived in time are named with the reason",
+    )
+
+
+def parse_budget(text: str | None) -> float | None:
     """``--symbolic-budget``: seconds > 0, or 'inf' for no limit."""
     if text is None:
         return _DEFAULT_BUDGET
@@ -130,7 +135,7 @@ def _model(args: argparse.Namespace) -> int:
     from ppp_pin.jsonable import jsonable
 
     q, dq = parse_q(args.q), parse_q(args.dq, "--dq")
-    budget = _parse_budget(args.symbolic_budget)
+    budget = parse_budget(args.symbolic_budget)
     robot = resolve(args, kinematics_only=True)  # a URDF without masses: its kinematics
     card = robots.robot_card(args.robot)
     try:

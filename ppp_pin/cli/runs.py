@@ -21,6 +21,7 @@ from ppp_pin.cli.common import (
     robot_options_of,
     set_option,
 )
+from ppp_pin.cli.robots import budget_option, parse_budget
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> None:
@@ -58,6 +59,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
         help="joint values [m or rad] of the numbers of sections 1-5 (default as 'model')",
     )  # fmt: skip
     robot_options(report)
+    budget_option(report)
     report.set_defaults(handler=_report)
     view = commands.add_parser("view", help="play an experiment in the meshcat viewer")
     view.add_argument("name", metavar="NAME", help=NAME_HELP)
@@ -132,6 +134,7 @@ def _report(args: argparse.Namespace) -> int:
             raise UsageError(f"report takes Python files of your own experiments, got {file!r}")
     names = experiments_of(files) if files else None
     outcome = report.build_report(Path(args.out), progress=not args.no_progress, q=q, names=names,  # type: ignore[arg-type]
+                                  symbolic_budget=parse_budget(args.symbolic_budget),
                                   **(choice or {}))  # type: ignore[arg-type]
     print(f"report: {outcome.index}")
     if not outcome.ok:

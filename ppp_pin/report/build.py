@@ -13,6 +13,7 @@ from typing import Any
 
 from ppp_pin._files import locked, output_directory, remove_stale, write_text
 from ppp_pin._signals import init_worker
+from ppp_pin.model.info import DEFAULT_SYMBOLIC_BUDGET
 from ppp_pin.report.html import esc
 from ppp_pin.report.model_page import model_html
 from ppp_pin.report.sections import (
@@ -154,6 +155,7 @@ def build_report(
     robot: str | None = None,
     ee: str | None = None,
     q: Sequence[float] | None = None,
+    symbolic_budget: float | None = DEFAULT_SYMBOLIC_BUDGET,
 ) -> ReportOutcome:
     """Reproduce and verify the whole report into ``out_dir``.
 
@@ -175,6 +177,8 @@ def build_report(
         workers: processes running experiments (default: the machine's cores, at most 2).
         q: joint values [m or rad] of the numeric parts of sections 1-5 (default: those of
             :func:`ppp_pin.modelinfo.default_configuration`).
+        symbolic_budget: wall-clock limit [s] of the symbolic derivation of sections 1-5
+            (None: no limit); the sympy checks of stages not derived in time are "skipped".
 
     Raises:
         ResultFileError: the folder cannot be written.
@@ -202,16 +206,16 @@ def build_report(
     catalogue = {name: r for name, r in results.items() if name in experiments.REGISTRY}
     theories = {name: fragment for name, (_, fragment) in runs.items()}
     chain: list[Any] = []
+    from ppp_pin.robot.catalog import robot_card
+
+    sections = modelinfo.model_sections(  # None: the PPP, with its card
+        None if choice is None else loaded, card=None if choice is None else robot_card(robot),
+        q=q, chain_sink=chain, symbolic_budget=symbolic_budget,
+    )
     if choice is None:
         loaded = load_robot()
-        sections = modelinfo.model_sections(q=q, chain_sink=chain)
         errata = errata_html()
     else:
-        from ppp_pin.robot.catalog import robot_card
-
-        sections = modelinfo.model_sections(
-            loaded, card=robot_card(robot), q=q, chain_sink=chain
-        )
         errata = (
             f'<section id="errata"><h2>{NOT_RUN}</h2>'
             + ("".join(f"<p>{esc(line)}</p>" for line in skipped) or "<p>None.</p>")
