@@ -114,8 +114,11 @@ def beside(
     analysis of the catalogue's configuration with ``overrides`` (those the run was made with)
     on ``choice`` (its ``robot=``, ``ee=``), compared with the run
     (:func:`ppp_pin.theory.runs.compared`). A run on a derived set-up without ``choice`` gets
-    no guess. Of the very configuration a run was made with: :func:`ppp_pin.theory.of_run`.
+    no guess. Of the very configuration a run was made with: :func:`ppp_pin.theory.of_run`
+    (also what a run of an experiment of your own, which has no catalogue entry, gets).
     """
+    if result.name not in experiments.REGISTRY:
+        return theory.of_run(result)
     choice = dict(choice or {})
     if getattr(result, "setup", None) is not None and not choice:
         return Beside(None, None, "none: the run's robot is not given (choice=)")

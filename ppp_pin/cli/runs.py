@@ -120,6 +120,16 @@ def _report(args: argparse.Namespace) -> int:
     from ppp_pin.errors import DimensionError, NonFiniteError
 
     choice, q, files = robot_options_of(args), parse_q(args.q), args.files
+    for file in files:
+        if not file.endswith(".py") and ".py:" not in file:
+            raise UsageError(f"report takes Python files of your own experiments, got {file!r}")
+    names = experiments_of(files) if files else None
+    if names and not choice:  # the page is for the robot the experiments of the files are on
+        homes = sorted({str(e.home) for e in names})  # type: ignore[attr-defined]
+        if len(homes) > 1:
+            raise UsageError(f"report: the experiments are on different robots ({', '.join(homes)})"
+                             "; one page is for one robot: give --robot ROBOT")
+        choice = {"robot": homes[0], "ee": None}
     if q is not None:  # checked before any experiment runs
         from ppp_pin import _validate, robots
 
@@ -129,10 +139,6 @@ def _report(args: argparse.Namespace) -> int:
             _validate.vector("q", q, robot.nv)
         except (DimensionError, NonFiniteError) as exc:
             raise UsageError(f"--q: {exc}") from exc
-    for file in files:
-        if not file.endswith(".py") and ".py:" not in file:
-            raise UsageError(f"report takes Python files of your own experiments, got {file!r}")
-    names = experiments_of(files) if files else None
     outcome = report.build_report(Path(args.out), progress=not args.no_progress, q=q, names=names,  # type: ignore[arg-type]
                                   symbolic_budget=parse_budget(args.symbolic_budget),
                                   **(choice or {}))  # type: ignore[arg-type]

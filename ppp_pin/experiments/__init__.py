@@ -100,7 +100,7 @@ def logged_columns(name: str, config: RunConfig) -> int | None:
     spec = get(name)
     try:
         short = dataclasses.replace(config, duration=resources.PROBE_STEPS * config.dt)
-        result = spec.run(short)
+        result = short.run(spec, robot_of(short)) if is_derived(short) else spec.run(short)
     except (PppPinError, ValueError, ArithmeticError):
         return None
     rows = len(result.sim.t)
@@ -254,6 +254,20 @@ def run(
         raise ExperimentError(f"run({spec.name!r}, config=...) takes no overrides: "
                               "config(name, ..., **overrides) sets them")
     else:
+        named = config.robot or config.home  # the robot the configuration is for
+        agrees = {
+            "robot": robot is None or (isinstance(robot, Robot) and is_derived(config))
+            or str(getattr(robot, "name", None) or os.fspath(robot))
+            == str(getattr(named, "name", named)),
+            "ee": ee is None or ee == config.ee,
+            "derive": derive is None or derive == is_derived(config),
+        }
+        ignored = [key for key, same in agrees.items() if not same]
+        if ignored:
+            raise ExperimentError(
+                f"run({spec.name!r}, config=...) takes no {', '.join(ignored)} other than the "
+                "configuration's: it names its robot (config(name, robot=..., ee=...) sets it)"
+            )
         chosen = config
         loaded = None if not is_derived(config) else (
             robot if isinstance(robot, Robot) else robot_of(config))

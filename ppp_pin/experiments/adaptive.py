@@ -14,6 +14,7 @@ from ppp_pin.control.adaptive import (
     PinocchioRegressor,
     SlotineLi,
 )
+from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments.common import family_result
 from ppp_pin.experiments.configuration import (
     JOINT_DAMPING,
@@ -130,6 +131,8 @@ class Adaptive1DoFConfig(RunConfig):
         return AdaptivePPPConfig().for_robot(robot, joint, setup)
 
     def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        if robot is not None:
+            raise ExperimentError(f"{spec.name!r} runs on its own robot only, not on a given one")
         return _run_1dof(spec, self)
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:

@@ -49,6 +49,7 @@ from ppp_pin.control.interaction import ForceControl, ForceController
 from ppp_pin.control.joint import JointInverseDynamics, JointTracking
 from ppp_pin.control.operational import task_error, task_pose
 from ppp_pin.control.redundancy import Redundancy
+from ppp_pin.errors import ExperimentError
 from ppp_pin.experiments.arm_base import (
     ARMS,
     JOINT_WAYPOINTS,
@@ -157,6 +158,8 @@ class ArmJointInverseDynamicsConfig(ArmConfig):
         return JointInverseDynamics(model=robot, Kp=self.Kp, Kd=self.Kd)
 
     def run(self, spec: ExperimentSpec, robot: Robot | None = None) -> ExperimentResult:
+        if robot is not None:
+            raise ExperimentError(f"{spec.name!r} runs on its own robot only, not on a given one")
         return _joint(spec, self)
 
     def loop(self, plant: Robot | None = None) -> ClosedLoop:

@@ -566,12 +566,13 @@ def apply_overrides(
     them; ``config`` then only gives the fields' types.
     """
     valid = config.settable()
+    refusals = config.refused_overrides()
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
+        settable = sorted(set(valid) - set(refusals))
         raise ExperimentError(
-            f"unknown override(s) {unknown} for experiment {name!r}; valid: {sorted(valid)}"
+            f"unknown override(s) {unknown} for experiment {name!r}; valid: {settable}"
         )
-    refusals = config.refused_overrides()
     refused = sorted(set(overrides) & set(refusals))
     if refused:
         raise ExperimentError(

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ppp_pin.errors import ExperimentError, ExperimentFileError, InvalidArgumentError
+from ppp_pin.errors import ExperimentError, ExperimentFileError, InvalidArgumentError, PppPinError
 from ppp_pin.experiments.configuration import (
     ExperimentSpec,
     RunConfig,
@@ -152,6 +152,11 @@ class Experiment(RunConfig):
             raise InvalidArgumentError(
                 f"experiment {self.name!r}: law= needs reference= (a Trajectory or a set point)"
             )
+        if self.controller is not None and self.reference is not None:
+            raise InvalidArgumentError(
+                f"experiment {self.name!r}: a controller= keeps its own reference; reference= "
+                "goes with law= (law(state, reference, ...) -> tau)"
+            )
         unknown = sorted(set(self.params) - set(_parameters(self.law)))
         if unknown:
             raise InvalidArgumentError(
@@ -166,9 +171,10 @@ class Experiment(RunConfig):
 
     def settable(self) -> dict[str, Any]:
         """The fields ``--set`` and a sweep may set, with their values: the simulation
-        settings, ``q0``, ``reference`` and the law function's keyword parameters."""
+        settings, ``q0``, ``reference`` (with a law) and the law function's keyword
+        parameters."""
         settings = [f.name for f in dataclasses.fields(RunConfig) if not f.metadata.get("derived")]
-        names = [*settings, "q0", "reference"]
+        names = [*settings, "q0", *(["reference"] if self.law is not None else [])]
         fields = {name: getattr(self, name) for name in names}
         fields.update({**_parameters(self.law), **self.params})
         return fields
@@ -195,6 +201,11 @@ class Experiment(RunConfig):
                 **self.settable()}
 
     @property
+    def home(self) -> str:
+        """The robot it is written for (its ``robot``'s name)."""
+        return str(getattr(self.robot, "name", self.robot))
+
+    @property
     def spec(self) -> ExperimentSpec:
         """The experiment as the catalogue's :class:`ExperimentSpec` (section 0, no figure)."""
         return ExperimentSpec(self.name, 0, (), self.title or f"{self.name} (your own)",
@@ -213,7 +224,14 @@ class Experiment(RunConfig):
         robot = resolve_robot(config.robot, ee=self.ee)
         q0 = check_start("q0", self.q0, robot) if self.q0 else np.zeros(robot.nq)
         controller, gains = config._controller(robot)
-        sim = simulate(robot, controller, q0, settings=self, environment=self.environment)
+        try:
+            sim = simulate(robot, controller, q0, settings=self, environment=self.environment)
+        except PppPinError:
+            raise
+        except Exception as exc:  # the law or controller of a file of one's own raised
+            if self.source is None:
+                raise
+            raise raised_in(self.source[0], exc) from exc
         metrics = {}
         if "q_d" in sim.signals:
             error = sim.signals["q_d"] - sim.q
@@ -294,6 +312,17 @@ def _from_file(path: str, name: str, fields: Mapping[str, Any]) -> Experiment:
     return next(e for e in load(path) if e.name == name).with_fields(**fields)
 
 
+def raised_in(path: str | os.PathLike[str], exc: Exception) -> ExperimentFileError:
+    """The one-line error of ``exc``, raised by the code of the experiments' file ``path``:
+    the file, the line of it the exception came from, its type and message (exit status 1)."""
+    file = Path(path).expanduser().resolve()
+    line = exc.lineno if isinstance(exc, SyntaxError) else next(
+        (f.lineno for f in reversed(traceback.extract_tb(exc.__traceback__))
+         if Path(f.filename).resolve() == file), "?")
+    text = " ".join(str(exc.msg if isinstance(exc, SyntaxError) else exc).split())
+    return ExperimentFileError(f"{path}, line {line}: {type(exc).__name__}: {text}", 1)
+
+
 def load(path: str | os.PathLike[str]) -> list[Experiment]:
     """The experiments a Python file defines (its module-level :class:`Experiment` values, in
     their order), each remembering its file (a worker process reads the file again).
@@ -316,13 +345,7 @@ def load(path: str | os.PathLike[str]) -> list[Experiment]:
         module_spec.loader.exec_module(module)  # type: ignore[union-attr]
     except Exception as exc:
         del sys.modules[module_name]
-        line = exc.lineno if isinstance(exc, SyntaxError) else next(
-            (f.lineno for f in reversed(traceback.extract_tb(exc.__traceback__))
-             if Path(f.filename).resolve() == file), "?")
-        text = " ".join(str(exc.msg if isinstance(exc, SyntaxError) else exc).split())
-        raise ExperimentFileError(
-            f"{path}, line {line}: {type(exc).__name__}: {text}", 1
-        ) from exc
+        raise raised_in(path, exc) from exc
     found = [value for value in vars(module).values() if isinstance(value, Experiment)]
     if not found:
         lines = len(file.read_text(encoding="utf-8", errors="replace").splitlines())
